@@ -1,0 +1,208 @@
+// cac_agent_*, cac_train, cac_evaluate and the safety queries.
+#include <cstring>
+
+#include "capi/guard.h"
+#include "capi/handles.h"
+#include "core/serialize.h"
+#include "core/trainer.h"
+
+using cac::capi::guarded;
+using cac::capi::require;
+using cac::capi::require_finite;
+using cac::capi::require_len;
+
+namespace {
+
+constexpr size_t kMaxObs = 4000, kMaxAct = 64, kMaxQueryRows = 4096;
+
+cac::Agent &agent_of(cac_agent *a) {
+    require(a, "agent");
+    return *a->agent;
+}
+
+const cac::Agent &agent_of(const cac_agent *a) {
+    require(a, "agent");
+    return *a->agent;
+}
+
+void check_stage(int stage) {
+    if (stage != 1 && stage != 2)
+        cac::fail(CAC_ERR_INVALID_ARG, "stage: " + std::to_string(stage) + " is not 1 or 2");
+}
+
+cac_safety to_c(const cac::Safety &s) {
+    cac_safety r;
+    r.value = s.value;
+    r.certificate = s.certificate;
+    r.certified = s.certified ? 1 : 0;
+    return r;
+}
+
+}  // namespace
+
+extern "C" {
+
+CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *options,
+                                    uint64_t seed, cac_agent **out) {
+    return guarded([&] {
+        require(out, "out");
+        if (obs_dim == 0 || obs_dim > kMaxObs)
+            cac::fail(CAC_ERR_INVALID_ARG,
+                      "obs_dim: " + std::to_string(obs_dim) + " is not in [1, 4000]");
+        if (act_dim == 0 || act_dim > kMaxAct)
+            cac::fail(CAC_ERR_INVALID_ARG,
+                      "act_dim: " + std::to_string(act_dim) + " is not in [1, 64]");
+        const cac::AgentConfig config = cac::parse_agent_config(options, int(act_dim));
+        auto handle = std::make_unique<cac_agent>();
+        handle->agent = std::make_unique<cac::Agent>(int(obs_dim), int(act_dim), config, seed);
+        *out = handle.release();
+    });
+}
+
+CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage) {
+    return guarded([&] { agent_of(agent).set_stage(stage); });
+}
+
+CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage) {
+    return guarded([&] {
+        const cac::Agent &a = agent_of(agent);
+        require(stage, "stage");
+        *stage = a.stage();
+    });
+}
+
+CAC_API cac_status cac_agent_dims(const cac_agent *agent, size_t *obs_dim, size_t *act_dim) {
+    return guarded([&] {
+        const cac::Agent &a = agent_of(agent);
+        require(obs_dim, "obs_dim");
+        require(act_dim, "act_dim");
+        *obs_dim = size_t(a.obs_dim());
+        *act_dim = size_t(a.act_dim());
+    });
+}
+
+CAC_API cac_status cac_agent_act(cac_agent *agent, const float *obs, size_t obs_len,
+                                 int deterministic, float *action, size_t act_len) {
+    return guarded([&] {
+        cac::Agent &a = agent_of(agent);
+        require(obs, "obs");
+        require(action, "action");
+        require_len(obs_len, size_t(a.obs_dim()), "obs_len");
+        require_len(act_len, size_t(a.act_dim()), "act_len");
+        require_finite(obs, obs_len, "obs");
+        a.act(obs, deterministic != 0, action);
+    });
+}
+
+CAC_API cac_status cac_agent_observe(cac_agent *agent, const cac_transition *t) {
+    return guarded([&] {
+        cac::Agent &a = agent_of(agent);
+        require(t, "transition");
+        a.observe(cac::Transition{t->obs, t->action, t->next_obs, t->barrier, t->next_barrier,
+                                  t->n_barriers, t->lyapunov, t->next_lyapunov,
+                                  t->terminated != 0});
+    });
+}
+
+CAC_API cac_status cac_agent_update(cac_agent *agent, uint32_t gradient_steps) {
+    return guarded([&] {
+        cac::Agent &a = agent_of(agent);
+        if (gradient_steps > 0 && !a.can_update())
+            cac::fail(CAC_ERR_BAD_STATE,
+                      "agent: the replay buffer holds " + std::to_string(a.buffer().size()) +
+                          " transitions, fewer than batch=" + std::to_string(a.config().batch));
+        for (uint32_t i = 0; i < gradient_steps; ++i) a.gradient_step();
+    });
+}
+
+CAC_API cac_status cac_train(cac_agent *agent, cac_env *env, int stage, uint64_t env_steps,
+                             cac_progress_fn progress, void *user) {
+    return guarded([&] {
+        cac::Agent &a = agent_of(agent);
+        require(env, "env");
+        check_stage(stage);
+        cac::train(a, *env->episode, stage, env_steps, progress, user);
+    });
+}
+
+CAC_API cac_status cac_agent_stats(const cac_agent *agent, cac_train_stats *out) {
+    return guarded([&] {
+        const cac::Agent &a = agent_of(agent);
+        require(out, "out");
+        cac_train_stats s = {};
+        cac::fill_stats(a, &s);
+        *out = s;
+    });
+}
+
+CAC_API cac_status cac_evaluate(cac_agent *agent, cac_env *env, uint32_t episodes,
+                                cac_eval_result *out) {
+    return guarded([&] {
+        cac::Agent &a = agent_of(agent);
+        require(env, "env");
+        require(out, "out");
+        *out = cac::evaluate(a, *env->episode, episodes);
+    });
+}
+
+CAC_API cac_status cac_agent_save(const cac_agent *agent, const char *path) {
+    return guarded([&] {
+        const cac::Agent &a = agent_of(agent);
+        require(path, "path");
+        std::vector<uint8_t> bytes;
+        a.save(bytes);
+        cac::write_file_atomic(path, bytes);
+    });
+}
+
+CAC_API cac_status cac_agent_load(const char *path, cac_agent **out) {
+    return guarded([&] {
+        require(path, "path");
+        require(out, "out");
+        const std::vector<uint8_t> file = cac::read_file(path);
+        const uint8_t *payload;
+        size_t size;
+        cac::unwrap_file(cac::kFileKindAgent, file, &payload, &size);
+        auto handle = std::make_unique<cac_agent>();
+        handle->agent = cac::Agent::load(payload, size);
+        *out = handle.release();
+    });
+}
+
+CAC_API void cac_agent_destroy(cac_agent *agent) { delete agent; }
+
+CAC_API cac_status cac_query_safety(const cac_agent *agent, const float *obs, size_t obs_len,
+                                    const float *action, size_t act_len, cac_safety *out) {
+    return cac_query_safety_batch(agent, 1, obs, obs_len, action, act_len, out);
+}
+
+CAC_API cac_status cac_query_safety_batch(const cac_agent *agent, size_t n, const float *obs,
+                                          size_t obs_len, const float *actions,
+                                          size_t act_len, cac_safety *out) {
+    // The success path allocates nothing: only error messages build strings.
+    return guarded([&] {
+        const cac::Agent &a = agent_of(agent);
+        require(obs, "obs");
+        require(out, "out");
+        if (n == 0 || n > kMaxQueryRows)
+            cac::fail(CAC_ERR_INVALID_ARG, "n: " + std::to_string(n) + " is not in [1, 4096]");
+        require_len(obs_len, size_t(a.obs_dim()), "obs_len");
+        if (actions) {
+            require_len(act_len, size_t(a.act_dim()), "act_len");
+            require_finite(actions, n * act_len, "action");
+        } else if (act_len != 0) {
+            cac::fail(CAC_ERR_SIZE_MISMATCH, "act_len must be 0 when action is NULL, not " +
+                                                 std::to_string(act_len));
+        }
+        require_finite(obs, n * obs_len, "obs");
+        cac::Safety rows[64];
+        for (size_t start = 0; start < n; start += 64) {
+            const size_t m = std::min<size_t>(64, n - start);
+            a.query_safety(m, obs + start * obs_len, actions ? actions + start * act_len : nullptr,
+                           rows);
+            for (size_t j = 0; j < m; ++j) out[start + j] = to_c(rows[j]);
+        }
+    });
+}
+
+}  // extern "C"

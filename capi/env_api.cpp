@@ -1,0 +1,113 @@
+// cac_env_*: built-in and host-defined environments.
+#include <cstring>
+
+#include "capi/guard.h"
+#include "capi/handles.h"
+#include "sim/custom_env.h"
+#include "sim/registry.h"
+
+using cac::capi::guarded;
+using cac::capi::require;
+using cac::capi::require_finite;
+using cac::capi::require_len;
+
+namespace {
+
+cac_env *wrap(std::unique_ptr<cac::sim::Episode> episode) {
+    auto env = std::make_unique<cac_env>();
+    env->obs.resize(episode->obs_dim());
+    env->episode = std::move(episode);
+    return env.release();
+}
+
+}  // namespace
+
+extern "C" {
+
+CAC_API cac_status cac_env_create(const char *name, const char *options, uint64_t seed,
+                                  cac_env **out) {
+    return guarded([&] {
+        require(name, "name");
+        require(out, "out");
+        *out = wrap(cac::sim::make_builtin(name, options, seed));
+    });
+}
+
+CAC_API cac_status cac_env_create_custom(const cac_env_callbacks *callbacks, void *user,
+                                         cac_env **out) {
+    return guarded([&] {
+        require(callbacks, "callbacks");
+        require(out, "out");
+        // The episode seeds of a host environment come from a fixed generator seed; the host
+        // sees each episode's seed in its reset callback.
+        *out = wrap(std::make_unique<cac::sim::Episode>(
+            cac::sim::make_custom_env(*callbacks, user), 0, 0.1, 0.1));
+    });
+}
+
+CAC_API cac_status cac_env_dims(const cac_env *env, size_t *obs_dim, size_t *act_dim) {
+    return guarded([&] {
+        require(env, "env");
+        require(obs_dim, "obs_dim");
+        require(act_dim, "act_dim");
+        *obs_dim = env->episode->obs_dim();
+        *act_dim = env->episode->act_dim();
+    });
+}
+
+CAC_API cac_status cac_env_reset(cac_env *env, float *obs, size_t obs_len) {
+    return guarded([&] {
+        require(env, "env");
+        require(obs, "obs");
+        require_len(obs_len, env->episode->obs_dim(), "obs_len");
+        env->episode->reset(env->obs.data());
+        std::memcpy(obs, env->obs.data(), sizeof(float) * obs_len);
+    });
+}
+
+CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_len,
+                                float *next_obs, size_t obs_len, cac_step_info *info) {
+    return guarded([&] {
+        require(env, "env");
+        require(action, "action");
+        require(next_obs, "next_obs");
+        require(info, "info");
+        cac::sim::Episode &ep = *env->episode;
+        require_len(act_len, ep.act_dim(), "act_len");
+        require_len(obs_len, ep.obs_dim(), "obs_len");
+        require_finite(action, act_len, "action");
+        const cac::sim::StepInfo s = ep.step(action, env->obs.data());
+        std::memcpy(next_obs, env->obs.data(), sizeof(float) * obs_len);
+        cac_step_info r;
+        r.r1 = s.r1;
+        r.r2 = s.r2;
+        r.barrier = s.barrier;
+        r.lyapunov = s.lyapunov;
+        r.terminated = s.terminated;
+        r.truncated = s.truncated;
+        r.unsafe = s.unsafe;
+        r.collided = s.collided;
+        r.goal_reached = s.goal_reached;
+        *info = r;
+    });
+}
+
+CAC_API cac_status cac_env_describe(const cac_env *env, char *buffer, size_t capacity,
+                                    size_t *written) {
+    return guarded([&] {
+        require(env, "env");
+        const std::string json = env->episode->env().describe();
+        if (!buffer || capacity < json.size() + 1) {
+            if (written) *written = json.size() + 1;
+            cac::fail(CAC_ERR_BUFFER_TOO_SMALL,
+                      "capacity: " + std::to_string(capacity) + " bytes is too small, " +
+                          std::to_string(json.size() + 1) + " needed");
+        }
+        std::memcpy(buffer, json.c_str(), json.size() + 1);
+        if (written) *written = json.size();
+    });
+}
+
+CAC_API void cac_env_destroy(cac_env *env) { delete env; }
+
+}  // extern "C"

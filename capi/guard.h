@@ -1,0 +1,59 @@
+// The ABI boundary: every exported function runs its body inside guarded(), which turns
+// every exception into a status code and a thread-local message, so nothing thrown in the
+// core ever reaches the host.
+#ifndef CAC_CAPI_GUARD_H
+#define CAC_CAPI_GUARD_H
+
+#include <cmath>
+#include <cstddef>
+#include <new>
+#include <string>
+
+#include "cac/cac.h"
+#include "core/error.h"
+
+namespace cac {
+namespace capi {
+
+void set_last_error(const char *message) noexcept;
+
+template <class F> cac_status guarded(F &&body) noexcept {
+    try {
+        body();
+        return CAC_OK;
+    } catch (const Error &e) {
+        set_last_error(e.what());
+        return e.code();
+    } catch (const std::bad_alloc &) {
+        set_last_error("out of memory");
+        return CAC_ERR_NOMEM;
+    } catch (const std::exception &e) {
+        set_last_error(e.what());
+        return CAC_ERR_INTERNAL;
+    } catch (...) {
+        set_last_error("unknown internal error");
+        return CAC_ERR_INTERNAL;
+    }
+}
+
+inline void require(const void *p, const char *name) {
+    if (!p) fail(CAC_ERR_NULL_ARG, std::string(name) + " is NULL");
+}
+
+inline void require_len(size_t got, size_t want, const char *name) {
+    if (got != want)
+        fail(CAC_ERR_SIZE_MISMATCH, std::string(name) + " is " + std::to_string(got) +
+                                        ", expected " + std::to_string(want));
+}
+
+inline void require_finite(const float *x, size_t n, const char *name) {
+    for (size_t i = 0; i < n; ++i)
+        if (!std::isfinite(x[i]))
+            fail(CAC_ERR_NONFINITE, std::string(name) + "[" + std::to_string(i) + "] is " +
+                                        (std::isnan(x[i]) ? "NaN" : "infinite"));
+}
+
+}  // namespace capi
+}  // namespace cac
+
+#endif

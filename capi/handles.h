@@ -1,0 +1,20 @@
+// What the opaque handles of cac.h hold.
+#ifndef CAC_CAPI_HANDLES_H
+#define CAC_CAPI_HANDLES_H
+
+#include <memory>
+#include <vector>
+
+#include "core/agent.h"
+#include "sim/episode.h"
+
+struct cac_env {
+    std::unique_ptr<cac::sim::Episode> episode;
+    std::vector<float> obs;  // staging, so a failing step leaves the caller's outputs alone
+};
+
+struct cac_agent {
+    std::unique_ptr<cac::Agent> agent;
+};
+
+#endif

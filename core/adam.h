@@ -1,0 +1,45 @@
+// Adam (Kingma & Ba) on a flat parameter array, with PyTorch's bias correction, so the
+// same hyperparameters mean the same thing as in the reference implementations.
+#ifndef CAC_CORE_ADAM_H
+#define CAC_CORE_ADAM_H
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace cac {
+
+struct AdamConfig {
+    double lr = 3e-4;
+    double beta1 = 0.9;
+    double beta2 = 0.999;
+    double eps = 1e-8;
+};
+
+class Adam {
+public:
+    Adam() = default;
+    Adam(size_t n, const AdamConfig &config) : config_(config), m_(n, 0.0f), v_(n, 0.0f) {}
+
+    // params -= lr * mhat / (sqrt(vhat) + eps), elementwise; allocation-free.
+    void step(float *params, const float *grad);
+
+    size_t size() const { return m_.size(); }
+    uint64_t steps() const { return t_; }
+    const AdamConfig &config() const { return config_; }
+    // State, for checkpoints.
+    std::vector<float> &m() { return m_; }
+    std::vector<float> &v() { return v_; }
+    const std::vector<float> &m() const { return m_; }
+    const std::vector<float> &v() const { return v_; }
+    void set_steps(uint64_t t) { t_ = t; }
+
+private:
+    AdamConfig config_;
+    std::vector<float> m_, v_;
+    uint64_t t_ = 0;
+};
+
+}  // namespace cac
+
+#endif

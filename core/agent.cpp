@@ -1,0 +1,423 @@
+#include "core/agent.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "core/error.h"
+#include "core/rewards.h"
+
+namespace cac {
+namespace {
+
+std::vector<int> with_ends(int in, const std::vector<int> &hidden, int out) {
+    std::vector<int> sizes{in};
+    sizes.insert(sizes.end(), hidden.begin(), hidden.end());
+    sizes.push_back(out);
+    return sizes;
+}
+
+bool all_finite(const float *x, size_t n) {
+    // Summing would overflow to Inf on large finite values; check each value.
+    for (size_t i = 0; i < n; ++i)
+        if (!std::isfinite(x[i])) return false;
+    return true;
+}
+
+void polyak_into(float *target, const float *online, size_t n, float tau) {
+    for (size_t i = 0; i < n; ++i) target[i] += tau * (online[i] - target[i]);
+}
+
+// Stack scratch of the const safety queries; see query_safety.
+constexpr int kQueryScratch = 4096;  // floats; at least every layer width (<= 4096)
+constexpr int kQueryChunk = 256;     // rows per pass
+
+}  // namespace
+
+Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
+    : obs_dim_(obs_dim),
+      act_dim_(act_dim),
+      config_(config),
+      rng_(seed),
+      pool_(config.threads),
+      log_alpha_(float(std::log(config.alpha_init))) {
+    const int B = config_.batch;
+    actor_layout_ = MlpLayout(with_ends(obs_dim, config_.actor_hidden, 2 * act_dim));
+    actor_params_.resize(actor_layout_.num_params());
+    actor_layout_.init(actor_params_.data(), rng_);
+    g1_.resize(actor_params_.size());
+    g2_.resize(actor_params_.size());
+    e_.resize(actor_params_.size());
+    actor_adam_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor});
+    actor_ws_ = MlpWorkspace(actor_layout_, B);
+    actor_ws_one_ = MlpWorkspace(actor_layout_, 1);
+    alpha_adam_ = Adam(1, AdamConfig{config_.lr_alpha});
+
+    const int families = config_.tradeoff ? 1 : 2;
+    for (int f = 0; f < families; ++f) {
+        TwinCritic &c = critic_[f];
+        c.layout = MlpLayout(with_ends(obs_dim + act_dim, config_.critic_hidden, 1));
+        for (int k = 0; k < 2; ++k) {
+            c.params[k].resize(c.layout.num_params());
+            c.layout.init(c.params[k].data(), rng_);
+            c.target[k] = c.params[k];
+            c.grad[k].resize(c.params[k].size());
+            c.adam[k] = Adam(c.params[k].size(), AdamConfig{config_.lr_critic});
+            c.ws[k] = MlpWorkspace(c.layout, B);
+            c.q[k].resize(B);
+            dl_da_[f][k].resize(size_t(act_dim) * B);
+            dq_[f][k].resize(B);
+        }
+        y_[f].resize(B);
+        b_reward_[f].resize(B);
+    }
+    buffer_ = ReplayBuffer(size_t(config_.buffer), obs_dim, act_dim);
+
+    idx_.resize(B);
+    b_obs_.resize(size_t(obs_dim) * B);
+    b_next_obs_.resize(size_t(obs_dim) * B);
+    b_act_.resize(size_t(act_dim) * B);
+    b_notdone_.resize(B);
+    next_act_.resize(size_t(act_dim) * B);
+    next_logp_.resize(B);
+    pi_act_.resize(size_t(act_dim) * B);
+    logp_.resize(B);
+    eps_.resize(size_t(act_dim) * B);
+    samples_.resize(size_t(act_dim) * B);
+    dout_actor_.resize(size_t(2 * act_dim) * B);
+}
+
+double Agent::alpha() const { return std::exp(double(log_alpha_)); }
+
+void Agent::set_stage(int stage) {
+    if (stage != 1 && stage != 2)
+        fail(CAC_ERR_INVALID_ARG, "stage: " + std::to_string(stage) + " is not 1 or 2");
+    if (config_.tradeoff && stage == 2)
+        fail(CAC_ERR_BAD_STATE, "stage: a trade-off agent (reward=tradeoff:X) has only stage 1");
+    if (stage_ == 2 && stage == 1)
+        fail(CAC_ERR_BAD_STATE, "stage: the agent is in stage 2 and cannot go back to stage 1");
+    stage_ = stage;
+}
+
+// ---- acting ----------------------------------------------------------------------------
+
+void Agent::act(const float *obs, bool deterministic, float *action) {
+    std::memcpy(actor_ws_one_.input(), obs, sizeof(float) * obs_dim_);
+    mlp_forward(actor_layout_, actor_params_.data(), actor_ws_one_, 1);
+    const float *out = actor_ws_one_.output();
+    for (int j = 0; j < act_dim_; ++j) {
+        if (deterministic)
+            action[j] = std::tanh(out[j]);
+        else
+            action[j] = squashed_sample(out[j], out[act_dim_ + j], float(rng_.normal())).action;
+    }
+}
+
+void Agent::random_action(float *action) {
+    for (int j = 0; j < act_dim_; ++j) action[j] = float(rng_.uniform(-1.0, 1.0));
+}
+
+// ---- replay ----------------------------------------------------------------------------
+
+void Agent::observe(const Transition &t) {
+    if (!t.obs) fail(CAC_ERR_NULL_ARG, "transition->obs is NULL");
+    if (!t.action) fail(CAC_ERR_NULL_ARG, "transition->action is NULL");
+    if (!t.next_obs) fail(CAC_ERR_NULL_ARG, "transition->next_obs is NULL");
+    if (t.n_barriers == 0 || t.n_barriers > 1024)
+        fail(CAC_ERR_INVALID_ARG, "transition->n_barriers: " + std::to_string(t.n_barriers) +
+                                      " is not in [1, 1024]");
+    if (!t.barrier) fail(CAC_ERR_NULL_ARG, "transition->barrier is NULL");
+    if (!t.next_barrier) fail(CAC_ERR_NULL_ARG, "transition->next_barrier is NULL");
+    if (buffer_.n_barriers() != 0 && size_t(buffer_.n_barriers()) != t.n_barriers)
+        fail(CAC_ERR_SIZE_MISMATCH, "transition->n_barriers: " + std::to_string(t.n_barriers) +
+                                        " differs from the " +
+                                        std::to_string(buffer_.n_barriers()) +
+                                        " fixed by the first transition");
+    const size_t nb = t.n_barriers;
+    if (!all_finite(t.obs, obs_dim_)) fail(CAC_ERR_NONFINITE, "transition->obs holds NaN or Inf");
+    if (!all_finite(t.action, act_dim_))
+        fail(CAC_ERR_NONFINITE, "transition->action holds NaN or Inf");
+    if (!all_finite(t.next_obs, obs_dim_))
+        fail(CAC_ERR_NONFINITE, "transition->next_obs holds NaN or Inf");
+    if (!all_finite(t.barrier, nb)) fail(CAC_ERR_NONFINITE, "transition->barrier holds NaN or Inf");
+    if (!all_finite(t.next_barrier, nb))
+        fail(CAC_ERR_NONFINITE, "transition->next_barrier holds NaN or Inf");
+    if (!std::isfinite(t.lyapunov)) fail(CAC_ERR_NONFINITE, "transition->lyapunov is NaN or Inf");
+    if (!std::isfinite(t.next_lyapunov))
+        fail(CAC_ERR_NONFINITE, "transition->next_lyapunov is NaN or Inf");
+    buffer_.set_barriers(int(nb));
+    buffer_.add(t.obs, t.action, t.next_obs, t.barrier, t.next_barrier, t.lyapunov,
+                t.next_lyapunov, t.terminated);
+}
+
+float Agent::batch_reward(int family, size_t i) const {
+    const int nb = buffer_.n_barriers();
+    const float r1 = safety_reward(buffer_.barrier(i), buffer_.next_barrier(i), size_t(nb),
+                                   float(config_.alpha0));
+    const float r2 = navigation_reward(buffer_.lyapunov(i), buffer_.next_lyapunov(i),
+                                       float(config_.beta0));
+    if (family == 1) return r2;
+    if (config_.tradeoff) return float(config_.tradeoff_x) * r1 + float(1.0 - config_.tradeoff_x) * r2;
+    return r1;
+}
+
+// ---- the gradient step -----------------------------------------------------------------
+//
+// Order (as in SAC): sample; critic targets from the target networks and a fresh next
+// action; critic regression; actor loss on the updated critics; temperature; Polyak.
+// The twin networks of every active critic are independent tasks for the thread pool.
+
+void Agent::sample_batch() {
+    const int B = config_.batch, O = obs_dim_, A = act_dim_;
+    const int families = (stage_ == 2) ? 2 : 1;
+    for (int j = 0; j < B; ++j) {
+        const size_t i = size_t(rng_.below(buffer_.size()));
+        idx_[j] = i;
+        std::memcpy(&b_obs_[size_t(j) * O], buffer_.obs(i), sizeof(float) * O);
+        std::memcpy(&b_next_obs_[size_t(j) * O], buffer_.next_obs(i), sizeof(float) * O);
+        std::memcpy(&b_act_[size_t(j) * A], buffer_.act(i), sizeof(float) * A);
+        b_notdone_[j] = buffer_.terminated(i) ? 0.0f : 1.0f;
+        for (int f = 0; f < families; ++f) b_reward_[f][j] = batch_reward(f, i);
+    }
+}
+
+void Agent::run_twins(int families, void (Agent::*fn)(int, int)) {
+    auto task = [this, fn](int i) { (this->*fn)(i / 2, i % 2); };
+    pool_.run(2 * families, task);
+}
+
+namespace {
+
+// Writes [obs_j; act_j] into column j of a critic input (O + A rows).
+void fill_critic_input(float *in, const float *obs, const float *act, int O, int A, int B) {
+    for (int j = 0; j < B; ++j) {
+        float *col = in + size_t(j) * (O + A);
+        std::memcpy(col, obs + size_t(j) * O, sizeof(float) * O);
+        std::memcpy(col + O, act + size_t(j) * A, sizeof(float) * A);
+    }
+}
+
+}  // namespace
+
+void Agent::critic_targets(int family, int twin) {
+    TwinCritic &c = critic_[family];
+    const int B = config_.batch;
+    fill_critic_input(c.ws[twin].input(), b_next_obs_.data(), next_act_.data(), obs_dim_, act_dim_, B);
+    mlp_forward(c.layout, c.target[twin].data(), c.ws[twin], B);
+    std::memcpy(c.q[twin].data(), c.ws[twin].output(), sizeof(float) * B);
+}
+
+void Agent::critic_update(int family, int twin) {
+    TwinCritic &c = critic_[family];
+    const int B = config_.batch;
+    fill_critic_input(c.ws[twin].input(), b_obs_.data(), b_act_.data(), obs_dim_, act_dim_, B);
+    mlp_forward(c.layout, c.params[twin].data(), c.ws[twin], B);
+    const float *q = c.ws[twin].output();
+    float *dq = dq_[family][twin].data();
+    double loss = 0;
+    for (int j = 0; j < B; ++j) {
+        const float d = q[j] - y_[family][j];
+        loss += double(d) * d;
+        dq[j] = d / float(B);  // d/dq of 0.5 * mean((q - y)^2)
+    }
+    c.mse[twin] = loss / B;
+    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], B, dq, c.grad[twin].data(), false,
+                 false);
+}
+
+void Agent::actor_critic_grad(int family, int twin) {
+    // Forward pass of the updated critic on (s, pi(s)); the backward half runs after the
+    // minimum over the twins is known (see gradient_step).
+    TwinCritic &c = critic_[family];
+    const int B = config_.batch;
+    fill_critic_input(c.ws[twin].input(), b_obs_.data(), pi_act_.data(), obs_dim_, act_dim_, B);
+    mlp_forward(c.layout, c.params[twin].data(), c.ws[twin], B);
+    std::memcpy(c.q[twin].data(), c.ws[twin].output(), sizeof(float) * B);
+}
+
+void Agent::polyak(int family, int twin) {
+    TwinCritic &c = critic_[family];
+    polyak_into(c.target[twin].data(), c.params[twin].data(), c.params[twin].size(),
+                float(config_.tau));
+}
+
+void Agent::gradient_step() {
+    if (!can_update())
+        fail(CAC_ERR_BAD_STATE, "agent: the replay buffer holds " + std::to_string(buffer_.size()) +
+                                    " transitions, fewer than batch=" +
+                                    std::to_string(config_.batch));
+    const int B = config_.batch, O = obs_dim_, A = act_dim_;
+    const int families = (stage_ == 2) ? 2 : 1;
+    const float gamma = float(config_.gamma);
+    const float alpha = float(std::exp(double(log_alpha_)));
+    sample_batch();
+
+    // Next actions a' ~ pi(.|s') and their log-probabilities.
+    std::memcpy(actor_ws_.input(), b_next_obs_.data(), sizeof(float) * O * B);
+    mlp_forward(actor_layout_, actor_params_.data(), actor_ws_, B);
+    {
+        const float *out = actor_ws_.output();
+        for (int j = 0; j < B; ++j) {
+            float lp = 0;
+            for (int k = 0; k < A; ++k) {
+                const float *col = out + size_t(j) * 2 * A;
+                const SquashedSample s = squashed_sample(col[k], col[A + k], float(rng_.normal()));
+                next_act_[size_t(j) * A + k] = s.action;
+                lp += s.log_prob;
+            }
+            next_logp_[j] = lp;
+        }
+    }
+
+    // Targets y = r + gamma (1 - terminated) (min_k Q'_k(s', a') [- alpha log pi(a'|s')]).
+    run_twins(families, &Agent::critic_targets);
+    for (int f = 0; f < families; ++f) {
+        const bool soft = (f == 1) || config_.tradeoff || config_.backup_entropy;
+        const TwinCritic &c = critic_[f];
+        for (int j = 0; j < B; ++j) {
+            float next_v = std::min(c.q[0][j], c.q[1][j]);
+            if (soft) next_v -= alpha * next_logp_[j];
+            y_[f][j] = b_reward_[f][j] + gamma * b_notdone_[j] * next_v;
+        }
+    }
+
+    // Critic regression; a step whose gradient is not finite is refused.
+    run_twins(families, &Agent::critic_update);
+    for (int f = 0; f < families; ++f) {
+        TwinCritic &c = critic_[f];
+        c.loss = 0.5 * (c.mse[0] + c.mse[1]);
+        for (int k = 0; k < 2; ++k) {
+            if (all_finite(c.grad[k].data(), c.grad[k].size()))
+                c.adam[k].step(c.params[k].data(), c.grad[k].data());
+            else
+                ++counters_.refused_steps;
+        }
+    }
+
+    // Actor: a ~ pi(.|s) by reparameterisation, then the critics' action gradients.
+    std::memcpy(actor_ws_.input(), b_obs_.data(), sizeof(float) * O * B);
+    mlp_forward(actor_layout_, actor_params_.data(), actor_ws_, B);
+    {
+        const float *out = actor_ws_.output();
+        for (int j = 0; j < B; ++j) {
+            float lp = 0;
+            const float *col = out + size_t(j) * 2 * A;
+            for (int k = 0; k < A; ++k) {
+                const size_t i = size_t(j) * A + k;
+                eps_[i] = float(rng_.normal());
+                samples_[i] = squashed_sample(col[k], col[A + k], eps_[i]);
+                pi_act_[i] = samples_[i].action;
+                lp += samples_[i].log_prob;
+            }
+            logp_[j] = lp;
+        }
+    }
+    run_twins(families, &Agent::actor_critic_grad);
+    // dJ/dQ_min = -1/B on the twin that is the minimum for each sample, 0 on the other.
+    for (int f = 0; f < families; ++f) {
+        TwinCritic &c = critic_[f];
+        for (int j = 0; j < B; ++j) {
+            const bool first = c.q[0][j] <= c.q[1][j];
+            dq_[f][0][j] = first ? -1.0f / float(B) : 0.0f;
+            dq_[f][1][j] = first ? 0.0f : -1.0f / float(B);
+        }
+    }
+    auto input_grad = [this](int i) {
+        const int f = i / 2, k = i % 2;
+        TwinCritic &c = critic_[f];
+        const int Bt = config_.batch;
+        mlp_backward(c.layout, c.params[k].data(), c.ws[k], Bt, dq_[f][k].data(), nullptr, false,
+                     true);
+        const float *gin = c.ws[k].input_grad();
+        for (int j = 0; j < Bt; ++j)
+            std::memcpy(&dl_da_[f][k][size_t(j) * act_dim_], gin + size_t(j) * (obs_dim_ + act_dim_) + obs_dim_,
+                        sizeof(float) * act_dim_);
+    };
+    pool_.run(2 * families, input_grad);
+
+    // g_f = grad of J_f = mean(alpha log pi - min Q_f) over the actor parameters.
+    double actor_loss = 0;
+    for (int j = 0; j < B; ++j)
+        actor_loss += double(alpha) * logp_[j] - std::min(critic_[0].q[0][j], critic_[0].q[1][j]);
+    counters_.actor_loss = actor_loss / B;
+    for (int f = 0; f < families; ++f) {
+        for (int j = 0; j < B; ++j) {
+            for (int k = 0; k < A; ++k) {
+                const size_t i = size_t(j) * A + k;
+                const float dl_da = dl_da_[f][0][i] + dl_da_[f][1][i];
+                float *col = &dout_actor_[size_t(j) * 2 * A];
+                squashed_backward(samples_[i], eps_[i], alpha / float(B), dl_da, &col[k], &col[A + k]);
+            }
+        }
+        mlp_backward(actor_layout_, actor_params_.data(), actor_ws_, B, dout_actor_.data(),
+                     f == 0 ? g1_.data() : g2_.data(), false, false);
+    }
+    const float *direction = g1_.data();
+    if (families == 2) {
+        switch (restrict_direction(config_.restrict, g1_.data(), g2_.data(), e_.data(), e_.size())) {
+        case RestrictBranch::Unconstrained: ++counters_.restrict_unconstrained; break;
+        case RestrictBranch::Projected: ++counters_.restrict_projected; break;
+        case RestrictBranch::Fallback: ++counters_.restrict_fallback; break;
+        }
+        direction = e_.data();
+    }
+    if (all_finite(direction, e_.size()))
+        actor_adam_.step(actor_params_.data(), direction);
+    else
+        ++counters_.refused_steps;
+
+    // Temperature: J(log alpha) = -log alpha * mean(log pi + target_entropy).
+    double mean_logp = 0;
+    for (int j = 0; j < B; ++j) mean_logp += logp_[j];
+    mean_logp /= B;
+    const float alpha_grad = float(-(mean_logp + config_.target_entropy));
+    if (std::isfinite(alpha_grad)) alpha_adam_.step(&log_alpha_, &alpha_grad);
+    else ++counters_.refused_steps;
+
+    run_twins(families, &Agent::polyak);
+    ++counters_.gradient_steps;
+}
+
+// ---- safety queries --------------------------------------------------------------------
+
+Safety Agent::make_safety(float value) const {
+    Safety s;
+    s.value = value;
+    const double c = double(value) / config_.v_max();
+    s.certificate = float(c < 0.0 ? 0.0 : (c > 1.0 ? 1.0 : c));
+    s.certified = s.certificate >= float(1.0 - config_.epsilon);
+    return s;
+}
+
+void Agent::query_safety(size_t n, const float *obs, const float *actions, Safety *out) const {
+    // Everything lives on this call's stack (about 50 KB), so any number of threads may query
+    // at once and nothing is allocated. Rows go through in chunks that fit the scratch.
+    const TwinCritic &c = critic_[0];
+    const int O = obs_dim_, A = act_dim_;
+    const int width = std::max({c.layout.max_width(), actor_layout_.max_width(), O + A});
+    const int chunk = std::min(kQueryChunk, std::max(1, kQueryScratch / width));
+    float scratch_a[kQueryScratch], scratch_b[kQueryScratch], input[kQueryScratch];
+    float q0[kQueryChunk], q1[kQueryChunk];
+    for (size_t start = 0; start < n; start += size_t(chunk)) {
+        const int m = int(std::min(size_t(chunk), n - start));
+        const float *obs_rows = obs + start * O;  // row-major n x O == column-major O x n
+        const float *act_rows;
+        float *act_buf = scratch_a;  // free between the actor and the critics
+        if (actions) {
+            act_rows = actions + start * A;
+        } else {
+            mlp_forward_scratch(actor_layout_, actor_params_.data(), obs_rows, m, scratch_a,
+                                scratch_b, input);
+            for (int j = 0; j < m; ++j)
+                for (int k = 0; k < A; ++k) act_buf[j * A + k] = std::tanh(input[j * 2 * A + k]);
+            act_rows = act_buf;
+        }
+        fill_critic_input(input, obs_rows, act_rows, O, A, m);
+        mlp_forward_scratch(c.layout, c.params[0].data(), input, m, scratch_a, scratch_b, q0);
+        mlp_forward_scratch(c.layout, c.params[1].data(), input, m, scratch_a, scratch_b, q1);
+        for (int j = 0; j < m; ++j) out[start + j] = make_safety(std::min(q0[j], q1[j]));
+    }
+}
+
+}  // namespace cac

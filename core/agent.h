@@ -1,0 +1,134 @@
+// The CAC agent: a SAC actor, the twin safety critic Q1 (the certificate), the twin
+// navigation critic Q2 (stage 2), their targets and optimizers, the entropy temperature, the
+// replay buffer and every workspace a gradient step needs, all made at construction.
+#ifndef CAC_CORE_AGENT_H
+#define CAC_CORE_AGENT_H
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "core/adam.h"
+#include "core/agent_config.h"
+#include "core/mlp.h"
+#include "core/replay_buffer.h"
+#include "core/rng.h"
+#include "core/squashed_gaussian.h"
+#include "core/thread_pool.h"
+
+namespace cac {
+
+// A twin critic (two Q networks), their targets, gradients and optimizers.
+struct TwinCritic {
+    MlpLayout layout;
+    std::vector<float> params[2], target[2], grad[2];
+    Adam adam[2];
+    MlpWorkspace ws[2];      // training batch
+    std::vector<float> q[2]; // per-sample outputs kept between phases
+    double mse[2] = {0, 0};  // last regression loss of each twin
+    double loss = 0;         // their mean
+};
+
+struct Transition {
+    const float *obs, *action, *next_obs, *barrier, *next_barrier;
+    size_t n_barriers;
+    float lyapunov, next_lyapunov;
+    bool terminated;
+};
+
+struct Safety {
+    float value, certificate;
+    bool certified;
+};
+
+struct AgentCounters {
+    uint64_t env_steps = 0, gradient_steps = 0, episodes = 0;
+    uint64_t restrict_unconstrained = 0, restrict_projected = 0, restrict_fallback = 0;
+    uint64_t refused_steps = 0;
+    double actor_loss = 0;
+};
+
+class Agent {
+public:
+    Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed);
+
+    int obs_dim() const { return obs_dim_; }
+    int act_dim() const { return act_dim_; }
+    int stage() const { return stage_; }
+    const AgentConfig &config() const { return config_; }
+    double alpha() const;
+    const AgentCounters &counters() const { return counters_; }
+    AgentCounters &counters() { return counters_; }
+    const TwinCritic &safety_critic() const { return critic_[0]; }
+    const TwinCritic &navigation_critic() const { return critic_[1]; }
+    const ReplayBuffer &buffer() const { return buffer_; }
+    const MlpLayout &actor_layout() const { return actor_layout_; }
+    const std::vector<float> &actor_params() const { return actor_params_; }
+
+    // 1 or 2; 2 -> 1 and 2 on a trade-off agent throw BAD_STATE.
+    void set_stage(int stage);
+
+    // One action for one observation (allocation-free). Stochastic draws use the agent's RNG.
+    void act(const float *obs, bool deterministic, float *action);
+    // A uniform random action in [-1, 1]^act_dim (warm-up), from the agent's RNG.
+    void random_action(float *action);
+
+    // Validates (sizes, finiteness; throws and stores nothing on failure) and stores.
+    void observe(const Transition &t);
+    bool can_update() const { return buffer_.size() >= size_t(config_.batch); }
+    // One gradient step on a uniformly sampled minibatch (allocation-free).
+    void gradient_step();
+
+    // Safety of n rows (const, reentrant, allocation-free). actions NULL: V1 under the
+    // deterministic policy; else Q1(s, a). obs is n x obs_dim row-major.
+    void query_safety(size_t n, const float *obs, const float *actions, Safety *out) const;
+
+    // Serialization of the whole state (see core/checkpoint.h).
+    void save(std::vector<uint8_t> &out) const;
+    static std::unique_ptr<Agent> load(const uint8_t *data, size_t size);
+
+    // Bitwise equality of every learned and sampled state (weights, optimizer moments,
+    // RNG, buffer, counters): what a checkpoint must preserve.
+    bool same_state(const Agent &other) const;
+
+private:
+    void sample_batch();
+    // Tasks of the thread pool, one per (critic family, twin).
+    void critic_targets(int family, int twin);
+    void critic_update(int family, int twin);
+    void actor_critic_grad(int family, int twin);
+    void polyak(int family, int twin);
+    float batch_reward(int family, size_t index) const;
+    void run_twins(int families, void (Agent::*fn)(int, int));
+    Safety make_safety(float value) const;
+
+    int obs_dim_, act_dim_;
+    AgentConfig config_;
+    int stage_ = 1;
+    Rng rng_;
+    ThreadPool pool_;
+
+    MlpLayout actor_layout_;
+    std::vector<float> actor_params_, g1_, g2_, e_;
+    Adam actor_adam_;
+    MlpWorkspace actor_ws_;      // training batch
+    MlpWorkspace actor_ws_one_;  // act()
+    TwinCritic critic_[2];       // 0 safety (or the trade-off critic), 1 navigation
+    float log_alpha_ = 0;
+    Adam alpha_adam_;
+    ReplayBuffer buffer_;
+    AgentCounters counters_;
+
+    // Minibatch (column-major, one column per sample) and per-step scratch.
+    std::vector<size_t> idx_;
+    std::vector<float> b_obs_, b_next_obs_, b_act_, b_reward_[2], b_notdone_;
+    std::vector<float> next_act_, next_logp_, y_[2], pi_act_, logp_, eps_;
+    std::vector<SquashedSample> samples_;
+    std::vector<float> dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)
+    std::vector<float> dq_[2][2], dout_actor_;
+};
+
+}  // namespace cac
+
+#endif

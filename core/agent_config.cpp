@@ -1,0 +1,93 @@
+#include "core/agent_config.h"
+
+#include <cmath>
+
+#include "core/error.h"
+#include "core/options.h"
+
+namespace cac {
+namespace {
+
+// "zero" | "none" | "dot:DELTA" | "cos:DELTA"
+RestrictConfig parse_restrict(const std::string &text) {
+    RestrictConfig r;
+    const size_t colon = text.find(':');
+    const std::string mode = text.substr(0, colon);
+    if (colon == std::string::npos) {
+        if (mode == "zero") return r;
+        if (mode == "none") {
+            r.mode = RestrictMode::None;
+            return r;
+        }
+    } else if (mode == "dot" || mode == "cos") {
+        // A malformed or out-of-range DELTA falls through to the message naming 'restrict'.
+        try {
+            Options sub(("d=" + text.substr(colon + 1)).c_str(), "options");
+            r.mode = mode == "dot" ? RestrictMode::Dot : RestrictMode::Cos;
+            r.delta = sub.get_double("d", 0.0, 0.0, mode == "dot" ? 1e30 : 0.999999);
+            return r;
+        } catch (const Error &) {
+        }
+    }
+    fail(CAC_ERR_INVALID_ARG, "options: key 'restrict': '" + text +
+                                  "' is not zero, none, dot:DELTA (DELTA >= 0) or cos:DELTA "
+                                  "(0 <= DELTA < 1)");
+}
+
+}  // namespace
+
+double AgentConfig::v_max() const {
+    const double per_step = tradeoff ? tradeoff_x : 1.0;
+    if (timelimit_terminal)
+        return per_step * (1.0 - std::pow(gamma, double(max_steps))) / (1.0 - gamma);
+    return per_step / (1.0 - gamma);
+}
+
+AgentConfig parse_agent_config(const char *text, int act_dim) {
+    Options o(text);
+    AgentConfig c;
+    c.actor_hidden = o.get_int_list("actor_hidden", c.actor_hidden, 1, 8, 1, 4096);
+    c.critic_hidden = o.get_int_list("critic_hidden", c.critic_hidden, 1, 8, 1, 4096);
+    c.gamma = o.get_double("gamma", c.gamma, 1e-6, 0.999999);
+    if (!(c.gamma < 1.0)) fail(CAC_ERR_INVALID_ARG, "options: key 'gamma' must be below 1");
+    c.tau = o.get_double("tau", c.tau, 1e-9, 1.0);
+    c.batch = int(o.get_int("batch", c.batch, 1, 65536));
+    c.buffer = o.get_int("buffer", c.buffer, 1, int64_t(1) << 31);
+    if (c.buffer < c.batch)
+        fail(CAC_ERR_INVALID_ARG, "options: key 'buffer' must be at least 'batch'");
+    c.warmup = o.get_int("warmup", c.warmup, 0, int64_t(1) << 40);
+    c.updates_per_step = int(o.get_int("updates_per_step", c.updates_per_step, 0, 1000));
+    c.lr_actor = o.get_double("lr_actor", c.lr_actor, 0.0, 1.0);
+    c.lr_critic = o.get_double("lr_critic", c.lr_critic, 0.0, 1.0);
+    c.lr_alpha = o.get_double("lr_alpha", c.lr_alpha, 0.0, 1.0);
+    c.alpha_init = o.get_double("alpha_init", c.alpha_init, 1e-8, 1e4);
+    c.target_entropy = o.get_double("target_entropy", -double(act_dim), -1e4, 1e4);
+    c.alpha0 = o.get_double("alpha0", c.alpha0, 1e-9, 0.999999999);
+    c.beta0 = o.get_double("beta0", c.beta0, 1e-9, 0.999999999);
+    c.restrict = parse_restrict(o.get_string("restrict", "zero"));
+    const std::string reward = o.get_string("reward", "cac");
+    if (reward.rfind("tradeoff:", 0) == 0) {
+        Options sub(("x=" + reward.substr(9)).c_str(), "options");
+        c.tradeoff = true;
+        try {
+            c.tradeoff_x = sub.get_double("x", 0.5, 0.0, 1.0);
+        } catch (const Error &) {
+            fail(CAC_ERR_INVALID_ARG, "options: key 'reward': '" + reward +
+                                          "' needs X in [0, 1] (tradeoff:X)");
+        }
+    } else if (reward != "cac") {
+        fail(CAC_ERR_INVALID_ARG, "options: key 'reward': '" + reward +
+                                      "' is not cac or tradeoff:X");
+    }
+    c.epsilon = o.get_double("epsilon", c.epsilon, 0.0, 1.0);
+    c.backup_entropy = o.get_bool("backup_entropy", c.backup_entropy);
+    c.timelimit_terminal = o.get_bool("timelimit_terminal", c.timelimit_terminal);
+    c.max_steps = o.get_int("max_steps", c.max_steps, 1, int64_t(1) << 40);
+    c.threads = int(o.get_int("threads", c.threads, 1, 64));
+    c.progress_every = o.get_int("progress_every", c.progress_every, 1, int64_t(1) << 40);
+    o.finish();
+    c.canonical = o.canonical();
+    return c;
+}
+
+}  // namespace cac

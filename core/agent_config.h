@@ -1,0 +1,49 @@
+// Every setting of an agent, parsed from the options text of cac_agent_create. The keys,
+// defaults and ranges are documented in include/cac/cac.h; agent_config.cpp is the one
+// place that reads them.
+#ifndef CAC_CORE_AGENT_CONFIG_H
+#define CAC_CORE_AGENT_CONFIG_H
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/restrict.h"
+
+namespace cac {
+
+struct AgentConfig {
+    std::vector<int> actor_hidden{256, 256};
+    std::vector<int> critic_hidden{256, 256};
+    double gamma = 0.99, tau = 0.005;
+    int batch = 256;
+    int64_t buffer = 1000000;
+    int64_t warmup = 1000;
+    int updates_per_step = 1;
+    double lr_actor = 3e-4, lr_critic = 3e-4, lr_alpha = 3e-4;
+    double alpha_init = 1.0;
+    double target_entropy = -1.0;
+    double alpha0 = 0.1, beta0 = 0.1;
+    RestrictConfig restrict;
+    bool tradeoff = false;  // reward=tradeoff:X
+    double tradeoff_x = 0.5;
+    double epsilon = 0.05;
+    bool backup_entropy = false;
+    bool timelimit_terminal = false;
+    int64_t max_steps = 500;
+    int threads = 1;
+    int64_t progress_every = 1000;
+    // Options text with every key at its effective value; parsing it gives this config.
+    std::string canonical;
+
+    // V_max of the certificate: the discounted sum of the largest safety reward (SPEC 1.6).
+    double v_max() const;
+};
+
+// Parses the options text (NULL/"" = defaults); throws Error(CAC_ERR_INVALID_ARG) naming
+// the key on any bad pair.
+AgentConfig parse_agent_config(const char *options, int act_dim);
+
+}  // namespace cac
+
+#endif

@@ -1,0 +1,123 @@
+// Serialization of the whole agent: options, stage, RNG, every network with its target and
+// Adam moments, the temperature, counters and the filled part of the replay buffer, so a
+// loaded agent answers queries exactly as the saved one and resumes training bit-exactly.
+#include <cstring>
+
+#include "core/agent.h"
+#include "core/error.h"
+#include "core/serialize.h"
+
+namespace cac {
+namespace {
+
+void write_adam(ByteWriter &w, const Adam &a) {
+    w.u64(a.steps());
+    w.vec(a.m());
+    w.vec(a.v());
+}
+
+void read_adam(ByteReader &r, Adam &a, const char *what) {
+    a.set_steps(r.u64());
+    r.vec_into(a.m(), a.size(), what);
+    r.vec_into(a.v(), a.size(), what);
+}
+
+}  // namespace
+
+void Agent::save(std::vector<uint8_t> &out) const {
+    std::vector<uint8_t> payload;
+    ByteWriter w(payload);
+    w.u64(uint64_t(obs_dim_));
+    w.u64(uint64_t(act_dim_));
+    w.str(config_.canonical);
+    w.u64(uint64_t(stage_));
+    w.raw(rng_.state(), 4 * sizeof(uint64_t));
+    w.vec(actor_params_);
+    write_adam(w, actor_adam_);
+    w.pod(log_alpha_);
+    write_adam(w, alpha_adam_);
+    const int families = config_.tradeoff ? 1 : 2;
+    for (int f = 0; f < families; ++f)
+        for (int k = 0; k < 2; ++k) {
+            w.vec(critic_[f].params[k]);
+            w.vec(critic_[f].target[k]);
+            write_adam(w, critic_[f].adam[k]);
+        }
+    w.pod(counters_);
+    const size_t n = buffer_.size();
+    w.u64(n);
+    w.u64(buffer_.next_slot());
+    w.u64(uint64_t(buffer_.n_barriers()));
+    ReplayBuffer &b = const_cast<ReplayBuffer &>(buffer_);  // for_each_array only reads here
+    const size_t rows[] = {size_t(obs_dim_), size_t(act_dim_), size_t(obs_dim_),
+                           size_t(buffer_.n_barriers()), size_t(buffer_.n_barriers()), 1, 1};
+    int a = 0;
+    b.for_each_array([&](std::vector<float> &v) {
+        w.u64(n * rows[a]);
+        w.raw(v.data(), n * rows[a] * sizeof(float));
+        ++a;
+    });
+    w.u64(n);
+    w.raw(b.done_flags().data(), n);
+    wrap_file(kFileKindAgent, payload, out);
+}
+
+std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
+    ByteReader r(data, size);
+    const uint64_t obs_dim = r.u64(), act_dim = r.u64();
+    if (obs_dim == 0 || obs_dim > 4000 || act_dim == 0 || act_dim > 64)
+        fail(CAC_ERR_FORMAT, "checkpoint: bad dimensions");
+    const std::string options = r.str(1 << 16);
+    AgentConfig config;
+    try {
+        config = parse_agent_config(options.c_str(), int(act_dim));
+    } catch (const Error &e) {
+        fail(CAC_ERR_FORMAT, std::string("checkpoint: stored options are invalid: ") + e.what());
+    }
+    auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0);
+    Agent &g = *agent;
+    const uint64_t stage = r.u64();
+    if (stage != 1 && stage != 2) fail(CAC_ERR_FORMAT, "checkpoint: bad stage");
+    g.stage_ = int(stage);
+    uint64_t s[4];
+    r.raw(s, sizeof s);
+    g.rng_.set_state(s);
+    r.vec_into(g.actor_params_, g.actor_params_.size(), "actor");
+    read_adam(r, g.actor_adam_, "actor optimizer");
+    g.log_alpha_ = r.pod<float>();
+    read_adam(r, g.alpha_adam_, "temperature optimizer");
+    const int families = config.tradeoff ? 1 : 2;
+    for (int f = 0; f < families; ++f)
+        for (int k = 0; k < 2; ++k) {
+            TwinCritic &c = g.critic_[f];
+            r.vec_into(c.params[k], c.params[k].size(), "critic");
+            r.vec_into(c.target[k], c.target[k].size(), "target critic");
+            read_adam(r, c.adam[k], "critic optimizer");
+        }
+    g.counters_ = r.pod<AgentCounters>();
+    const uint64_t n = r.u64(), next = r.u64(), nb = r.u64();
+    ReplayBuffer &b = g.buffer_;
+    if (n > b.capacity() || next >= b.capacity() || nb > 1024 || (n < b.capacity() && next != n))
+        fail(CAC_ERR_FORMAT, "checkpoint: bad replay buffer position");
+    if (nb) b.set_barriers(int(nb));
+    const size_t rows[] = {size_t(obs_dim), size_t(act_dim), size_t(obs_dim), size_t(nb),
+                           size_t(nb), 1, 1};
+    int a = 0;
+    b.for_each_array([&](std::vector<float> &v) {
+        r.prefix_into(v, size_t(n) * rows[a], "replay buffer");
+        ++a;
+    });
+    r.prefix_into(b.done_flags(), size_t(n), "replay buffer");
+    b.restore_position(size_t(n), size_t(next));
+    if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");
+    return agent;
+}
+
+bool Agent::same_state(const Agent &o) const {
+    std::vector<uint8_t> a, b;
+    save(a);
+    o.save(b);
+    return a == b;
+}
+
+}  // namespace cac

@@ -1,0 +1,117 @@
+#include "core/mlp.h"
+
+#include <cblas.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace cac {
+
+MlpLayout::MlpLayout(std::vector<int> sizes) : sizes_(std::move(sizes)) {
+    for (int l = 0; l < layers(); ++l) {
+        w_off_.push_back(num_params_);
+        num_params_ += size_t(sizes_[l]) * sizes_[l + 1];
+        b_off_.push_back(num_params_);
+        num_params_ += size_t(sizes_[l + 1]);
+    }
+    max_width_ = *std::max_element(sizes_.begin(), sizes_.end());
+}
+
+void MlpLayout::init(float *params, Rng &rng) const {
+    for (int l = 0; l < layers(); ++l) {
+        const double bound = 1.0 / std::sqrt(double(sizes_[l]));
+        float *w = params + w_off_[l];
+        const size_t nw = size_t(sizes_[l]) * sizes_[l + 1];
+        for (size_t i = 0; i < nw; ++i) w[i] = float(rng.uniform(-bound, bound));
+        float *b = params + b_off_[l];
+        for (int i = 0; i < sizes_[l + 1]; ++i) b[i] = float(rng.uniform(-bound, bound));
+    }
+}
+
+MlpWorkspace::MlpWorkspace(const MlpLayout &layout, int max_batch) : max_batch_(max_batch) {
+    for (int i = 0; i <= layout.layers(); ++i) {
+        acts_.emplace_back(size_t(layout.size(i)) * max_batch, 0.0f);
+        deltas_.emplace_back(size_t(layout.size(i)) * max_batch, 0.0f);
+    }
+}
+
+namespace {
+
+// out (rows x batch) = W (rows x cols) * in (cols x batch) + b, then ReLU unless last.
+void dense_forward(const float *w, const float *b, int rows, int cols, const float *in, int batch,
+                   float *out, bool relu) {
+    for (int j = 0; j < batch; ++j) std::memcpy(out + size_t(j) * rows, b, sizeof(float) * rows);
+    if (batch == 1)
+        cblas_sgemv(CblasColMajor, CblasNoTrans, rows, cols, 1.0f, w, rows, in, 1, 1.0f, out, 1);
+    else
+        cblas_sgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, rows, batch, cols, 1.0f, w, rows,
+                    in, cols, 1.0f, out, rows);
+    if (relu) {
+        const size_t n = size_t(rows) * batch;
+        for (size_t i = 0; i < n; ++i) out[i] = out[i] > 0.0f ? out[i] : 0.0f;
+    }
+}
+
+}  // namespace
+
+void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch) {
+    const int L = layout.layers();
+    for (int l = 0; l < L; ++l)
+        dense_forward(params + layout.weight_offset(l), params + layout.bias_offset(l),
+                      layout.size(l + 1), layout.size(l), ws.act(l), batch, ws.act(l + 1),
+                      l + 1 < L);
+}
+
+void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch,
+                  const float *dout, float *grad, bool accumulate, bool want_input_grad) {
+    const int L = layout.layers();
+    // The output layer is linear: its pre-activation delta is dout itself.
+    std::memcpy(ws.delta(L), dout, sizeof(float) * size_t(layout.outputs()) * batch);
+    const float beta = accumulate ? 1.0f : 0.0f;
+    for (int l = L - 1; l >= 0; --l) {
+        const int rows = layout.size(l + 1), cols = layout.size(l);
+        const float *dz = ws.delta(l + 1);
+        if (grad) {
+            // dW = dZ * X^T, db = sum of dZ's columns.
+            float *gw = grad + layout.weight_offset(l);
+            cblas_sgemm(CblasColMajor, CblasNoTrans, CblasTrans, rows, cols, batch, 1.0f, dz, rows,
+                        ws.act(l), cols, beta, gw, rows);
+            float *gb = grad + layout.bias_offset(l);
+            if (!accumulate) std::fill(gb, gb + rows, 0.0f);
+            for (int j = 0; j < batch; ++j) {
+                const float *col = dz + size_t(j) * rows;
+                for (int i = 0; i < rows; ++i) gb[i] += col[i];
+            }
+        }
+        if (l == 0 && !want_input_grad) break;
+        // dX = W^T dZ, then through the ReLU of activation l (none on the input).
+        float *dx = ws.delta(l);
+        const float *w = params + layout.weight_offset(l);
+        if (batch == 1)
+            cblas_sgemv(CblasColMajor, CblasTrans, rows, cols, 1.0f, w, rows, dz, 1, 0.0f, dx, 1);
+        else
+            cblas_sgemm(CblasColMajor, CblasTrans, CblasNoTrans, cols, batch, rows, 1.0f, w, rows,
+                        dz, rows, 0.0f, dx, cols);
+        if (l > 0) {
+            const float *a = ws.act(l);
+            const size_t n = size_t(cols) * batch;
+            for (size_t i = 0; i < n; ++i)
+                if (a[i] <= 0.0f) dx[i] = 0.0f;
+        }
+    }
+}
+
+void mlp_forward_scratch(const MlpLayout &layout, const float *params, const float *in, int batch,
+                         float *scratch_a, float *scratch_b, float *out) {
+    const int L = layout.layers();
+    const float *x = in;
+    for (int l = 0; l < L; ++l) {
+        float *y = (l + 1 == L) ? out : ((l % 2 == 0) ? scratch_a : scratch_b);
+        dense_forward(params + layout.weight_offset(l), params + layout.bias_offset(l),
+                      layout.size(l + 1), layout.size(l), x, batch, y, l + 1 < L);
+        x = y;
+    }
+}
+
+}  // namespace cac

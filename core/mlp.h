@@ -1,0 +1,89 @@
+// Dense ReLU multilayer perceptrons in float32 with hand-written forward and backward passes.
+//
+// Data apart from operations: an MlpLayout only knows the shape and where each layer's
+// weights sit in one flat parameter array; parameters, gradients, Adam moments and target
+// copies are plain float arrays of layout.num_params() values, so optimizers, Polyak
+// averaging, the restricted update (which needs the flattened actor gradient) and
+// checkpoints all work on contiguous memory. Matrices are column-major, one column per
+// sample; batched products go through BLAS (sgemm), single samples through sgemv.
+#ifndef CAC_CORE_MLP_H
+#define CAC_CORE_MLP_H
+
+#include <cstddef>
+#include <vector>
+
+#include "core/rng.h"
+
+namespace cac {
+
+class MlpLayout {
+public:
+    MlpLayout() = default;
+    // sizes = {inputs, hidden..., outputs}; ReLU after every layer but the last.
+    explicit MlpLayout(std::vector<int> sizes);
+
+    int inputs() const { return sizes_.front(); }
+    int outputs() const { return sizes_.back(); }
+    int layers() const { return int(sizes_.size()) - 1; }
+    int size(int i) const { return sizes_[i]; }  // width of activation i (0 = input)
+    int max_width() const { return max_width_; }
+    const std::vector<int> &sizes() const { return sizes_; }
+    size_t num_params() const { return num_params_; }
+    // Offsets of layer l's weight matrix (size(l+1) x size(l), column-major) and bias.
+    size_t weight_offset(int l) const { return w_off_[l]; }
+    size_t bias_offset(int l) const { return b_off_[l]; }
+
+    // PyTorch's default Linear initialisation: U(-1/sqrt(fan_in), 1/sqrt(fan_in)).
+    void init(float *params, Rng &rng) const;
+
+private:
+    std::vector<int> sizes_;
+    std::vector<size_t> w_off_, b_off_;
+    size_t num_params_ = 0;
+    int max_width_ = 0;
+};
+
+// Activations and deltas for up to max_batch samples, made once.
+class MlpWorkspace {
+public:
+    MlpWorkspace() = default;
+    MlpWorkspace(const MlpLayout &layout, int max_batch);
+
+    int max_batch() const { return max_batch_; }
+    // Activation i, size(i) x max_batch column-major; input(b) is where callers write.
+    float *act(int i) { return acts_[i].data(); }
+    const float *act(int i) const { return acts_[i].data(); }
+    float *input() { return act(0); }
+    const float *output() const { return acts_.back().data(); }
+    float *output() { return acts_.back().data(); }
+    // Gradient of the loss with respect to the network input, size(0) x max_batch.
+    const float *input_grad() const { return deltas_[0].data(); }
+
+    // dLoss/d(pre-activation) of activation i (scratch of the backward pass).
+    float *delta(int i) { return deltas_[i].data(); }
+
+private:
+    int max_batch_ = 0;
+    std::vector<std::vector<float>> acts_;    // acts_[0] input ... acts_[L] output
+    std::vector<std::vector<float>> deltas_;  // deltas_[i]: dLoss/d(pre-activation) at i
+};
+
+// Forward pass of `batch` samples (columns) from ws.input() to ws.output().
+void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch);
+
+// Backward pass after mlp_forward on the same workspace. dout: dLoss/dOutput (outputs x
+// batch). grad (num_params values) receives the parameter gradient, overwritten or added to
+// (`accumulate`); grad may be NULL to skip it. With want_input_grad, ws.input_grad() holds
+// dLoss/dInput afterwards.
+void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch,
+                  const float *dout, float *grad, bool accumulate, bool want_input_grad);
+
+// Forward pass of a few samples using caller-provided scratch (two buffers of
+// layout.max_width() * batch floats), for the const, reentrant safety queries. `in` is
+// inputs x batch, `out` outputs x batch, both column-major.
+void mlp_forward_scratch(const MlpLayout &layout, const float *params, const float *in, int batch,
+                         float *scratch_a, float *scratch_b, float *out);
+
+}  // namespace cac
+
+#endif

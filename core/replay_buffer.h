@@ -1,0 +1,58 @@
+// Uniform replay of transitions. It stores the barrier and Lyapunov values of both ends of
+// every transition, not rewards, so rewards can be recomputed under any alpha0/beta0 and a
+// stage-2 critic can learn from transitions gathered in stage 1.
+#ifndef CAC_CORE_REPLAY_BUFFER_H
+#define CAC_CORE_REPLAY_BUFFER_H
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace cac {
+
+class ReplayBuffer {
+public:
+    ReplayBuffer() = default;
+    // Storage for `capacity` transitions is made here; barrier storage on the first add
+    // (its count is fixed by the first transition).
+    ReplayBuffer(size_t capacity, int obs_dim, int act_dim);
+
+    int obs_dim() const { return obs_dim_; }
+    int act_dim() const { return act_dim_; }
+    int n_barriers() const { return n_barriers_; }  // 0 until the first add
+    size_t capacity() const { return capacity_; }
+    size_t size() const { return size_; }
+    size_t next_slot() const { return next_; }
+
+    // Fixes the barrier count (allocating its storage). No-op if already n.
+    void set_barriers(int n);
+
+    void add(const float *obs, const float *act, const float *next_obs, const float *h,
+             const float *h_next, float l, float l_next, bool terminated);
+
+    const float *obs(size_t i) const { return obs_.data() + i * obs_dim_; }
+    const float *act(size_t i) const { return act_.data() + i * act_dim_; }
+    const float *next_obs(size_t i) const { return next_obs_.data() + i * obs_dim_; }
+    const float *barrier(size_t i) const { return h_.data() + i * n_barriers_; }
+    const float *next_barrier(size_t i) const { return h_next_.data() + i * n_barriers_; }
+    float lyapunov(size_t i) const { return l_[i]; }
+    float next_lyapunov(size_t i) const { return l_next_[i]; }
+    bool terminated(size_t i) const { return done_[i] != 0; }
+
+    // For checkpoints: raw arrays and the ring position.
+    void restore_position(size_t size, size_t next) { size_ = size, next_ = next; }
+    template <class F> void for_each_array(F &&f) {
+        f(obs_), f(act_), f(next_obs_), f(h_), f(h_next_), f(l_), f(l_next_);
+    }
+    std::vector<uint8_t> &done_flags() { return done_; }
+
+private:
+    size_t capacity_ = 0, size_ = 0, next_ = 0;
+    int obs_dim_ = 0, act_dim_ = 0, n_barriers_ = 0;
+    std::vector<float> obs_, act_, next_obs_, h_, h_next_, l_, l_next_;
+    std::vector<uint8_t> done_;
+};
+
+}  // namespace cac
+
+#endif

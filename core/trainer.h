@@ -1,0 +1,27 @@
+// The training and evaluation loops over an environment (cac_train, cac_evaluate).
+#ifndef CAC_CORE_TRAINER_H
+#define CAC_CORE_TRAINER_H
+
+#include "cac/cac.h"
+#include "core/agent.h"
+#include "sim/episode.h"
+
+namespace cac {
+
+// Runs `stage` for env_steps environment steps, one gradient step per environment step
+// (updates_per_step) once the warm-up is over. The environment is reset first.
+void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps,
+           cac_progress_fn progress, void *user);
+
+// Episodes with deterministic actions.
+cac_eval_result evaluate(Agent &agent, sim::Episode &env, uint32_t episodes);
+
+// Fills the counters part of cac_train_stats from the agent.
+void fill_stats(const Agent &agent, cac_train_stats *stats);
+
+// Dimension check shared by train and evaluate (throws SIZE_MISMATCH).
+void check_dims(const Agent &agent, const sim::Episode &env);
+
+}  // namespace cac
+
+#endif

@@ -1,0 +1,224 @@
+/*
+ * cac: Certificated Actor-Critic, an embeddable library for safe reinforcement learning.
+ *
+ * One public header, C99. Every function is prefixed `cac_`; every handle is opaque and owned
+ * by the caller that created it (`*_create` / `*_load` make one, `*_destroy` frees it and
+ * accepts NULL). Every fallible call returns a `cac_status`; on failure it leaves its outputs
+ * untouched and `cac_last_error()` names the argument or option at fault (thread-local).
+ *
+ * Threads: calls on distinct handles are independent. The safety queries
+ * (`cac_query_safety`, `cac_query_safety_batch`) take a const agent, allocate nothing and may
+ * run on one agent from many threads at once, as long as no other call modifies that agent
+ * at the same time.
+ *
+ * ----------------------------------------------------------------------------------------
+ * Options. `options` arguments are texts of `key=value` pairs separated by `;`, for example
+ * "critic_hidden=256,256,256;alpha0=0.1;restrict=cos:0.05". NULL or "" means all defaults.
+ * Unknown keys, repeated keys and malformed or out-of-range values are CAC_ERR_INVALID_ARG,
+ * with a message that names the key.
+ *
+ * Agent keys (cac_agent_create):
+ *   actor_hidden=256,256       actor hidden widths (ReLU), 1..8 layers of 1..4096
+ *   critic_hidden=256,256      critic hidden widths (ReLU), 1..8 layers of 1..4096
+ *   gamma=0.99                 discount, in (0, 1)
+ *   tau=0.005                  Polyak rate of the target critics, in (0, 1]
+ *   batch=256                  minibatch size, 1..65536
+ *   buffer=1000000             replay capacity in transitions, >= batch
+ *   warmup=1000                uniform-random actions before the policy acts (cac_train) and
+ *                              transitions stored before gradient steps start
+ *   updates_per_step=1         gradient steps per environment step in cac_train
+ *   lr_actor=3e-4, lr_critic=3e-4, lr_alpha=3e-4   Adam learning rates
+ *   alpha_init=1               initial entropy temperature
+ *   target_entropy=-act_dim    target entropy of the automatic temperature
+ *   alpha0=0.1                 barrier decay rate in (0, 1): delta_h = min(h' + (alpha0-1)h, 0)
+ *   beta0=0.1                  Lyapunov decay rate in (0, 1)
+ *   restrict=zero              stage-2 actor direction: zero (e.g1 >= 0, paper Eq. 10),
+ *                              dot:DELTA (e.g1 >= DELTA), cos:DELTA (cos(e, g1) >= DELTA,
+ *                              DELTA in [0, 1)), none (unrestricted, e = g2)
+ *   reward=cac                 cac (two critics), or tradeoff:X with X in [0, 1]: one critic
+ *                              trained on X r1 + (1 - X) r2 (the trade-off baseline)
+ *   epsilon=0.05               certified = certificate >= 1 - epsilon, epsilon in [0, 1]
+ *   backup_entropy=0           1: the safety critic's target keeps SAC's entropy term
+ *   timelimit_terminal=0       1: treat truncation as terminal (no bootstrap); V_max becomes
+ *                              (1 - gamma^max_steps) / (1 - gamma) with max_steps below
+ *   max_steps=500              episode length used for V_max when timelimit_terminal=1
+ *   threads=1                  worker threads for gradient steps, 1..64 (results depend on
+ *                              the thread count only through nothing: same seed, same bits)
+ *
+ * Environment keys (cac_env_create):
+ *   cartpole: max_steps=500, force_mag=10, gravity=9.8, masscart=1, masspole=0.1,
+ *             length=0.5 (half-length), tau=0.02, x_threshold=2.4,
+ *             theta_threshold_deg=12, reset_scale=0.8, reset_velocity=0.05, target_x=2,
+ *             target_tolerance=0.2
+ * ----------------------------------------------------------------------------------------
+ */
+#ifndef CAC_CAC_H
+#define CAC_CAC_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define CAC_VERSION_MAJOR 0
+#define CAC_VERSION_MINOR 1
+#define CAC_VERSION_PATCH 0
+#define CAC_VERSION_NUMBER (CAC_VERSION_MAJOR * 10000 + CAC_VERSION_MINOR * 100 + CAC_VERSION_PATCH)
+
+#if defined(_WIN32)
+#if defined(CAC_BUILDING_LIBRARY)
+#define CAC_API __declspec(dllexport)
+#else
+#define CAC_API __declspec(dllimport)
+#endif
+#elif defined(__GNUC__)
+#define CAC_API __attribute__((visibility("default")))
+#else
+#define CAC_API
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Status codes. The values are append-only. */
+typedef enum cac_status {
+    CAC_OK = 0,
+    CAC_ERR_NULL_ARG = 1,         /* a required pointer is NULL */
+    CAC_ERR_INVALID_ARG = 2,      /* unknown name or option key, malformed or out-of-range value */
+    CAC_ERR_SIZE_MISMATCH = 3,    /* a length differs from the handle's dimension */
+    CAC_ERR_NONFINITE = 4,        /* NaN or Inf in an input */
+    CAC_ERR_BAD_STATE = 5,        /* the call is not valid now (e.g. step before reset) */
+    CAC_ERR_IO = 6,               /* a file could not be read or written */
+    CAC_ERR_FORMAT = 7,           /* a file that is not a valid cac file */
+    CAC_ERR_BUFFER_TOO_SMALL = 8, /* an output buffer is too small; *written says the size */
+    CAC_ERR_NOMEM = 9,            /* out of memory */
+    CAC_ERR_INTERNAL = 10         /* a bug in cac or a failing host callback */
+} cac_status;
+
+typedef struct cac_env cac_env;     /* opaque */
+typedef struct cac_agent cac_agent; /* opaque */
+
+typedef struct cac_step_info {
+    float r1, r2;              /* safety and navigation rewards of this transition */
+    float barrier;             /* min_i h_i(s') */
+    float lyapunov;            /* l(s') */
+    int terminated, truncated; /* termination ends the episode; truncation is the time limit */
+    int unsafe;                /* s' left the safe set (some h_i(s') < 0) */
+    int collided;              /* physical contact (auv_pool) */
+    int goal_reached;
+} cac_step_info;
+
+typedef struct cac_transition { /* one transition pushed by a host */
+    const float *obs, *action, *next_obs; /* obs_dim, act_dim, obs_dim values */
+    const float *barrier, *next_barrier;  /* h_i(s), h_i(s'), n_barriers each */
+    size_t n_barriers;                    /* fixed by the first transition */
+    float lyapunov, next_lyapunov;        /* l(s), l(s') */
+    int terminated, truncated;
+} cac_transition;
+
+typedef struct cac_safety {
+    float value;       /* raw critic output: V1(s) or Q1(s, a) */
+    float certificate; /* value / V_max, clamped to [0, 1] */
+    int certified;     /* certificate >= 1 - epsilon */
+} cac_safety;
+
+typedef struct cac_eval_result {
+    uint32_t episodes;
+    double safe_rate;      /* episodes that never left the safe set or collided */
+    double goal_rate;      /* episodes that reached the goal (cart-pole: target) safely */
+    double collision_rate; /* episodes ended by a collision or by leaving the safe set */
+    double mean_length, mean_success_length;
+    double mean_return_safety, mean_return_navigation; /* undiscounted sums of r1 and r2 */
+    double mean_initial_certificate;                   /* certificate of V1(s0) */
+} cac_eval_result;
+
+typedef struct cac_train_stats { /* what a progress callback sees; grows at its end */
+    uint64_t env_steps, gradient_steps, episodes;
+    double recent_safe_rate, recent_return_safety, recent_return_navigation;
+    double critic_loss_safety, critic_loss_navigation, actor_loss, alpha;
+    uint64_t restrict_unconstrained, restrict_projected, restrict_fallback;
+    uint64_t refused_steps; /* gradient steps refused because a parameter became non-finite */
+} cac_train_stats;
+
+/* Called by cac_train every `progress_every` environment steps (default 1000) and at its
+ * end; a nonzero return stops training after the current step (cac_train returns CAC_OK). */
+typedef int (*cac_progress_fn)(void *user, const cac_train_stats *stats);
+
+typedef struct cac_env_callbacks {
+    size_t obs_dim, act_dim, n_barriers;
+    uint32_t max_episode_steps;
+    /* each returns 0 on success; anything else is reported as an error of the call */
+    int (*reset)(void *user, uint64_t seed, float *obs, float *barrier, float *lyapunov);
+    int (*step)(void *user, const float *action, float *next_obs, float *barrier,
+                float *lyapunov, int *terminated, int *goal_reached);
+    void (*destroy)(void *user); /* may be NULL; called once by cac_env_destroy */
+} cac_env_callbacks;
+
+/* ---- library ----------------------------------------------------------------------- */
+CAC_API int cac_version(void); /* MAJOR*10000 + MINOR*100 + PATCH */
+CAC_API const char *cac_version_string(void);
+CAC_API const char *cac_status_string(cac_status status);
+/* Message of the last failed call in this thread ("" if none). Valid until the next call. */
+CAC_API const char *cac_last_error(void);
+
+/* ---- environments ------------------------------------------------------------------ */
+/* name: "cartpole". The seed drives every reset of this environment. */
+CAC_API cac_status cac_env_create(const char *name, const char *options, uint64_t seed,
+                                  cac_env **out);
+/* Host-defined environment; the callbacks struct is copied, `user` is passed back. */
+CAC_API cac_status cac_env_create_custom(const cac_env_callbacks *callbacks, void *user,
+                                         cac_env **out);
+CAC_API cac_status cac_env_dims(const cac_env *env, size_t *obs_dim, size_t *act_dim);
+CAC_API cac_status cac_env_reset(cac_env *env, float *obs, size_t obs_len);
+/* After terminated or truncated, the next call must be cac_env_reset (else BAD_STATE). */
+CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_len,
+                                float *next_obs, size_t obs_len, cac_step_info *info);
+/* JSON of the environment's layout and current pose, NUL-terminated. `*written` (may be
+ * NULL) receives the length without the NUL, or the capacity needed (with the NUL) when
+ * the call fails with CAC_ERR_BUFFER_TOO_SMALL. */
+CAC_API cac_status cac_env_describe(const cac_env *env, char *buffer, size_t capacity,
+                                    size_t *written);
+CAC_API void cac_env_destroy(cac_env *env);
+
+/* ---- agents ------------------------------------------------------------------------ */
+CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *options,
+                                    uint64_t seed, cac_agent **out);
+/* Stage 1 trains actor and safety critic on r1; stage 2 adds the navigation critic and the
+ * restricted actor update. Going back from 2 to 1 is BAD_STATE. A trade-off agent
+ * (reward=tradeoff:X) has one stage and accepts only 1. */
+CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage);
+CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage);
+CAC_API cac_status cac_agent_act(cac_agent *agent, const float *obs, size_t obs_len,
+                                 int deterministic, float *action, size_t act_len);
+/* Stores one host transition in the replay buffer (copied). */
+CAC_API cac_status cac_agent_observe(cac_agent *agent, const cac_transition *transition);
+/* Runs gradient steps on the replay buffer (BAD_STATE if it holds fewer than `batch`). */
+CAC_API cac_status cac_agent_update(cac_agent *agent, uint32_t gradient_steps);
+/* Runs the given stage for env_steps environment steps on env (which it resets). */
+CAC_API cac_status cac_train(cac_agent *agent, cac_env *env, int stage, uint64_t env_steps,
+                             cac_progress_fn progress, void *user);
+CAC_API cac_status cac_agent_stats(const cac_agent *agent, cac_train_stats *out);
+/* Episodes on env with deterministic actions. */
+CAC_API cac_status cac_evaluate(cac_agent *agent, cac_env *env, uint32_t episodes,
+                                cac_eval_result *out);
+/* Weights, optimizer states, stage and options. Written to a temporary file and renamed. */
+CAC_API cac_status cac_agent_save(const cac_agent *agent, const char *path);
+CAC_API cac_status cac_agent_load(const char *path, cac_agent **out);
+CAC_API cac_status cac_agent_dims(const cac_agent *agent, size_t *obs_dim, size_t *act_dim);
+CAC_API void cac_agent_destroy(cac_agent *agent);
+
+/* ---- safety queries (const, reentrant, allocation-free) ---------------------------- */
+/* action NULL (act_len 0): V1(s) under the policy's deterministic action; else Q1(s, a),
+ * the minimum of the twin safety critics. */
+CAC_API cac_status cac_query_safety(const cac_agent *agent, const float *obs, size_t obs_len,
+                                    const float *action, size_t act_len, cac_safety *out);
+/* n rows; obs is n x obs_len, actions n x act_len (row-major) or NULL with act_len 0.
+ * n is at most 4096 per call. */
+CAC_API cac_status cac_query_safety_batch(const cac_agent *agent, size_t n, const float *obs,
+                                          size_t obs_len, const float *actions,
+                                          size_t act_len, cac_safety *out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* CAC_CAC_H */

@@ -1,0 +1,71 @@
+#include "sim/custom_env.h"
+
+#include <string>
+
+#include "core/error.h"
+
+namespace cac {
+namespace sim {
+namespace {
+
+class CustomEnv : public Env {
+public:
+    CustomEnv(const cac_env_callbacks &cb, void *user) : cb_(cb), user_(user) {}
+    ~CustomEnv() override {
+        if (cb_.destroy) cb_.destroy(user_);
+    }
+    size_t obs_dim() const override { return cb_.obs_dim; }
+    size_t act_dim() const override { return cb_.act_dim; }
+    size_t n_barriers() const override { return cb_.n_barriers; }
+    uint32_t max_episode_steps() const override { return cb_.max_episode_steps; }
+
+    void reset(uint64_t seed, float *obs, float *barrier, float *lyapunov) override {
+        const int rc = cb_.reset(user_, seed, obs, barrier, lyapunov);
+        if (rc != 0)
+            fail(CAC_ERR_INTERNAL, "callbacks->reset returned " + std::to_string(rc));
+    }
+
+    StepOutcome step(const float *action, float *next_obs, float *barrier,
+                     float *lyapunov) override {
+        int terminated = 0, goal = 0;
+        const int rc = cb_.step(user_, action, next_obs, barrier, lyapunov, &terminated, &goal);
+        if (rc != 0) fail(CAC_ERR_INTERNAL, "callbacks->step returned " + std::to_string(rc));
+        StepOutcome o;
+        o.terminated = terminated != 0;
+        o.goal_reached = goal != 0;
+        return o;
+    }
+
+    std::string describe() const override {
+        return "{\"env\":\"custom\",\"obs_dim\":" + std::to_string(cb_.obs_dim) +
+               ",\"act_dim\":" + std::to_string(cb_.act_dim) +
+               ",\"n_barriers\":" + std::to_string(cb_.n_barriers) +
+               ",\"max_episode_steps\":" + std::to_string(cb_.max_episode_steps) + "}";
+    }
+
+private:
+    cac_env_callbacks cb_;
+    void *user_;
+};
+
+}  // namespace
+
+std::unique_ptr<Env> make_custom_env(const cac_env_callbacks &cb, void *user) {
+    if (!cb.reset) fail(CAC_ERR_NULL_ARG, "callbacks->reset is NULL");
+    if (!cb.step) fail(CAC_ERR_NULL_ARG, "callbacks->step is NULL");
+    if (cb.obs_dim == 0 || cb.obs_dim > 4000)
+        fail(CAC_ERR_INVALID_ARG, "callbacks->obs_dim: " + std::to_string(cb.obs_dim) +
+                                      " is not in [1, 4000]");
+    if (cb.act_dim == 0 || cb.act_dim > 64)
+        fail(CAC_ERR_INVALID_ARG, "callbacks->act_dim: " + std::to_string(cb.act_dim) +
+                                      " is not in [1, 64]");
+    if (cb.n_barriers == 0 || cb.n_barriers > 1024)
+        fail(CAC_ERR_INVALID_ARG, "callbacks->n_barriers: " + std::to_string(cb.n_barriers) +
+                                      " is not in [1, 1024]");
+    if (cb.max_episode_steps == 0)
+        fail(CAC_ERR_INVALID_ARG, "callbacks->max_episode_steps must be at least 1");
+    return std::make_unique<CustomEnv>(cb, user);
+}
+
+}  // namespace sim
+}  // namespace cac

@@ -1,0 +1,60 @@
+// Episode bookkeeping shared by every environment: the episode seeds drawn from the
+// environment's seed, the step count and time limit, the rewards r1/r2 from the barrier and
+// Lyapunov values, and the safety flags. It keeps the barrier and Lyapunov values of the
+// current state so a trainer can store both ends of each transition.
+#ifndef CAC_SIM_EPISODE_H
+#define CAC_SIM_EPISODE_H
+
+#include <memory>
+#include <vector>
+
+#include "core/rng.h"
+#include "sim/env.h"
+
+namespace cac {
+namespace sim {
+
+struct StepInfo {
+    float r1 = 0, r2 = 0, barrier = 0, lyapunov = 0;
+    bool terminated = false, truncated = false, unsafe = false, collided = false;
+    bool goal_reached = false;
+};
+
+class Episode {
+public:
+    // alpha0/beta0 are used only for the rewards reported in StepInfo.
+    Episode(std::unique_ptr<Env> env, uint64_t seed, double alpha0, double beta0);
+
+    Env &env() { return *env_; }
+    const Env &env() const { return *env_; }
+    size_t obs_dim() const { return env_->obs_dim(); }
+    size_t act_dim() const { return env_->act_dim(); }
+    size_t n_barriers() const { return env_->n_barriers(); }
+
+    // Starts an episode (seed drawn from this environment's generator); fills obs.
+    void reset(float *obs);
+    // Needs a running episode (else BAD_STATE); action must be finite.
+    StepInfo step(const float *action, float *next_obs);
+
+    bool running() const { return running_; }
+    uint32_t steps() const { return steps_; }
+    // Barrier and Lyapunov values of the state before the last step and of the current one.
+    const float *prev_barrier() const { return prev_h_.data(); }
+    const float *barrier() const { return h_.data(); }
+    float prev_lyapunov() const { return prev_l_; }
+    float lyapunov() const { return l_; }
+
+private:
+    std::unique_ptr<Env> env_;
+    Rng rng_;
+    double alpha0_, beta0_;
+    std::vector<float> h_, prev_h_;
+    float l_ = 0, prev_l_ = 0;
+    uint32_t steps_ = 0;
+    bool running_ = false;
+};
+
+}  // namespace sim
+}  // namespace cac
+
+#endif

@@ -1,0 +1,27 @@
+#include "sim/registry.h"
+
+#include <string>
+
+#include "core/error.h"
+#include "core/options.h"
+#include "sim/cartpole.h"
+
+namespace cac {
+namespace sim {
+
+std::unique_ptr<Episode> make_builtin(const char *name, const char *options, uint64_t seed) {
+    const std::string n(name);
+    Options o(options);
+    std::unique_ptr<Env> env;
+    if (n == "cartpole")
+        env = make_cartpole(o);
+    else
+        fail(CAC_ERR_INVALID_ARG, "name: unknown environment '" + n + "' (known: cartpole)");
+    const double alpha0 = o.get_double("alpha0", 0.1, 1e-9, 0.999999999);
+    const double beta0 = o.get_double("beta0", 0.1, 1e-9, 0.999999999);
+    o.finish();
+    return std::make_unique<Episode>(std::move(env), seed, alpha0, beta0);
+}
+
+}  // namespace sim
+}  // namespace cac

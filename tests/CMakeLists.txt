@@ -1,0 +1,42 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Unit tests of the core (internal API), one binary.
+file(GLOB CAC_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+add_executable(cac_unit_tests ${CAC_UNIT_TESTS})
+target_link_libraries(cac_unit_tests PRIVATE cac_core GTest::gtest_main)
+target_compile_options(cac_unit_tests PRIVATE ${CAC_WARNINGS})
+gtest_discover_tests(cac_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# Tests through the public header and the shared library, as a host uses them.
+file(GLOB CAC_ABI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/abi/*.cpp)
+if(CAC_ABI_TESTS)
+  add_executable(cac_abi_tests ${CAC_ABI_TESTS})
+  target_link_libraries(cac_abi_tests PRIVATE cac GTest::gtest_main)
+  target_compile_options(cac_abi_tests PRIVATE ${CAC_WARNINGS})
+  gtest_discover_tests(cac_abi_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()
+
+# Plain C99 programs against the public header.
+file(GLOB CAC_C_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/c/*.c)
+foreach(src ${CAC_C_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+  target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic -Werror)
+  target_link_libraries(${name} PRIVATE cac m)
+  add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 300)
+endforeach()
+
+# Python ctypes tests load the built shared library.
+find_package(Python3 COMPONENTS Interpreter)
+file(GLOB CAC_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+if(Python3_FOUND)
+  foreach(src ${CAC_PY_TESTS})
+    get_filename_component(name ${src} NAME_WE)
+    add_test(NAME py_${name} COMMAND ${Python3_EXECUTABLE} ${src})
+    set_tests_properties(py_${name} PROPERTIES TIMEOUT 300
+                         ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>")
+  endforeach()
+endif()
