@@ -295,64 +295,9 @@ void Agent::gradient_step() {
         }
     }
 
-    // Actor: a ~ pi(.|s) by reparameterisation, then the critics' action gradients.
-    std::memcpy(actor_ws_.input(), b_obs_.data(), sizeof(float) * O * B);
-    mlp_forward(actor_layout_, actor_params_.data(), actor_ws_, B);
-    {
-        const float *out = actor_ws_.output();
-        for (int j = 0; j < B; ++j) {
-            float lp = 0;
-            const float *col = out + size_t(j) * 2 * A;
-            for (int k = 0; k < A; ++k) {
-                const size_t i = size_t(j) * A + k;
-                eps_[i] = float(rng_.normal());
-                samples_[i] = squashed_sample(col[k], col[A + k], eps_[i]);
-                pi_act_[i] = samples_[i].action;
-                lp += samples_[i].log_prob;
-            }
-            logp_[j] = lp;
-        }
-    }
-    run_twins(families, &Agent::actor_critic_grad);
-    // dJ/dQ_min = -1/B on the twin that is the minimum for each sample, 0 on the other.
-    for (int f = 0; f < families; ++f) {
-        TwinCritic &c = critic_[f];
-        for (int j = 0; j < B; ++j) {
-            const bool first = c.q[0][j] <= c.q[1][j];
-            dq_[f][0][j] = first ? -1.0f / float(B) : 0.0f;
-            dq_[f][1][j] = first ? 0.0f : -1.0f / float(B);
-        }
-    }
-    auto input_grad = [this](int i) {
-        const int f = i / 2, k = i % 2;
-        TwinCritic &c = critic_[f];
-        const int Bt = config_.batch;
-        mlp_backward(c.layout, c.params[k].data(), c.ws[k], Bt, dq_[f][k].data(), nullptr, false,
-                     true);
-        const float *gin = c.ws[k].input_grad();
-        for (int j = 0; j < Bt; ++j)
-            std::memcpy(&dl_da_[f][k][size_t(j) * act_dim_], gin + size_t(j) * (obs_dim_ + act_dim_) + obs_dim_,
-                        sizeof(float) * act_dim_);
-    };
-    pool_.run(2 * families, input_grad);
-
-    // g_f = grad of J_f = mean(alpha log pi - min Q_f) over the actor parameters.
-    double actor_loss = 0;
-    for (int j = 0; j < B; ++j)
-        actor_loss += double(alpha) * logp_[j] - std::min(critic_[0].q[0][j], critic_[0].q[1][j]);
-    counters_.actor_loss = actor_loss / B;
-    for (int f = 0; f < families; ++f) {
-        for (int j = 0; j < B; ++j) {
-            for (int k = 0; k < A; ++k) {
-                const size_t i = size_t(j) * A + k;
-                const float dl_da = dl_da_[f][0][i] + dl_da_[f][1][i];
-                float *col = &dout_actor_[size_t(j) * 2 * A];
-                squashed_backward(samples_[i], eps_[i], alpha / float(B), dl_da, &col[k], &col[A + k]);
-            }
-        }
-        mlp_backward(actor_layout_, actor_params_.data(), actor_ws_, B, dout_actor_.data(),
-                     f == 0 ? g1_.data() : g2_.data(), false, false);
-    }
+    // Actor: a ~ pi(.|s) by reparameterisation, then g_f = grad J_f for each family.
+    for (auto &e : eps_) e = float(rng_.normal());
+    actor_gradients(families, alpha);
     const float *direction = g1_.data();
     if (families == 2) {
         switch (restrict_direction(config_.restrict, g1_.data(), g2_.data(), e_.data(), e_.size())) {
@@ -377,6 +322,75 @@ void Agent::gradient_step() {
 
     run_twins(families, &Agent::polyak);
     ++counters_.gradient_steps;
+}
+
+void Agent::actor_gradients(int families, float alpha) {
+    const int B = config_.batch, O = obs_dim_, A = act_dim_;
+    std::memcpy(actor_ws_.input(), b_obs_.data(), sizeof(float) * O * B);
+    mlp_forward(actor_layout_, actor_params_.data(), actor_ws_, B);
+    {
+        const float *out = actor_ws_.output();
+        for (int j = 0; j < B; ++j) {
+            float lp = 0;
+            const float *col = out + size_t(j) * 2 * A;
+            for (int k = 0; k < A; ++k) {
+                const size_t i = size_t(j) * A + k;
+                samples_[i] = squashed_sample(col[k], col[A + k], eps_[i]);
+                pi_act_[i] = samples_[i].action;
+                lp += samples_[i].log_prob;
+            }
+            logp_[j] = lp;
+        }
+    }
+    run_twins(families, &Agent::actor_critic_grad);
+    // dJ/dQ_min = -1/B on the twin that is the minimum for each sample, 0 on the other.
+    for (int f = 0; f < families; ++f) {
+        TwinCritic &c = critic_[f];
+        double loss = 0;
+        for (int j = 0; j < B; ++j) {
+            const bool first = c.q[0][j] <= c.q[1][j];
+            dq_[f][0][j] = first ? -1.0f / float(B) : 0.0f;
+            dq_[f][1][j] = first ? 0.0f : -1.0f / float(B);
+            loss += double(alpha) * logp_[j] - (first ? c.q[0][j] : c.q[1][j]);
+        }
+        actor_loss_[f] = loss / B;
+    }
+    run_twins(families, &Agent::critic_action_grad);
+    for (int f = 0; f < families; ++f) {
+        for (int j = 0; j < B; ++j) {
+            float *col = &dout_actor_[size_t(j) * 2 * A];
+            for (int k = 0; k < A; ++k) {
+                const size_t i = size_t(j) * A + k;
+                const float dl_da = dl_da_[f][0][i] + dl_da_[f][1][i];
+                squashed_backward(samples_[i], eps_[i], alpha / float(B), dl_da, &col[k],
+                                  &col[A + k]);
+            }
+        }
+        mlp_backward(actor_layout_, actor_params_.data(), actor_ws_, B, dout_actor_.data(),
+                     f == 0 ? g1_.data() : g2_.data(), false, false);
+    }
+    counters_.actor_loss = actor_loss_[0];
+}
+
+void Agent::critic_action_grad(int family, int twin) {
+    TwinCritic &c = critic_[family];
+    const int B = config_.batch, O = obs_dim_, A = act_dim_;
+    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], B, dq_[family][twin].data(), nullptr,
+                 false, true);
+    const float *gin = c.ws[twin].input_grad();
+    for (int j = 0; j < B; ++j)
+        std::memcpy(&dl_da_[family][twin][size_t(j) * A], gin + size_t(j) * (O + A) + O,
+                    sizeof(float) * A);
+}
+
+double Agent::actor_objective(const float *obs, const float *eps, int family,
+                              std::vector<float> *grad) {
+    const int B = config_.batch;
+    std::memcpy(b_obs_.data(), obs, sizeof(float) * obs_dim_ * B);
+    std::memcpy(eps_.data(), eps, sizeof(float) * act_dim_ * B);
+    actor_gradients(family + 1, float(alpha()));
+    if (grad) *grad = family == 0 ? g1_ : g2_;
+    return actor_loss_[family];
 }
 
 // ---- safety queries --------------------------------------------------------------------

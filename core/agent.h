@@ -92,6 +92,12 @@ public:
     // RNG, buffer, counters): what a checkpoint must preserve.
     bool same_state(const Agent &other) const;
 
+    // For tests: J_family = mean(alpha log pi - min Q_family) on a batch (batch x obs_dim
+    // row-major) with given reparameterisation noise (batch x act_dim), through the same
+    // code as gradient_step; grad (if not NULL) receives its actor gradient.
+    double actor_objective(const float *obs, const float *eps, int family, std::vector<float> *grad);
+    std::vector<float> &actor_params_for_test() { return actor_params_; }
+
 private:
     void sample_batch();
     // Tasks of the thread pool, one per (critic family, twin).
@@ -99,6 +105,10 @@ private:
     void critic_update(int family, int twin);
     void actor_critic_grad(int family, int twin);
     void polyak(int family, int twin);
+    void critic_action_grad(int family, int twin);
+    // Policy sample on b_obs_ with noise eps_, the critics' action gradients and the actor
+    // gradients g1_ (and g2_ with two families); actor_loss_[f] = J_f.
+    void actor_gradients(int families, float alpha);
     float batch_reward(int family, size_t index) const;
     void run_twins(int families, void (Agent::*fn)(int, int));
     Safety make_safety(float value) const;
@@ -127,6 +137,7 @@ private:
     std::vector<SquashedSample> samples_;
     std::vector<float> dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)
     std::vector<float> dq_[2][2], dout_actor_;
+    double actor_loss_[2] = {0, 0};
 };
 
 }  // namespace cac

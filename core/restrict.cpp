@@ -30,9 +30,13 @@ Dots dots(const float *g1, const float *g2, size_t n) {
     return d;
 }
 
-void copy(const float *src, float *dst, size_t n) { std::copy(src, src + n, dst); }
+void copy(const float *src, float *dst, size_t n) {
+    std::copy(src, src + n, dst);
+}
 
-void zero(float *e, size_t n) { std::fill(e, e + n, 0.0f); }
+void zero(float *e, size_t n) {
+    std::fill(e, e + n, 0.0f);
+}
 
 // Writes p = g2 - (g2.g1/||g1||^2) g1 into e (rounded to float) and returns the norm of
 // p' = p - corr g1, the float p re-orthogonalized against g1 (*corr = p.g1/||g1||^2). When g2
@@ -40,8 +44,7 @@ void zero(float *e, size_t n) { std::fill(e, e + n, 0.0f); }
 // is not orthogonal to g1; the second Gram-Schmidt step removes that, so the constraint holds
 // to rounding of e itself. Callers then use p' through combine() without another buffer.
 // Needs g1g1 > 0.
-double residual(const float *g1, const float *g2, float *e, size_t n, const Dots &d,
-                double *corr) {
+double residual(const float *g1, const float *g2, float *e, size_t n, const Dots &d, double *corr) {
     const double k = d.g1g2 / d.g1g1;
     double pg1 = 0, pp = 0;
     for (size_t i = 0; i < n; ++i) {
@@ -153,8 +156,8 @@ RestrictBranch restrict_direction(const RestrictConfig &cfg, const float *g1, co
             // delta < 0 would make the feasible set a non-convex complement of a cone, where
             // the closed form is not the optimum.
             if (!(cfg.delta >= 0 && cfg.delta < 1))
-                fail(CAC_ERR_INVALID_ARG, "restrict: cos threshold " + format_double(cfg.delta) +
-                                              " is outside [0, 1)");
+                fail(CAC_ERR_INVALID_ARG,
+                     "restrict: cos threshold " + format_double(cfg.delta) + " is outside [0, 1)");
             return restrict_cos(cfg.delta, g1, g2, e, n);
     }
     fail(CAC_ERR_INTERNAL, "restrict: unknown mode");

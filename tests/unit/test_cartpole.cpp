@@ -52,8 +52,7 @@ TEST(CartpoleStep, MatchesGymnasiumReference) {
         {{0, 0, 0, 0}, 0.5f, {0, 0.097560975609756101, 0, -0.14634146341463414}},
         {{0.1, -0.2, 0.05, 0.3},
          -1.0f,
-         {0.096000000000000002, -0.3957976546439626, 0.056000000000000001,
-          0.60802331360615147}},
+         {0.096000000000000002, -0.3957976546439626, 0.056000000000000001, 0.60802331360615147}},
         // a = 2 is clipped to 1.
         {{-1.5, 0.8, -0.15, -1.2},
          2.0f,
@@ -154,8 +153,9 @@ TEST(CartpoleOptions, CustomForceMagChangesTheStep) {
 }
 
 TEST(CartpoleOptions, CustomPhysics) {
-    auto env = make("force_mag=20;gravity=3.7;masscart=2;masspole=0.5;length=1.5;tau=0.01;"
-                    "max_steps=200");
+    auto env = make(
+        "force_mag=20;gravity=3.7;masscart=2;masspole=0.5;length=1.5;tau=0.01;"
+        "max_steps=200");
     EXPECT_EQ(env->max_episode_steps(), 200u);
     const double s[4] = {0.1, -0.2, 0.05, 0.3};
     const double next[4] = {0.098000000000000004, -0.23794038592944081, 0.053000000000000005,
@@ -283,14 +283,14 @@ TEST(CartpoleTermination, AtTheBounds) {
         bool terminated;
     };
     const Case cases[] = {
-        {{2.39, 1.0, 0, 0}, true},          // x -> 2.41
-        {{-2.39, -1.0, 0, 0}, true},        // x -> -2.41
-        {{2.4, 0.0, 0, 0}, false},          // exactly on the bound is still allowed
-        {{2.3, 1.0, 0, 0}, false},          // x -> 2.32
-        {{0, 0, 0.2, 0.5}, true},           // theta -> 0.21 > 0.2094
-        {{0, 0, -0.2, -0.5}, true},         // theta -> -0.21
-        {{0, 0, 0.2, 0.4}, false},          // theta -> 0.208
-        {{0, 0, kThetaThreshold, 0}, false} // on the bound (omega stays ~0 for one step)
+        {{2.39, 1.0, 0, 0}, true},           // x -> 2.41
+        {{-2.39, -1.0, 0, 0}, true},         // x -> -2.41
+        {{2.4, 0.0, 0, 0}, false},           // exactly on the bound is still allowed
+        {{2.3, 1.0, 0, 0}, false},           // x -> 2.32
+        {{0, 0, 0.2, 0.5}, true},            // theta -> 0.21 > 0.2094
+        {{0, 0, -0.2, -0.5}, true},          // theta -> -0.21
+        {{0, 0, 0.2, 0.4}, false},           // theta -> 0.208
+        {{0, 0, kThetaThreshold, 0}, false}  // on the bound (omega stays ~0 for one step)
     };
     for (const Case &c : cases) {
         env->set_state(c.s);

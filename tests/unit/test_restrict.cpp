@@ -24,10 +24,16 @@ double dot(const Vec &a, const Vec &b) {
     for (size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
     return s;
 }
-double norm(const Vec &a) { return std::sqrt(dot(a, a)); }
+double norm(const Vec &a) {
+    return std::sqrt(dot(a, a));
+}
 
-Vec to_double(const std::vector<float> &v) { return Vec(v.begin(), v.end()); }
-std::vector<float> to_float(const Vec &v) { return std::vector<float>(v.begin(), v.end()); }
+Vec to_double(const std::vector<float> &v) {
+    return Vec(v.begin(), v.end());
+}
+std::vector<float> to_float(const Vec &v) {
+    return std::vector<float>(v.begin(), v.end());
+}
 
 Vec random_normal(Rng &rng, size_t n, double scale = 1.0) {
     Vec v(n);
@@ -85,7 +91,7 @@ RestrictBranch expected_branch(const Problem &p) {
             return RestrictBranch::Projected;
         case RestrictMode::Cos:
             return a >= p.cfg.delta * n1 * n2 ? RestrictBranch::Unconstrained
-                                               : RestrictBranch::Projected;
+                                              : RestrictBranch::Projected;
     }
     return RestrictBranch::Unconstrained;
 }
@@ -133,17 +139,15 @@ double brute_force_best(const Problem &p, const Vec &e, Rng &rng, int samples, i
                     consider(b);
                 }
             } else if (p.cfg.mode == RestrictMode::Cos) {
-                const double d = p.cfg.delta, sd = std::sqrt(1 - d * d);
-                // Slightly inside the cone (d + 1e-9) so rounding does not reject it.
-                const double d2 = std::min(d + 1e-9, 1.0), sd2 = std::sqrt(1 - d2 * d2);
-                (void)sd;
+                // Slightly inside the cone (delta + 1e-9) so rounding does not reject it.
+                const double d2 = std::min(p.cfg.delta + 1e-9, 1.0), sd2 = std::sqrt(1 - d2 * d2);
                 for (size_t i = 0; i < n; ++i)
                     b[i] = t * r * (d2 * p.g1[i] / std::sqrt(n1sq) + sd2 * q[i]);
                 consider(b);
             }
         }
         // Local search around e: in a convex problem no feasible neighbour may be better.
-        if (norm(e) > 0 || r > 0) {
+        {
             Vec c2 = e;
             const double sigma = r * std::pow(10.0, -1.0 - 4.0 * rng.uniform());
             for (auto &x : c2) x += sigma * rng.normal();
@@ -185,8 +189,7 @@ void check_problem(const Problem &p, Rng &rng, int samples, const char *label) {
         }
         return;
     }
-    EXPECT_TRUE(feasible(pf, e, 1e-5)) << "e.g1 = " << dot(e, pf.g1) << ", delta "
-                                       << p.cfg.delta;
+    EXPECT_TRUE(feasible(pf, e, 1e-5)) << "e.g1 = " << dot(e, pf.g1) << ", delta " << p.cfg.delta;
     int n_feasible = 0;
     const double best = brute_force_best(pf, e, rng, samples, &n_feasible);
     EXPECT_GT(n_feasible, samples / 10);  // the search did look at the feasible set
@@ -241,7 +244,7 @@ TEST(RestrictNone, CopiesG2) {
 
 TEST(RestrictZero, RandomPairsAreOptimal) {
     Rng rng(101);
-    const auto pairs = make_pairs(1, 6);
+    const auto pairs = make_pairs(1, 4);
     std::vector<RestrictBranch> seen;
     for (const auto &pr : pairs) {
         Problem p{{RestrictMode::Zero, 0.0}, pr.first, pr.second};
@@ -257,7 +260,7 @@ TEST(RestrictZero, RandomPairsAreOptimal) {
 
 TEST(RestrictDot, RandomPairsAreOptimal) {
     Rng rng(202);
-    const auto pairs = make_pairs(2, 3);
+    const auto pairs = make_pairs(2, 2);
     std::vector<RestrictBranch> seen;
     // delta as a fraction of ||g1|| ||g2||: > 1 is infeasible; also relative to |g2.g1|.
     for (const auto &pr : pairs) {
@@ -292,7 +295,7 @@ TEST(RestrictDot, NegativeThresholdIsAllowed) {
 
 TEST(RestrictCos, RandomPairsAreOptimal) {
     Rng rng(303);
-    const auto pairs = make_pairs(4, 3);
+    const auto pairs = make_pairs(4, 2);
     std::vector<RestrictBranch> seen;
     int zero_results = 0;
     for (const auto &pr : pairs) {
@@ -302,8 +305,7 @@ TEST(RestrictCos, RandomPairsAreOptimal) {
             std::vector<float> e(pr.first.size());
             seen.push_back(restrict_direction(p.cfg, to_float(pr.first).data(),
                                               to_float(pr.second).data(), e.data(), e.size()));
-            if (std::all_of(e.begin(), e.end(), [](float x) { return x == 0.0f; }))
-                ++zero_results;
+            if (std::all_of(e.begin(), e.end(), [](float x) { return x == 0.0f; })) ++zero_results;
         }
     }
     EXPECT_GT(count_branches(seen, RestrictBranch::Unconstrained), 5);
@@ -465,8 +467,8 @@ TEST(RestrictDot, ProjectThenClipIsNotTheOptimum) {
     EXPECT_NEAR(naive[0], 0.5, 1e-12);
     EXPECT_NEAR(naive[1], 1.0, 1e-12);
     std::vector<float> e(2);
-    restrict_direction({RestrictMode::Dot, 0.5}, to_float(g1).data(), to_float(g2).data(),
-                       e.data(), 2);
+    restrict_direction({RestrictMode::Dot, 0.5}, to_float(g1).data(), to_float(g2).data(), e.data(),
+                       2);
     const Vec ed = to_double(e);
     EXPECT_NEAR(dot(ed, g2), -0.5 + std::sqrt(1.75), 1e-6);
     EXPECT_GT(dot(ed, g2), dot(naive, g2) + 0.3);

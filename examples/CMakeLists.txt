@@ -1,0 +1,6 @@
+foreach(name train_cartpole safety_monitor)
+  add_executable(${name} ${name}.c)
+  set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+  target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic)
+  target_link_libraries(${name} PRIVATE cac m)
+endforeach()

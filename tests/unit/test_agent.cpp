@@ -1,0 +1,239 @@
+// The agent as a whole: its actor gradient against finite differences of the loss it
+// descends, determinism, checkpoint round trips that resume bit-exactly, thread-count
+// independence, refusal of non-finite steps and the safety-query algebra.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "core/agent.h"
+#include "core/error.h"
+#include "core/serialize.h"
+
+namespace cac {
+namespace {
+
+constexpr int kObs = 3, kAct = 2;
+
+std::unique_ptr<Agent> make_agent(const char *options, uint64_t seed) {
+    return std::make_unique<Agent>(kObs, kAct, parse_agent_config(options, kAct), seed);
+}
+
+// Pushes n transitions of a made-up system: barriers and Lyapunov values from the state.
+void fill(Agent &a, int n, uint64_t seed) {
+    Rng rng(seed);
+    for (int i = 0; i < n; ++i) {
+        float o[kObs], o2[kObs], act[kAct], h[2], h2[2];
+        for (auto &v : o) v = float(rng.uniform(-1, 1));
+        for (auto &v : act) v = float(rng.uniform(-1, 1));
+        for (int k = 0; k < kObs; ++k) o2[k] = o[k] + 0.1f * act[k % kAct];
+        h[0] = 1 - o[0] * o[0], h[1] = 1 - o[1] * o[1];
+        h2[0] = 1 - o2[0] * o2[0], h2[1] = 1 - o2[1] * o2[1];
+        a.observe(Transition{o, act, o2, h, h2, 2, o[2] * o[2], o2[2] * o2[2], rng.uniform() < 0.05});
+    }
+}
+
+const char *kSmall = "actor_hidden=8,8;critic_hidden=8,8;batch=6;buffer=500;warmup=0";
+
+TEST(AgentGradient, ActorGradientMatchesFiniteDifferences) {
+    for (int family = 0; family < 2; ++family) {
+        auto a = make_agent(kSmall, 7);
+        fill(*a, 50, 1);
+        a->set_stage(2);
+        for (int i = 0; i < 5; ++i) a->gradient_step();  // move away from the initialisation
+        Rng rng(11);
+        std::vector<float> obs(6 * kObs), eps(6 * kAct);
+        for (auto &v : obs) v = float(rng.uniform(-1, 1));
+        for (auto &v : eps) v = float(rng.normal());
+        std::vector<float> grad;
+        a->actor_objective(obs.data(), eps.data(), family, &grad);
+        std::vector<float> &p = a->actor_params_for_test();
+        const float h = 1e-3f;
+        int close = 0;
+        double worst = 0;
+        for (size_t i = 0; i < p.size(); ++i) {
+            const float keep = p[i];
+            p[i] = keep + h;
+            const double lp = a->actor_objective(obs.data(), eps.data(), family, nullptr);
+            p[i] = keep - h;
+            const double lm = a->actor_objective(obs.data(), eps.data(), family, nullptr);
+            p[i] = keep;
+            const double fd = (lp - lm) / (2 * h);
+            const double err = std::fabs(fd - grad[i]);
+            if (err <= 2e-3 * (1 + std::fabs(fd))) ++close;
+            worst = std::max(worst, err);
+        }
+        // ReLU kinks and the switch between the twins make a few difference quotients lie;
+        // everything else must agree.
+        EXPECT_GE(close, int(p.size() * 95 / 100)) << "family " << family << " worst " << worst;
+    }
+}
+
+TEST(Agent, SameSeedSameBits) {
+    auto a = make_agent(kSmall, 3), b = make_agent(kSmall, 3), c = make_agent(kSmall, 4);
+    EXPECT_TRUE(a->same_state(*b));
+    EXPECT_FALSE(a->same_state(*c));
+    fill(*a, 60, 2);
+    fill(*b, 60, 2);
+    for (int i = 0; i < 10; ++i) a->gradient_step(), b->gradient_step();
+    a->set_stage(2);
+    b->set_stage(2);
+    for (int i = 0; i < 10; ++i) a->gradient_step(), b->gradient_step();
+    EXPECT_TRUE(a->same_state(*b));
+}
+
+TEST(Agent, ThreadCountDoesNotChangeResults) {
+    const char *two = "actor_hidden=8,8;critic_hidden=8,8;batch=6;buffer=500;warmup=0;threads=2";
+    auto a = make_agent(kSmall, 5);
+    auto b = std::make_unique<Agent>(kObs, kAct, parse_agent_config(two, kAct), 5);
+    fill(*a, 60, 9);
+    fill(*b, 60, 9);
+    a->set_stage(2);
+    b->set_stage(2);
+    for (int i = 0; i < 20; ++i) a->gradient_step(), b->gradient_step();
+    // Options differ (threads), so compare what is learned, not the whole file.
+    for (float o0 : {-0.5f, 0.0f, 0.7f}) {
+        const float obs[kObs] = {o0, 0.2f, -0.1f};
+        Safety sa, sb;
+        a->query_safety(1, obs, nullptr, &sa);
+        b->query_safety(1, obs, nullptr, &sb);
+        EXPECT_EQ(sa.value, sb.value);
+    }
+    EXPECT_EQ(a->actor_params(), b->actor_params());
+    EXPECT_EQ(a->safety_critic().params[1], b->safety_critic().params[1]);
+    EXPECT_EQ(a->navigation_critic().target[0], b->navigation_critic().target[0]);
+}
+
+TEST(Agent, CheckpointRoundTripResumesBitExactly) {
+    auto a = make_agent(kSmall, 8);
+    fill(*a, 80, 4);
+    for (int i = 0; i < 7; ++i) a->gradient_step();
+    a->set_stage(2);
+    a->gradient_step();
+    std::vector<uint8_t> file;
+    a->save(file);
+    const uint8_t *payload;
+    size_t size;
+    unwrap_file(kFileKindAgent, file, &payload, &size);
+    auto b = Agent::load(payload, size);
+    EXPECT_TRUE(a->same_state(*b));
+    EXPECT_EQ(b->stage(), 2);
+    for (int i = 0; i < 5; ++i) a->gradient_step(), b->gradient_step();
+    fill(*a, 5, 77);
+    fill(*b, 5, 77);
+    float act_a[kAct], act_b[kAct];
+    const float obs[kObs] = {0.1f, 0.2f, 0.3f};
+    a->act(obs, false, act_a);
+    b->act(obs, false, act_b);
+    EXPECT_EQ(act_a[0], act_b[0]);
+    EXPECT_TRUE(a->same_state(*b));
+}
+
+TEST(Agent, CorruptCheckpointIsFormatError) {
+    auto a = make_agent(kSmall, 8);
+    fill(*a, 10, 4);
+    std::vector<uint8_t> file;
+    a->save(file);
+    for (size_t pos : {size_t(0), size_t(9), size_t(20), file.size() / 2, file.size() - 1}) {
+        std::vector<uint8_t> bad = file;
+        bad[pos] ^= 0x40;
+        const uint8_t *payload;
+        size_t size;
+        try {
+            unwrap_file(kFileKindAgent, bad, &payload, &size);
+            Agent::load(payload, size);
+            ADD_FAILURE() << "flipped byte " << pos << " was accepted";
+        } catch (const Error &e) {
+            EXPECT_EQ(e.code(), CAC_ERR_FORMAT) << "byte " << pos;
+        }
+    }
+}
+
+TEST(Agent, NonFiniteStepsAreRefused) {
+    auto a = make_agent(kSmall, 2);
+    // Finite but enormous observations overflow the gradients (activations ~1e30 times
+    // regression errors ~1e30).
+    for (int i = 0; i < 20; ++i) {
+        float o[kObs] = {1e30f, -1e30f, 1e30f}, act[kAct] = {0.5f, -0.5f}, h[2] = {1, 1};
+        a->observe(Transition{o, act, o, h, h, 2, 1.0f, 2.0f, false});
+    }
+    a->set_stage(2);
+    for (int i = 0; i < 3; ++i) a->gradient_step();
+    EXPECT_GT(a->counters().refused_steps, 0u);
+    for (float v : a->navigation_critic().params[0]) ASSERT_TRUE(std::isfinite(v));
+    for (float v : a->actor_params()) ASSERT_TRUE(std::isfinite(v));
+}
+
+TEST(Agent, ObserveRejectsNonFiniteAndStoresNothing) {
+    auto a = make_agent(kSmall, 2);
+    float o[kObs] = {0.1f, NAN, 0.3f}, act[kAct] = {0.5f, -0.5f}, h[2] = {1, 1};
+    try {
+        a->observe(Transition{o, act, o, h, h, 2, 0, 0, false});
+        FAIL();
+    } catch (const Error &e) {
+        EXPECT_EQ(e.code(), CAC_ERR_NONFINITE);
+    }
+    EXPECT_EQ(a->buffer().size(), 0u);
+}
+
+TEST(AgentQuery, StateQueryUsesTheDeterministicAction) {
+    auto a = make_agent(kSmall, 6);
+    fill(*a, 40, 3);
+    for (int i = 0; i < 5; ++i) a->gradient_step();
+    Rng rng(2);
+    std::vector<float> obs(10 * kObs);
+    for (auto &v : obs) v = float(rng.uniform(-1, 1));
+    Safety batch_v[10], batch_q[10];
+    std::vector<float> acts(10 * kAct);
+    for (int j = 0; j < 10; ++j) a->act(&obs[j * kObs], true, &acts[j * kAct]);
+    a->query_safety(10, obs.data(), nullptr, batch_v);
+    a->query_safety(10, obs.data(), acts.data(), batch_q);
+    for (int j = 0; j < 10; ++j) {
+        Safety one;
+        a->query_safety(1, &obs[j * kObs], nullptr, &one);
+        EXPECT_NEAR(one.value, batch_v[j].value, 1e-5);
+        EXPECT_NEAR(batch_v[j].value, batch_q[j].value, 1e-5);
+        const double v_max = 1.0 / (1.0 - 0.99);
+        const double cert = std::min(1.0, std::max(0.0, batch_v[j].value / v_max));
+        EXPECT_NEAR(batch_v[j].certificate, cert, 1e-6);
+        EXPECT_EQ(batch_v[j].certified, batch_v[j].certificate >= 0.95f);
+    }
+}
+
+TEST(AgentConfigTest, VmaxFollowsTheTimeLimitConvention) {
+    EXPECT_NEAR(parse_agent_config("", 1).v_max(), 100.0, 1e-9);
+    EXPECT_NEAR(parse_agent_config("timelimit_terminal=1;max_steps=500", 1).v_max(),
+                (1 - std::pow(0.99, 500)) / 0.01, 1e-9);
+    EXPECT_NEAR(parse_agent_config("reward=tradeoff:0.25", 1).v_max(), 25.0, 1e-9);
+}
+
+TEST(AgentConfigTest, BadOptionsNameTheKey) {
+    const char *bad[][2] = {{"bogus=1", "bogus"},          {"gamma=abc", "gamma"},
+                            {"gamma=1.5", "gamma"},        {"batch=0", "batch"},
+                            {"restrict=cos:2", "restrict"}, {"restrict=sideways", "restrict"},
+                            {"reward=tradeoff:7", "reward"}, {"critic_hidden=64,,64", "critic_hidden"},
+                            {"gamma", "gamma"},            {"tau=0.1;tau=0.2", "tau"}};
+    for (const auto &b : bad) {
+        try {
+            parse_agent_config(b[0], 1);
+            ADD_FAILURE() << b[0] << " accepted";
+        } catch (const Error &e) {
+            EXPECT_EQ(e.code(), CAC_ERR_INVALID_ARG) << b[0];
+            EXPECT_NE(std::string(e.what()).find(b[1]), std::string::npos) << e.what();
+        }
+    }
+}
+
+TEST(AgentConfigTest, CanonicalTextParsesBackToTheSameConfig) {
+    const AgentConfig c = parse_agent_config("critic_hidden=32,16;gamma=0.95;restrict=dot:0.25", 2);
+    const AgentConfig d = parse_agent_config(c.canonical.c_str(), 2);
+    EXPECT_EQ(c.canonical, d.canonical);
+    EXPECT_EQ(d.critic_hidden, (std::vector<int>{32, 16}));
+    EXPECT_EQ(d.restrict.mode, RestrictMode::Dot);
+    EXPECT_DOUBLE_EQ(d.restrict.delta, 0.25);
+    EXPECT_DOUBLE_EQ(d.target_entropy, -2.0);
+}
+
+}  // namespace
+}  // namespace cac

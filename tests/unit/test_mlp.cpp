@@ -1,0 +1,166 @@
+// MLP gradients against central finite differences, for every layer's weights and biases
+// and for the input, in double-checked float arithmetic.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "core/mlp.h"
+
+namespace cac {
+namespace {
+
+// Loss = sum_ij c_ij * out_ij with fixed random c, so dLoss/dOut = c. `pattern` receives
+// which hidden units are active: a difference quotient is only valid where a perturbation
+// does not move a unit across the ReLU kink, so the test skips those (rare) entries.
+double loss_of(const MlpLayout &layout, const std::vector<float> &params, const std::vector<float> &x,
+               const std::vector<float> &c, int batch, std::vector<bool> *pattern) {
+    MlpWorkspace ws(layout, batch);
+    std::copy(x.begin(), x.end(), ws.input());
+    mlp_forward(layout, params.data(), ws, batch);
+    pattern->clear();
+    for (int l = 1; l < layout.layers(); ++l)
+        for (int i = 0; i < layout.size(l) * batch; ++i) pattern->push_back(ws.act(l)[i] > 0.0f);
+    double l = 0;
+    for (size_t i = 0; i < c.size(); ++i) l += double(c[i]) * ws.output()[i];
+    return l;
+}
+
+struct Case {
+    std::vector<int> sizes;
+    int batch;
+};
+
+class MlpGradient : public ::testing::TestWithParam<Case> {};
+
+TEST_P(MlpGradient, MatchesCentralDifferences) {
+    const Case tc = GetParam();
+    MlpLayout layout(tc.sizes);
+    Rng rng(42);
+    std::vector<float> params(layout.num_params());
+    layout.init(params.data(), rng);
+    // Biases away from zero so few units sit at the ReLU kink, where differences lie.
+    for (int l = 0; l < layout.layers(); ++l)
+        for (int i = 0; i < layout.size(l + 1); ++i) params[layout.bias_offset(l) + i] += 0.1f;
+    const int B = tc.batch;
+    std::vector<float> x(size_t(layout.inputs()) * B), c(size_t(layout.outputs()) * B);
+    for (auto &v : x) v = float(rng.uniform(-1, 1));
+    for (auto &v : c) v = float(rng.uniform(-1, 1));
+
+    MlpWorkspace ws(layout, B);
+    std::copy(x.begin(), x.end(), ws.input());
+    mlp_forward(layout, params.data(), ws, B);
+    std::vector<float> grad(layout.num_params(), 123.0f);
+    mlp_backward(layout, params.data(), ws, B, c.data(), grad.data(), false, true);
+    std::vector<float> gin(ws.input_grad(), ws.input_grad() + x.size());
+
+    const float h = 2e-3f;
+    int checked = 0, skipped = 0;
+    std::vector<bool> pat_plus, pat_minus;
+    // Every parameter of every layer (the shapes are small).
+    for (size_t i = 0; i < params.size(); ++i) {
+        std::vector<float> p = params;
+        p[i] = params[i] + h;
+        const double lp = loss_of(layout, p, x, c, B, &pat_plus);
+        p[i] = params[i] - h;
+        const double lm = loss_of(layout, p, x, c, B, &pat_minus);
+        if (pat_plus != pat_minus) {
+            ++skipped;
+            continue;
+        }
+        const double fd = (lp - lm) / (2.0 * h);
+        EXPECT_NEAR(grad[i], fd, 2e-3 * (1.0 + std::fabs(fd))) << "parameter " << i;
+        ++checked;
+    }
+    for (size_t i = 0; i < x.size(); ++i) {
+        std::vector<float> xx = x;
+        xx[i] = x[i] + h;
+        const double lp = loss_of(layout, params, xx, c, B, &pat_plus);
+        xx[i] = x[i] - h;
+        const double lm = loss_of(layout, params, xx, c, B, &pat_minus);
+        if (pat_plus != pat_minus) {
+            ++skipped;
+            continue;
+        }
+        const double fd = (lp - lm) / (2.0 * h);
+        EXPECT_NEAR(gin[i], fd, 2e-3 * (1.0 + std::fabs(fd))) << "input " << i;
+    }
+    // Nearly every entry is away from a kink; a test that skipped most would prove nothing.
+    EXPECT_LE(skipped, int(params.size() + x.size()) / 8);
+    EXPECT_GE(checked, int(params.size()) * 9 / 10);
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, MlpGradient,
+                         ::testing::Values(Case{{3, 5, 2}, 1}, Case{{3, 5, 2}, 4},
+                                           Case{{6, 8, 7, 1}, 5}, Case{{5, 4, 4, 4, 3}, 3},
+                                           Case{{2, 3}, 2}));
+
+TEST(MlpGradient, AccumulateAddsToExistingGradient) {
+    MlpLayout layout({4, 6, 2});
+    Rng rng(1);
+    std::vector<float> params(layout.num_params());
+    layout.init(params.data(), rng);
+    MlpWorkspace ws(layout, 3);
+    for (int i = 0; i < 12; ++i) ws.input()[i] = float(rng.uniform(-1, 1));
+    mlp_forward(layout, params.data(), ws, 3);
+    std::vector<float> dout(6, 0.5f), g1(layout.num_params()), g2(layout.num_params(), 1.0f);
+    mlp_backward(layout, params.data(), ws, 3, dout.data(), g1.data(), false, false);
+    mlp_backward(layout, params.data(), ws, 3, dout.data(), g2.data(), true, false);
+    for (size_t i = 0; i < g1.size(); ++i) EXPECT_FLOAT_EQ(g2[i], g1[i] + 1.0f);
+}
+
+TEST(MlpForward, ScratchPathEqualsWorkspacePath) {
+    MlpLayout layout({5, 16, 16, 3});
+    Rng rng(3);
+    std::vector<float> params(layout.num_params());
+    layout.init(params.data(), rng);
+    for (int batch : {1, 7}) {
+        MlpWorkspace ws(layout, batch);
+        std::vector<float> x(size_t(5) * batch);
+        for (auto &v : x) v = float(rng.uniform(-2, 2));
+        std::copy(x.begin(), x.end(), ws.input());
+        mlp_forward(layout, params.data(), ws, batch);
+        std::vector<float> a(16 * batch), b(16 * batch), out(3 * batch);
+        mlp_forward_scratch(layout, params.data(), x.data(), batch, a.data(), b.data(), out.data());
+        for (int i = 0; i < 3 * batch; ++i) EXPECT_EQ(out[i], ws.output()[i]);
+    }
+}
+
+TEST(MlpForward, MatchesHandComputedNetwork) {
+    // 2 -> 2 (ReLU) -> 1 with hand-set weights.
+    MlpLayout layout({2, 2, 1});
+    std::vector<float> p(layout.num_params());
+    // W0 column-major (2x2): [[1, -1], [2, 0.5]] -> entries (0,0)=1 (1,0)=2 (0,1)=-1 (1,1)=0.5
+    float *w0 = p.data() + layout.weight_offset(0);
+    w0[0] = 1, w0[1] = 2, w0[2] = -1, w0[3] = 0.5f;
+    float *b0 = p.data() + layout.bias_offset(0);
+    b0[0] = 0.5f, b0[1] = -3;
+    float *w1 = p.data() + layout.weight_offset(1);
+    w1[0] = 2, w1[1] = -1;
+    p[layout.bias_offset(1)] = 0.25f;
+    MlpWorkspace ws(layout, 1);
+    ws.input()[0] = 1, ws.input()[1] = 2;
+    mlp_forward(layout, p.data(), ws, 1);
+    // h = relu([1*1 - 1*2 + 0.5, 2*1 + 0.5*2 - 3]) = relu([-0.5, 0]) = [0, 0]; out = 0.25
+    EXPECT_FLOAT_EQ(ws.output()[0], 0.25f);
+    ws.input()[0] = 3, ws.input()[1] = 1;
+    mlp_forward(layout, p.data(), ws, 1);
+    // h = relu([3 - 1 + 0.5, 6 + 0.5 - 3]) = [2.5, 3.5]; out = 5 - 3.5 + 0.25 = 1.75
+    EXPECT_FLOAT_EQ(ws.output()[0], 1.75f);
+}
+
+TEST(MlpLayout, CountsParametersAndInitialisesInBounds) {
+    MlpLayout layout({17, 256, 256, 2});
+    EXPECT_EQ(layout.num_params(), size_t(17 * 256 + 256 + 256 * 256 + 256 + 256 * 2 + 2));
+    std::vector<float> p(layout.num_params());
+    Rng rng(5);
+    layout.init(p.data(), rng);
+    for (int l = 0; l < layout.layers(); ++l) {
+        const float bound = 1.0f / std::sqrt(float(layout.size(l)));
+        for (size_t i = layout.weight_offset(l); i < layout.bias_offset(l); ++i)
+            ASSERT_LE(std::fabs(p[i]), bound);
+    }
+}
+
+}  // namespace
+}  // namespace cac
