@@ -24,7 +24,9 @@ double get_positive(Options &options, const char *key, double def, double hi) {
 
 // JSON has no inf or nan; a state that blew up (huge tau, stepping on after termination)
 // still has to describe as valid JSON.
-std::string json_number(double v) { return std::isfinite(v) ? format_double(v) : "null"; }
+std::string json_number(double v) {
+    return std::isfinite(v) ? format_double(v) : "null";
+}
 
 }  // namespace
 
@@ -56,7 +58,9 @@ std::unique_ptr<Env> make_cartpole(Options &options) {
 CartPole::CartPole(const CartPoleParams &params)
     : params_(params), theta_threshold_(params.theta_threshold_deg * 2 * kPi / 360) {}
 
-void CartPole::set_state(const double s[4]) { std::copy(s, s + 4, s_); }
+void CartPole::set_state(const double s[4]) {
+    std::copy(s, s + 4, s_);
+}
 
 void CartPole::observe(float *obs, float *barrier, float *lyapunov) const {
     for (int i = 0; i < 4; ++i) obs[i] = float(s_[i]);
@@ -82,8 +86,7 @@ void CartPole::reset(uint64_t seed, float *obs, float *barrier, float *lyapunov)
     observe(obs, barrier, lyapunov);
 }
 
-StepOutcome CartPole::step(const float *action, float *next_obs, float *barrier,
-                           float *lyapunov) {
+StepOutcome CartPole::step(const float *action, float *next_obs, float *barrier, float *lyapunov) {
     // Gymnasium's CartPoleEnv.step with kinematics_integrator = "euler", term for term and in
     // its evaluation order, so references computed from its equations match to rounding.
     const double a = std::clamp(double(action[0]), -1.0, 1.0);
@@ -92,8 +95,7 @@ StepOutcome CartPole::step(const float *action, float *next_obs, float *barrier,
     const double total_mass = params_.masspole + params_.masscart;
     const double polemass_length = params_.masspole * params_.length;
     const double costheta = std::cos(theta), sintheta = std::sin(theta);
-    const double temp =
-        (force + polemass_length * (theta_dot * theta_dot) * sintheta) / total_mass;
+    const double temp = (force + polemass_length * (theta_dot * theta_dot) * sintheta) / total_mass;
     const double thetaacc =
         (params_.gravity * sintheta - costheta * temp) /
         (params_.length * (4.0 / 3.0 - params_.masspole * (costheta * costheta) / total_mass));

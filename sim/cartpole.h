@@ -30,7 +30,7 @@ struct CartPoleParams {
 };
 
 class CartPole : public Env {
-public:
+  public:
     explicit CartPole(const CartPoleParams &params);
 
     size_t obs_dim() const override { return 4; }
@@ -51,7 +51,7 @@ public:
     const CartPoleParams &params() const { return params_; }
     double theta_threshold() const { return theta_threshold_; }  // radians
 
-private:
+  private:
     CartPoleParams params_;
     double theta_threshold_;
     double s_[4] = {0, 0, 0, 0};  // x, v, theta, omega; double so long episodes do not drift
