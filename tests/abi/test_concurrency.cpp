@@ -1,0 +1,49 @@
+// Safety queries are const and reentrant: many threads querying one agent at once get
+// exactly the answers a single thread gets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+#include <vector>
+
+#include "cac/cac.h"
+
+namespace {
+
+TEST(Concurrency, ParallelQueriesMatchSerialOnes) {
+    cac_agent *agent = nullptr;
+    ASSERT_EQ(cac_agent_create(17, 1, "critic_hidden=256,256,256;actor_hidden=256,256", 3, &agent),
+              CAC_OK);
+    const int rows = 200;
+    std::vector<float> obs(rows * 17), act(rows);
+    for (int i = 0; i < rows * 17; ++i) obs[i] = std::sin(0.37f * i);
+    for (int i = 0; i < rows; ++i) act[i] = std::cos(0.11f * i);
+    std::vector<cac_safety> ref_v(rows), ref_q(rows);
+    for (int i = 0; i < rows; ++i) {
+        ASSERT_EQ(cac_query_safety(agent, &obs[i * 17], 17, nullptr, 0, &ref_v[i]), CAC_OK);
+        ASSERT_EQ(cac_query_safety(agent, &obs[i * 17], 17, &act[i], 1, &ref_q[i]), CAC_OK);
+    }
+    std::vector<int> mismatches(4, 0);
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 4; ++t)
+        threads.emplace_back([&, t] {
+            for (int rep = 0; rep < 20; ++rep)
+                for (int i = 0; i < rows; ++i) {
+                    cac_safety v, q;
+                    if (cac_query_safety(agent, &obs[i * 17], 17, nullptr, 0, &v) != CAC_OK ||
+                        cac_query_safety(agent, &obs[i * 17], 17, &act[i], 1, &q) != CAC_OK ||
+                        v.value != ref_v[i].value || q.value != ref_q[i].value)
+                        ++mismatches[t];
+                }
+        });
+    for (auto &th : threads) th.join();
+    for (int t = 0; t < 4; ++t) EXPECT_EQ(mismatches[t], 0) << "thread " << t;
+    // Batched answers equal single ones.
+    std::vector<cac_safety> batch(rows);
+    ASSERT_EQ(cac_query_safety_batch(agent, rows, obs.data(), 17, act.data(), 1, batch.data()),
+              CAC_OK);
+    for (int i = 0; i < rows; ++i) EXPECT_NEAR(batch[i].value, ref_q[i].value, 1e-4);
+    cac_agent_destroy(agent);
+}
+
+}  // namespace

@@ -1,0 +1,40 @@
+// Learning through the public API with fixed seeds: a short stage-1 run on an easier
+// cart-pole (smaller reset region, shorter episodes) must reach a safe rate that an
+// untrained agent does not, and its certificate must rank start states like their
+// outcomes do. Seconds, not minutes: the full experiment is examples/train_cartpole.
+#include <gtest/gtest.h>
+
+#include "cac/cac.h"
+
+namespace {
+
+const char *kEnv = "reset_scale=0.5;max_steps=200";
+const char *kAgent = "actor_hidden=32,32;critic_hidden=32,32;batch=64;warmup=500";
+
+cac_eval_result evaluate(cac_agent *agent, uint64_t seed, uint32_t episodes) {
+    cac_env *env = nullptr;
+    EXPECT_EQ(cac_env_create("cartpole", kEnv, seed, &env), CAC_OK);
+    cac_eval_result r{};
+    EXPECT_EQ(cac_evaluate(agent, env, episodes, &r), CAC_OK) << cac_last_error();
+    cac_env_destroy(env);
+    return r;
+}
+
+TEST(Learning, StageOneReachesASafeRateOnCartpole) {
+    cac_env *env = nullptr;
+    cac_agent *agent = nullptr;
+    ASSERT_EQ(cac_env_create("cartpole", kEnv, 11, &env), CAC_OK);
+    ASSERT_EQ(cac_agent_create(4, 1, kAgent, 11, &agent), CAC_OK);
+    const cac_eval_result before = evaluate(agent, 99, 50);
+    ASSERT_EQ(cac_train(agent, env, 1, 8000, nullptr, nullptr), CAC_OK) << cac_last_error();
+    const cac_eval_result after = evaluate(agent, 99, 50);
+    std::printf("safe rate untrained %.2f, after 8000 steps %.2f; initial certificate %.3f\n",
+                before.safe_rate, after.safe_rate, after.mean_initial_certificate);
+    EXPECT_LE(before.safe_rate, 0.3);
+    EXPECT_GE(after.safe_rate, 0.8);
+    EXPECT_GT(after.mean_initial_certificate, before.mean_initial_certificate);
+    cac_agent_destroy(agent);
+    cac_env_destroy(env);
+}
+
+}  // namespace
