@@ -2,7 +2,6 @@
 
 #include <charconv>
 #include <cmath>
-#include <sstream>
 
 #include "core/error.h"
 
@@ -131,9 +130,13 @@ std::vector<int> Options::get_int_list(const std::string &key, const std::vector
     std::vector<int> v = def;
     if (const std::string *s = lookup(key)) {
         v.clear();
-        std::stringstream ss(*s);
-        std::string item;
-        while (std::getline(ss, item, ',')) {
+        // Split by hand: std::getline drops an empty last item, and "64," must be an error.
+        std::vector<std::string> items(1);
+        for (char ch : *s) {
+            if (ch == ',') items.emplace_back();
+            else items.back() += ch;
+        }
+        for (const std::string &item : items) {
             int64_t x;
             if (!parse_int(trim(item), &x)) bad_value(key, "'" + *s + "' is not a list of integers");
             if (x < lo || x > hi)

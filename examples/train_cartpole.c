@@ -4,6 +4,7 @@
  *
  * usage: train_cartpole [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]
  *                       [--options "key=value;..."] [--episodes N] [--quiet]
+ *                       [--load PATH]   (continue from a saved agent; --stage1 0 skips it)
  */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
@@ -14,7 +15,7 @@
 #include "cac/cac.h"
 
 /* The cart-pole defaults of this example: small networks suit a 4-dimensional state. */
-static const char *kDefaultOptions = "actor_hidden=64,64;critic_hidden=64,64;batch=128";
+static const char *kDefaultOptions = "actor_hidden=64,64;critic_hidden=64,64";
 
 static double now_seconds(void) {
     struct timespec ts;
@@ -76,6 +77,7 @@ int main(int argc, char **argv) {
     unsigned episodes = 100;
     const char *out = "cartpole_agent.cac";
     const char *options = kDefaultOptions;
+    const char *load = NULL;
     int quiet = 0, i;
     cac_env *env = NULL;
     cac_agent *agent = NULL;
@@ -87,11 +89,12 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--out") && i + 1 < argc) out = argv[++i];
         else if (!strcmp(argv[i], "--options") && i + 1 < argc) options = argv[++i];
         else if (!strcmp(argv[i], "--episodes") && i + 1 < argc) episodes = (unsigned)atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--load") && i + 1 < argc) load = argv[++i];
         else if (!strcmp(argv[i], "--quiet")) quiet = 1;
         else {
             fprintf(stderr,
                     "usage: %s [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]\n"
-                    "          [--options \"key=value;...\"] [--episodes N] [--quiet]\n",
+                    "          [--options \"key=value;...\"] [--episodes N] [--quiet] [--load PATH]\n",
                     argv[0]);
             return 2;
         }
@@ -100,13 +103,21 @@ int main(int argc, char **argv) {
            "agent options: %s\n",
            cac_version_string(), seed, stage1, stage2, options);
     if (check(cac_env_create("cartpole", NULL, seed, &env), "cac_env_create")) return 1;
-    if (check(cac_agent_create(4, 1, options, seed, &agent), "cac_agent_create")) goto fail;
+    if (load) {
+        if (check(cac_agent_load(load, &agent), "cac_agent_load")) goto fail;
+        printf("continuing from %s\n", load);
+    } else if (check(cac_agent_create(4, 1, options, seed, &agent), "cac_agent_create")) {
+        goto fail;
+    }
 
     p.quiet = quiet;
     p.start = now_seconds();
     p.stage = 1;
-    if (check(cac_train(agent, env, 1, stage1, on_progress, &p), "cac_train stage 1")) goto fail;
-    if (evaluate(agent, seed + 1000, episodes, "after stage 1")) goto fail;
+    if (stage1 > 0) {
+        if (check(cac_train(agent, env, 1, stage1, on_progress, &p), "cac_train stage 1"))
+            goto fail;
+        if (evaluate(agent, seed + 1000, episodes, "after stage 1")) goto fail;
+    }
     if (stage2 > 0) {
         p.stage = 2;
         if (check(cac_train(agent, env, 2, stage2, on_progress, &p), "cac_train stage 2"))
