@@ -18,15 +18,21 @@ include(GNUInstallDirs)
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
-# The library links OpenBLAS's single-threaded build, found by path and pinned with a run
-# path: a library must not start a BLAS thread pool in its host's process or depend on the
-# host's BLAS thread settings. Parallelism is cac's own (the `threads` option).
-set(CAC_OPENBLAS_DIR "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-serial"
-    CACHE PATH "Folder of the serial OpenBLAS")
-find_library(CAC_OPENBLAS openblas PATHS ${CAC_OPENBLAS_DIR} NO_DEFAULT_PATH REQUIRED)
-find_path(CAC_CBLAS_INCLUDE cblas.h
-          PATHS /usr/include/${CMAKE_LIBRARY_ARCHITECTURE}/openblas-serial NO_DEFAULT_PATH
-          REQUIRED)
+# Matrix products run on Eigen's kernels (core/gemm.h says why not a BLAS); they are only
+# fast when compiled for the machine's vector units. The default builds for the machine it
+# builds on; set CAC_MARCH to a baseline (e.g. x86-64-v3) for binaries that must run on
+# other CPUs, or to "" for the compiler's default.
+set(CAC_MARCH "native" CACHE STRING "-march= value for the library (empty: compiler default)")
+include(CheckCXXCompilerFlag)
+set(CAC_ARCH_FLAGS "")
+if(CAC_MARCH)
+  check_cxx_compiler_flag("-march=${CAC_MARCH}" CAC_HAS_MARCH)
+  if(CAC_HAS_MARCH)
+    set(CAC_ARCH_FLAGS "-march=${CAC_MARCH}")
+  else()
+    message(WARNING "-march=${CAC_MARCH} is not supported; building for the default target")
+  endif()
+endif()
 
 set(CAC_WARNINGS -Wall -Wextra)
 
@@ -40,15 +46,13 @@ add_library(cac_core STATIC ${CAC_CORE_SOURCES})
 set_target_properties(cac_core PROPERTIES POSITION_INDEPENDENT_CODE ON
                       CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_include_directories(cac_core PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/include)
-target_include_directories(cac_core SYSTEM PUBLIC ${CAC_CBLAS_INCLUDE})
-target_compile_options(cac_core PRIVATE ${CAC_WARNINGS})
+target_compile_options(cac_core PRIVATE ${CAC_WARNINGS} PUBLIC ${CAC_ARCH_FLAGS})
 target_compile_definitions(cac_core PUBLIC EIGEN_NO_DEBUG EIGEN_DONT_PARALLELIZE)
-target_link_libraries(cac_core PUBLIC Eigen3::Eigen ${CAC_OPENBLAS} Threads::Threads)
+target_link_libraries(cac_core PUBLIC Eigen3::Eigen Threads::Threads)
 
 add_library(cac SHARED ${CAC_CAPI_SOURCES})
 set_target_properties(cac PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
-                      CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
-                      BUILD_RPATH ${CAC_OPENBLAS_DIR} INSTALL_RPATH ${CAC_OPENBLAS_DIR})
+                      CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_compile_definitions(cac PRIVATE CAC_BUILDING_LIBRARY)
 target_compile_options(cac PRIVATE ${CAC_WARNINGS})
 target_include_directories(cac PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

@@ -23,6 +23,9 @@ public:
 
     // params -= lr * mhat / (sqrt(vhat) + eps), elementwise; allocation-free.
     void step(float *params, const float *grad);
+    // Updates the moments with grad like step() but writes the direction
+    // mhat / (sqrt(vhat) + eps) instead of applying it (the step would be -lr * direction).
+    void direction(const float *grad, float *dir);
 
     size_t size() const { return m_.size(); }
     uint64_t steps() const { return t_; }

@@ -50,6 +50,8 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     g2_.resize(actor_params_.size());
     e_.resize(actor_params_.size());
     actor_adam_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor});
+    actor_adam2_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor});
+    d2_.resize(actor_params_.size());
     actor_ws_ = MlpWorkspace(actor_layout_, B);
     actor_ws_one_ = MlpWorkspace(actor_layout_, 1);
     alpha_adam_ = Adam(1, AdamConfig{config_.lr_alpha});
@@ -298,19 +300,35 @@ void Agent::gradient_step() {
     // Actor: a ~ pi(.|s) by reparameterisation, then g_f = grad J_f for each family.
     for (auto &e : eps_) e = float(rng_.normal());
     actor_gradients(families, alpha);
-    const float *direction = g1_.data();
-    if (families == 2) {
-        switch (restrict_direction(config_.restrict, g1_.data(), g2_.data(), e_.data(), e_.size())) {
+    if (families == 2 && stage2_steps_ < uint64_t(config_.stage2_critic_warmup)) {
+        // The navigation critic starts from scratch: let it learn before it steers.
+    } else if (families == 2) {
+        RestrictBranch branch;
+        if (config_.restrict_step) {
+            actor_adam2_.direction(g2_.data(), d2_.data());
+            branch = restrict_direction(config_.restrict, g1_.data(), d2_.data(), e_.data(), e_.size());
+            if (all_finite(e_.data(), e_.size())) {
+                const float lr = float(config_.lr_actor);
+                for (size_t i = 0; i < e_.size(); ++i) actor_params_[i] -= lr * e_[i];
+            } else {
+                ++counters_.refused_steps;
+            }
+        } else {
+            branch = restrict_direction(config_.restrict, g1_.data(), g2_.data(), e_.data(), e_.size());
+            if (all_finite(e_.data(), e_.size())) actor_adam_.step(actor_params_.data(), e_.data());
+            else ++counters_.refused_steps;
+        }
+        switch (branch) {
         case RestrictBranch::Unconstrained: ++counters_.restrict_unconstrained; break;
         case RestrictBranch::Projected: ++counters_.restrict_projected; break;
         case RestrictBranch::Fallback: ++counters_.restrict_fallback; break;
         }
-        direction = e_.data();
-    }
-    if (all_finite(direction, e_.size()))
-        actor_adam_.step(actor_params_.data(), direction);
-    else
+    } else if (all_finite(g1_.data(), g1_.size())) {
+        actor_adam_.step(actor_params_.data(), g1_.data());
+    } else {
         ++counters_.refused_steps;
+    }
+    if (families == 2) ++stage2_steps_;
 
     // Temperature: J(log alpha) = -log alpha * mean(log pi + target_entropy).
     double mean_logp = 0;

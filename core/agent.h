@@ -121,7 +121,10 @@ private:
 
     MlpLayout actor_layout_;
     std::vector<float> actor_params_, g1_, g2_, e_;
-    Adam actor_adam_;
+    Adam actor_adam_;   // stage 1 (and stage 2 with restrict_space=gradient)
+    Adam actor_adam2_;  // stage 2 with restrict_space=step: moments of the navigation gradient
+    std::vector<float> d2_;
+    uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch
     MlpWorkspace actor_ws_one_;  // act()
     TwinCritic critic_[2];       // 0 safety (or the trade-off critic), 1 navigation

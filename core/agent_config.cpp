@@ -65,6 +65,12 @@ AgentConfig parse_agent_config(const char *text, int act_dim) {
     c.alpha0 = o.get_double("alpha0", c.alpha0, 1e-9, 0.999999999);
     c.beta0 = o.get_double("beta0", c.beta0, 1e-9, 0.999999999);
     c.restrict = parse_restrict(o.get_string("restrict", "zero"));
+    const std::string space = o.get_string("restrict_space", "step");
+    if (space != "step" && space != "gradient")
+        fail(CAC_ERR_INVALID_ARG, "options: key 'restrict_space': '" + space +
+                                      "' is not step or gradient");
+    c.restrict_step = space == "step";
+    c.stage2_critic_warmup = o.get_int("stage2_critic_warmup", 0, 0, int64_t(1) << 40);
     const std::string reward = o.get_string("reward", "cac");
     if (reward.rfind("tradeoff:", 0) == 0) {
         Options sub(("x=" + reward.substr(9)).c_str(), "options");

@@ -25,6 +25,11 @@ struct AgentConfig {
     double target_entropy = -1.0;
     double alpha0 = 0.1, beta0 = 0.1;
     RestrictConfig restrict;
+    // Where the stage-2 restriction acts: on the Adam step of the navigation gradient
+    // (true, default), so the first-order guarantee e.g1 >= c holds for the step actually
+    // taken, or on the raw gradients with e* fed to Adam (false).
+    bool restrict_step = true;
+    int64_t stage2_critic_warmup = 0;  // stage-2 gradient steps that train only the critics
     bool tradeoff = false;  // reward=tradeoff:X
     double tradeoff_x = 0.5;
     double epsilon = 0.05;

@@ -34,6 +34,8 @@ void Agent::save(std::vector<uint8_t> &out) const {
     w.raw(rng_.state(), 4 * sizeof(uint64_t));
     w.vec(actor_params_);
     write_adam(w, actor_adam_);
+    write_adam(w, actor_adam2_);
+    w.u64(stage2_steps_);
     w.pod(log_alpha_);
     write_adam(w, alpha_adam_);
     const int families = config_.tradeoff ? 1 : 2;
@@ -84,6 +86,8 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
     g.rng_.set_state(s);
     r.vec_into(g.actor_params_, g.actor_params_.size(), "actor");
     read_adam(r, g.actor_adam_, "actor optimizer");
+    read_adam(r, g.actor_adam2_, "stage-2 actor optimizer");
+    g.stage2_steps_ = r.u64();
     g.log_alpha_ = r.pod<float>();
     read_adam(r, g.alpha_adam_, "temperature optimizer");
     const int families = config.tradeoff ? 1 : 2;

@@ -1,7 +1,5 @@
 #include "core/mlp.h"
 
-#include <cblas.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -29,7 +27,10 @@ void MlpLayout::init(float *params, Rng &rng) const {
     }
 }
 
-MlpWorkspace::MlpWorkspace(const MlpLayout &layout, int max_batch) : max_batch_(max_batch) {
+MlpWorkspace::MlpWorkspace(const MlpLayout &layout, int max_batch)
+    : max_batch_(max_batch),
+      gemm_(layout.max_width(), std::max(layout.max_width(), max_batch),
+            std::max(layout.max_width(), max_batch)) {
     for (int i = 0; i <= layout.layers(); ++i) {
         acts_.emplace_back(size_t(layout.size(i)) * max_batch, 0.0f);
         deltas_.emplace_back(size_t(layout.size(i)) * max_batch, 0.0f);
@@ -39,14 +40,16 @@ MlpWorkspace::MlpWorkspace(const MlpLayout &layout, int max_batch) : max_batch_(
 namespace {
 
 // out (rows x batch) = W (rows x cols) * in (cols x batch) + b, then ReLU unless last.
-void dense_forward(const float *w, const float *b, int rows, int cols, const float *in, int batch,
-                   float *out, bool relu) {
+// Without a GEMM context (the reentrant queries) every column is a matrix-vector product.
+void dense_forward(GemmContext *gemm, const float *w, const float *b, int rows, int cols,
+                   const float *in, int batch, float *out, bool relu) {
     for (int j = 0; j < batch; ++j) std::memcpy(out + size_t(j) * rows, b, sizeof(float) * rows);
-    if (batch == 1)
-        cblas_sgemv(CblasColMajor, CblasNoTrans, rows, cols, 1.0f, w, rows, in, 1, 1.0f, out, 1);
-    else
-        cblas_sgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, rows, batch, cols, 1.0f, w, rows,
-                    in, cols, 1.0f, out, rows);
+    if (batch == 1 || !gemm) {
+        for (int j = 0; j < batch; ++j)
+            gemv_n(rows, cols, w, rows, in + size_t(j) * cols, out + size_t(j) * rows, true);
+    } else {
+        gemm->nn(rows, batch, cols, w, rows, in, cols, out, rows, true);
+    }
     if (relu) {
         const size_t n = size_t(rows) * batch;
         for (size_t i = 0; i < n; ++i) out[i] = out[i] > 0.0f ? out[i] : 0.0f;
@@ -58,7 +61,7 @@ void dense_forward(const float *w, const float *b, int rows, int cols, const flo
 void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch) {
     const int L = layout.layers();
     for (int l = 0; l < L; ++l)
-        dense_forward(params + layout.weight_offset(l), params + layout.bias_offset(l),
+        dense_forward(&ws.gemm(), params + layout.weight_offset(l), params + layout.bias_offset(l),
                       layout.size(l + 1), layout.size(l), ws.act(l), batch, ws.act(l + 1),
                       l + 1 < L);
 }
@@ -68,15 +71,13 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
     const int L = layout.layers();
     // The output layer is linear: its pre-activation delta is dout itself.
     std::memcpy(ws.delta(L), dout, sizeof(float) * size_t(layout.outputs()) * batch);
-    const float beta = accumulate ? 1.0f : 0.0f;
     for (int l = L - 1; l >= 0; --l) {
         const int rows = layout.size(l + 1), cols = layout.size(l);
         const float *dz = ws.delta(l + 1);
         if (grad) {
             // dW = dZ * X^T, db = sum of dZ's columns.
             float *gw = grad + layout.weight_offset(l);
-            cblas_sgemm(CblasColMajor, CblasNoTrans, CblasTrans, rows, cols, batch, 1.0f, dz, rows,
-                        ws.act(l), cols, beta, gw, rows);
+            ws.gemm().nt(rows, cols, batch, dz, rows, ws.act(l), cols, gw, rows, accumulate);
             float *gb = grad + layout.bias_offset(l);
             if (!accumulate) std::fill(gb, gb + rows, 0.0f);
             for (int j = 0; j < batch; ++j) {
@@ -89,10 +90,9 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
         float *dx = ws.delta(l);
         const float *w = params + layout.weight_offset(l);
         if (batch == 1)
-            cblas_sgemv(CblasColMajor, CblasTrans, rows, cols, 1.0f, w, rows, dz, 1, 0.0f, dx, 1);
+            gemv_t(rows, cols, w, rows, dz, dx, false);
         else
-            cblas_sgemm(CblasColMajor, CblasTrans, CblasNoTrans, cols, batch, rows, 1.0f, w, rows,
-                        dz, rows, 0.0f, dx, cols);
+            ws.gemm().tn(cols, batch, rows, w, rows, dz, rows, dx, cols, false);
         if (l > 0) {
             const float *a = ws.act(l);
             const size_t n = size_t(cols) * batch;
@@ -108,7 +108,7 @@ void mlp_forward_scratch(const MlpLayout &layout, const float *params, const flo
     const float *x = in;
     for (int l = 0; l < L; ++l) {
         float *y = (l + 1 == L) ? out : ((l % 2 == 0) ? scratch_a : scratch_b);
-        dense_forward(params + layout.weight_offset(l), params + layout.bias_offset(l),
+        dense_forward(nullptr, params + layout.weight_offset(l), params + layout.bias_offset(l),
                       layout.size(l + 1), layout.size(l), x, batch, y, l + 1 < L);
         x = y;
     }

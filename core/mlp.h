@@ -5,13 +5,14 @@
 // copies are plain float arrays of layout.num_params() values, so optimizers, Polyak
 // averaging, the restricted update (which needs the flattened actor gradient) and
 // checkpoints all work on contiguous memory. Matrices are column-major, one column per
-// sample; batched products go through BLAS (sgemm), single samples through sgemv.
+// sample; products go through core/gemm.h.
 #ifndef CAC_CORE_MLP_H
 #define CAC_CORE_MLP_H
 
 #include <cstddef>
 #include <vector>
 
+#include "core/gemm.h"
 #include "core/rng.h"
 
 namespace cac {
@@ -61,9 +62,11 @@ public:
 
     // dLoss/d(pre-activation) of activation i (scratch of the backward pass).
     float *delta(int i) { return deltas_[i].data(); }
+    GemmContext &gemm() { return gemm_; }
 
 private:
     int max_batch_ = 0;
+    GemmContext gemm_;
     std::vector<std::vector<float>> acts_;    // acts_[0] input ... acts_[L] output
     std::vector<std::vector<float>> deltas_;  // deltas_[i]: dLoss/d(pre-activation) at i
 };

@@ -9,6 +9,9 @@
 #include "cac/cac.h"
 
 namespace {
+#ifndef NTHREADS
+#define NTHREADS 4
+#endif
 
 TEST(Concurrency, ParallelQueriesMatchSerialOnes) {
     cac_agent *agent = nullptr;
@@ -23,11 +26,18 @@ TEST(Concurrency, ParallelQueriesMatchSerialOnes) {
         ASSERT_EQ(cac_query_safety(agent, &obs[i * 17], 17, nullptr, 0, &ref_v[i]), CAC_OK);
         ASSERT_EQ(cac_query_safety(agent, &obs[i * 17], 17, &act[i], 1, &ref_q[i]), CAC_OK);
     }
+    // Batched answers (matrix-matrix products) equal single ones up to float rounding.
+    std::vector<cac_safety> ref_batch(rows);
+    ASSERT_EQ(cac_query_safety_batch(agent, rows, obs.data(), 17, act.data(), 1, ref_batch.data()),
+              CAC_OK);
+    for (int i = 0; i < rows; ++i) EXPECT_NEAR(ref_batch[i].value, ref_q[i].value, 1e-4);
+    // Threads mixing single and batched queries (sgemv and sgemm in the BLAS at once).
     std::vector<int> mismatches(4, 0);
     std::vector<std::thread> threads;
-    for (int t = 0; t < 4; ++t)
+    for (int t = 0; t < NTHREADS; ++t)
         threads.emplace_back([&, t] {
-            for (int rep = 0; rep < 20; ++rep)
+            std::vector<cac_safety> batch(rows);
+            for (int rep = 0; rep < 20; ++rep) {
                 for (int i = 0; i < rows; ++i) {
                     cac_safety v, q;
                     if (cac_query_safety(agent, &obs[i * 17], 17, nullptr, 0, &v) != CAC_OK ||
@@ -35,14 +45,15 @@ TEST(Concurrency, ParallelQueriesMatchSerialOnes) {
                         v.value != ref_v[i].value || q.value != ref_q[i].value)
                         ++mismatches[t];
                 }
+                if (cac_query_safety_batch(agent, rows, obs.data(), 17, act.data(), 1,
+                                           batch.data()) != CAC_OK)
+                    ++mismatches[t];
+                for (int i = 0; i < rows; ++i)
+                    if (batch[i].value != ref_batch[i].value) ++mismatches[t];
+            }
         });
     for (auto &th : threads) th.join();
     for (int t = 0; t < 4; ++t) EXPECT_EQ(mismatches[t], 0) << "thread " << t;
-    // Batched answers equal single ones.
-    std::vector<cac_safety> batch(rows);
-    ASSERT_EQ(cac_query_safety_batch(agent, rows, obs.data(), 17, act.data(), 1, batch.data()),
-              CAC_OK);
-    for (int i = 0; i < rows; ++i) EXPECT_NEAR(batch[i].value, ref_q[i].value, 1e-4);
     cac_agent_destroy(agent);
 }
 

@@ -109,7 +109,7 @@ TEST(MlpGradient, AccumulateAddsToExistingGradient) {
     for (size_t i = 0; i < g1.size(); ++i) EXPECT_FLOAT_EQ(g2[i], g1[i] + 1.0f);
 }
 
-TEST(MlpForward, ScratchPathEqualsWorkspacePath) {
+TEST(MlpForward, ScratchPathMatchesWorkspacePath) {
     MlpLayout layout({5, 16, 16, 3});
     Rng rng(3);
     std::vector<float> params(layout.num_params());
@@ -122,7 +122,9 @@ TEST(MlpForward, ScratchPathEqualsWorkspacePath) {
         mlp_forward(layout, params.data(), ws, batch);
         std::vector<float> a(16 * batch), b(16 * batch), out(3 * batch);
         mlp_forward_scratch(layout, params.data(), x.data(), batch, a.data(), b.data(), out.data());
-        for (int i = 0; i < 3 * batch; ++i) EXPECT_EQ(out[i], ws.output()[i]);
+        // Matrix-vector and matrix-matrix kernels sum in different orders.
+        for (int i = 0; i < 3 * batch; ++i)
+            EXPECT_NEAR(out[i], ws.output()[i], 1e-5f * (1.0f + std::fabs(out[i])));
     }
 }
 

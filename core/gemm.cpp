@@ -1,0 +1,84 @@
+#include "core/gemm.h"
+
+// GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics as Eigen
+// instantiates them (a known false positive); it is silenced for this file only.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <Eigen/Core>
+#include <algorithm>
+
+namespace cac {
+
+namespace ei = Eigen::internal;
+using Blocking = ei::gemm_blocking_space<Eigen::ColMajor, float, float, Eigen::Dynamic, Eigen::Dynamic,
+                                         Eigen::Dynamic, 1, false>;
+
+struct GemmContext::Impl {
+    Impl(int m, int n, int k) : blocking(m, n, k, 1, true) { blocking.allocateAll(); }
+    Blocking blocking;
+};
+
+GemmContext::GemmContext() = default;
+GemmContext::GemmContext(int max_m, int max_n, int max_k)
+    : impl_(std::make_unique<Impl>(max_m, max_n, max_k)) {}
+GemmContext::~GemmContext() = default;
+GemmContext::GemmContext(GemmContext &&) noexcept = default;
+GemmContext &GemmContext::operator=(GemmContext &&) noexcept = default;
+
+namespace {
+
+void clear(int m, int n, float *C, int ldc) {
+    for (int j = 0; j < n; ++j) std::fill(C + size_t(j) * ldc, C + size_t(j) * ldc + m, 0.0f);
+}
+
+// Eigen's sequential GEMM kernel: C += A B with the given storage orders, using the
+// context's packing buffers (so it never allocates).
+template <int LhsOrder, int RhsOrder>
+void run(Blocking &blocking, int m, int n, int k, const float *A, int lda, const float *B, int ldb,
+         float *C, int ldc, bool accumulate) {
+    if (!accumulate) clear(m, n, C, ldc);
+    if (m == 0 || n == 0 || k == 0) return;
+    ei::general_matrix_matrix_product<Eigen::Index, float, LhsOrder, false, float, RhsOrder, false,
+                                      Eigen::ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc,
+                                                               1.0f, blocking, nullptr);
+}
+
+}  // namespace
+
+void GemmContext::nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
+                     int ldc, bool accumulate) {
+    run<Eigen::ColMajor, Eigen::ColMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc, accumulate);
+}
+
+void GemmContext::nt(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
+                     int ldc, bool accumulate) {
+    // B^T of a column-major n x k matrix is a row-major k x n one with the same stride.
+    run<Eigen::ColMajor, Eigen::RowMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc, accumulate);
+}
+
+void GemmContext::tn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
+                     int ldc, bool accumulate) {
+    run<Eigen::RowMajor, Eigen::ColMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc, accumulate);
+}
+
+using ConstMat = Eigen::Map<const Eigen::MatrixXf, 0, Eigen::OuterStride<>>;
+using ConstVec = Eigen::Map<const Eigen::VectorXf>;
+using Vec = Eigen::Map<Eigen::VectorXf>;
+
+void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate) {
+    ConstMat a(A, m, k, Eigen::OuterStride<>(lda));
+    Vec out(y, m);
+    if (accumulate) out.noalias() += a * ConstVec(x, k);
+    else out.noalias() = a * ConstVec(x, k);
+}
+
+void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate) {
+    ConstMat a(A, m, k, Eigen::OuterStride<>(lda));
+    Vec out(y, k);
+    if (accumulate) out.noalias() += a.transpose() * ConstVec(x, m);
+    else out.noalias() = a.transpose() * ConstVec(x, m);
+}
+
+}  // namespace cac
+
+#pragma GCC diagnostic pop

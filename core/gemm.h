@@ -1,0 +1,47 @@
+// Matrix products of the MLPs, on Eigen's own kernels.
+//
+// Why not a BLAS: Debian's single-threaded OpenBLAS is not safe to call from several
+// threads at once (its buffer allocator has no locks; our own tests caught corrupted
+// results), and its threaded build starts a thread pool in the host process and is tuned
+// through process-wide settings. Eigen's GEMM, compiled for the machine (CAC_MARCH) and
+// given packing buffers made once, runs as fast as OpenBLAS here, keeps no global state
+// and allocates nothing per call. Measured numbers: bench/.
+#ifndef CAC_CORE_GEMM_H
+#define CAC_CORE_GEMM_H
+
+#include <memory>
+
+namespace cac {
+
+// The packing buffers of one thread's matrix products, sized for the largest product it
+// will run (any product with m <= max_m, n <= max_n, k <= max_k).
+class GemmContext {
+public:
+    GemmContext();
+    GemmContext(int max_m, int max_n, int max_k);
+    ~GemmContext();
+    GemmContext(GemmContext &&) noexcept;
+    GemmContext &operator=(GemmContext &&) noexcept;
+
+    // Column-major C (m x n, leading dimension ldc) = [C +] op(A) op(B):
+    // nn: A m x k, B k x n;  nt: A m x k, B n x k (C = A B^T);  tn: A k x m, B k x n.
+    void nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C, int ldc,
+            bool accumulate);
+    void nt(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C, int ldc,
+            bool accumulate);
+    void tn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C, int ldc,
+            bool accumulate);
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+// y = [y +] A x (gemv_n) or A^T x (gemv_t) for column-major A (m x k, leading dimension
+// lda); stateless, reentrant and allocation-free.
+void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
+void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
+
+}  // namespace cac
+
+#endif
