@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages cac needs to build and test, if any are missing.
 # Usage: scripts/deps.sh [--bench]   (--bench adds PyTorch for the reference benchmarks)
 set -euo pipefail
-packages=(build-essential cmake pkg-config python3 libeigen3-dev libopenblas-serial-dev
+packages=(build-essential cmake pkg-config python3 libeigen3-dev
           libgtest-dev libbenchmark-dev)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch python3-numpy libopenblas0-pthread)
