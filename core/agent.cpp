@@ -73,6 +73,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
         }
         y_[f].resize(B);
         b_reward_[f].resize(B);
+        b_terminal_[f].resize(B);
     }
     buffer_ = ReplayBuffer(size_t(config_.buffer), obs_dim, act_dim);
 
@@ -164,6 +165,18 @@ float Agent::batch_reward(int family, size_t i) const {
     return r1;
 }
 
+float Agent::terminal_value(int family, size_t i) const {
+    if (!config_.unsafe_terminal_value || !buffer_.terminated(i)) return 0.0f;
+    const float *h = buffer_.next_barrier(i);
+    bool unsafe = false;
+    for (int k = 0; k < buffer_.n_barriers(); ++k) unsafe = unsafe || h[k] < 0.0f;
+    if (!unsafe) return 0.0f;
+    // The Lyapunov function stays at l(s') forever: r2 = -beta0 l(s') at every later step.
+    const double stay = -config_.beta0 * double(buffer_.next_lyapunov(i)) / (1.0 - config_.gamma);
+    if (family == 1) return float(stay);
+    return config_.tradeoff ? float((1.0 - config_.tradeoff_x) * stay) : 0.0f;
+}
+
 // ---- the gradient step -----------------------------------------------------------------
 //
 // Order (as in SAC): sample; critic targets from the target networks and a fresh next
@@ -180,7 +193,10 @@ void Agent::sample_batch() {
         std::memcpy(&b_next_obs_[size_t(j) * O], buffer_.next_obs(i), sizeof(float) * O);
         std::memcpy(&b_act_[size_t(j) * A], buffer_.act(i), sizeof(float) * A);
         b_notdone_[j] = buffer_.terminated(i) ? 0.0f : 1.0f;
-        for (int f = 0; f < families; ++f) b_reward_[f][j] = batch_reward(f, i);
+        for (int f = 0; f < families; ++f) {
+            b_reward_[f][j] = batch_reward(f, i);
+            b_terminal_[f][j] = terminal_value(f, i);
+        }
     }
 }
 
@@ -280,7 +296,7 @@ void Agent::gradient_step() {
         for (int j = 0; j < B; ++j) {
             float next_v = std::min(c.q[0][j], c.q[1][j]);
             if (soft) next_v -= alpha * next_logp_[j];
-            y_[f][j] = b_reward_[f][j] + gamma * b_notdone_[j] * next_v;
+            y_[f][j] = b_reward_[f][j] + gamma * (b_notdone_[j] * next_v + b_terminal_[f][j]);
         }
     }
 

@@ -71,6 +71,7 @@ AgentConfig parse_agent_config(const char *text, int act_dim) {
                                       "' is not step or gradient");
     c.restrict_step = space == "step";
     c.stage2_critic_warmup = o.get_int("stage2_critic_warmup", 0, 0, int64_t(1) << 40);
+    c.unsafe_terminal_value = o.get_bool("unsafe_terminal_value", c.unsafe_terminal_value);
     const std::string reward = o.get_string("reward", "cac");
     if (reward.rfind("tradeoff:", 0) == 0) {
         Options sub(("x=" + reward.substr(9)).c_str(), "options");

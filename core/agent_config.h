@@ -29,7 +29,11 @@ struct AgentConfig {
     // (true, default), so the first-order guarantee e.g1 >= c holds for the step actually
     // taken, or on the raw gradients with e* fed to Adam (false).
     bool restrict_step = true;
-    int64_t stage2_critic_warmup = 0;  // stage-2 gradient steps that train only the critics
+    int64_t stage2_critic_warmup = 0;
+    // At a termination in an unsafe state, the navigation target adds the return of staying
+    // there forever, gamma * (-beta0 l(s') / (1 - gamma)), instead of nothing: otherwise
+    // non-positive navigation rewards make ending the episode early look best.
+    bool unsafe_terminal_value = true;  // stage-2 gradient steps that train only the critics
     bool tradeoff = false;  // reward=tradeoff:X
     double tradeoff_x = 0.5;
     double epsilon = 0.05;

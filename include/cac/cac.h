@@ -35,6 +35,16 @@
  *   restrict=zero              stage-2 actor direction: zero (e.g1 >= 0, paper Eq. 10),
  *                              dot:DELTA (e.g1 >= DELTA), cos:DELTA (cos(e, g1) >= DELTA,
  *                              DELTA in [0, 1)), none (unrestricted, e = g2)
+ *   restrict_space=step        step: the restriction acts on the Adam step of the navigation
+ *                              gradient (its moments are kept apart from stage 1's), so
+ *                              e.g1 >= c holds for the step actually taken; gradient: e* is
+ *                              computed from the raw gradients g1, g2 and fed to Adam
+ *   stage2_critic_warmup=0     first stage-2 gradient steps that train only the critics
+ *   unsafe_terminal_value=1    at a termination in an unsafe state the navigation target
+ *                              adds gamma * (-beta0 l(s') / (1 - gamma)), the return of
+ *                              staying there forever (0: nothing, the plain SAC target);
+ *                              without it, non-positive navigation rewards make ending an
+ *                              episode early look best
  *   reward=cac                 cac (two critics), or tradeoff:X with X in [0, 1]: one critic
  *                              trained on X r1 + (1 - X) r2 (the trade-off baseline)
  *   epsilon=0.05               certified = certificate >= 1 - epsilon, epsilon in [0, 1]
@@ -42,8 +52,9 @@
  *   timelimit_terminal=0       1: treat truncation as terminal (no bootstrap); V_max becomes
  *                              (1 - gamma^max_steps) / (1 - gamma) with max_steps below
  *   max_steps=500              episode length used for V_max when timelimit_terminal=1
- *   threads=1                  worker threads for gradient steps, 1..64 (results depend on
- *                              the thread count only through nothing: same seed, same bits)
+ *   threads=1                  worker threads for gradient steps, 1..64; the results do not
+ *                              depend on it (same seed, same bits)
+ *   progress_every=1000        environment steps between progress callbacks of cac_train
  *
  * Environment keys (cac_env_create):
  *   cartpole: max_steps=500, force_mag=10, gravity=9.8, masscart=1, masspole=0.1,
