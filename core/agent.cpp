@@ -50,7 +50,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     g2_.resize(actor_params_.size());
     e_.resize(actor_params_.size());
     actor_adam_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor});
-    actor_adam2_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor});
+    actor_adam2_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor_stage2});
     d2_.resize(actor_params_.size());
     actor_ws_ = MlpWorkspace(actor_layout_, B);
     actor_ws_one_ = MlpWorkspace(actor_layout_, 1);
@@ -242,6 +242,9 @@ void Agent::critic_update(int family, int twin) {
     c.mse[twin] = loss / B;
     mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], B, dq, c.grad[twin].data(), false,
                  false);
+    // The optimizer step belongs to the same task, so it runs in parallel with the twin's.
+    c.refused[twin] = !all_finite(c.grad[twin].data(), c.grad[twin].size());
+    if (!c.refused[twin]) c.adam[twin].step(c.params[twin].data(), c.grad[twin].data());
 }
 
 void Agent::actor_critic_grad(int family, int twin) {
@@ -305,12 +308,7 @@ void Agent::gradient_step() {
     for (int f = 0; f < families; ++f) {
         TwinCritic &c = critic_[f];
         c.loss = 0.5 * (c.mse[0] + c.mse[1]);
-        for (int k = 0; k < 2; ++k) {
-            if (all_finite(c.grad[k].data(), c.grad[k].size()))
-                c.adam[k].step(c.params[k].data(), c.grad[k].data());
-            else
-                ++counters_.refused_steps;
-        }
+        counters_.refused_steps += uint64_t(c.refused[0]) + uint64_t(c.refused[1]);
     }
 
     // Actor: a ~ pi(.|s) by reparameterisation, then g_f = grad J_f for each family.
@@ -324,14 +322,14 @@ void Agent::gradient_step() {
             actor_adam2_.direction(g2_.data(), d2_.data());
             branch = restrict_direction(config_.restrict, g1_.data(), d2_.data(), e_.data(), e_.size());
             if (all_finite(e_.data(), e_.size())) {
-                const float lr = float(config_.lr_actor);
+                const float lr = float(config_.lr_actor_stage2);
                 for (size_t i = 0; i < e_.size(); ++i) actor_params_[i] -= lr * e_[i];
             } else {
                 ++counters_.refused_steps;
             }
         } else {
             branch = restrict_direction(config_.restrict, g1_.data(), g2_.data(), e_.data(), e_.size());
-            if (all_finite(e_.data(), e_.size())) actor_adam_.step(actor_params_.data(), e_.data());
+            if (all_finite(e_.data(), e_.size())) actor_adam2_.step(actor_params_.data(), e_.data());
             else ++counters_.refused_steps;
         }
         switch (branch) {

@@ -27,6 +27,7 @@ struct TwinCritic {
     MlpWorkspace ws[2];      // training batch
     std::vector<float> q[2]; // per-sample outputs kept between phases
     double mse[2] = {0, 0};  // last regression loss of each twin
+    bool refused[2] = {false, false};  // last update refused (non-finite gradient)
     double loss = 0;         // their mean
 };
 
@@ -122,8 +123,9 @@ private:
 
     MlpLayout actor_layout_;
     std::vector<float> actor_params_, g1_, g2_, e_;
-    Adam actor_adam_;   // stage 1 (and stage 2 with restrict_space=gradient)
-    Adam actor_adam2_;  // stage 2 with restrict_space=step: moments of the navigation gradient
+    Adam actor_adam_;   // stage 1
+    Adam actor_adam2_;  // stage 2 (rate lr_actor_stage2): moments of g2 (restrict_space=step)
+                        // or of e* (restrict_space=gradient)
     std::vector<float> d2_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch

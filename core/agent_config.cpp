@@ -58,6 +58,7 @@ AgentConfig parse_agent_config(const char *text, int act_dim) {
     c.warmup = o.get_int("warmup", c.warmup, 0, int64_t(1) << 40);
     c.updates_per_step = int(o.get_int("updates_per_step", c.updates_per_step, 0, 1000));
     c.lr_actor = o.get_double("lr_actor", c.lr_actor, 0.0, 1.0);
+    c.lr_actor_stage2 = o.get_double("lr_actor_stage2", c.lr_actor, 0.0, 1.0);
     c.lr_critic = o.get_double("lr_critic", c.lr_critic, 0.0, 1.0);
     c.lr_alpha = o.get_double("lr_alpha", c.lr_alpha, 0.0, 1.0);
     c.alpha_init = o.get_double("alpha_init", c.alpha_init, 1e-8, 1e4);

@@ -21,6 +21,7 @@ struct AgentConfig {
     int64_t warmup = 1000;
     int updates_per_step = 1;
     double lr_actor = 3e-4, lr_critic = 3e-4, lr_alpha = 3e-4;
+    double lr_actor_stage2 = 3e-4;  // the actor's rate in stage 2 (default: lr_actor)
     double alpha_init = 1.0;
     double target_entropy = -1.0;
     double alpha0 = 0.1, beta0 = 0.1;

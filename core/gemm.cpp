@@ -79,6 +79,50 @@ void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, boo
     else out.noalias() = a.transpose() * ConstVec(x, m);
 }
 
+namespace {
+
+// NC columns at a time in blocks of 32 rows: the accumulators (NC x 32 floats) stay in
+// vector registers while the loop streams through A once.
+template <int NC>
+void gemm_few_block(int m, int k, const float *A, int lda, const float *X, int ldx, float *Y,
+                    int ldy) {
+    constexpr int MR = 32;
+    int i0 = 0;
+    for (; i0 + MR <= m; i0 += MR) {
+        float acc[NC][MR] = {};
+        for (int p = 0; p < k; ++p) {
+            const float *a = A + size_t(p) * lda + i0;
+            for (int j = 0; j < NC; ++j) {
+                const float x = X[p + size_t(j) * ldx];
+                for (int i = 0; i < MR; ++i) acc[j][i] += a[i] * x;
+            }
+        }
+        for (int j = 0; j < NC; ++j)
+            for (int i = 0; i < MR; ++i) Y[i0 + i + size_t(j) * ldy] += acc[j][i];
+    }
+    for (; i0 < m; ++i0)  // the last rows of a width that is not a multiple of 32
+        for (int j = 0; j < NC; ++j) {
+            float acc = 0;
+            for (int p = 0; p < k; ++p) acc += A[i0 + size_t(p) * lda] * X[p + size_t(j) * ldx];
+            Y[i0 + size_t(j) * ldy] += acc;
+        }
+}
+
+}  // namespace
+
+void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int ldx, float *Y,
+              int ldy) {
+    int j = 0;
+    for (; j + 4 <= n; j += 4)
+        gemm_few_block<4>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy);
+    switch (n - j) {
+    case 3: gemm_few_block<3>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy); break;
+    case 2: gemm_few_block<2>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy); break;
+    case 1: gemv_n(m, k, A, lda, X + size_t(j) * ldx, Y + size_t(j) * ldy, true); break;
+    default: break;
+    }
+}
+
 }  // namespace cac
 
 #pragma GCC diagnostic pop

@@ -40,13 +40,14 @@ MlpWorkspace::MlpWorkspace(const MlpLayout &layout, int max_batch)
 namespace {
 
 // out (rows x batch) = W (rows x cols) * in (cols x batch) + b, then ReLU unless last.
-// Without a GEMM context (the reentrant queries) every column is a matrix-vector product.
+// Without a GEMM context (the reentrant queries) the product needs no packing buffers.
 void dense_forward(GemmContext *gemm, const float *w, const float *b, int rows, int cols,
                    const float *in, int batch, float *out, bool relu) {
     for (int j = 0; j < batch; ++j) std::memcpy(out + size_t(j) * rows, b, sizeof(float) * rows);
-    if (batch == 1 || !gemm) {
-        for (int j = 0; j < batch; ++j)
-            gemv_n(rows, cols, w, rows, in + size_t(j) * cols, out + size_t(j) * rows, true);
+    if (batch == 1) {
+        gemv_n(rows, cols, w, rows, in, out, true);
+    } else if (!gemm) {
+        gemm_few(rows, batch, cols, w, rows, in, cols, out, rows);
     } else {
         gemm->nn(rows, batch, cols, w, rows, in, cols, out, rows, true);
     }
@@ -96,8 +97,8 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
         if (l > 0) {
             const float *a = ws.act(l);
             const size_t n = size_t(cols) * batch;
-            for (size_t i = 0; i < n; ++i)
-                if (a[i] <= 0.0f) dx[i] = 0.0f;
+            // A select, not a branch: the mask is data-dependent and a branch mispredicts.
+            for (size_t i = 0; i < n; ++i) dx[i] = a[i] > 0.0f ? dx[i] : 0.0f;
         }
     }
 }

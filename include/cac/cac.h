@@ -28,6 +28,7 @@
  *                              transitions stored before gradient steps start
  *   updates_per_step=1         gradient steps per environment step in cac_train
  *   lr_actor=3e-4, lr_critic=3e-4, lr_alpha=3e-4   Adam learning rates
+ *   lr_actor_stage2=lr_actor   the actor's rate in stage 2 (its own Adam moments)
  *   alpha_init=1               initial entropy temperature
  *   target_entropy=-act_dim    target entropy of the automatic temperature
  *   alpha0=0.1                 barrier decay rate in (0, 1): delta_h = min(h' + (alpha0-1)h, 0)
