@@ -98,6 +98,8 @@ public:
     // code as gradient_step; grad (if not NULL) receives its actor gradient.
     double actor_objective(const float *obs, const float *eps, int family, std::vector<float> *grad);
     std::vector<float> &actor_params_for_test() { return actor_params_; }
+    // The safety gradient g1 of the last gradient step.
+    const std::vector<float> &last_safety_gradient() const { return g1_; }
 
 private:
     void sample_batch();

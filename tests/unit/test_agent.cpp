@@ -177,6 +177,59 @@ TEST(Agent, ObserveRejectsNonFiniteAndStoresNothing) {
     EXPECT_EQ(a->buffer().size(), 0u);
 }
 
+// The restricted update's promise, on the step actually taken: in stage 2 with
+// restrict_space=step the actor's parameter change never points up the safety loss's gradient
+// (c = 0), and with cos:DELTA it makes at least that angle with its descent direction.
+TEST(AgentRestrict, StageTwoStepRespectsTheSafetyGradient) {
+    for (const char *mode : {"zero", "cos:0.5"}) {
+        const std::string opts = std::string(kSmall) + ";restrict=" + mode;
+        auto a = make_agent(opts.c_str(), 12);
+        fill(*a, 80, 6);
+        a->set_stage(2);
+        for (int i = 0; i < 30; ++i) {
+            const std::vector<float> before = a->actor_params();
+            a->gradient_step();
+            const std::vector<float> &g1 = a->last_safety_gradient();
+            double dot = 0, nd = 0, ng = 0;
+            for (size_t k = 0; k < g1.size(); ++k) {
+                const double d = double(a->actor_params()[k]) - before[k];
+                dot += d * g1[k];
+                nd += d * d;
+                ng += double(g1[k]) * g1[k];
+            }
+            const double cosine = -dot / std::sqrt(nd * ng + 1e-300);  // descent: d = -lr e
+            const double need = std::string(mode) == "zero" ? 0.0 : 0.5;
+            EXPECT_GE(cosine, need - 1e-3) << mode << " step " << i;
+        }
+        EXPECT_GT(a->counters().restrict_projected + a->counters().restrict_unconstrained, 0u);
+    }
+}
+
+TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
+    // One transition that ends in an unsafe state: the navigation critic's regression target
+    // is r2 + gamma * (-beta0 l' / (1 - gamma)); with a fresh critic that pulls its outputs
+    // on this sample far below the plain target r2.
+    for (bool on : {true, false}) {
+        const std::string opts = std::string("actor_hidden=8;critic_hidden=8;batch=4;buffer=10;"
+                                             "warmup=0;lr_critic=0.01;unsafe_terminal_value=") +
+                                 (on ? "1" : "0");
+        auto a = make_agent(opts.c_str(), 3);
+        float o[kObs] = {0.5f, 0.1f, 0.0f}, act[kAct] = {0.2f, 0.2f};
+        float h[2] = {0.5f, 0.5f}, h2[2] = {-0.1f, 0.5f};
+        for (int i = 0; i < 4; ++i) a->observe(Transition{o, act, o, h, h2, 2, 4.0f, 4.0f, true});
+        a->set_stage(2);
+        for (int i = 0; i < 400; ++i) a->gradient_step();
+        // r2 = -max(4 - 0.9 * 4, 0) = -0.4; staying: -0.1 * 4 / 0.01 = -40.
+        const double want = on ? -0.4 + 0.99 * -40.0 : -0.4;
+        const TwinCritic &c = a->navigation_critic();
+        std::vector<float> in(o, o + kObs);
+        in.insert(in.end(), act, act + kAct);
+        float q[1], s1[16], s2[16];
+        mlp_forward_scratch(c.layout, c.params[0].data(), in.data(), 1, s1, s2, q);
+        EXPECT_NEAR(q[0], want, 0.05 * std::fabs(want) + 0.1) << "unsafe_terminal_value " << on;
+    }
+}
+
 TEST(AgentQuery, StateQueryUsesTheDeterministicAction) {
     auto a = make_agent(kSmall, 6);
     fill(*a, 40, 3);
