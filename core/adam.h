@@ -38,6 +38,8 @@ public:
     void set_steps(uint64_t t) { t_ = t; }
 
 private:
+    template <class Use> void update(const float *grad, Use &&use);
+
     AdamConfig config_;
     std::vector<float> m_, v_;
     uint64_t t_ = 0;
