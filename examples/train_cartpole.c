@@ -5,6 +5,7 @@
  * usage: train_cartpole [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]
  *                       [--options "key=value;..."] [--episodes N] [--quiet]
  *                       [--load PATH]   (continue from a saved agent; --stage1 0 skips it)
+ *                       [--mid-eval]    (also evaluate halfway through stage 2, as Table I)
  */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
@@ -78,7 +79,7 @@ int main(int argc, char **argv) {
     const char *out = "cartpole_agent.cac";
     const char *options = kDefaultOptions;
     const char *load = NULL;
-    int quiet = 0, i;
+    int quiet = 0, mid_eval = 0, i;
     cac_env *env = NULL;
     cac_agent *agent = NULL;
     progress_state p;
@@ -91,10 +92,12 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "--episodes") && i + 1 < argc) episodes = (unsigned)atoi(argv[++i]);
         else if (!strcmp(argv[i], "--load") && i + 1 < argc) load = argv[++i];
         else if (!strcmp(argv[i], "--quiet")) quiet = 1;
+        else if (!strcmp(argv[i], "--mid-eval")) mid_eval = 1;
         else {
             fprintf(stderr,
                     "usage: %s [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]\n"
-                    "          [--options \"key=value;...\"] [--episodes N] [--quiet] [--load PATH]\n",
+                    "          [--options \"key=value;...\"] [--episodes N] [--quiet] [--load PATH]\n"
+                    "          [--mid-eval]\n",
                     argv[0]);
             return 2;
         }
@@ -119,9 +122,18 @@ int main(int argc, char **argv) {
         if (evaluate(agent, seed + 1000, episodes, "after stage 1")) goto fail;
     }
     if (stage2 > 0) {
+        unsigned long long first = mid_eval ? stage2 / 2 : stage2;
+        char label[64];
         p.stage = 2;
-        if (check(cac_train(agent, env, 2, stage2, on_progress, &p), "cac_train stage 2"))
+        if (check(cac_train(agent, env, 2, first, on_progress, &p), "cac_train stage 2"))
             goto fail;
+        if (mid_eval) {
+            snprintf(label, sizeof label, "after %llu stage-2 steps", first);
+            if (evaluate(agent, seed + 1000, episodes, label)) goto fail;
+            if (check(cac_train(agent, env, 2, stage2 - first, on_progress, &p),
+                      "cac_train stage 2"))
+                goto fail;
+        }
         if (evaluate(agent, seed + 1000, episodes, "after stage 2")) goto fail;
     }
     if (check(cac_agent_save(agent, out), "cac_agent_save")) goto fail;

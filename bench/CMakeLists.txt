@@ -1,0 +1,8 @@
+# Google Benchmark programs of the hot paths, through the public C API only (they link the
+# shared library, as a host does). Run them all, with the PyTorch reference, through
+# bench/run_benchmarks.sh.
+find_package(benchmark REQUIRED)
+
+add_executable(cac_bench bench_cac.cpp)
+target_link_libraries(cac_bench PRIVATE cac benchmark::benchmark)
+target_compile_options(cac_bench PRIVATE ${CAC_WARNINGS})

@@ -1,0 +1,227 @@
+#!/usr/bin/env bash
+# One command for the performance comparison of SPEC section 5: builds cac_bench if needed,
+# runs it (with OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE unset, and once more with the machine's
+# own environment), runs the PyTorch reference scripts of shared/bench on the same shapes,
+# and prints a Markdown table.
+#
+#   bench/run_benchmarks.sh [BUILD_DIR] [RESULTS_DIR]
+#
+#   BUILD_DIR    default <repo>/build (configured as Release if it has no CMakeCache.txt)
+#   RESULTS_DIR  default <repo>/bench/results-<date>; raw outputs and summary.md go there
+#                (bench/.gitignore keeps results-*/ out of git)
+#
+# Environment: CAC_SHARED (default <repo>/../shared) holds bench/torch_*.py;
+# TORCH_SECONDS (default 5) per PyTorch update run; CAC_REPS (default 3) repetitions per
+# cac benchmark (the table quotes their median); CAC_MIN_TIME (default 0.3 s per repetition);
+# CAC_FILTER (default all) a --benchmark_filter regex; PYTHON (default /usr/bin/python3,
+# Debian's python3-torch). The whole run takes about 3 minutes on 2 cores.
+set -euo pipefail
+
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BUILD="${1:-$REPO/build}"
+RESULTS="${2:-$REPO/bench/results-$(date +%Y%m%d-%H%M%S)}"
+SHARED="${CAC_SHARED:-$REPO/../shared}"
+TORCH_DIR="$SHARED/bench"
+TORCH_SECONDS="${TORCH_SECONDS:-5}"
+REPS="${CAC_REPS:-3}"
+MIN_TIME="${CAC_MIN_TIME:-0.3}"
+FILTER="${CAC_FILTER:-.}"
+PYTHON="${PYTHON:-/usr/bin/python3}"
+# The clean setting: OpenBLAS picks its kernels from the CPU. These machines export
+# OPENBLAS_CORETYPE=Haswell, which roughly halves sgemm speed on them.
+CLEAN=(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE)
+
+mkdir -p "$RESULTS"
+RESULTS="$(cd "$RESULTS" && pwd)"
+echo "== results: $RESULTS"
+
+# ---- (a) build -----------------------------------------------------------------------
+if [[ ! -f "$BUILD/CMakeCache.txt" ]]; then
+    echo "== configuring $BUILD (Release)"
+    cmake -S "$REPO" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release >"$RESULTS/cmake-configure.log"
+fi
+echo "== building cac_bench in $BUILD"
+cmake --build "$BUILD" --target cac_bench -j"$(nproc)" >"$RESULTS/cmake-build.log" 2>&1 || {
+    tail -30 "$RESULTS/cmake-build.log"
+    exit 1
+}
+BUILD_TYPE="$(sed -n 's/^CMAKE_BUILD_TYPE:[A-Z]*=//p' "$BUILD/CMakeCache.txt")"
+[[ "$BUILD_TYPE" == "Release" ]] || echo "!! warning: $BUILD has CMAKE_BUILD_TYPE='$BUILD_TYPE', not Release"
+BENCH="$BUILD/bench/cac_bench"
+
+# ---- machine ---------------------------------------------------------------------------
+{
+    echo "date: $(date -Iseconds)"
+    echo "cpu: $(lscpu | sed -n 's/^Model name:[[:space:]]*//p' | head -1)"
+    echo "nproc: $(nproc)"
+    echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+    echo "machine OPENBLAS_CORETYPE=${OPENBLAS_CORETYPE-(unset)} OPENBLAS_L2_SIZE=${OPENBLAS_L2_SIZE-(unset)}"
+    echo "cac build: $BUILD ($BUILD_TYPE)"
+    for setting in clean machine; do
+        if [[ $setting == clean ]]; then run=("${CLEAN[@]}"); else run=(env); fi
+        core=$("${run[@]}" "$PYTHON" - <<'EOF' 2>/dev/null || echo "?"
+import ctypes
+lib = ctypes.CDLL("/usr/lib/x86_64-linux-gnu/openblas-serial/libopenblas.so.0")
+lib.openblas_get_corename.restype = ctypes.c_char_p
+print(lib.openblas_get_corename().decode())
+EOF
+)
+        echo "serial OpenBLAS kernel with $setting env: $core"
+    done
+    blas=$(ldd "$BUILD"/libcac.so.* 2>/dev/null | awk '/blas/ {print $1 " => " $3}' | sort -u | tr '\n' ' ')
+    echo "libcac links: ${blas:-no BLAS (its own GEMM); OPENBLAS_* settings do not affect cac}"
+    echo "torch: $("$PYTHON" -c 'import torch; print(torch.__version__)' 2>&1 | tail -1)"
+} | tee "$RESULTS/machine.txt"
+lscpu >"$RESULTS/lscpu.txt"
+
+# ---- (b) cac ---------------------------------------------------------------------------
+run_cac() {  # label, env command...
+    local label=$1
+    shift
+    echo "== cac_bench ($label env)"
+    "$@" "$BENCH" --benchmark_filter="$FILTER" --benchmark_repetitions="$REPS" \
+        --benchmark_min_time="$MIN_TIME" --benchmark_out="$RESULTS/cac_$label.json" \
+        --benchmark_out_format=json --benchmark_report_aggregates_only=true \
+        2>&1 | tee "$RESULTS/cac_$label.txt"
+}
+run_cac clean "${CLEAN[@]}"
+run_cac machine env
+
+# ---- (c) PyTorch -----------------------------------------------------------------------
+# The fastest PyTorch setting found on the 2-core machines: OpenBLAS single-threaded (torch's
+# own intra-op threads do the parallel work) and passive OpenMP waiting. With the default
+# (active, spinning) policy the 2-thread run is ~100x slower whenever anything else uses a
+# core (1958 ms vs 23 ms per AUV stage-2 step measured with a compiler running).
+TORCH_ENV=(OPENBLAS_NUM_THREADS=1 OMP_WAIT_POLICY=passive)
+# torch_cac_update.py: stage obs H threads seconds; actor 2 x H, critics 3 x H, batch 256.
+# torch_query_latency.py: obs H layers; one critic, batch 1 and 64, one thread.
+: >"$RESULTS/torch.txt"
+if [[ -f "$TORCH_DIR/torch_cac_update.py" ]] && "$PYTHON" -c 'import torch' 2>/dev/null; then
+    for args in "2 17 256 1" "2 17 256 2" "1 17 256 1" "1 4 64 1" "2 4 64 1"; do
+        echo "== torch_cac_update.py $args $TORCH_SECONDS (clean env, ${TORCH_ENV[*]})"
+        # shellcheck disable=SC2086
+        "${CLEAN[@]}" "${TORCH_ENV[@]}" "$PYTHON" "$TORCH_DIR/torch_cac_update.py" $args \
+            "$TORCH_SECONDS" 2>&1 | tee -a "$RESULTS/torch.txt"
+    done
+    for args in "17 256 3" "4 64 2"; do
+        echo "== torch_query_latency.py $args (clean env, ${TORCH_ENV[*]})"
+        # shellcheck disable=SC2086
+        "${CLEAN[@]}" "${TORCH_ENV[@]}" "$PYTHON" "$TORCH_DIR/torch_query_latency.py" $args \
+            2>&1 | tee -a "$RESULTS/torch.txt"
+    done
+else
+    echo "!! PyTorch reference skipped: no $TORCH_DIR/torch_cac_update.py or no torch in $PYTHON" |
+        tee -a "$RESULTS/torch.txt"
+fi
+echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$RESULTS/machine.txt"
+
+# ---- table -----------------------------------------------------------------------------
+"$PYTHON" - "$RESULTS" <<'EOF' | tee "$RESULTS/summary.md"
+import json, re, sys, pathlib
+
+res = pathlib.Path(sys.argv[1])
+to_us = {"ns": 1e-3, "us": 1.0, "ms": 1e3, "s": 1e6}
+
+def load(label):
+    """name -> median real time in us, from a cac_bench json (aggregates only)."""
+    p = res / f"cac_{label}.json"
+    if not p.exists():
+        return {}
+    data = json.loads(p.read_text())
+    out, single = {}, {}
+    for b in data["benchmarks"]:
+        name = b.get("run_name", b["name"]).replace("/real_time", "")
+        t = b["real_time"] * to_us[b["time_unit"]]
+        if b.get("run_type") == "aggregate":
+            if b.get("aggregate_name") == "median":
+                out[name] = t
+        else:
+            single[name] = t
+    for k, v in single.items():
+        out.setdefault(k, v)
+    return out
+
+cac, cac_env = load("clean"), load("machine")
+
+torch_step, torch_q = {}, {}
+tt = (res / "torch.txt").read_text() if (res / "torch.txt").exists() else ""
+for m in re.finditer(r"stage=(\d) obs=(\d+) H=(\d+) threads=(\d+): .*\(([\d.]+) ms/step\)", tt):
+    torch_step[tuple(int(x) for x in m.groups()[:4])] = float(m.group(5)) * 1e3
+for m in re.finditer(r"Q\(obs=(\d+),H=(\d+)x(\d+)\) batch=(\d+): ([\d.]+) us/call, ([\d.]+) us/query", tt):
+    obs, H, L, B = (int(x) for x in m.groups()[:4])
+    torch_q[(obs, H, B)] = float(m.group(6))
+
+def fmt(us, unit):
+    if us is None:
+        return "—"
+    return f"{us / 1e3:.2f} ms" if (unit == "ms" or us >= 1000) else f"{us:.3g} us"
+
+# measurement, cac benchmark, divisor (per-query rows), unit, torch value (us), target (us),
+# shape note
+rows = [
+    ("AUV stage-2 step, 1 thread", "BM_GradientStep/auv/2/1", 1, "ms", torch_step.get((2, 17, 256, 1)), 11000,
+     "same shape both sides"),
+    ("AUV stage-2 step, 2 threads", "BM_GradientStep/auv/2/2", 1, "ms", torch_step.get((2, 17, 256, 2)), None,
+     "same shape; target: faster than 1 thread"),
+    ("AUV stage-1 step, 1 thread", "BM_GradientStep/auv/1/1", 1, "ms", torch_step.get((1, 17, 256, 1)), None,
+     "same shape both sides"),
+    ("cart-pole stage-1 step (example: c2x64 a2x64 b128)", "BM_GradientStep/cartpole/1/1", 1, "us",
+     torch_step.get((1, 4, 64, 1)), 500, "PyTorch: c3x64 a2x64 b256 (not the same shape)"),
+    ("cart-pole stage-2 step (example: c2x64 a2x64 b128)", "BM_GradientStep/cartpole/2/1", 1, "us",
+     torch_step.get((2, 4, 64, 1)), 500, "PyTorch: c3x64 a2x64 b256 (not the same shape)"),
+    ("cart-pole stage-2 step, 2 threads (b128)", "BM_GradientStep/cartpole/2/2", 1, "us", None, None, ""),
+    ("cart-pole stage-1 step, c2x64 b256", "BM_GradientStep/cartpole_b256/1/1", 1, "us",
+     torch_step.get((1, 4, 64, 1)), None, "PyTorch critics 3x64, cac 2x64"),
+    ("cart-pole stage-2 step, c2x64 b256", "BM_GradientStep/cartpole_b256/2/1", 1, "us",
+     torch_step.get((2, 4, 64, 1)), None, "PyTorch critics 3x64, cac 2x64"),
+    ("cart-pole stage-1 step, c3x64 b256 (= PyTorch shape)", "BM_GradientStep/cartpole_c3x64_b256/1/1", 1, "us",
+     torch_step.get((1, 4, 64, 1)), None, "same shape both sides"),
+    ("cart-pole stage-2 step, c3x64 b256 (= PyTorch shape)", "BM_GradientStep/cartpole_c3x64_b256/2/1", 1, "us",
+     torch_step.get((2, 4, 64, 1)), None, "same shape both sides"),
+    ("query batch 1, Q(s,a), critic 3x256 obs 17", "BM_QuerySafety/c3x256_obs17/Q", 1, "us",
+     torch_q.get((17, 256, 1)), 6, "cac: min of 2 twin critics + checks; PyTorch: 1 critic"),
+    ("query batch 1, V(s), actor 2x256 + critic 3x256", "BM_QuerySafety/c3x256_obs17/V", 1, "us", None, None,
+     "actor + 2 critics"),
+    ("query batch 64, per query, Q, 3x256", "BM_QuerySafetyBatch/c3x256_obs17/Q/64", 64, "us",
+     torch_q.get((17, 256, 64)), None, "cac: 2 critics; PyTorch: 1 critic"),
+    ("query batch 64, per query, V, 3x256", "BM_QuerySafetyBatch/c3x256_obs17/V/64", 64, "us", None, None, ""),
+    ("query batch 1, Q(s,a), critic 2x64 obs 4", "BM_QuerySafety/c2x64_obs4/Q", 1, "us",
+     torch_q.get((4, 64, 1)), 0.5, "cac: min of 2 twin critics + checks; PyTorch: 1 critic"),
+    ("query batch 1, V(s), actor 2x64 + critic 2x64", "BM_QuerySafety/c2x64_obs4/V", 1, "us", None, None,
+     "actor + 2 critics"),
+    ("query batch 64, per query, Q, 2x64", "BM_QuerySafetyBatch/c2x64_obs4/Q/64", 64, "us",
+     torch_q.get((4, 64, 64)), None, "cac: 2 critics; PyTorch: 1 critic"),
+    ("query batch 64, per query, V, 2x64", "BM_QuerySafetyBatch/c2x64_obs4/V/64", 64, "us", None, None, ""),
+]
+
+machine = (res / "machine.txt").read_text()
+menv = re.search(r"machine (OPENBLAS_CORETYPE=\S+ OPENBLAS_L2_SIZE=\S+)", machine)
+print("## cac vs PyTorch\n")
+for line in machine.splitlines():
+    print(f"- {line}")
+print(f"- cac: median of the repetitions of each Google Benchmark run (real time); "
+      "PyTorch: mean over its run. Ratio = PyTorch time / cac time (> 1: cac is faster).")
+print("- 'cac' and 'PyTorch' columns: OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset "
+      "(PyTorch also OPENBLAS_NUM_THREADS=1 OMP_WAIT_POLICY=passive, torch.set_num_threads(threads)); "
+      "'cac, machine env': the machine's own environment "
+      f"({menv.group(1) if menv else '?'}).\n")
+print("| measurement | cac | PyTorch | ratio | target | cac, machine env | notes |")
+print("|---|---|---|---|---|---|---|")
+for label, name, div, unit, torch_us, target, note in rows:
+    c = cac.get(name)
+    if c is None and cac_env.get(name) is None:
+        continue
+    c = None if c is None else c / div
+    ce = cac_env.get(name)
+    ce = None if ce is None else ce / div
+    ratio = f"{torch_us / c:.2f}x" if (torch_us and c) else "—"
+    if target is not None and c is not None:
+        tgt = f"<= {fmt(target, unit)}: {'met' if c <= target else 'NOT met'}"
+    elif name == "BM_GradientStep/auv/2/2" and c and cac.get("BM_GradientStep/auv/2/1"):
+        s = cac["BM_GradientStep/auv/2/1"] / c
+        tgt = f"speed-up {s:.2f}x: {'met' if s > 1.05 else 'NOT met'}"
+    else:
+        tgt = ""
+    print(f"| {label} | {fmt(c, unit)} | {fmt(torch_us, unit)} | {ratio} | {tgt} | {fmt(ce, unit)} | {note} |")
+EOF
+echo "== summary written to $RESULTS/summary.md"
