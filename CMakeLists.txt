@@ -46,7 +46,9 @@ add_library(cac_core STATIC ${CAC_CORE_SOURCES})
 set_target_properties(cac_core PROPERTIES POSITION_INDEPENDENT_CODE ON
                       CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_include_directories(cac_core PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/include)
-target_compile_options(cac_core PRIVATE ${CAC_WARNINGS} PUBLIC ${CAC_ARCH_FLAGS})
+# -fno-math-errno: the library never reads errno after a math call, and with it set sqrt
+# and friends cannot be vectorized (Adam's update loop).
+target_compile_options(cac_core PRIVATE ${CAC_WARNINGS} -fno-math-errno PUBLIC ${CAC_ARCH_FLAGS})
 target_compile_definitions(cac_core PUBLIC EIGEN_NO_DEBUG EIGEN_DONT_PARALLELIZE)
 target_link_libraries(cac_core PUBLIC Eigen3::Eigen Threads::Threads)
 

@@ -52,7 +52,7 @@ CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *
         if (act_dim == 0 || act_dim > kMaxAct)
             cac::fail(CAC_ERR_INVALID_ARG,
                       "act_dim: " + std::to_string(act_dim) + " is not in [1, 64]");
-        const cac::AgentConfig config = cac::parse_agent_config(options, int(act_dim));
+        const cac::AgentConfig config = cac::parse_agent_config(options, int(obs_dim), int(act_dim));
         auto handle = std::make_unique<cac_agent>();
         handle->agent = std::make_unique<cac::Agent>(int(obs_dim), int(act_dim), config, seed);
         *out = handle.release();

@@ -106,7 +106,7 @@ void Agent::set_stage(int stage) {
 // ---- acting ----------------------------------------------------------------------------
 
 void Agent::act(const float *obs, bool deterministic, float *action) {
-    std::memcpy(actor_ws_one_.input(), obs, sizeof(float) * obs_dim_);
+    scale_obs(obs, actor_ws_one_.input(), 1);
     mlp_forward(actor_layout_, actor_params_.data(), actor_ws_one_, 1);
     const float *out = actor_ws_one_.output();
     for (int j = 0; j < act_dim_; ++j) {
@@ -119,6 +119,16 @@ void Agent::act(const float *obs, bool deterministic, float *action) {
 
 void Agent::random_action(float *action) {
     for (int j = 0; j < act_dim_; ++j) action[j] = float(rng_.uniform(-1.0, 1.0));
+}
+
+void Agent::scale_obs(const float *in, float *out, size_t rows) const {
+    const size_t O = size_t(obs_dim_);
+    if (config_.obs_scale.empty()) {
+        std::memcpy(out, in, sizeof(float) * O * rows);
+        return;
+    }
+    for (size_t r = 0; r < rows; ++r)
+        for (size_t k = 0; k < O; ++k) out[r * O + k] = in[r * O + k] * float(config_.obs_scale[k]);
 }
 
 // ---- replay ----------------------------------------------------------------------------
@@ -189,8 +199,8 @@ void Agent::sample_batch() {
     for (int j = 0; j < B; ++j) {
         const size_t i = size_t(rng_.below(buffer_.size()));
         idx_[j] = i;
-        std::memcpy(&b_obs_[size_t(j) * O], buffer_.obs(i), sizeof(float) * O);
-        std::memcpy(&b_next_obs_[size_t(j) * O], buffer_.next_obs(i), sizeof(float) * O);
+        scale_obs(buffer_.obs(i), &b_obs_[size_t(j) * O], 1);
+        scale_obs(buffer_.next_obs(i), &b_next_obs_[size_t(j) * O], 1);
         std::memcpy(&b_act_[size_t(j) * A], buffer_.act(i), sizeof(float) * A);
         b_notdone_[j] = buffer_.terminated(i) ? 0.0f : 1.0f;
         for (int f = 0; f < families; ++f) {
@@ -349,8 +359,13 @@ void Agent::gradient_step() {
     for (int j = 0; j < B; ++j) mean_logp += logp_[j];
     mean_logp /= B;
     const float alpha_grad = float(-(mean_logp + config_.target_entropy));
-    if (std::isfinite(alpha_grad)) alpha_adam_.step(&log_alpha_, &alpha_grad);
-    else ++counters_.refused_steps;
+    if (families == 2 && config_.stage2_fixed_alpha) {
+        // the temperature stays where stage 1 left it
+    } else if (std::isfinite(alpha_grad)) {
+        alpha_adam_.step(&log_alpha_, &alpha_grad);
+    } else {
+        ++counters_.refused_steps;
+    }
 
     run_twins(families, &Agent::polyak);
     ++counters_.gradient_steps;
@@ -389,12 +404,14 @@ void Agent::actor_gradients(int families, float alpha) {
     }
     run_twins(families, &Agent::critic_action_grad);
     for (int f = 0; f < families; ++f) {
+        // With safety_gradient=critic, g1 leaves out the entropy term J1 shares with J2.
+        const float alpha_f = (f == 0 && families == 2 && config_.g1_critic_only) ? 0.0f : alpha;
         for (int j = 0; j < B; ++j) {
             float *col = &dout_actor_[size_t(j) * 2 * A];
             for (int k = 0; k < A; ++k) {
                 const size_t i = size_t(j) * A + k;
                 const float dl_da = dl_da_[f][0][i] + dl_da_[f][1][i];
-                squashed_backward(samples_[i], eps_[i], alpha / float(B), dl_da, &col[k],
+                squashed_backward(samples_[i], eps_[i], alpha_f / float(B), dl_da, &col[k],
                                   &col[A + k]);
             }
         }
@@ -437,17 +454,23 @@ Safety Agent::make_safety(float value) const {
 }
 
 void Agent::query_safety(size_t n, const float *obs, const float *actions, Safety *out) const {
-    // Everything lives on this call's stack (about 50 KB), so any number of threads may query
+    // Everything lives on this call's stack (about 70 KB), so any number of threads may query
     // at once and nothing is allocated. Rows go through in chunks that fit the scratch.
     const TwinCritic &c = critic_[0];
     const int O = obs_dim_, A = act_dim_;
     const int width = std::max({c.layout.max_width(), actor_layout_.max_width(), O + A});
     const int chunk = std::min(kQueryChunk, std::max(1, kQueryScratch / width));
     float scratch_a[kQueryScratch], scratch_b[kQueryScratch], input[kQueryScratch];
+    float scaled[kQueryScratch];
     float q0[kQueryChunk], q1[kQueryChunk];
     for (size_t start = 0; start < n; start += size_t(chunk)) {
         const int m = int(std::min(size_t(chunk), n - start));
-        const float *obs_rows = obs + start * O;  // row-major n x O == column-major O x n
+        // Row-major n x O is column-major O x n: the rows are the network input as they are.
+        const float *obs_rows = obs + start * O;
+        if (!config_.obs_scale.empty()) {
+            scale_obs(obs_rows, scaled, size_t(m));
+            obs_rows = scaled;
+        }
         const float *act_rows;
         float *act_buf = scratch_a;  // free between the actor and the critics
         if (actions) {

@@ -116,6 +116,8 @@ private:
     float terminal_value(int family, size_t index) const;
     void run_twins(int families, void (Agent::*fn)(int, int));
     Safety make_safety(float value) const;
+    // Copies rows observations (row-major) into out, scaled by obs_scale.
+    void scale_obs(const float *in, float *out, size_t rows) const;
 
     int obs_dim_, act_dim_;
     AgentConfig config_;

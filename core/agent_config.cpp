@@ -43,9 +43,10 @@ double AgentConfig::v_max() const {
     return per_step / (1.0 - gamma);
 }
 
-AgentConfig parse_agent_config(const char *text, int act_dim) {
+AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     Options o(text);
     AgentConfig c;
+    c.obs_scale = o.get_double_list("obs_scale", {}, obs_dim, obs_dim, -1e6, 1e6);
     c.actor_hidden = o.get_int_list("actor_hidden", c.actor_hidden, 1, 8, 1, 4096);
     c.critic_hidden = o.get_int_list("critic_hidden", c.critic_hidden, 1, 8, 1, 4096);
     c.gamma = o.get_double("gamma", c.gamma, 1e-6, 0.999999);
@@ -73,6 +74,11 @@ AgentConfig parse_agent_config(const char *text, int act_dim) {
     c.restrict_step = space == "step";
     c.stage2_critic_warmup = o.get_int("stage2_critic_warmup", 0, 0, int64_t(1) << 40);
     c.unsafe_terminal_value = o.get_bool("unsafe_terminal_value", c.unsafe_terminal_value);
+    c.stage2_fixed_alpha = o.get_bool("stage2_fixed_alpha", c.stage2_fixed_alpha);
+    const std::string g1 = o.get_string("safety_gradient", "loss");
+    if (g1 != "loss" && g1 != "critic")
+        fail(CAC_ERR_INVALID_ARG, "options: key 'safety_gradient': '" + g1 + "' is not loss or critic");
+    c.g1_critic_only = g1 == "critic";
     const std::string reward = o.get_string("reward", "cac");
     if (reward.rfind("tradeoff:", 0) == 0) {
         Options sub(("x=" + reward.substr(9)).c_str(), "options");

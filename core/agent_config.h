@@ -15,6 +15,9 @@ namespace cac {
 struct AgentConfig {
     std::vector<int> actor_hidden{256, 256};
     std::vector<int> critic_hidden{256, 256};
+    // Per-dimension factors applied to observations before the networks see them (empty:
+    // none), for inputs whose natural ranges differ a lot (cart-pole's angle in radians).
+    std::vector<double> obs_scale;
     double gamma = 0.99, tau = 0.005;
     int batch = 256;
     int64_t buffer = 1000000;
@@ -34,7 +37,13 @@ struct AgentConfig {
     // At a termination in an unsafe state, the navigation target adds the return of staying
     // there forever, gamma * (-beta0 l(s') / (1 - gamma)), instead of nothing: otherwise
     // non-positive navigation rewards make ending the episode early look best.
-    bool unsafe_terminal_value = true;  // stage-2 gradient steps that train only the critics
+    bool unsafe_terminal_value = true;
+    // g1 of the restricted update: the gradient of J1 (with its entropy term, as the paper
+    // writes it) or of the safety critic term alone, E[-min Q1] (safety_gradient=critic): J1
+    // and J2 share the entropy term, which otherwise dominates g1 once Q1 is flat.
+    bool g1_critic_only = false;
+    // Keep the entropy temperature that stage 1 ended with through stage 2.
+    bool stage2_fixed_alpha = false;  // stage-2 gradient steps that train only the critics
     bool tradeoff = false;  // reward=tradeoff:X
     double tradeoff_x = 0.5;
     double epsilon = 0.05;
@@ -52,7 +61,7 @@ struct AgentConfig {
 
 // Parses the options text (NULL/"" = defaults); throws Error(CAC_ERR_INVALID_ARG) naming
 // the key on any bad pair.
-AgentConfig parse_agent_config(const char *options, int act_dim);
+AgentConfig parse_agent_config(const char *options, int obs_dim, int act_dim);
 
 }  // namespace cac
 

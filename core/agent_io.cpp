@@ -72,7 +72,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
     const std::string options = r.str(1 << 16);
     AgentConfig config;
     try {
-        config = parse_agent_config(options.c_str(), int(act_dim));
+        config = parse_agent_config(options.c_str(), int(obs_dim), int(act_dim));
     } catch (const Error &e) {
         fail(CAC_ERR_FORMAT, std::string("checkpoint: stored options are invalid: ") + e.what());
     }

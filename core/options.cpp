@@ -39,6 +39,16 @@ bool parse_int(const std::string &s, int64_t *out) {
     return true;
 }
 
+// Splits by hand: std::getline drops an empty last item, and "64," must be an error.
+std::vector<std::string> split_commas(const std::string &s) {
+    std::vector<std::string> items(1);
+    for (char ch : s) {
+        if (ch == ',') items.emplace_back();
+        else items.back() += ch;
+    }
+    return items;
+}
+
 }  // namespace
 
 std::string format_double(double v) {
@@ -130,13 +140,7 @@ std::vector<int> Options::get_int_list(const std::string &key, const std::vector
     std::vector<int> v = def;
     if (const std::string *s = lookup(key)) {
         v.clear();
-        // Split by hand: std::getline drops an empty last item, and "64," must be an error.
-        std::vector<std::string> items(1);
-        for (char ch : *s) {
-            if (ch == ',') items.emplace_back();
-            else items.back() += ch;
-        }
-        for (const std::string &item : items) {
+        for (const std::string &item : split_commas(*s)) {
             int64_t x;
             if (!parse_int(trim(item), &x)) bad_value(key, "'" + *s + "' is not a list of integers");
             if (x < lo || x > hi)
@@ -151,6 +155,29 @@ std::vector<int> Options::get_int_list(const std::string &key, const std::vector
     std::string text;
     for (size_t i = 0; i < v.size(); ++i) text += (i ? "," : "") + std::to_string(v[i]);
     record(key, text);
+    return v;
+}
+
+std::vector<double> Options::get_double_list(const std::string &key, const std::vector<double> &def,
+                                             int min_count, int max_count, double lo, double hi) {
+    std::vector<double> v = def;
+    if (const std::string *s = lookup(key)) {
+        v.clear();
+        for (const std::string &item : split_commas(*s)) {
+            double x;
+            if (!parse_double(trim(item), &x)) bad_value(key, "'" + *s + "' is not a list of numbers");
+            if (x < lo || x > hi)
+                bad_value(key, "entry " + format_double(x) + " is outside [" + format_double(lo) +
+                                   ", " + format_double(hi) + "]");
+            v.push_back(x);
+        }
+        if (int(v.size()) < min_count || int(v.size()) > max_count)
+            bad_value(key, "needs " + std::to_string(min_count) + " to " + std::to_string(max_count) +
+                               " entries");
+    }
+    std::string text;
+    for (size_t i = 0; i < v.size(); ++i) text += (i ? "," : "") + format_double(v[i]);
+    if (!v.empty()) record(key, text);
     return v;
 }
 

@@ -24,6 +24,9 @@ public:
     // Comma-separated positive integers, e.g. "256,256".
     std::vector<int> get_int_list(const std::string &key, const std::vector<int> &def,
                                   int min_count, int max_count, int lo, int hi);
+    // Comma-separated finite numbers in [lo, hi], e.g. "1,1,10,1".
+    std::vector<double> get_double_list(const std::string &key, const std::vector<double> &def,
+                                        int min_count, int max_count, double lo, double hi);
     bool has(const std::string &key) const { return values_.count(key) != 0; }
 
     // Throws Error(CAC_ERR_INVALID_ARG) naming the first key that no getter asked for.

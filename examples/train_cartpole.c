@@ -15,8 +15,9 @@
 
 #include "cac/cac.h"
 
-/* The cart-pole defaults of this example: small networks suit a 4-dimensional state. */
-static const char *kDefaultOptions = "actor_hidden=64,64;critic_hidden=64,64";
+/* The cart-pole defaults of this example: small networks suit a 4-dimensional state, and
+ * the pole angle (radians, within +-0.21) is scaled up to the range of the other inputs. */
+static const char *kDefaultOptions = "actor_hidden=64,64;critic_hidden=64,64;obs_scale=1,1,10,1";
 
 static double now_seconds(void) {
     struct timespec ts;

@@ -20,6 +20,11 @@
  * Agent keys (cac_agent_create):
  *   actor_hidden=256,256       actor hidden widths (ReLU), 1..8 layers of 1..4096
  *   critic_hidden=256,256      critic hidden widths (ReLU), 1..8 layers of 1..4096
+ *   obs_scale=                 per-dimension factors (obs_dim numbers) applied to observations
+ *                              before the networks see them, e.g. 1,1,10,1 for cart-pole's
+ *                              angle; default none
+ *   safety_gradient=loss       g1 of the restricted update: loss (grad of J1, entropy term
+ *                              included, as in the paper) or critic (grad of E[-min Q1] only)
  *   gamma=0.99                 discount, in (0, 1)
  *   tau=0.005                  Polyak rate of the target critics, in (0, 1]
  *   batch=256                  minibatch size, 1..65536
@@ -31,6 +36,7 @@
  *   lr_actor_stage2=lr_actor   the actor's rate in stage 2 (its own Adam moments)
  *   alpha_init=1               initial entropy temperature
  *   target_entropy=-act_dim    target entropy of the automatic temperature
+ *   stage2_fixed_alpha=0       1: keep the entropy temperature stage 1 ended with in stage 2
  *   alpha0=0.1                 barrier decay rate in (0, 1): delta_h = min(h' + (alpha0-1)h, 0)
  *   beta0=0.1                  Lyapunov decay rate in (0, 1)
  *   restrict=zero              stage-2 actor direction: zero (e.g1 >= 0, paper Eq. 10),

@@ -17,7 +17,7 @@ namespace {
 constexpr int kObs = 3, kAct = 2;
 
 std::unique_ptr<Agent> make_agent(const char *options, uint64_t seed) {
-    return std::make_unique<Agent>(kObs, kAct, parse_agent_config(options, kAct), seed);
+    return std::make_unique<Agent>(kObs, kAct, parse_agent_config(options, kObs, kAct), seed);
 }
 
 // Pushes n transitions of a made-up system: barriers and Lyapunov values from the state.
@@ -86,7 +86,7 @@ TEST(Agent, SameSeedSameBits) {
 TEST(Agent, ThreadCountDoesNotChangeResults) {
     const char *two = "actor_hidden=8,8;critic_hidden=8,8;batch=6;buffer=500;warmup=0;threads=2";
     auto a = make_agent(kSmall, 5);
-    auto b = std::make_unique<Agent>(kObs, kAct, parse_agent_config(two, kAct), 5);
+    auto b = std::make_unique<Agent>(kObs, kAct, parse_agent_config(two, kObs, kAct), 5);
     fill(*a, 60, 9);
     fill(*b, 60, 9);
     a->set_stage(2);
@@ -255,10 +255,10 @@ TEST(AgentQuery, StateQueryUsesTheDeterministicAction) {
 }
 
 TEST(AgentConfigTest, VmaxFollowsTheTimeLimitConvention) {
-    EXPECT_NEAR(parse_agent_config("", 1).v_max(), 100.0, 1e-9);
-    EXPECT_NEAR(parse_agent_config("timelimit_terminal=1;max_steps=500", 1).v_max(),
+    EXPECT_NEAR(parse_agent_config("", 3, 1).v_max(), 100.0, 1e-9);
+    EXPECT_NEAR(parse_agent_config("timelimit_terminal=1;max_steps=500", 3, 1).v_max(),
                 (1 - std::pow(0.99, 500)) / 0.01, 1e-9);
-    EXPECT_NEAR(parse_agent_config("reward=tradeoff:0.25", 1).v_max(), 25.0, 1e-9);
+    EXPECT_NEAR(parse_agent_config("reward=tradeoff:0.25", 3, 1).v_max(), 25.0, 1e-9);
 }
 
 TEST(AgentConfigTest, BadOptionsNameTheKey) {
@@ -269,7 +269,7 @@ TEST(AgentConfigTest, BadOptionsNameTheKey) {
                             {"gamma", "gamma"},            {"tau=0.1;tau=0.2", "tau"}};
     for (const auto &b : bad) {
         try {
-            parse_agent_config(b[0], 1);
+            parse_agent_config(b[0], 3, 1);
             ADD_FAILURE() << b[0] << " accepted";
         } catch (const Error &e) {
             EXPECT_EQ(e.code(), CAC_ERR_INVALID_ARG) << b[0];
@@ -279,8 +279,8 @@ TEST(AgentConfigTest, BadOptionsNameTheKey) {
 }
 
 TEST(AgentConfigTest, CanonicalTextParsesBackToTheSameConfig) {
-    const AgentConfig c = parse_agent_config("critic_hidden=32,16;gamma=0.95;restrict=dot:0.25", 2);
-    const AgentConfig d = parse_agent_config(c.canonical.c_str(), 2);
+    const AgentConfig c = parse_agent_config("critic_hidden=32,16;gamma=0.95;restrict=dot:0.25", 3, 2);
+    const AgentConfig d = parse_agent_config(c.canonical.c_str(), 3, 2);
     EXPECT_EQ(c.canonical, d.canonical);
     EXPECT_EQ(d.critic_hidden, (std::vector<int>{32, 16}));
     EXPECT_EQ(d.restrict.mode, RestrictMode::Dot);
