@@ -182,7 +182,9 @@ float Agent::terminal_value(int family, size_t i) const {
     for (int k = 0; k < buffer_.n_barriers(); ++k) unsafe = unsafe || h[k] < 0.0f;
     if (!unsafe) return 0.0f;
     // The Lyapunov function stays at l(s') forever: r2 = -beta0 l(s') at every later step.
-    const double stay = -config_.beta0 * double(buffer_.next_lyapunov(i)) / (1.0 - config_.gamma);
+    const double l = config_.unsafe_terminal_lyapunov >= 0 ? config_.unsafe_terminal_lyapunov
+                                                            : double(buffer_.next_lyapunov(i));
+    const double stay = -config_.beta0 * l / (1.0 - config_.gamma);
     if (family == 1) return float(stay);
     return config_.tradeoff ? float((1.0 - config_.tradeoff_x) * stay) : 0.0f;
 }

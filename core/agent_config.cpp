@@ -74,6 +74,8 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.restrict_step = space == "step";
     c.stage2_critic_warmup = o.get_int("stage2_critic_warmup", 0, 0, int64_t(1) << 40);
     c.unsafe_terminal_value = o.get_bool("unsafe_terminal_value", c.unsafe_terminal_value);
+    c.unsafe_terminal_lyapunov =
+        o.get_double("unsafe_terminal_lyapunov", c.unsafe_terminal_lyapunov, -1.0, 1e12);
     c.stage2_fixed_alpha = o.get_bool("stage2_fixed_alpha", c.stage2_fixed_alpha);
     const std::string g1 = o.get_string("safety_gradient", "loss");
     if (g1 != "loss" && g1 != "critic")

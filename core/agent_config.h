@@ -38,6 +38,9 @@ struct AgentConfig {
     // there forever, gamma * (-beta0 l(s') / (1 - gamma)), instead of nothing: otherwise
     // non-positive navigation rewards make ending the episode early look best.
     bool unsafe_terminal_value = true;
+    // If >= 0, the Lyapunov value used for that staying return instead of l(s') (e.g. the
+    // largest l over the safe set, so that no unsafe ending looks cheap).
+    double unsafe_terminal_lyapunov = -1;
     // g1 of the restricted update: the gradient of J1 (with its entropy term, as the paper
     // writes it) or of the safety critic term alone, E[-min Q1] (safety_gradient=critic): J1
     // and J2 share the entropy term, which otherwise dominates g1 once Q1 is flat.

@@ -38,6 +38,29 @@ void run(Blocking &blocking, int m, int n, int k, const float *A, int lda, const
          float *C, int ldc, bool accumulate) {
     if (!accumulate) clear(m, n, C, ldc);
     if (m == 0 || n == 0 || k == 0) return;
+    // A one-wide product (a network's single output, or its gradient) wastes most of a
+    // packed kernel: as an outer product or a matrix-vector product it streams once.
+    // Element (i, p) of op(A) and (p, j) of op(B), for either storage order.
+    const size_t as = LhsOrder == Eigen::ColMajor ? 1 : size_t(lda);   // step in i
+    const size_t ak = LhsOrder == Eigen::ColMajor ? size_t(lda) : 1;   // step in p
+    const size_t bk = RhsOrder == Eigen::ColMajor ? 1 : size_t(ldb);   // step in p
+    const size_t bs = RhsOrder == Eigen::ColMajor ? size_t(ldb) : 1;   // step in j
+    if (k == 1) {
+        for (int j = 0; j < n; ++j) {
+            const float b = B[j * bs];
+            float *c = C + size_t(j) * ldc;
+            for (int i = 0; i < m; ++i) c[i] += A[i * as] * b;
+        }
+        return;
+    }
+    if (m == 1) {
+        for (int j = 0; j < n; ++j) {
+            float acc = 0;
+            for (int p = 0; p < k; ++p) acc += A[p * ak] * B[p * bk + j * bs];
+            C[size_t(j) * ldc] += acc;
+        }
+        return;
+    }
     ei::general_matrix_matrix_product<Eigen::Index, float, LhsOrder, false, float, RhsOrder, false,
                                       Eigen::ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc,
                                                                1.0f, blocking, nullptr);

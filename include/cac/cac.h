@@ -52,6 +52,8 @@
  *                              staying there forever (0: nothing, the plain SAC target);
  *                              without it, non-positive navigation rewards make ending an
  *                              episode early look best
+ *   unsafe_terminal_lyapunov=-1  if >= 0, the Lyapunov value used in that return instead of
+ *                              l(s'), e.g. the largest l over the safe set
  *   reward=cac                 cac (two critics), or tradeoff:X with X in [0, 1]: one critic
  *                              trained on X r1 + (1 - X) r2 (the trade-off baseline)
  *   epsilon=0.05               certified = certificate >= 1 - epsilon, epsilon in [0, 1]

@@ -166,3 +166,41 @@ TEST(MlpLayout, CountsParametersAndInitialisesInBounds) {
 
 }  // namespace
 }  // namespace cac
+
+namespace cac {
+namespace {
+
+// Every storage order and the one-wide shapes (k = 1, m = 1) against a plain triple loop.
+TEST(Gemm, MatchesNaiveProductForAllOrdersAndShapes) {
+    Rng rng(9);
+    GemmContext ctx(40, 40, 40);
+    const int shapes[][3] = {{1, 7, 5}, {6, 1, 9}, {8, 5, 1}, {1, 1, 1}, {33, 17, 29}, {40, 40, 40}};
+    for (const auto &sh : shapes) {
+        const int m = sh[0], n = sh[1], k = sh[2];
+        std::vector<float> a(size_t(m) * k), b(size_t(k) * n);
+        for (auto &v : a) v = float(rng.uniform(-1, 1));
+        for (auto &v : b) v = float(rng.uniform(-1, 1));
+        for (int variant = 0; variant < 3; ++variant) {
+            std::vector<float> c(size_t(m) * n, 0.5f), ref(size_t(m) * n, 0.5f);
+            for (int i = 0; i < m; ++i)
+                for (int j = 0; j < n; ++j) {
+                    double acc = 0;
+                    for (int p = 0; p < k; ++p) {
+                        // nn: A m x k, B k x n; nt: B stored n x k; tn: A stored k x m.
+                        const float av = variant == 2 ? a[p + size_t(i) * k] : a[i + size_t(p) * m];
+                        const float bv = variant == 1 ? b[j + size_t(p) * n] : b[p + size_t(j) * k];
+                        acc += double(av) * bv;
+                    }
+                    ref[i + size_t(j) * m] += float(acc);
+                }
+            if (variant == 0) ctx.nn(m, n, k, a.data(), m, b.data(), k, c.data(), m, true);
+            if (variant == 1) ctx.nt(m, n, k, a.data(), m, b.data(), n, c.data(), m, true);
+            if (variant == 2) ctx.tn(m, n, k, a.data(), k, b.data(), k, c.data(), m, true);
+            for (size_t i = 0; i < c.size(); ++i)
+                ASSERT_NEAR(c[i], ref[i], 1e-4) << m << "x" << n << "x" << k << " variant " << variant;
+        }
+    }
+}
+
+}  // namespace
+}  // namespace cac
