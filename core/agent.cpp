@@ -83,6 +83,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     b_act_.resize(size_t(act_dim) * B);
     b_notdone_.resize(B);
     next_act_.resize(size_t(act_dim) * B);
+    next_act_mean_.resize(size_t(act_dim) * B);
     next_logp_.resize(B);
     pi_act_.resize(size_t(act_dim) * B);
     logp_.resize(B);
@@ -233,7 +234,9 @@ void fill_critic_input(float *in, const float *obs, const float *act, int O, int
 void Agent::critic_targets(int family, int twin) {
     TwinCritic &c = critic_[family];
     const int B = config_.batch;
-    fill_critic_input(c.ws[twin].input(), b_next_obs_.data(), next_act_.data(), obs_dim_, act_dim_, B);
+    const bool mean = family == 0 && !config_.tradeoff && config_.safety_target_mean;
+    fill_critic_input(c.ws[twin].input(), b_next_obs_.data(),
+                      mean ? next_act_mean_.data() : next_act_.data(), obs_dim_, act_dim_, B);
     mlp_forward(c.layout, c.target[twin].data(), c.ws[twin], B);
     std::memcpy(c.q[twin].data(), c.ws[twin].output(), sizeof(float) * B);
 }
@@ -297,6 +300,7 @@ void Agent::gradient_step() {
                 const float *col = out + size_t(j) * 2 * A;
                 const SquashedSample s = squashed_sample(col[k], col[A + k], float(rng_.normal()));
                 next_act_[size_t(j) * A + k] = s.action;
+                next_act_mean_[size_t(j) * A + k] = std::tanh(col[k]);
                 lp += s.log_prob;
             }
             next_logp_[j] = lp;

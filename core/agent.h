@@ -143,7 +143,7 @@ private:
     // Minibatch (column-major, one column per sample) and per-step scratch.
     std::vector<size_t> idx_;
     std::vector<float> b_obs_, b_next_obs_, b_act_, b_reward_[2], b_terminal_[2], b_notdone_;
-    std::vector<float> next_act_, next_logp_, y_[2], pi_act_, logp_, eps_;
+    std::vector<float> next_act_, next_act_mean_, next_logp_, y_[2], pi_act_, logp_, eps_;
     std::vector<SquashedSample> samples_;
     std::vector<float> dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)
     std::vector<float> dq_[2][2], dout_actor_;

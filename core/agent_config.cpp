@@ -77,6 +77,11 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.unsafe_terminal_lyapunov =
         o.get_double("unsafe_terminal_lyapunov", c.unsafe_terminal_lyapunov, -1.0, 1e12);
     c.stage2_fixed_alpha = o.get_bool("stage2_fixed_alpha", c.stage2_fixed_alpha);
+    const std::string sta = o.get_string("safety_target_action", "sample");
+    if (sta != "sample" && sta != "mean")
+        fail(CAC_ERR_INVALID_ARG,
+             "options: key 'safety_target_action': '" + sta + "' is not sample or mean");
+    c.safety_target_mean = sta == "mean";
     const std::string g1 = o.get_string("safety_gradient", "loss");
     if (g1 != "loss" && g1 != "critic")
         fail(CAC_ERR_INVALID_ARG, "options: key 'safety_gradient': '" + g1 + "' is not loss or critic");

@@ -45,6 +45,10 @@ struct AgentConfig {
     // writes it) or of the safety critic term alone, E[-min Q1] (safety_gradient=critic): J1
     // and J2 share the entropy term, which otherwise dominates g1 once Q1 is flat.
     bool g1_critic_only = false;
+    // Next action in the safety critic's target: a sample of the policy (false, SAC's) or its
+    // deterministic action (true), so that Q1 estimates the deterministic policy whose
+    // certificate V1(s) = Q1(s, pi_det(s)) reports.
+    bool safety_target_mean = false;
     // Keep the entropy temperature that stage 1 ended with through stage 2.
     bool stage2_fixed_alpha = false;  // stage-2 gradient steps that train only the critics
     bool tradeoff = false;  // reward=tradeoff:X
