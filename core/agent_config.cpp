@@ -77,7 +77,7 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.unsafe_terminal_lyapunov =
         o.get_double("unsafe_terminal_lyapunov", c.unsafe_terminal_lyapunov, -1.0, 1e12);
     c.stage2_fixed_alpha = o.get_bool("stage2_fixed_alpha", c.stage2_fixed_alpha);
-    const std::string sta = o.get_string("safety_target_action", "sample");
+    const std::string sta = o.get_string("safety_target_action", "mean");
     if (sta != "sample" && sta != "mean")
         fail(CAC_ERR_INVALID_ARG,
              "options: key 'safety_target_action': '" + sta + "' is not sample or mean");

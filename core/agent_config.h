@@ -48,7 +48,7 @@ struct AgentConfig {
     // Next action in the safety critic's target: a sample of the policy (false, SAC's) or its
     // deterministic action (true), so that Q1 estimates the deterministic policy whose
     // certificate V1(s) = Q1(s, pi_det(s)) reports.
-    bool safety_target_mean = false;
+    bool safety_target_mean = true;
     // Keep the entropy temperature that stage 1 ended with through stage 2.
     bool stage2_fixed_alpha = false;  // stage-2 gradient steps that train only the critics
     bool tradeoff = false;  // reward=tradeoff:X

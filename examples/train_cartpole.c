@@ -15,9 +15,13 @@
 
 #include "cac/cac.h"
 
-/* The cart-pole defaults of this example: small networks suit a 4-dimensional state, and
- * the pole angle (radians, within +-0.21) is scaled up to the range of the other inputs. */
-static const char *kDefaultOptions = "actor_hidden=64,64;critic_hidden=64,64;obs_scale=1,1,10,1";
+/* The cart-pole defaults of this example: small networks suit a 4-dimensional state; the
+ * pole angle (radians, within +-0.21) is scaled up to the range of the other inputs; and an
+ * unsafe ending costs the navigation critic as much as standing at the far wall forever
+ * ((-2.4 - 2)^2 = 19.4 is the largest Lyapunov value in the safe set), so that leaving the
+ * track next to the target never looks cheaper than staying on it. */
+static const char *kDefaultOptions =
+    "actor_hidden=64,64;critic_hidden=64,64;obs_scale=1,1,10,1;unsafe_terminal_lyapunov=20";
 
 static double now_seconds(void) {
     struct timespec ts;

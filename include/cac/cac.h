@@ -36,9 +36,12 @@
  *   lr_actor_stage2=lr_actor   the actor's rate in stage 2 (its own Adam moments)
  *   alpha_init=1               initial entropy temperature
  *   target_entropy=-act_dim    target entropy of the automatic temperature
- *   safety_target_action=sample  next action in the safety critic's target: sample (SAC's) or
- *                              mean (the deterministic action, so Q1 estimates the policy
- *                              that the certificate V1(s) = Q1(s, pi_det(s)) speaks for)
+ *   safety_target_action=mean  next action in the safety critic's target: mean (the
+ *                              deterministic action, so Q1 estimates the policy that the
+ *                              certificate V1(s) = Q1(s, pi_det(s)) speaks for; without it
+ *                              Q1 prices the exploration noise, falls toward the walls and
+ *                              the restriction stops the cart short of its target) or
+ *                              sample (SAC's a' ~ pi)
  *   stage2_fixed_alpha=0       1: keep the entropy temperature stage 1 ended with in stage 2
  *   alpha0=0.1                 barrier decay rate in (0, 1): delta_h = min(h' + (alpha0-1)h, 0)
  *   beta0=0.1                  Lyapunov decay rate in (0, 1)
