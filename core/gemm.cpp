@@ -136,6 +136,8 @@ void gemm_few_block(int m, int k, const float *A, int lda, const float *X, int l
 void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int ldx, float *Y,
               int ldy) {
     int j = 0;
+    for (; j + 8 <= n; j += 8)
+        gemm_few_block<8>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy);
     for (; j + 4 <= n; j += 4)
         gemm_few_block<4>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy);
     switch (n - j) {

@@ -43,7 +43,7 @@ void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, boo
 void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
 
 // Y (m x n) += A (m x k) X (k x n) for a few columns, without packing (stateless, reentrant,
-// allocation-free): every column of A is read once per four columns of X. For the batched
+// allocation-free): every column of A is read once per eight columns of X. For the batched
 // safety queries, where a packed GEMM would need per-call buffers.
 void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int ldx, float *Y,
               int ldy);

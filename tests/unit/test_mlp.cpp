@@ -114,7 +114,7 @@ TEST(MlpForward, ScratchPathMatchesWorkspacePath) {
     Rng rng(3);
     std::vector<float> params(layout.num_params());
     layout.init(params.data(), rng);
-    for (int batch : {1, 7}) {
+    for (int batch : {1, 7, 13}) {  // 13 = 8 + 4 + 1 columns in the unpacked kernel
         MlpWorkspace ws(layout, batch);
         std::vector<float> x(size_t(5) * batch);
         for (auto &v : x) v = float(rng.uniform(-2, 2));
