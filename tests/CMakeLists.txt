@@ -40,3 +40,10 @@ if(Python3_FOUND)
                          ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>")
   endforeach()
 endif()
+
+# The hot paths allocate nothing (malloc is interposed, so this is its own program).
+add_executable(test_no_alloc alloc/test_no_alloc.cpp)
+target_link_libraries(test_no_alloc PRIVATE cac)
+target_compile_options(test_no_alloc PRIVATE ${CAC_WARNINGS})
+add_test(NAME test_no_alloc COMMAND test_no_alloc)
+set_tests_properties(test_no_alloc PROPERTIES TIMEOUT 300)

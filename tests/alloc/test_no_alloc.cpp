@@ -1,0 +1,139 @@
+// The hot paths allocate nothing: this program replaces malloc and friends (the executable's
+// definitions interpose on the C library's for the whole process, libcac included) and
+// counts the calls made while an agent takes gradient steps and answers safety queries.
+#include <malloc.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+#include "cac/cac.h"
+
+extern "C" {
+void *__libc_malloc(size_t);
+void *__libc_calloc(size_t, size_t);
+void *__libc_realloc(void *, size_t);
+void *__libc_memalign(size_t, size_t);
+void __libc_free(void *);
+}
+
+static std::atomic<long> g_calls{0};
+static std::atomic<bool> g_counting{false};
+
+static inline void note() {
+    if (g_counting.load(std::memory_order_relaxed)) g_calls.fetch_add(1);
+}
+
+extern "C" {
+void *malloc(size_t n) {
+    note();
+    return __libc_malloc(n);
+}
+void *calloc(size_t a, size_t b) {
+    note();
+    return __libc_calloc(a, b);
+}
+void *realloc(void *p, size_t n) {
+    note();
+    return __libc_realloc(p, n);
+}
+void *memalign(size_t a, size_t n) {
+    note();
+    return __libc_memalign(a, n);
+}
+void *aligned_alloc(size_t a, size_t n) {
+    note();
+    return __libc_memalign(a, n);
+}
+int posix_memalign(void **out, size_t a, size_t n) {
+    note();
+    *out = __libc_memalign(a, n);
+    return *out ? 0 : 12;
+}
+void free(void *p) { __libc_free(p); }
+}
+
+static int failures = 0, passes = 0;
+
+static void expect_no_alloc(const char *what, long calls) {
+    if (calls == 0) {
+        ++passes;
+    } else {
+        ++failures;
+        std::printf("FAIL: %s made %ld allocation calls\n", what, calls);
+    }
+}
+
+template <class F> static long count(F &&f) {
+    g_calls = 0;
+    g_counting = true;
+    f();
+    g_counting = false;
+    return g_calls.load();
+}
+
+int main() {
+    struct Shape {
+        const char *name;
+        size_t obs;
+        const char *options;
+    } shapes[] = {
+        {"auv 3x256", 17, "critic_hidden=256,256,256;actor_hidden=256,256;batch=64;buffer=512;warmup=0"},
+        {"cartpole 2x64", 4, "critic_hidden=64,64;actor_hidden=64,64;batch=32;buffer=512;warmup=0;obs_scale=1,1,10,1"},
+        {"two threads", 5, "critic_hidden=32;actor_hidden=32;batch=16;buffer=512;warmup=0;threads=2"},
+    };
+    for (const Shape &s : shapes) {
+        cac_agent *agent = nullptr;
+        if (cac_agent_create(s.obs, 1, s.options, 1, &agent) != CAC_OK) {
+            std::printf("FAIL: create %s: %s\n", s.name, cac_last_error());
+            return 1;
+        }
+        std::vector<float> obs(s.obs), next(s.obs);
+        float act = 0.3f, h[2] = {0.5f, 0.4f}, h2[2] = {0.45f, -0.1f};
+        for (int i = 0; i < 200; ++i) {
+            for (size_t k = 0; k < s.obs; ++k) obs[k] = float((i * 7 + k) % 11) / 11.0f - 0.5f;
+            next = obs;
+            next[0] += 0.01f;
+            cac_transition t = {obs.data(), &act, next.data(), h, h2, 2, 1.0f, 0.9f, i % 17 == 0, 0};
+            cac_agent_observe(agent, &t);
+        }
+        cac_agent_update(agent, 2);  // first steps may touch lazily mapped memory only
+        for (int stage = 1; stage <= 2; ++stage) {
+            cac_agent_set_stage(agent, stage);
+            cac_agent_update(agent, 1);
+            char what[96];
+            std::snprintf(what, sizeof what, "%s: stage-%d gradient steps", s.name, stage);
+            expect_no_alloc(what, count([&] { cac_agent_update(agent, 5); }));
+        }
+        cac_safety out[64];
+        std::vector<float> rows(64 * s.obs, 0.1f), acts(64, 0.2f);
+        char what[96];
+        std::snprintf(what, sizeof what, "%s: single queries", s.name);
+        expect_no_alloc(what, count([&] {
+                            cac_query_safety(agent, obs.data(), s.obs, nullptr, 0, &out[0]);
+                            cac_query_safety(agent, obs.data(), s.obs, &act, 1, &out[0]);
+                        }));
+        std::snprintf(what, sizeof what, "%s: batched queries", s.name);
+        expect_no_alloc(what, count([&] {
+                            cac_query_safety_batch(agent, 64, rows.data(), s.obs, acts.data(), 1, out);
+                            cac_query_safety_batch(agent, 64, rows.data(), s.obs, nullptr, 0, out);
+                        }));
+        std::snprintf(what, sizeof what, "%s: acting", s.name);
+        float a;
+        expect_no_alloc(what, count([&] { cac_agent_act(agent, obs.data(), s.obs, 0, &a, 1); }));
+        cac_agent_destroy(agent);
+    }
+    // The counter itself must see allocations, or the test proves nothing.
+    const long seen = count([] {
+        void *p = std::malloc(100);
+        std::free(p);
+    });
+    if (seen == 1) ++passes;
+    else {
+        ++failures;
+        std::printf("FAIL: the counter saw %ld calls for one malloc\n", seen);
+    }
+    std::printf("%d passed, %d failed\n", passes, failures);
+    return failures ? 1 : 0;
+}
