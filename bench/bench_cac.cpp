@@ -29,8 +29,8 @@ struct StepShape {
     benchmark::TimeUnit unit;
 };
 
-// AUV: the paper's networks (SPEC 5). cartpole: the defaults of examples/train_cartpole.c.
-// cartpole_b256: same networks at PyTorch's batch 256. cartpole_c3x64_b256: the exact shape
+// AUV: the paper's networks (SPEC 5). cartpole_b256: the networks and batch of
+// examples/train_cartpole.c; cartpole: the same at batch 128. cartpole_c3x64_b256: the exact shape
 // of shared/bench/torch_cac_update.py at H=64 (its critics always have 3 hidden layers).
 const StepShape kStepShapes[] = {
     {"auv", 17, 1, "critic_hidden=256,256,256;actor_hidden=256,256;batch=256", 2, 1,
