@@ -1,6 +1,7 @@
 #include "core/options.h"
 
 #include <charconv>
+#include <cstdint>
 #include <cmath>
 
 #include "core/error.h"
@@ -135,40 +136,22 @@ std::string Options::get_string(const std::string &key, const std::string &def) 
     return v;
 }
 
-std::vector<int> Options::get_int_list(const std::string &key, const std::vector<int> &def,
-                                       int min_count, int max_count, int lo, int hi) {
-    std::vector<int> v = def;
+// The list getters: parse every comma-separated item with `parse` (a number of type T), check
+// its range and the count, and record the effective list. An empty list is not recorded, so
+// an unset optional list stays out of the canonical text.
+template <class T, class Parse, class Format>
+std::vector<T> Options::get_list(const std::string &key, const std::vector<T> &def, int min_count,
+                                 int max_count, T lo, T hi, const char *kind, Parse parse,
+                                 Format format) {
+    std::vector<T> v = def;
     if (const std::string *s = lookup(key)) {
         v.clear();
         for (const std::string &item : split_commas(*s)) {
-            int64_t x;
-            if (!parse_int(trim(item), &x)) bad_value(key, "'" + *s + "' is not a list of integers");
+            T x;
+            if (!parse(trim(item), &x)) bad_value(key, "'" + *s + "' is not a list of " + kind);
             if (x < lo || x > hi)
-                bad_value(key, "entry " + std::to_string(x) + " is outside [" + std::to_string(lo) +
-                                   ", " + std::to_string(hi) + "]");
-            v.push_back(int(x));
-        }
-        if (int(v.size()) < min_count || int(v.size()) > max_count)
-            bad_value(key, "needs " + std::to_string(min_count) + " to " + std::to_string(max_count) +
-                               " entries");
-    }
-    std::string text;
-    for (size_t i = 0; i < v.size(); ++i) text += (i ? "," : "") + std::to_string(v[i]);
-    record(key, text);
-    return v;
-}
-
-std::vector<double> Options::get_double_list(const std::string &key, const std::vector<double> &def,
-                                             int min_count, int max_count, double lo, double hi) {
-    std::vector<double> v = def;
-    if (const std::string *s = lookup(key)) {
-        v.clear();
-        for (const std::string &item : split_commas(*s)) {
-            double x;
-            if (!parse_double(trim(item), &x)) bad_value(key, "'" + *s + "' is not a list of numbers");
-            if (x < lo || x > hi)
-                bad_value(key, "entry " + format_double(x) + " is outside [" + format_double(lo) +
-                                   ", " + format_double(hi) + "]");
+                bad_value(key, "entry " + format(x) + " is outside [" + format(lo) + ", " +
+                                   format(hi) + "]");
             v.push_back(x);
         }
         if (int(v.size()) < min_count || int(v.size()) > max_count)
@@ -176,9 +159,27 @@ std::vector<double> Options::get_double_list(const std::string &key, const std::
                                " entries");
     }
     std::string text;
-    for (size_t i = 0; i < v.size(); ++i) text += (i ? "," : "") + format_double(v[i]);
+    for (size_t i = 0; i < v.size(); ++i) text += (i ? "," : "") + format(v[i]);
     if (!v.empty()) record(key, text);
     return v;
+}
+
+std::vector<int> Options::get_int_list(const std::string &key, const std::vector<int> &def,
+                                       int min_count, int max_count, int lo, int hi) {
+    auto parse = [](const std::string &s, int *out) {
+        int64_t x;
+        if (!parse_int(s, &x) || x < INT32_MIN || x > INT32_MAX) return false;
+        *out = int(x);
+        return true;
+    };
+    auto format = [](int x) { return std::to_string(x); };
+    return get_list<int>(key, def, min_count, max_count, lo, hi, "integers", parse, format);
+}
+
+std::vector<double> Options::get_double_list(const std::string &key, const std::vector<double> &def,
+                                             int min_count, int max_count, double lo, double hi) {
+    return get_list<double>(key, def, min_count, max_count, lo, hi, "numbers", parse_double,
+                            format_double);
 }
 
 void Options::finish() const {

@@ -39,6 +39,10 @@ private:
     const std::string *lookup(const std::string &key);
     void record(const std::string &key, const std::string &value);
     [[noreturn]] void bad_value(const std::string &key, const std::string &why) const;
+    template <class T, class Parse, class Format>
+    std::vector<T> get_list(const std::string &key, const std::vector<T> &def, int min_count,
+                            int max_count, T lo, T hi, const char *kind, Parse parse,
+                            Format format);
 
     std::string what_;
     std::map<std::string, std::string> values_;

@@ -57,34 +57,28 @@ TEST_P(MlpGradient, MatchesCentralDifferences) {
     const float h = 2e-3f;
     int checked = 0, skipped = 0;
     std::vector<bool> pat_plus, pat_minus;
-    // Every parameter of every layer (the shapes are small).
-    for (size_t i = 0; i < params.size(); ++i) {
-        std::vector<float> p = params;
-        p[i] = params[i] + h;
-        const double lp = loss_of(layout, p, x, c, B, &pat_plus);
-        p[i] = params[i] - h;
-        const double lm = loss_of(layout, p, x, c, B, &pat_minus);
+    // Central difference of the loss in entry i of `v` (a copy of the parameters or of the
+    // input), checked against `analytic`; entries whose perturbation crosses a kink are
+    // skipped.
+    auto check = [&](std::vector<float> v, size_t i, float analytic, bool is_param, const char *what) {
+        const float keep = v[i];
+        v[i] = keep + h;
+        const double lp = is_param ? loss_of(layout, v, x, c, B, &pat_plus)
+                                   : loss_of(layout, params, v, c, B, &pat_plus);
+        v[i] = keep - h;
+        const double lm = is_param ? loss_of(layout, v, x, c, B, &pat_minus)
+                                   : loss_of(layout, params, v, c, B, &pat_minus);
         if (pat_plus != pat_minus) {
             ++skipped;
-            continue;
+            return;
         }
         const double fd = (lp - lm) / (2.0 * h);
-        EXPECT_NEAR(grad[i], fd, 2e-3 * (1.0 + std::fabs(fd))) << "parameter " << i;
-        ++checked;
-    }
-    for (size_t i = 0; i < x.size(); ++i) {
-        std::vector<float> xx = x;
-        xx[i] = x[i] + h;
-        const double lp = loss_of(layout, params, xx, c, B, &pat_plus);
-        xx[i] = x[i] - h;
-        const double lm = loss_of(layout, params, xx, c, B, &pat_minus);
-        if (pat_plus != pat_minus) {
-            ++skipped;
-            continue;
-        }
-        const double fd = (lp - lm) / (2.0 * h);
-        EXPECT_NEAR(gin[i], fd, 2e-3 * (1.0 + std::fabs(fd))) << "input " << i;
-    }
+        EXPECT_NEAR(analytic, fd, 2e-3 * (1.0 + std::fabs(fd))) << what << " " << i;
+        if (is_param) ++checked;
+    };
+    // Every parameter of every layer (the shapes are small), then every input.
+    for (size_t i = 0; i < params.size(); ++i) check(params, i, grad[i], true, "parameter");
+    for (size_t i = 0; i < x.size(); ++i) check(x, i, gin[i], false, "input");
     // Nearly every entry is away from a kink; a test that skipped most would prove nothing.
     EXPECT_LE(skipped, int(params.size() + x.size()) / 8);
     EXPECT_GE(checked, int(params.size()) * 9 / 10);
