@@ -71,8 +71,7 @@ constexpr size_t kTransitions = 4096;  // >= every batch above, < buffer
 constexpr size_t kBatchRows = 64;
 
 std::string full_options(const char *shape_options, int threads) {
-    return std::string(shape_options) + ";warmup=0;buffer=10000;threads=" +
-           std::to_string(threads);
+    return std::string(shape_options) + ";warmup=0;buffer=10000;threads=" + std::to_string(threads);
 }
 
 // Creates an agent; on failure reports through the state and returns NULL.
@@ -149,7 +148,8 @@ void BM_GradientStep(benchmark::State &state, StepShape shape) {
 // Random query inputs, a few distinct rows so that each call reads fresh values.
 struct QueryInputs {
     std::vector<float> obs, act;
-    QueryInputs(size_t rows, size_t obs_dim, size_t act_dim) : obs(rows * obs_dim), act(rows * act_dim) {
+    QueryInputs(size_t rows, size_t obs_dim, size_t act_dim)
+        : obs(rows * obs_dim), act(rows * act_dim) {
         std::mt19937 gen(7);
         std::normal_distribution<float> normal(0.0f, 1.0f);
         std::uniform_real_distribution<float> uniform(-1.0f, 1.0f);
@@ -159,7 +159,8 @@ struct QueryInputs {
 };
 
 void BM_QuerySafety(benchmark::State &state, QueryShape shape, bool with_action) {
-    cac_agent *agent = make_agent(state, shape.obs_dim, shape.act_dim, full_options(shape.options, 1));
+    cac_agent *agent =
+        make_agent(state, shape.obs_dim, shape.act_dim, full_options(shape.options, 1));
     if (!agent) return;
     constexpr size_t kRows = 16;
     const QueryInputs in(kRows, shape.obs_dim, shape.act_dim);
@@ -176,12 +177,14 @@ void BM_QuerySafety(benchmark::State &state, QueryShape shape, bool with_action)
         benchmark::DoNotOptimize(out);
         r = (r + 1) % kRows;
     }
-    state.counters["queries_per_s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["queries_per_s"] =
+        benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
     cac_agent_destroy(agent);
 }
 
 void BM_QuerySafetyBatch(benchmark::State &state, QueryShape shape, bool with_action) {
-    cac_agent *agent = make_agent(state, shape.obs_dim, shape.act_dim, full_options(shape.options, 1));
+    cac_agent *agent =
+        make_agent(state, shape.obs_dim, shape.act_dim, full_options(shape.options, 1));
     if (!agent) return;
     const size_t n = kBatchRows;
     const QueryInputs in(n, shape.obs_dim, shape.act_dim);
@@ -208,9 +211,7 @@ void register_all() {
     for (const StepShape &s : kStepShapes) {
         const std::string name = "BM_GradientStep/" + std::string(s.name) + "/" +
                                  std::to_string(s.stage) + "/" + std::to_string(s.threads);
-        benchmark::RegisterBenchmark(name.c_str(), BM_GradientStep, s)
-            ->Unit(s.unit)
-            ->UseRealTime();
+        benchmark::RegisterBenchmark(name.c_str(), BM_GradientStep, s)->Unit(s.unit)->UseRealTime();
     }
     for (const QueryShape &s : kQueryShapes) {
         for (const bool with_action : {true, false}) {

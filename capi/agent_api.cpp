@@ -52,7 +52,8 @@ CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *
         if (act_dim == 0 || act_dim > kMaxAct)
             cac::fail(CAC_ERR_INVALID_ARG,
                       "act_dim: " + std::to_string(act_dim) + " is not in [1, 64]");
-        const cac::AgentConfig config = cac::parse_agent_config(options, int(obs_dim), int(act_dim));
+        const cac::AgentConfig config =
+            cac::parse_agent_config(options, int(obs_dim), int(act_dim));
         auto handle = std::make_unique<cac_agent>();
         handle->agent = std::make_unique<cac::Agent>(int(obs_dim), int(act_dim), config, seed);
         *out = handle.release();
@@ -169,7 +170,9 @@ CAC_API cac_status cac_agent_load(const char *path, cac_agent **out) {
     });
 }
 
-CAC_API void cac_agent_destroy(cac_agent *agent) { delete agent; }
+CAC_API void cac_agent_destroy(cac_agent *agent) {
+    delete agent;
+}
 
 CAC_API cac_status cac_query_safety(const cac_agent *agent, const float *obs, size_t obs_len,
                                     const float *action, size_t act_len, cac_safety *out) {
@@ -177,8 +180,8 @@ CAC_API cac_status cac_query_safety(const cac_agent *agent, const float *obs, si
 }
 
 CAC_API cac_status cac_query_safety_batch(const cac_agent *agent, size_t n, const float *obs,
-                                          size_t obs_len, const float *actions,
-                                          size_t act_len, cac_safety *out) {
+                                          size_t obs_len, const float *actions, size_t act_len,
+                                          cac_safety *out) {
     // The success path allocates nothing: only error messages build strings.
     return guarded([&] {
         const cac::Agent &a = agent_of(agent);
@@ -191,8 +194,8 @@ CAC_API cac_status cac_query_safety_batch(const cac_agent *agent, size_t n, cons
             require_len(act_len, size_t(a.act_dim()), "act_len");
             require_finite(actions, n * act_len, "action");
         } else if (act_len != 0) {
-            cac::fail(CAC_ERR_SIZE_MISMATCH, "act_len must be 0 when action is NULL, not " +
-                                                 std::to_string(act_len));
+            cac::fail(CAC_ERR_SIZE_MISMATCH,
+                      "act_len must be 0 when action is NULL, not " + std::to_string(act_len));
         }
         require_finite(obs, n * obs_len, "obs");
         cac::Safety rows[64];

@@ -40,8 +40,8 @@ CAC_API cac_status cac_env_create_custom(const cac_env_callbacks *callbacks, voi
         require(out, "out");
         // The episode seeds of a host environment come from a fixed generator seed; the host
         // sees each episode's seed in its reset callback.
-        *out = wrap(std::make_unique<cac::sim::Episode>(
-            cac::sim::make_custom_env(*callbacks, user), 0, 0.1, 0.1));
+        *out = wrap(std::make_unique<cac::sim::Episode>(cac::sim::make_custom_env(*callbacks, user),
+                                                        0, 0.1, 0.1));
     });
 }
 
@@ -65,8 +65,8 @@ CAC_API cac_status cac_env_reset(cac_env *env, float *obs, size_t obs_len) {
     });
 }
 
-CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_len,
-                                float *next_obs, size_t obs_len, cac_step_info *info) {
+CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_len, float *next_obs,
+                                size_t obs_len, cac_step_info *info) {
     return guarded([&] {
         require(env, "env");
         require(action, "action");
@@ -99,15 +99,17 @@ CAC_API cac_status cac_env_describe(const cac_env *env, char *buffer, size_t cap
         const std::string json = env->episode->env().describe();
         if (!buffer || capacity < json.size() + 1) {
             if (written) *written = json.size() + 1;
-            cac::fail(CAC_ERR_BUFFER_TOO_SMALL,
-                      "capacity: " + std::to_string(capacity) + " bytes is too small, " +
-                          std::to_string(json.size() + 1) + " needed");
+            cac::fail(CAC_ERR_BUFFER_TOO_SMALL, "capacity: " + std::to_string(capacity) +
+                                                    " bytes is too small, " +
+                                                    std::to_string(json.size() + 1) + " needed");
         }
         std::memcpy(buffer, json.c_str(), json.size() + 1);
         if (written) *written = json.size();
     });
 }
 
-CAC_API void cac_env_destroy(cac_env *env) { delete env; }
+CAC_API void cac_env_destroy(cac_env *env) {
+    delete env;
+}
 
 }  // extern "C"

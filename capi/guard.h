@@ -17,7 +17,8 @@ namespace capi {
 
 void set_last_error(const char *message) noexcept;
 
-template <class F> cac_status guarded(F &&body) noexcept {
+template <class F>
+cac_status guarded(F &&body) noexcept {
     try {
         body();
         return CAC_OK;

@@ -26,7 +26,9 @@ void set_last_error(const char *message) noexcept {
 
 extern "C" {
 
-CAC_API int cac_version(void) { return CAC_VERSION_NUMBER; }
+CAC_API int cac_version(void) {
+    return CAC_VERSION_NUMBER;
+}
 
 CAC_API const char *cac_version_string(void) {
     return CAC_STR(CAC_VERSION_MAJOR) "." CAC_STR(CAC_VERSION_MINOR) "." CAC_STR(CAC_VERSION_PATCH);
@@ -34,21 +36,34 @@ CAC_API const char *cac_version_string(void) {
 
 CAC_API const char *cac_status_string(cac_status status) {
     switch (status) {
-    case CAC_OK: return "CAC_OK: success";
-    case CAC_ERR_NULL_ARG: return "CAC_ERR_NULL_ARG: a required pointer is NULL";
-    case CAC_ERR_INVALID_ARG: return "CAC_ERR_INVALID_ARG: invalid argument or option";
-    case CAC_ERR_SIZE_MISMATCH: return "CAC_ERR_SIZE_MISMATCH: a length differs from the dimension";
-    case CAC_ERR_NONFINITE: return "CAC_ERR_NONFINITE: NaN or Inf in an input";
-    case CAC_ERR_BAD_STATE: return "CAC_ERR_BAD_STATE: the call is not valid now";
-    case CAC_ERR_IO: return "CAC_ERR_IO: input/output error";
-    case CAC_ERR_FORMAT: return "CAC_ERR_FORMAT: not a valid cac file";
-    case CAC_ERR_BUFFER_TOO_SMALL: return "CAC_ERR_BUFFER_TOO_SMALL: output buffer too small";
-    case CAC_ERR_NOMEM: return "CAC_ERR_NOMEM: out of memory";
-    case CAC_ERR_INTERNAL: return "CAC_ERR_INTERNAL: internal error";
+        case CAC_OK:
+            return "CAC_OK: success";
+        case CAC_ERR_NULL_ARG:
+            return "CAC_ERR_NULL_ARG: a required pointer is NULL";
+        case CAC_ERR_INVALID_ARG:
+            return "CAC_ERR_INVALID_ARG: invalid argument or option";
+        case CAC_ERR_SIZE_MISMATCH:
+            return "CAC_ERR_SIZE_MISMATCH: a length differs from the dimension";
+        case CAC_ERR_NONFINITE:
+            return "CAC_ERR_NONFINITE: NaN or Inf in an input";
+        case CAC_ERR_BAD_STATE:
+            return "CAC_ERR_BAD_STATE: the call is not valid now";
+        case CAC_ERR_IO:
+            return "CAC_ERR_IO: input/output error";
+        case CAC_ERR_FORMAT:
+            return "CAC_ERR_FORMAT: not a valid cac file";
+        case CAC_ERR_BUFFER_TOO_SMALL:
+            return "CAC_ERR_BUFFER_TOO_SMALL: output buffer too small";
+        case CAC_ERR_NOMEM:
+            return "CAC_ERR_NOMEM: out of memory";
+        case CAC_ERR_INTERNAL:
+            return "CAC_ERR_INTERNAL: internal error";
     }
     return "unknown cac_status";
 }
 
-CAC_API const char *cac_last_error(void) { return cac::capi::last_error; }
+CAC_API const char *cac_last_error(void) {
+    return cac::capi::last_error;
+}
 
 }  // extern "C"

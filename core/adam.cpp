@@ -6,7 +6,8 @@ namespace cac {
 
 // One pass over the moments; `use(i, d)` receives each coordinate's direction
 // d = mhat / (sqrt(vhat) + eps). Shared by step() and direction() so both are the same math.
-template <class Use> void Adam::update(const float *grad, Use &&use) {
+template <class Use>
+void Adam::update(const float *grad, Use &&use) {
     ++t_;
     const float b1 = float(config_.beta1), b2 = float(config_.beta2);
     const float inv_bc1 = float(1.0 / (1.0 - std::pow(config_.beta1, double(t_))));

@@ -17,7 +17,7 @@ struct AdamConfig {
 };
 
 class Adam {
-public:
+  public:
     Adam() = default;
     Adam(size_t n, const AdamConfig &config) : config_(config), m_(n, 0.0f), v_(n, 0.0f) {}
 
@@ -37,8 +37,9 @@ public:
     const std::vector<float> &v() const { return v_; }
     void set_steps(uint64_t t) { t_ = t; }
 
-private:
-    template <class Use> void update(const float *grad, Use &&use);
+  private:
+    template <class Use>
+    void update(const float *grad, Use &&use);
 
     AdamConfig config_;
     std::vector<float> m_, v_;

@@ -92,7 +92,9 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     dout_actor_.resize(size_t(2 * act_dim) * B);
 }
 
-double Agent::alpha() const { return std::exp(double(log_alpha_)); }
+double Agent::alpha() const {
+    return std::exp(double(log_alpha_));
+}
 
 void Agent::set_stage(int stage) {
     if (stage != 1 && stage != 2)
@@ -139,15 +141,14 @@ void Agent::observe(const Transition &t) {
     if (!t.action) fail(CAC_ERR_NULL_ARG, "transition->action is NULL");
     if (!t.next_obs) fail(CAC_ERR_NULL_ARG, "transition->next_obs is NULL");
     if (t.n_barriers == 0 || t.n_barriers > 1024)
-        fail(CAC_ERR_INVALID_ARG, "transition->n_barriers: " + std::to_string(t.n_barriers) +
-                                      " is not in [1, 1024]");
+        fail(CAC_ERR_INVALID_ARG,
+             "transition->n_barriers: " + std::to_string(t.n_barriers) + " is not in [1, 1024]");
     if (!t.barrier) fail(CAC_ERR_NULL_ARG, "transition->barrier is NULL");
     if (!t.next_barrier) fail(CAC_ERR_NULL_ARG, "transition->next_barrier is NULL");
     if (buffer_.n_barriers() != 0 && size_t(buffer_.n_barriers()) != t.n_barriers)
-        fail(CAC_ERR_SIZE_MISMATCH, "transition->n_barriers: " + std::to_string(t.n_barriers) +
-                                        " differs from the " +
-                                        std::to_string(buffer_.n_barriers()) +
-                                        " fixed by the first transition");
+        fail(CAC_ERR_SIZE_MISMATCH,
+             "transition->n_barriers: " + std::to_string(t.n_barriers) + " differs from the " +
+                 std::to_string(buffer_.n_barriers()) + " fixed by the first transition");
     const size_t nb = t.n_barriers;
     if (!all_finite(t.obs, obs_dim_)) fail(CAC_ERR_NONFINITE, "transition->obs holds NaN or Inf");
     if (!all_finite(t.action, act_dim_))
@@ -161,18 +162,19 @@ void Agent::observe(const Transition &t) {
     if (!std::isfinite(t.next_lyapunov))
         fail(CAC_ERR_NONFINITE, "transition->next_lyapunov is NaN or Inf");
     buffer_.set_barriers(int(nb));
-    buffer_.add(t.obs, t.action, t.next_obs, t.barrier, t.next_barrier, t.lyapunov,
-                t.next_lyapunov, t.terminated);
+    buffer_.add(t.obs, t.action, t.next_obs, t.barrier, t.next_barrier, t.lyapunov, t.next_lyapunov,
+                t.terminated);
 }
 
 float Agent::batch_reward(int family, size_t i) const {
     const int nb = buffer_.n_barriers();
     const float r1 = safety_reward(buffer_.barrier(i), buffer_.next_barrier(i), size_t(nb),
                                    float(config_.alpha0));
-    const float r2 = navigation_reward(buffer_.lyapunov(i), buffer_.next_lyapunov(i),
-                                       float(config_.beta0));
+    const float r2 =
+        navigation_reward(buffer_.lyapunov(i), buffer_.next_lyapunov(i), float(config_.beta0));
     if (family == 1) return r2;
-    if (config_.tradeoff) return float(config_.tradeoff_x) * r1 + float(1.0 - config_.tradeoff_x) * r2;
+    if (config_.tradeoff)
+        return float(config_.tradeoff_x) * r1 + float(1.0 - config_.tradeoff_x) * r2;
     return r1;
 }
 
@@ -184,7 +186,7 @@ float Agent::terminal_value(int family, size_t i) const {
     if (!unsafe) return 0.0f;
     // The Lyapunov function stays at l(s') forever: r2 = -beta0 l(s') at every later step.
     const double l = config_.unsafe_terminal_lyapunov >= 0 ? config_.unsafe_terminal_lyapunov
-                                                            : double(buffer_.next_lyapunov(i));
+                                                           : double(buffer_.next_lyapunov(i));
     const double stay = -config_.beta0 * l / (1.0 - config_.gamma);
     if (family == 1) return float(stay);
     return config_.tradeoff ? float((1.0 - config_.tradeoff_x) * stay) : 0.0f;
@@ -280,9 +282,9 @@ void Agent::polyak(int family, int twin) {
 
 void Agent::gradient_step() {
     if (!can_update())
-        fail(CAC_ERR_BAD_STATE, "agent: the replay buffer holds " + std::to_string(buffer_.size()) +
-                                    " transitions, fewer than batch=" +
-                                    std::to_string(config_.batch));
+        fail(CAC_ERR_BAD_STATE,
+             "agent: the replay buffer holds " + std::to_string(buffer_.size()) +
+                 " transitions, fewer than batch=" + std::to_string(config_.batch));
     const int B = config_.batch, O = obs_dim_, A = act_dim_;
     const int families = (stage_ == 2) ? 2 : 1;
     const float gamma = float(config_.gamma);
@@ -336,7 +338,8 @@ void Agent::gradient_step() {
         RestrictBranch branch;
         if (config_.restrict_step) {
             actor_adam2_.direction(g2_.data(), d2_.data());
-            branch = restrict_direction(config_.restrict, g1_.data(), d2_.data(), e_.data(), e_.size());
+            branch =
+                restrict_direction(config_.restrict, g1_.data(), d2_.data(), e_.data(), e_.size());
             if (all_finite(e_.data(), e_.size())) {
                 const float lr = float(config_.lr_actor_stage2);
                 for (size_t i = 0; i < e_.size(); ++i) actor_params_[i] -= lr * e_[i];
@@ -344,14 +347,23 @@ void Agent::gradient_step() {
                 ++counters_.refused_steps;
             }
         } else {
-            branch = restrict_direction(config_.restrict, g1_.data(), g2_.data(), e_.data(), e_.size());
-            if (all_finite(e_.data(), e_.size())) actor_adam2_.step(actor_params_.data(), e_.data());
-            else ++counters_.refused_steps;
+            branch =
+                restrict_direction(config_.restrict, g1_.data(), g2_.data(), e_.data(), e_.size());
+            if (all_finite(e_.data(), e_.size()))
+                actor_adam2_.step(actor_params_.data(), e_.data());
+            else
+                ++counters_.refused_steps;
         }
         switch (branch) {
-        case RestrictBranch::Unconstrained: ++counters_.restrict_unconstrained; break;
-        case RestrictBranch::Projected: ++counters_.restrict_projected; break;
-        case RestrictBranch::Fallback: ++counters_.restrict_fallback; break;
+            case RestrictBranch::Unconstrained:
+                ++counters_.restrict_unconstrained;
+                break;
+            case RestrictBranch::Projected:
+                ++counters_.restrict_projected;
+                break;
+            case RestrictBranch::Fallback:
+                ++counters_.restrict_fallback;
+                break;
         }
     } else if (all_finite(g1_.data(), g1_.size())) {
         actor_adam_.step(actor_params_.data(), g1_.data());

@@ -24,11 +24,11 @@ struct TwinCritic {
     MlpLayout layout;
     std::vector<float> params[2], target[2], grad[2];
     Adam adam[2];
-    MlpWorkspace ws[2];      // training batch
-    std::vector<float> q[2]; // per-sample outputs kept between phases
-    double mse[2] = {0, 0};  // last regression loss of each twin
+    MlpWorkspace ws[2];                // training batch
+    std::vector<float> q[2];           // per-sample outputs kept between phases
+    double mse[2] = {0, 0};            // last regression loss of each twin
     bool refused[2] = {false, false};  // last update refused (non-finite gradient)
-    double loss = 0;         // their mean
+    double loss = 0;                   // their mean
 };
 
 struct Transition {
@@ -51,7 +51,7 @@ struct AgentCounters {
 };
 
 class Agent {
-public:
+  public:
     Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed);
 
     int obs_dim() const { return obs_dim_; }
@@ -96,12 +96,13 @@ public:
     // For tests: J_family = mean(alpha log pi - min Q_family) on a batch (batch x obs_dim
     // row-major) with given reparameterisation noise (batch x act_dim), through the same
     // code as gradient_step; grad (if not NULL) receives its actor gradient.
-    double actor_objective(const float *obs, const float *eps, int family, std::vector<float> *grad);
+    double actor_objective(const float *obs, const float *eps, int family,
+                           std::vector<float> *grad);
     std::vector<float> &actor_params_for_test() { return actor_params_; }
     // The safety gradient g1 of the last gradient step.
     const std::vector<float> &last_safety_gradient() const { return g1_; }
 
-private:
+  private:
     void sample_batch();
     // Tasks of the thread pool, one per (critic family, twin).
     void critic_targets(int family, int twin);

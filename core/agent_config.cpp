@@ -69,8 +69,8 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.restrict = parse_restrict(o.get_string("restrict", "zero"));
     const std::string space = o.get_string("restrict_space", "step");
     if (space != "step" && space != "gradient")
-        fail(CAC_ERR_INVALID_ARG, "options: key 'restrict_space': '" + space +
-                                      "' is not step or gradient");
+        fail(CAC_ERR_INVALID_ARG,
+             "options: key 'restrict_space': '" + space + "' is not step or gradient");
     c.restrict_step = space == "step";
     c.stage2_critic_warmup = o.get_int("stage2_critic_warmup", 0, 0, int64_t(1) << 40);
     c.unsafe_terminal_value = o.get_bool("unsafe_terminal_value", c.unsafe_terminal_value);
@@ -84,7 +84,8 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.safety_target_mean = sta == "mean";
     const std::string g1 = o.get_string("safety_gradient", "loss");
     if (g1 != "loss" && g1 != "critic")
-        fail(CAC_ERR_INVALID_ARG, "options: key 'safety_gradient': '" + g1 + "' is not loss or critic");
+        fail(CAC_ERR_INVALID_ARG,
+             "options: key 'safety_gradient': '" + g1 + "' is not loss or critic");
     c.g1_critic_only = g1 == "critic";
     const std::string reward = o.get_string("reward", "cac");
     if (reward.rfind("tradeoff:", 0) == 0) {
@@ -93,12 +94,12 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
         try {
             c.tradeoff_x = sub.get_double("x", 0.5, 0.0, 1.0);
         } catch (const Error &) {
-            fail(CAC_ERR_INVALID_ARG, "options: key 'reward': '" + reward +
-                                          "' needs X in [0, 1] (tradeoff:X)");
+            fail(CAC_ERR_INVALID_ARG,
+                 "options: key 'reward': '" + reward + "' needs X in [0, 1] (tradeoff:X)");
         }
     } else if (reward != "cac") {
-        fail(CAC_ERR_INVALID_ARG, "options: key 'reward': '" + reward +
-                                      "' is not cac or tradeoff:X");
+        fail(CAC_ERR_INVALID_ARG,
+             "options: key 'reward': '" + reward + "' is not cac or tradeoff:X");
     }
     c.epsilon = o.get_double("epsilon", c.epsilon, 0.0, 1.0);
     c.backup_entropy = o.get_bool("backup_entropy", c.backup_entropy);

@@ -51,7 +51,7 @@ struct AgentConfig {
     bool safety_target_mean = true;
     // Keep the entropy temperature that stage 1 ended with through stage 2.
     bool stage2_fixed_alpha = false;  // stage-2 gradient steps that train only the critics
-    bool tradeoff = false;  // reward=tradeoff:X
+    bool tradeoff = false;            // reward=tradeoff:X
     double tradeoff_x = 0.5;
     double epsilon = 0.05;
     bool backup_entropy = false;

@@ -51,8 +51,13 @@ void Agent::save(std::vector<uint8_t> &out) const {
     w.u64(buffer_.next_slot());
     w.u64(uint64_t(buffer_.n_barriers()));
     ReplayBuffer &b = const_cast<ReplayBuffer &>(buffer_);  // for_each_array only reads here
-    const size_t rows[] = {size_t(obs_dim_), size_t(act_dim_), size_t(obs_dim_),
-                           size_t(buffer_.n_barriers()), size_t(buffer_.n_barriers()), 1, 1};
+    const size_t rows[] = {size_t(obs_dim_),
+                           size_t(act_dim_),
+                           size_t(obs_dim_),
+                           size_t(buffer_.n_barriers()),
+                           size_t(buffer_.n_barriers()),
+                           1,
+                           1};
     int a = 0;
     b.for_each_array([&](std::vector<float> &v) {
         w.u64(n * rows[a]);
@@ -104,8 +109,8 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
     if (n > b.capacity() || next >= b.capacity() || nb > 1024 || (n < b.capacity() && next != n))
         fail(CAC_ERR_FORMAT, "checkpoint: bad replay buffer position");
     if (nb) b.set_barriers(int(nb));
-    const size_t rows[] = {size_t(obs_dim), size_t(act_dim), size_t(obs_dim), size_t(nb),
-                           size_t(nb), 1, 1};
+    const size_t rows[] = {
+        size_t(obs_dim), size_t(act_dim), size_t(obs_dim), size_t(nb), size_t(nb), 1, 1};
     int a = 0;
     b.for_each_array([&](std::vector<float> &v) {
         r.prefix_into(v, size_t(n) * rows[a], "replay buffer");

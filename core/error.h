@@ -11,12 +11,11 @@
 namespace cac {
 
 class Error : public std::runtime_error {
-public:
-    Error(cac_status code, const std::string &message)
-        : std::runtime_error(message), code_(code) {}
+  public:
+    Error(cac_status code, const std::string &message) : std::runtime_error(message), code_(code) {}
     cac_status code() const { return code_; }
 
-private:
+  private:
     cac_status code_;
 };
 

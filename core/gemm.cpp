@@ -10,8 +10,8 @@
 namespace cac {
 
 namespace ei = Eigen::internal;
-using Blocking = ei::gemm_blocking_space<Eigen::ColMajor, float, float, Eigen::Dynamic, Eigen::Dynamic,
-                                         Eigen::Dynamic, 1, false>;
+using Blocking = ei::gemm_blocking_space<Eigen::ColMajor, float, float, Eigen::Dynamic,
+                                         Eigen::Dynamic, Eigen::Dynamic, 1, false>;
 
 struct GemmContext::Impl {
     Impl(int m, int n, int k) : blocking(m, n, k, 1, true) { blocking.allocateAll(); }
@@ -41,10 +41,10 @@ void run(Blocking &blocking, int m, int n, int k, const float *A, int lda, const
     // A one-wide product (a network's single output, or its gradient) wastes most of a
     // packed kernel: as an outer product or a matrix-vector product it streams once.
     // Element (i, p) of op(A) and (p, j) of op(B), for either storage order.
-    const size_t as = LhsOrder == Eigen::ColMajor ? 1 : size_t(lda);   // step in i
-    const size_t ak = LhsOrder == Eigen::ColMajor ? size_t(lda) : 1;   // step in p
-    const size_t bk = RhsOrder == Eigen::ColMajor ? 1 : size_t(ldb);   // step in p
-    const size_t bs = RhsOrder == Eigen::ColMajor ? size_t(ldb) : 1;   // step in j
+    const size_t as = LhsOrder == Eigen::ColMajor ? 1 : size_t(lda);  // step in i
+    const size_t ak = LhsOrder == Eigen::ColMajor ? size_t(lda) : 1;  // step in p
+    const size_t bk = RhsOrder == Eigen::ColMajor ? 1 : size_t(ldb);  // step in p
+    const size_t bs = RhsOrder == Eigen::ColMajor ? size_t(ldb) : 1;  // step in j
     if (k == 1) {
         for (int j = 0; j < n; ++j) {
             const float b = B[j * bs];
@@ -68,20 +68,23 @@ void run(Blocking &blocking, int m, int n, int k, const float *A, int lda, const
 
 }  // namespace
 
-void GemmContext::nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
-                     int ldc, bool accumulate) {
-    run<Eigen::ColMajor, Eigen::ColMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc, accumulate);
+void GemmContext::nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb,
+                     float *C, int ldc, bool accumulate) {
+    run<Eigen::ColMajor, Eigen::ColMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc,
+                                          accumulate);
 }
 
-void GemmContext::nt(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
-                     int ldc, bool accumulate) {
+void GemmContext::nt(int m, int n, int k, const float *A, int lda, const float *B, int ldb,
+                     float *C, int ldc, bool accumulate) {
     // B^T of a column-major n x k matrix is a row-major k x n one with the same stride.
-    run<Eigen::ColMajor, Eigen::RowMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc, accumulate);
+    run<Eigen::ColMajor, Eigen::RowMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc,
+                                          accumulate);
 }
 
-void GemmContext::tn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
-                     int ldc, bool accumulate) {
-    run<Eigen::RowMajor, Eigen::ColMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc, accumulate);
+void GemmContext::tn(int m, int n, int k, const float *A, int lda, const float *B, int ldb,
+                     float *C, int ldc, bool accumulate) {
+    run<Eigen::RowMajor, Eigen::ColMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc,
+                                          accumulate);
 }
 
 using ConstMat = Eigen::Map<const Eigen::MatrixXf, 0, Eigen::OuterStride<>>;
@@ -91,15 +94,19 @@ using Vec = Eigen::Map<Eigen::VectorXf>;
 void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate) {
     ConstMat a(A, m, k, Eigen::OuterStride<>(lda));
     Vec out(y, m);
-    if (accumulate) out.noalias() += a * ConstVec(x, k);
-    else out.noalias() = a * ConstVec(x, k);
+    if (accumulate)
+        out.noalias() += a * ConstVec(x, k);
+    else
+        out.noalias() = a * ConstVec(x, k);
 }
 
 void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate) {
     ConstMat a(A, m, k, Eigen::OuterStride<>(lda));
     Vec out(y, k);
-    if (accumulate) out.noalias() += a.transpose() * ConstVec(x, m);
-    else out.noalias() = a.transpose() * ConstVec(x, m);
+    if (accumulate)
+        out.noalias() += a.transpose() * ConstVec(x, m);
+    else
+        out.noalias() = a.transpose() * ConstVec(x, m);
 }
 
 namespace {
@@ -141,10 +148,17 @@ void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int 
     for (; j + 4 <= n; j += 4)
         gemm_few_block<4>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy);
     switch (n - j) {
-    case 3: gemm_few_block<3>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy); break;
-    case 2: gemm_few_block<2>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy); break;
-    case 1: gemv_n(m, k, A, lda, X + size_t(j) * ldx, Y + size_t(j) * ldy, true); break;
-    default: break;
+        case 3:
+            gemm_few_block<3>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy);
+            break;
+        case 2:
+            gemm_few_block<2>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy);
+            break;
+        case 1:
+            gemv_n(m, k, A, lda, X + size_t(j) * ldx, Y + size_t(j) * ldy, true);
+            break;
+        default:
+            break;
     }
 }
 

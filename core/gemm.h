@@ -16,7 +16,7 @@ namespace cac {
 // The packing buffers of one thread's matrix products, sized for the largest product it
 // will run (any product with m <= max_m, n <= max_n, k <= max_k).
 class GemmContext {
-public:
+  public:
     GemmContext();
     GemmContext(int max_m, int max_n, int max_k);
     ~GemmContext();
@@ -25,14 +25,14 @@ public:
 
     // Column-major C (m x n, leading dimension ldc) = [C +] op(A) op(B):
     // nn: A m x k, B k x n;  nt: A m x k, B n x k (C = A B^T);  tn: A k x m, B k x n.
-    void nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C, int ldc,
-            bool accumulate);
-    void nt(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C, int ldc,
-            bool accumulate);
-    void tn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C, int ldc,
-            bool accumulate);
+    void nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
+            int ldc, bool accumulate);
+    void nt(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
+            int ldc, bool accumulate);
+    void tn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
+            int ldc, bool accumulate);
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

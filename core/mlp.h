@@ -18,7 +18,7 @@
 namespace cac {
 
 class MlpLayout {
-public:
+  public:
     MlpLayout() = default;
     // sizes = {inputs, hidden..., outputs}; ReLU after every layer but the last.
     explicit MlpLayout(std::vector<int> sizes);
@@ -37,7 +37,7 @@ public:
     // PyTorch's default Linear initialisation: U(-1/sqrt(fan_in), 1/sqrt(fan_in)).
     void init(float *params, Rng &rng) const;
 
-private:
+  private:
     std::vector<int> sizes_;
     std::vector<size_t> w_off_, b_off_;
     size_t num_params_ = 0;
@@ -46,7 +46,7 @@ private:
 
 // Activations and deltas for up to max_batch samples, made once.
 class MlpWorkspace {
-public:
+  public:
     MlpWorkspace() = default;
     MlpWorkspace(const MlpLayout &layout, int max_batch);
 
@@ -64,7 +64,7 @@ public:
     float *delta(int i) { return deltas_[i].data(); }
     GemmContext &gemm() { return gemm_; }
 
-private:
+  private:
     int max_batch_ = 0;
     GemmContext gemm_;
     std::vector<std::vector<float>> acts_;    // acts_[0] input ... acts_[L] output

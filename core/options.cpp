@@ -1,8 +1,8 @@
 #include "core/options.h"
 
 #include <charconv>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 
 #include "core/error.h"
 
@@ -44,8 +44,10 @@ bool parse_int(const std::string &s, int64_t *out) {
 std::vector<std::string> split_commas(const std::string &s) {
     std::vector<std::string> items(1);
     for (char ch : s) {
-        if (ch == ',') items.emplace_back();
-        else items.back() += ch;
+        if (ch == ',')
+            items.emplace_back();
+        else
+            items.back() += ch;
     }
     return items;
 }
@@ -74,7 +76,8 @@ Options::Options(const char *text, const char *what) : what_(what) {
         const std::string key = trim(pair.substr(0, eq));
         const std::string value = trim(pair.substr(eq + 1));
         if (key.empty()) fail(CAC_ERR_INVALID_ARG, what_ + ": empty key in '" + pair + "'");
-        if (values_.count(key)) fail(CAC_ERR_INVALID_ARG, what_ + ": key '" + key + "' is repeated");
+        if (values_.count(key))
+            fail(CAC_ERR_INVALID_ARG, what_ + ": key '" + key + "' is repeated");
         values_[key] = value;
         used_[key] = false;
     }
@@ -101,7 +104,8 @@ double Options::get_double(const std::string &key, double def, double lo, double
     if (const std::string *s = lookup(key)) {
         if (!parse_double(*s, &v)) bad_value(key, "'" + *s + "' is not a finite number");
         if (v < lo || v > hi)
-            bad_value(key, *s + " is outside [" + format_double(lo) + ", " + format_double(hi) + "]");
+            bad_value(key,
+                      *s + " is outside [" + format_double(lo) + ", " + format_double(hi) + "]");
     }
     record(key, format_double(v));
     return v;
@@ -112,7 +116,8 @@ int64_t Options::get_int(const std::string &key, int64_t def, int64_t lo, int64_
     if (const std::string *s = lookup(key)) {
         if (!parse_int(*s, &v)) bad_value(key, "'" + *s + "' is not an integer");
         if (v < lo || v > hi)
-            bad_value(key, *s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+            bad_value(key,
+                      *s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
     }
     record(key, std::to_string(v));
     return v;
@@ -121,9 +126,12 @@ int64_t Options::get_int(const std::string &key, int64_t def, int64_t lo, int64_
 bool Options::get_bool(const std::string &key, bool def) {
     bool v = def;
     if (const std::string *s = lookup(key)) {
-        if (*s == "1" || *s == "true") v = true;
-        else if (*s == "0" || *s == "false") v = false;
-        else bad_value(key, "'" + *s + "' is not 0, 1, true or false");
+        if (*s == "1" || *s == "true")
+            v = true;
+        else if (*s == "0" || *s == "false")
+            v = false;
+        else
+            bad_value(key, "'" + *s + "' is not 0, 1, true or false");
     }
     record(key, v ? "1" : "0");
     return v;
@@ -155,8 +163,8 @@ std::vector<T> Options::get_list(const std::string &key, const std::vector<T> &d
             v.push_back(x);
         }
         if (int(v.size()) < min_count || int(v.size()) > max_count)
-            bad_value(key, "needs " + std::to_string(min_count) + " to " + std::to_string(max_count) +
-                               " entries");
+            bad_value(key, "needs " + std::to_string(min_count) + " to " +
+                               std::to_string(max_count) + " entries");
     }
     std::string text;
     for (size_t i = 0; i < v.size(); ++i) text += (i ? "," : "") + format(v[i]);

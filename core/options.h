@@ -12,7 +12,7 @@
 namespace cac {
 
 class Options {
-public:
+  public:
     // Parses the text (NULL or "" = empty); throws Error(CAC_ERR_INVALID_ARG) on a malformed
     // pair or a repeated key. `what` names the argument in messages ("options").
     explicit Options(const char *text, const char *what = "options");
@@ -35,7 +35,7 @@ public:
     // Canonical text of every key asked for, with its effective value (for checkpoints).
     const std::string &canonical() const { return canonical_; }
 
-private:
+  private:
     const std::string *lookup(const std::string &key);
     void record(const std::string &key, const std::string &value);
     [[noreturn]] void bad_value(const std::string &key, const std::string &why) const;

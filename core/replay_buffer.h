@@ -11,7 +11,7 @@
 namespace cac {
 
 class ReplayBuffer {
-public:
+  public:
     ReplayBuffer() = default;
     // Storage for `capacity` transitions is made here; barrier storage on the first add
     // (its count is fixed by the first transition).
@@ -41,12 +41,13 @@ public:
 
     // For checkpoints: raw arrays and the ring position.
     void restore_position(size_t size, size_t next) { size_ = size, next_ = next; }
-    template <class F> void for_each_array(F &&f) {
+    template <class F>
+    void for_each_array(F &&f) {
         f(obs_), f(act_), f(next_obs_), f(h_), f(h_next_), f(l_), f(l_next_);
     }
     std::vector<uint8_t> &done_flags() { return done_; }
 
-private:
+  private:
     size_t capacity_ = 0, size_ = 0, next_ = 0;
     int obs_dim_ = 0, act_dim_ = 0, n_barriers_ = 0;
     std::vector<float> obs_, act_, next_obs_, h_, h_next_, l_, l_next_;

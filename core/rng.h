@@ -17,7 +17,7 @@ inline uint64_t splitmix64(uint64_t &x) {
 }
 
 class Rng {
-public:
+  public:
     explicit Rng(uint64_t seed = 0) { reseed(seed); }
 
     void reseed(uint64_t seed) {
@@ -61,7 +61,7 @@ public:
         for (int i = 0; i < 4; ++i) s_[i] = s[i];
     }
 
-private:
+  private:
     static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
     uint64_t s_[4];
 };

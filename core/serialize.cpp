@@ -22,7 +22,9 @@ struct Crc32Table {
     }
 };
 
-std::string errno_text() { return std::string(std::strerror(errno)); }
+std::string errno_text() {
+    return std::string(std::strerror(errno));
+}
 
 }  // namespace
 

@@ -16,37 +16,42 @@ namespace cac {
 uint32_t crc32(const uint8_t *data, size_t size);
 
 class ByteWriter {
-public:
+  public:
     explicit ByteWriter(std::vector<uint8_t> &out) : out_(out) {}
     void raw(const void *p, size_t n) {
         const uint8_t *b = static_cast<const uint8_t *>(p);
         out_.insert(out_.end(), b, b + n);
     }
     // The library targets little-endian hosts (x86-64, AArch64); the file records it.
-    template <class T> void pod(const T &v) { raw(&v, sizeof v); }
+    template <class T>
+    void pod(const T &v) {
+        raw(&v, sizeof v);
+    }
     void u64(uint64_t v) { pod(v); }
     void str(const std::string &s) {
         u64(s.size());
         raw(s.data(), s.size());
     }
-    template <class T> void vec(const std::vector<T> &v) {
+    template <class T>
+    void vec(const std::vector<T> &v) {
         u64(v.size());
         raw(v.data(), v.size() * sizeof(T));
     }
 
-private:
+  private:
     std::vector<uint8_t> &out_;
 };
 
 class ByteReader {
-public:
+  public:
     ByteReader(const uint8_t *data, size_t size) : p_(data), end_(data + size) {}
     void raw(void *dst, size_t n) {
         if (size_t(end_ - p_) < n) fail(CAC_ERR_FORMAT, "checkpoint: unexpected end of data");
         std::memcpy(dst, p_, n);
         p_ += n;
     }
-    template <class T> T pod() {
+    template <class T>
+    T pod() {
         T v;
         raw(&v, sizeof v);
         return v;
@@ -54,14 +59,16 @@ public:
     uint64_t u64() { return pod<uint64_t>(); }
     std::string str(size_t max_len) {
         const uint64_t n = u64();
-        if (n > max_len || n > size_t(end_ - p_)) fail(CAC_ERR_FORMAT, "checkpoint: bad string length");
+        if (n > max_len || n > size_t(end_ - p_))
+            fail(CAC_ERR_FORMAT, "checkpoint: bad string length");
         std::string s(reinterpret_cast<const char *>(p_), size_t(n));
         p_ += n;
         return s;
     }
     // Reads a vector that must have exactly `expected` elements (its size is known from
     // the layout), into existing storage.
-    template <class T> void vec_into(std::vector<T> &v, size_t expected, const char *what) {
+    template <class T>
+    void vec_into(std::vector<T> &v, size_t expected, const char *what) {
         const uint64_t n = u64();
         if (n != expected)
             fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " has the wrong size");
@@ -69,7 +76,8 @@ public:
         raw(v.data(), expected * sizeof(T));
     }
     // Reads `count` elements into the first `count` of v (v is at least that long).
-    template <class T> void prefix_into(std::vector<T> &v, size_t count, const char *what) {
+    template <class T>
+    void prefix_into(std::vector<T> &v, size_t count, const char *what) {
         const uint64_t n = u64();
         if (n != count || count > v.size())
             fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " has the wrong size");
@@ -77,7 +85,7 @@ public:
     }
     bool at_end() const { return p_ == end_; }
 
-private:
+  private:
     const uint8_t *p_;
     const uint8_t *end_;
 };

@@ -14,21 +14,24 @@ constexpr float kLogStdMin = -20.0f;
 constexpr float kLogStdMax = 2.0f;
 constexpr double kHalfLog2Pi = 0.91893853320467274178;
 
-inline float softplus(float x) { return x > 20.0f ? x : std::log1p(std::exp(x)); }
+inline float softplus(float x) {
+    return x > 20.0f ? x : std::log1p(std::exp(x));
+}
 
 struct SquashedSample {
-    float action;      // tanh(u)
-    float log_prob;    // this component's log-density term
-    float u;           // pre-squash value
-    float std;         // exp(clamped log_std)
-    bool clamped;      // log_std was outside [kLogStdMin, kLogStdMax]
+    float action;    // tanh(u)
+    float log_prob;  // this component's log-density term
+    float u;         // pre-squash value
+    float std;       // exp(clamped log_std)
+    bool clamped;    // log_std was outside [kLogStdMin, kLogStdMax]
 };
 
 inline SquashedSample squashed_sample(float mu, float log_std_raw, float eps) {
     SquashedSample s;
     s.clamped = log_std_raw < kLogStdMin || log_std_raw > kLogStdMax;
-    const float ls = log_std_raw < kLogStdMin ? kLogStdMin
-                                              : (log_std_raw > kLogStdMax ? kLogStdMax : log_std_raw);
+    const float ls = log_std_raw < kLogStdMin
+                         ? kLogStdMin
+                         : (log_std_raw > kLogStdMax ? kLogStdMax : log_std_raw);
     s.std = std::exp(ls);
     s.u = mu + s.std * eps;
     s.action = std::tanh(s.u);

@@ -13,7 +13,7 @@
 namespace cac {
 
 class ThreadPool {
-public:
+  public:
     explicit ThreadPool(int threads);  // threads - 1 workers; the caller is the last one
     ~ThreadPool();
     ThreadPool(const ThreadPool &) = delete;
@@ -25,11 +25,13 @@ public:
     // The tasks must not throw. A plain function and context rather than std::function so
     // that dispatching allocates nothing.
     void run(int n, TaskFn fn, void *context);
-    template <class F> void run(int n, F &task) {
-        run(n, [](void *c, int i) { (*static_cast<F *>(c))(i); }, &task);
+    template <class F>
+    void run(int n, F &task) {
+        run(
+            n, [](void *c, int i) { (*static_cast<F *>(c))(i); }, &task);
     }
 
-private:
+  private:
     void worker_loop();
     // Takes the next task of the current batch under the lock; false when none is left.
     bool claim(TaskFn *fn, void **context, int *index);

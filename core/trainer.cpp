@@ -10,7 +10,7 @@ namespace {
 
 // Statistics of the last 100 training episodes, for progress reports.
 class RecentEpisodes {
-public:
+  public:
     void add(bool safe, double ret1, double ret2) {
         Entry &e = ring_[next_];
         e = {safe, ret1, ret2};
@@ -30,7 +30,7 @@ public:
         s->recent_return_navigation = r2 / n;
     }
 
-private:
+  private:
     static constexpr int kSize = 100;
     struct Entry {
         bool safe;
@@ -65,8 +65,8 @@ void fill_stats(const Agent &agent, cac_train_stats *s) {
     s->refused_steps = c.refused_steps;
 }
 
-void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps,
-           cac_progress_fn progress, void *user) {
+void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_progress_fn progress,
+           void *user) {
     check_dims(agent, env);
     agent.set_stage(stage);
     const size_t O = env.obs_dim(), A = env.act_dim();
@@ -83,9 +83,9 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps,
         else
             agent.act(obs.data(), false, action.data());
         const sim::StepInfo info = env.step(action.data(), next_obs.data());
-        Transition tr{obs.data(),          action.data(),    next_obs.data(),
-                      env.prev_barrier(),  env.barrier(),    env.n_barriers(),
-                      env.prev_lyapunov(), env.lyapunov(),   info.terminated};
+        Transition tr{obs.data(),          action.data(),  next_obs.data(),
+                      env.prev_barrier(),  env.barrier(),  env.n_barriers(),
+                      env.prev_lyapunov(), env.lyapunov(), info.terminated};
         agent.observe(tr);
         AgentCounters &c = agent.counters();
         ++c.env_steps;

@@ -10,8 +10,8 @@ namespace cac {
 
 // Runs `stage` for env_steps environment steps, one gradient step per environment step
 // (updates_per_step) once the warm-up is over. The environment is reset first.
-void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps,
-           cac_progress_fn progress, void *user);
+void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_progress_fn progress,
+           void *user);
 
 // Episodes with deterministic actions.
 cac_eval_result evaluate(Agent &agent, sim::Episode &env, uint32_t episodes);

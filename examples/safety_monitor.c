@@ -40,8 +40,10 @@ int main(int argc, char **argv) {
     }
     path = argv[1];
     for (i = 2; i + 1 < argc; i += 2) {
-        if (!strcmp(argv[i], "--steps")) steps = strtoul(argv[i + 1], NULL, 10);
-        else if (!strcmp(argv[i], "--seed")) seed = strtoul(argv[i + 1], NULL, 10);
+        if (!strcmp(argv[i], "--steps"))
+            steps = strtoul(argv[i + 1], NULL, 10);
+        else if (!strcmp(argv[i], "--seed"))
+            seed = strtoul(argv[i + 1], NULL, 10);
     }
     if (cac_version() / 10000 != CAC_VERSION_MAJOR) {
         fprintf(stderr, "library %s does not match header %d.%d\n", cac_version_string(),
@@ -85,11 +87,12 @@ int main(int argc, char **argv) {
         }
         if (t % 25 == 0 || !rated[0].certified)
             if (t % 25 == 0 || overrides <= 10)
-                printf("t=%3d x=%+.3f theta=%+.4f  V1 cert %.3f | nominal a=%+.2f cert %.3f -> "
-                       "%s a=%+.2f (cert %.3f)\n",
-                       t, obs[0], obs[2], state.certificate, candidates[0],
-                       rated[0].certificate, decision, chosen,
-                       rated[0].certified ? rated[0].certificate : rated[best].certificate);
+                printf(
+                    "t=%3d x=%+.3f theta=%+.4f  V1 cert %.3f | nominal a=%+.2f cert %.3f -> "
+                    "%s a=%+.2f (cert %.3f)\n",
+                    t, obs[0], obs[2], state.certificate, candidates[0], rated[0].certificate,
+                    decision, chosen,
+                    rated[0].certified ? rated[0].certificate : rated[best].certificate);
         if ((s = cac_env_step(env, &chosen, 1, next_obs, 4, &info)) != CAC_OK) goto error;
         if (info.unsafe) ++unsafe_steps;
         memcpy(obs, next_obs, sizeof obs);
@@ -99,8 +102,8 @@ int main(int argc, char **argv) {
             if ((s = cac_env_reset(env, obs, 4)) != CAC_OK) goto error;
         }
     }
-    printf("%lu steps, %d overrides of the nominal controller, %d unsafe steps\n", steps,
-           overrides, unsafe_steps);
+    printf("%lu steps, %d overrides of the nominal controller, %d unsafe steps\n", steps, overrides,
+           unsafe_steps);
     cac_env_destroy(env);
     cac_agent_destroy(agent);
     return unsafe_steps == 0 ? 0 : 3;

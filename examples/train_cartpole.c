@@ -38,15 +38,15 @@ typedef struct progress_state {
 static int on_progress(void *user, const cac_train_stats *s) {
     progress_state *p = (progress_state *)user;
     if (!p->quiet && (s->env_steps % 10000 == 0)) {
-        printf("  stage %d  step %7llu  episodes %5llu  recent safe %5.1f%%  R1 %7.1f  R2 %8.1f"
-               "  Q1 loss %.4f  alpha %.4f  proj %llu/%llu  %.0fs\n",
-               p->stage, (unsigned long long)s->env_steps, (unsigned long long)s->episodes,
-               100.0 * s->recent_safe_rate, s->recent_return_safety,
-               s->recent_return_navigation, s->critic_loss_safety, s->alpha,
-               (unsigned long long)s->restrict_projected,
-               (unsigned long long)(s->restrict_projected + s->restrict_unconstrained +
-                                    s->restrict_fallback),
-               now_seconds() - p->start);
+        printf(
+            "  stage %d  step %7llu  episodes %5llu  recent safe %5.1f%%  R1 %7.1f  R2 %8.1f"
+            "  Q1 loss %.4f  alpha %.4f  proj %llu/%llu  %.0fs\n",
+            p->stage, (unsigned long long)s->env_steps, (unsigned long long)s->episodes,
+            100.0 * s->recent_safe_rate, s->recent_return_safety, s->recent_return_navigation,
+            s->critic_loss_safety, s->alpha, (unsigned long long)s->restrict_projected,
+            (unsigned long long)(s->restrict_projected + s->restrict_unconstrained +
+                                 s->restrict_fallback),
+            now_seconds() - p->start);
         fflush(stdout);
     }
     return 0;
@@ -69,10 +69,11 @@ static int evaluate(cac_agent *agent, unsigned long long seed, unsigned episodes
         cac_env_destroy(env);
         return 1;
     }
-    printf("%s: safe rate %.1f%%, target rate %.1f%%, mean initial certificate %.3f, "
-           "mean length %.1f (%u episodes, eval seed %llu)\n",
-           label, 100.0 * r.safe_rate, 100.0 * r.goal_rate, r.mean_initial_certificate,
-           r.mean_length, r.episodes, seed);
+    printf(
+        "%s: safe rate %.1f%%, target rate %.1f%%, mean initial certificate %.3f, "
+        "mean length %.1f (%u episodes, eval seed %llu)\n",
+        label, 100.0 * r.safe_rate, 100.0 * r.goal_rate, r.mean_initial_certificate, r.mean_length,
+        r.episodes, seed);
     fflush(stdout);
     cac_env_destroy(env);
     return 0;
@@ -89,27 +90,38 @@ int main(int argc, char **argv) {
     cac_agent *agent = NULL;
     progress_state p;
     for (i = 1; i < argc; ++i) {
-        if (!strcmp(argv[i], "--stage1") && i + 1 < argc) stage1 = strtoull(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--stage2") && i + 1 < argc) stage2 = strtoull(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--seed") && i + 1 < argc) seed = strtoull(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--out") && i + 1 < argc) out = argv[++i];
-        else if (!strcmp(argv[i], "--options") && i + 1 < argc) options = argv[++i];
-        else if (!strcmp(argv[i], "--episodes") && i + 1 < argc) episodes = (unsigned)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--load") && i + 1 < argc) load = argv[++i];
-        else if (!strcmp(argv[i], "--quiet")) quiet = 1;
-        else if (!strcmp(argv[i], "--mid-eval")) mid_eval = 1;
+        if (!strcmp(argv[i], "--stage1") && i + 1 < argc)
+            stage1 = strtoull(argv[++i], NULL, 10);
+        else if (!strcmp(argv[i], "--stage2") && i + 1 < argc)
+            stage2 = strtoull(argv[++i], NULL, 10);
+        else if (!strcmp(argv[i], "--seed") && i + 1 < argc)
+            seed = strtoull(argv[++i], NULL, 10);
+        else if (!strcmp(argv[i], "--out") && i + 1 < argc)
+            out = argv[++i];
+        else if (!strcmp(argv[i], "--options") && i + 1 < argc)
+            options = argv[++i];
+        else if (!strcmp(argv[i], "--episodes") && i + 1 < argc)
+            episodes = (unsigned)atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--load") && i + 1 < argc)
+            load = argv[++i];
+        else if (!strcmp(argv[i], "--quiet"))
+            quiet = 1;
+        else if (!strcmp(argv[i], "--mid-eval"))
+            mid_eval = 1;
         else {
-            fprintf(stderr,
-                    "usage: %s [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]\n"
-                    "          [--options \"key=value;...\"] [--episodes N] [--quiet] [--load PATH]\n"
-                    "          [--mid-eval]\n",
-                    argv[0]);
+            fprintf(
+                stderr,
+                "usage: %s [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]\n"
+                "          [--options \"key=value;...\"] [--episodes N] [--quiet] [--load PATH]\n"
+                "          [--mid-eval]\n",
+                argv[0]);
             return 2;
         }
     }
-    printf("cac %s: CAC on cartpole, seed %llu, stage 1 %llu steps, stage 2 %llu steps\n"
-           "agent options: %s\n",
-           cac_version_string(), seed, stage1, stage2, options);
+    printf(
+        "cac %s: CAC on cartpole, seed %llu, stage 1 %llu steps, stage 2 %llu steps\n"
+        "agent options: %s\n",
+        cac_version_string(), seed, stage1, stage2, options);
     if (check(cac_env_create("cartpole", NULL, seed, &env), "cac_env_create")) return 1;
     if (load) {
         if (check(cac_agent_load(load, &agent), "cac_agent_load")) goto fail;
@@ -130,8 +142,7 @@ int main(int argc, char **argv) {
         unsigned long long first = mid_eval ? stage2 / 2 : stage2;
         char label[64];
         p.stage = 2;
-        if (check(cac_train(agent, env, 2, first, on_progress, &p), "cac_train stage 2"))
-            goto fail;
+        if (check(cac_train(agent, env, 2, first, on_progress, &p), "cac_train stage 2")) goto fail;
         if (mid_eval) {
             snprintf(label, sizeof label, "after %llu stage-2 steps", first);
             if (evaluate(agent, seed + 1000, episodes, label)) goto fail;

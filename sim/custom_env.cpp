@@ -9,7 +9,7 @@ namespace sim {
 namespace {
 
 class CustomEnv : public Env {
-public:
+  public:
     CustomEnv(const cac_env_callbacks &cb, void *user) : cb_(cb), user_(user) {}
     ~CustomEnv() override {
         if (cb_.destroy) cb_.destroy(user_);
@@ -21,8 +21,7 @@ public:
 
     void reset(uint64_t seed, float *obs, float *barrier, float *lyapunov) override {
         const int rc = cb_.reset(user_, seed, obs, barrier, lyapunov);
-        if (rc != 0)
-            fail(CAC_ERR_INTERNAL, "callbacks->reset returned " + std::to_string(rc));
+        if (rc != 0) fail(CAC_ERR_INTERNAL, "callbacks->reset returned " + std::to_string(rc));
     }
 
     StepOutcome step(const float *action, float *next_obs, float *barrier,
@@ -43,7 +42,7 @@ public:
                ",\"max_episode_steps\":" + std::to_string(cb_.max_episode_steps) + "}";
     }
 
-private:
+  private:
     cac_env_callbacks cb_;
     void *user_;
 };
@@ -54,14 +53,14 @@ std::unique_ptr<Env> make_custom_env(const cac_env_callbacks &cb, void *user) {
     if (!cb.reset) fail(CAC_ERR_NULL_ARG, "callbacks->reset is NULL");
     if (!cb.step) fail(CAC_ERR_NULL_ARG, "callbacks->step is NULL");
     if (cb.obs_dim == 0 || cb.obs_dim > 4000)
-        fail(CAC_ERR_INVALID_ARG, "callbacks->obs_dim: " + std::to_string(cb.obs_dim) +
-                                      " is not in [1, 4000]");
+        fail(CAC_ERR_INVALID_ARG,
+             "callbacks->obs_dim: " + std::to_string(cb.obs_dim) + " is not in [1, 4000]");
     if (cb.act_dim == 0 || cb.act_dim > 64)
-        fail(CAC_ERR_INVALID_ARG, "callbacks->act_dim: " + std::to_string(cb.act_dim) +
-                                      " is not in [1, 64]");
+        fail(CAC_ERR_INVALID_ARG,
+             "callbacks->act_dim: " + std::to_string(cb.act_dim) + " is not in [1, 64]");
     if (cb.n_barriers == 0 || cb.n_barriers > 1024)
-        fail(CAC_ERR_INVALID_ARG, "callbacks->n_barriers: " + std::to_string(cb.n_barriers) +
-                                      " is not in [1, 1024]");
+        fail(CAC_ERR_INVALID_ARG,
+             "callbacks->n_barriers: " + std::to_string(cb.n_barriers) + " is not in [1, 1024]");
     if (cb.max_episode_steps == 0)
         fail(CAC_ERR_INVALID_ARG, "callbacks->max_episode_steps must be at least 1");
     return std::make_unique<CustomEnv>(cb, user);

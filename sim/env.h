@@ -19,7 +19,7 @@ struct StepOutcome {
 };
 
 class Env {
-public:
+  public:
     virtual ~Env() = default;
     virtual size_t obs_dim() const = 0;
     virtual size_t act_dim() const = 0;

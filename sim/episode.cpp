@@ -38,8 +38,9 @@ void Episode::reset(float *obs) {
 
 StepInfo Episode::step(const float *action, float *next_obs) {
     if (!running_)
-        fail(CAC_ERR_BAD_STATE, "env: no running episode (call cac_env_reset first, and again "
-                                "after an episode terminates or is truncated)");
+        fail(CAC_ERR_BAD_STATE,
+             "env: no running episode (call cac_env_reset first, and again "
+             "after an episode terminates or is truncated)");
     // Until the step succeeds the episode counts as ended, so a failing host callback cannot
     // leave half-updated values that look valid.
     running_ = false;

@@ -21,7 +21,7 @@ struct StepInfo {
 };
 
 class Episode {
-public:
+  public:
     // alpha0/beta0 are used only for the rewards reported in StepInfo.
     Episode(std::unique_ptr<Env> env, uint64_t seed, double alpha0, double beta0);
 
@@ -44,7 +44,7 @@ public:
     float prev_lyapunov() const { return prev_l_; }
     float lyapunov() const { return l_; }
 
-private:
+  private:
     std::unique_ptr<Env> env_;
     Rng rng_;
     double alpha0_, beta0_;

@@ -133,7 +133,7 @@ typedef struct cac_step_info {
     int goal_reached;
 } cac_step_info;
 
-typedef struct cac_transition { /* one transition pushed by a host */
+typedef struct cac_transition {           /* one transition pushed by a host */
     const float *obs, *action, *next_obs; /* obs_dim, act_dim, obs_dim values */
     const float *barrier, *next_barrier;  /* h_i(s), h_i(s'), n_barriers each */
     size_t n_barriers;                    /* fixed by the first transition */
@@ -174,8 +174,8 @@ typedef struct cac_env_callbacks {
     uint32_t max_episode_steps;
     /* each returns 0 on success; anything else is reported as an error of the call */
     int (*reset)(void *user, uint64_t seed, float *obs, float *barrier, float *lyapunov);
-    int (*step)(void *user, const float *action, float *next_obs, float *barrier,
-                float *lyapunov, int *terminated, int *goal_reached);
+    int (*step)(void *user, const float *action, float *next_obs, float *barrier, float *lyapunov,
+                int *terminated, int *goal_reached);
     void (*destroy)(void *user); /* may be NULL; called once by cac_env_destroy */
 } cac_env_callbacks;
 
@@ -196,8 +196,8 @@ CAC_API cac_status cac_env_create_custom(const cac_env_callbacks *callbacks, voi
 CAC_API cac_status cac_env_dims(const cac_env *env, size_t *obs_dim, size_t *act_dim);
 CAC_API cac_status cac_env_reset(cac_env *env, float *obs, size_t obs_len);
 /* After terminated or truncated, the next call must be cac_env_reset (else BAD_STATE). */
-CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_len,
-                                float *next_obs, size_t obs_len, cac_step_info *info);
+CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_len, float *next_obs,
+                                size_t obs_len, cac_step_info *info);
 /* JSON of the environment's layout and current pose, NUL-terminated. `*written` (may be
  * NULL) receives the length without the NUL, or the capacity needed (with the NUL) when
  * the call fails with CAC_ERR_BUFFER_TOO_SMALL. */
@@ -240,8 +240,8 @@ CAC_API cac_status cac_query_safety(const cac_agent *agent, const float *obs, si
 /* n rows; obs is n x obs_len, actions n x act_len (row-major) or NULL with act_len 0.
  * n is at most 4096 per call. */
 CAC_API cac_status cac_query_safety_batch(const cac_agent *agent, size_t n, const float *obs,
-                                          size_t obs_len, const float *actions,
-                                          size_t act_len, cac_safety *out);
+                                          size_t obs_len, const float *actions, size_t act_len,
+                                          cac_safety *out);
 
 #ifdef __cplusplus
 }

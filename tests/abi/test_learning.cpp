@@ -9,7 +9,8 @@
 namespace {
 
 const char *kEnv = "reset_scale=0.5;max_steps=200";
-const char *kAgent = "actor_hidden=32,32;critic_hidden=32,32;batch=64;warmup=500;obs_scale=1,1,10,1";
+const char *kAgent =
+    "actor_hidden=32,32;critic_hidden=32,32;batch=64;warmup=500;obs_scale=1,1,10,1";
 
 cac_eval_result evaluate(cac_agent *agent, uint64_t seed, uint32_t episodes) {
     cac_env *env = nullptr;

@@ -51,7 +51,9 @@ int posix_memalign(void **out, size_t a, size_t n) {
     *out = __libc_memalign(a, n);
     return *out ? 0 : 12;
 }
-void free(void *p) { __libc_free(p); }
+void free(void *p) {
+    __libc_free(p);
+}
 }
 
 static int failures = 0, passes = 0;
@@ -65,7 +67,8 @@ static void expect_no_alloc(const char *what, long calls) {
     }
 }
 
-template <class F> static long count(F &&f) {
+template <class F>
+static long count(F &&f) {
     g_calls = 0;
     g_counting = true;
     f();
@@ -79,9 +82,12 @@ int main() {
         size_t obs;
         const char *options;
     } shapes[] = {
-        {"auv 3x256", 17, "critic_hidden=256,256,256;actor_hidden=256,256;batch=64;buffer=512;warmup=0"},
-        {"cartpole 2x64", 4, "critic_hidden=64,64;actor_hidden=64,64;batch=32;buffer=512;warmup=0;obs_scale=1,1,10,1"},
-        {"two threads", 5, "critic_hidden=32;actor_hidden=32;batch=16;buffer=512;warmup=0;threads=2"},
+        {"auv 3x256", 17,
+         "critic_hidden=256,256,256;actor_hidden=256,256;batch=64;buffer=512;warmup=0"},
+        {"cartpole 2x64", 4,
+         "critic_hidden=64,64;actor_hidden=64,64;batch=32;buffer=512;warmup=0;obs_scale=1,1,10,1"},
+        {"two threads", 5,
+         "critic_hidden=32;actor_hidden=32;batch=16;buffer=512;warmup=0;threads=2"},
     };
     for (const Shape &s : shapes) {
         cac_agent *agent = nullptr;
@@ -95,7 +101,8 @@ int main() {
             for (size_t k = 0; k < s.obs; ++k) obs[k] = float((i * 7 + k) % 11) / 11.0f - 0.5f;
             next = obs;
             next[0] += 0.01f;
-            cac_transition t = {obs.data(), &act, next.data(), h, h2, 2, 1.0f, 0.9f, i % 17 == 0, 0};
+            cac_transition t = {obs.data(), &act, next.data(), h,           h2,
+                                2,          1.0f, 0.9f,        i % 17 == 0, 0};
             cac_agent_observe(agent, &t);
         }
         cac_agent_update(agent, 2);  // first steps may touch lazily mapped memory only
@@ -116,7 +123,8 @@ int main() {
                         }));
         std::snprintf(what, sizeof what, "%s: batched queries", s.name);
         expect_no_alloc(what, count([&] {
-                            cac_query_safety_batch(agent, 64, rows.data(), s.obs, acts.data(), 1, out);
+                            cac_query_safety_batch(agent, 64, rows.data(), s.obs, acts.data(), 1,
+                                                   out);
                             cac_query_safety_batch(agent, 64, rows.data(), s.obs, nullptr, 0, out);
                         }));
         std::snprintf(what, sizeof what, "%s: acting", s.name);
@@ -129,7 +137,8 @@ int main() {
         void *p = std::malloc(100);
         std::free(p);
     });
-    if (seen == 1) ++passes;
+    if (seen == 1)
+        ++passes;
     else {
         ++failures;
         std::printf("FAIL: the counter saw %ld calls for one malloc\n", seen);

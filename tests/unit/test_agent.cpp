@@ -30,7 +30,8 @@ void fill(Agent &a, int n, uint64_t seed) {
         for (int k = 0; k < kObs; ++k) o2[k] = o[k] + 0.1f * act[k % kAct];
         h[0] = 1 - o[0] * o[0], h[1] = 1 - o[1] * o[1];
         h2[0] = 1 - o2[0] * o2[0], h2[1] = 1 - o2[1] * o2[1];
-        a.observe(Transition{o, act, o2, h, h2, 2, o[2] * o[2], o2[2] * o2[2], rng.uniform() < 0.05});
+        a.observe(
+            Transition{o, act, o2, h, h2, 2, o[2] * o[2], o2[2] * o2[2], rng.uniform() < 0.05});
     }
 }
 
@@ -210,8 +211,9 @@ TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
     // is r2 + gamma * (-beta0 l' / (1 - gamma)); with a fresh critic that pulls its outputs
     // on this sample far below the plain target r2.
     for (bool on : {true, false}) {
-        const std::string opts = std::string("actor_hidden=8;critic_hidden=8;batch=4;buffer=10;"
-                                             "warmup=0;lr_critic=0.01;unsafe_terminal_value=") +
+        const std::string opts = std::string(
+                                     "actor_hidden=8;critic_hidden=8;batch=4;buffer=10;"
+                                     "warmup=0;lr_critic=0.01;unsafe_terminal_value=") +
                                  (on ? "1" : "0");
         auto a = make_agent(opts.c_str(), 3);
         float o[kObs] = {0.5f, 0.1f, 0.0f}, act[kAct] = {0.2f, 0.2f};
@@ -262,11 +264,16 @@ TEST(AgentConfigTest, VmaxFollowsTheTimeLimitConvention) {
 }
 
 TEST(AgentConfigTest, BadOptionsNameTheKey) {
-    const char *bad[][2] = {{"bogus=1", "bogus"},          {"gamma=abc", "gamma"},
-                            {"gamma=1.5", "gamma"},        {"batch=0", "batch"},
-                            {"restrict=cos:2", "restrict"}, {"restrict=sideways", "restrict"},
-                            {"reward=tradeoff:7", "reward"}, {"critic_hidden=64,,64", "critic_hidden"},
-                            {"gamma", "gamma"},            {"tau=0.1;tau=0.2", "tau"}};
+    const char *bad[][2] = {{"bogus=1", "bogus"},
+                            {"gamma=abc", "gamma"},
+                            {"gamma=1.5", "gamma"},
+                            {"batch=0", "batch"},
+                            {"restrict=cos:2", "restrict"},
+                            {"restrict=sideways", "restrict"},
+                            {"reward=tradeoff:7", "reward"},
+                            {"critic_hidden=64,,64", "critic_hidden"},
+                            {"gamma", "gamma"},
+                            {"tau=0.1;tau=0.2", "tau"}};
     for (const auto &b : bad) {
         try {
             parse_agent_config(b[0], 3, 1);
@@ -279,7 +286,8 @@ TEST(AgentConfigTest, BadOptionsNameTheKey) {
 }
 
 TEST(AgentConfigTest, CanonicalTextParsesBackToTheSameConfig) {
-    const AgentConfig c = parse_agent_config("critic_hidden=32,16;gamma=0.95;restrict=dot:0.25", 3, 2);
+    const AgentConfig c =
+        parse_agent_config("critic_hidden=32,16;gamma=0.95;restrict=dot:0.25", 3, 2);
     const AgentConfig d = parse_agent_config(c.canonical.c_str(), 3, 2);
     EXPECT_EQ(c.canonical, d.canonical);
     EXPECT_EQ(d.critic_hidden, (std::vector<int>{32, 16}));

@@ -13,8 +13,9 @@ namespace {
 // Loss = sum_ij c_ij * out_ij with fixed random c, so dLoss/dOut = c. `pattern` receives
 // which hidden units are active: a difference quotient is only valid where a perturbation
 // does not move a unit across the ReLU kink, so the test skips those (rare) entries.
-double loss_of(const MlpLayout &layout, const std::vector<float> &params, const std::vector<float> &x,
-               const std::vector<float> &c, int batch, std::vector<bool> *pattern) {
+double loss_of(const MlpLayout &layout, const std::vector<float> &params,
+               const std::vector<float> &x, const std::vector<float> &c, int batch,
+               std::vector<bool> *pattern) {
     MlpWorkspace ws(layout, batch);
     std::copy(x.begin(), x.end(), ws.input());
     mlp_forward(layout, params.data(), ws, batch);
@@ -60,7 +61,8 @@ TEST_P(MlpGradient, MatchesCentralDifferences) {
     // Central difference of the loss in entry i of `v` (a copy of the parameters or of the
     // input), checked against `analytic`; entries whose perturbation crosses a kink are
     // skipped.
-    auto check = [&](std::vector<float> v, size_t i, float analytic, bool is_param, const char *what) {
+    auto check = [&](std::vector<float> v, size_t i, float analytic, bool is_param,
+                     const char *what) {
         const float keep = v[i];
         v[i] = keep + h;
         const double lp = is_param ? loss_of(layout, v, x, c, B, &pat_plus)
@@ -168,7 +170,8 @@ namespace {
 TEST(Gemm, MatchesNaiveProductForAllOrdersAndShapes) {
     Rng rng(9);
     GemmContext ctx(40, 40, 40);
-    const int shapes[][3] = {{1, 7, 5}, {6, 1, 9}, {8, 5, 1}, {1, 1, 1}, {33, 17, 29}, {40, 40, 40}};
+    const int shapes[][3] = {{1, 7, 5}, {6, 1, 9},    {8, 5, 1},
+                             {1, 1, 1}, {33, 17, 29}, {40, 40, 40}};
     for (const auto &sh : shapes) {
         const int m = sh[0], n = sh[1], k = sh[2];
         std::vector<float> a(size_t(m) * k), b(size_t(k) * n);
@@ -191,7 +194,8 @@ TEST(Gemm, MatchesNaiveProductForAllOrdersAndShapes) {
             if (variant == 1) ctx.nt(m, n, k, a.data(), m, b.data(), n, c.data(), m, true);
             if (variant == 2) ctx.tn(m, n, k, a.data(), k, b.data(), k, c.data(), m, true);
             for (size_t i = 0; i < c.size(); ++i)
-                ASSERT_NEAR(c[i], ref[i], 1e-4) << m << "x" << n << "x" << k << " variant " << variant;
+                ASSERT_NEAR(c[i], ref[i], 1e-4)
+                    << m << "x" << n << "x" << k << " variant " << variant;
         }
     }
 }
