@@ -256,6 +256,33 @@ TEST(AgentQuery, StateQueryUsesTheDeterministicAction) {
     }
 }
 
+// obs_scale multiplies observations before the networks: an agent with it answers on raw
+// observations exactly as the same agent without it answers on scaled ones, and the scale
+// survives a checkpoint.
+TEST(AgentQuery, ObservationScaleIsAppliedBeforeTheNetworks) {
+    auto scaled = make_agent("actor_hidden=8,8;critic_hidden=8,8;obs_scale=2,0.5,-3", 21);
+    auto plain = make_agent("actor_hidden=8,8;critic_hidden=8,8", 21);
+    const float obs[kObs] = {0.25f, -1.0f, 0.125f}, pre[kObs] = {0.5f, -0.5f, -0.375f};
+    Safety a, b;
+    scaled->query_safety(1, obs, nullptr, &a);
+    plain->query_safety(1, pre, nullptr, &b);
+    EXPECT_EQ(a.value, b.value);
+    float act_a[kAct], act_b[kAct];
+    scaled->act(obs, true, act_a);
+    plain->act(pre, true, act_b);
+    EXPECT_EQ(act_a[0], act_b[0]);
+    std::vector<uint8_t> file;
+    scaled->save(file);
+    const uint8_t *payload;
+    size_t size;
+    unwrap_file(kFileKindAgent, file, &payload, &size);
+    auto loaded = Agent::load(payload, size);
+    Safety c;
+    loaded->query_safety(1, obs, nullptr, &c);
+    EXPECT_EQ(c.value, a.value);
+    EXPECT_THROW(parse_agent_config("obs_scale=1,2", kObs, kAct), Error);  // wrong count
+}
+
 TEST(AgentConfigTest, VmaxFollowsTheTimeLimitConvention) {
     EXPECT_NEAR(parse_agent_config("", 3, 1).v_max(), 100.0, 1e-9);
     EXPECT_NEAR(parse_agent_config("timelimit_terminal=1;max_steps=500", 3, 1).v_max(),
