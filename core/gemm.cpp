@@ -53,11 +53,15 @@ void run(Blocking &blocking, int m, int n, int k, const float *A, int lda, const
         }
         return;
     }
-    if (m == 1) {
-        for (int j = 0; j < n; ++j) {
-            float acc = 0;
-            for (int p = 0; p < k; ++p) acc += A[p * ak] * B[p * bk + j * bs];
-            C[size_t(j) * ldc] += acc;
+    if (m == 1 && ak == 1 && ldc == 1) {
+        if (bs == 1) {  // rows of op(B) are contiguous: a sum of scaled rows, vectorized
+            for (int p = 0; p < k; ++p) {
+                const float a = A[p];
+                const float *row = B + p * bk;
+                for (int j = 0; j < n; ++j) C[j] += a * row[j];
+            }
+        } else {  // columns of op(B) are contiguous: C^T += op(B)^T a, a matrix-vector product
+            gemv_t(k, n, B, ldb, A, C, true);
         }
         return;
     }

@@ -1,8 +1,9 @@
 /* The run-time case: a host controller loads a trained agent and uses its certificate as a
  * safety monitor. At each control step it asks how safe the current state is under the
  * learned policy (V1), then rates candidate actions from its own nominal controller and a
- * few alternatives (Q1), and applies the nominal action only if it is certified, else the
- * best-rated candidate.
+ * few alternatives (Q1). The nominal action goes through when it is certified, or when it
+ * costs at most MARGIN of certificate against the learned policy's own action (a learned
+ * V1 rarely reaches 1 - epsilon everywhere); otherwise the best-rated candidate is applied.
  *
  * usage: safety_monitor AGENT_FILE [--steps N] [--seed N]
  */
@@ -13,6 +14,9 @@
 #include "cac/cac.h"
 
 #define N_CANDIDATES 5
+/* Certificate the nominal action may give up per step against the policy's own action. Any
+ * margin compounds over steps: with 0.01 the cart left the track 3 times in 300 steps. */
+#define MARGIN 0.0f
 
 /* A deliberately poor nominal controller: pushes the cart toward x = 2 and ignores the
  * pole, so the monitor has something to catch. */
@@ -77,22 +81,20 @@ int main(int argc, char **argv) {
         if (s != CAC_OK) goto error;
         for (k = 1; k < N_CANDIDATES; ++k)
             if (rated[k].value > rated[best].value) best = k;
-        if (rated[0].certified) {
+        if (rated[0].certified || rated[0].certificate >= rated[1].certificate - MARGIN) {
             chosen = candidates[0];
-            decision = "nominal (certified)";
+            decision = rated[0].certified ? "nominal (certified)" : "nominal (within margin)";
         } else {
             chosen = candidates[best];
             decision = best == 1 ? "override: policy action" : "override: best candidate";
             ++overrides;
         }
-        if (t % 25 == 0 || !rated[0].certified)
-            if (t % 25 == 0 || overrides <= 10)
-                printf(
-                    "t=%3d x=%+.3f theta=%+.4f  V1 cert %.3f | nominal a=%+.2f cert %.3f -> "
-                    "%s a=%+.2f (cert %.3f)\n",
-                    t, obs[0], obs[2], state.certificate, candidates[0], rated[0].certificate,
-                    decision, chosen,
-                    rated[0].certified ? rated[0].certificate : rated[best].certificate);
+        if (t % 25 == 0 || (chosen != candidates[0] && overrides <= 10))
+            printf(
+                "t=%3d x=%+.3f theta=%+.4f  V1 cert %.3f | nominal a=%+.2f cert %.3f -> "
+                "%s a=%+.2f (cert %.3f)\n",
+                t, obs[0], obs[2], state.certificate, candidates[0], rated[0].certificate, decision,
+                chosen, rated[0].certified ? rated[0].certificate : rated[best].certificate);
         if ((s = cac_env_step(env, &chosen, 1, next_obs, 4, &info)) != CAC_OK) goto error;
         if (info.unsafe) ++unsafe_steps;
         memcpy(obs, next_obs, sizeof obs);
