@@ -76,6 +76,9 @@
  *             length=0.5 (half-length), tau=0.02, x_threshold=2.4,
  *             theta_threshold_deg=12, reset_scale=0.8, reset_velocity=0.05, target_x=2,
  *             target_tolerance=0.2
+ *   every environment: alpha0=0.1, beta0=0.1, the decay rates of the r1 and r2 reported in
+ *             cac_step_info (an agent computes its own rewards from the stored barrier and
+ *             Lyapunov values with its own alpha0 and beta0)
  * ----------------------------------------------------------------------------------------
  */
 #ifndef CAC_CAC_H
