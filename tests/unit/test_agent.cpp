@@ -35,6 +35,16 @@ void fill(Agent &a, int n, uint64_t seed) {
     }
 }
 
+// Saves an agent to the checkpoint format and loads it back, as a file would.
+std::unique_ptr<Agent> round_trip(const Agent &a) {
+    std::vector<uint8_t> file;
+    a.save(file);
+    const uint8_t *payload;
+    size_t size;
+    unwrap_file(kFileKindAgent, file, &payload, &size);
+    return Agent::load(payload, size);
+}
+
 const char *kSmall = "actor_hidden=8,8;critic_hidden=8,8;batch=6;buffer=500;warmup=0";
 
 TEST(AgentGradient, ActorGradientMatchesFiniteDifferences) {
@@ -112,12 +122,7 @@ TEST(Agent, CheckpointRoundTripResumesBitExactly) {
     for (int i = 0; i < 7; ++i) a->gradient_step();
     a->set_stage(2);
     a->gradient_step();
-    std::vector<uint8_t> file;
-    a->save(file);
-    const uint8_t *payload;
-    size_t size;
-    unwrap_file(kFileKindAgent, file, &payload, &size);
-    auto b = Agent::load(payload, size);
+    auto b = round_trip(*a);
     EXPECT_TRUE(a->same_state(*b));
     EXPECT_EQ(b->stage(), 2);
     for (int i = 0; i < 5; ++i) a->gradient_step(), b->gradient_step();
@@ -271,12 +276,7 @@ TEST(AgentQuery, ObservationScaleIsAppliedBeforeTheNetworks) {
     scaled->act(obs, true, act_a);
     plain->act(pre, true, act_b);
     EXPECT_EQ(act_a[0], act_b[0]);
-    std::vector<uint8_t> file;
-    scaled->save(file);
-    const uint8_t *payload;
-    size_t size;
-    unwrap_file(kFileKindAgent, file, &payload, &size);
-    auto loaded = Agent::load(payload, size);
+    auto loaded = round_trip(*scaled);
     Safety c;
     loaded->query_safety(1, obs, nullptr, &c);
     EXPECT_EQ(c.value, a.value);
