@@ -1,7 +1,8 @@
 // Learning through the public API with fixed seeds: a short stage-1 run on an easier
 // cart-pole (smaller reset region, shorter episodes) must reach a safe rate that an
-// untrained agent does not, and its certificate must rank start states like their
-// outcomes do. Seconds, not minutes: the full experiment is examples/train_cartpole.
+// untrained agent does not, its certificate must grow, and a short stage 2 must keep most
+// of that safety (with the example's pricing of unsafe endings; without it this run fell to
+// 50%). Seconds, not minutes: the full experiment is examples/train_cartpole.
 #include <gtest/gtest.h>
 
 #include "cac/cac.h"
@@ -10,7 +11,8 @@ namespace {
 
 const char *kEnv = "reset_scale=0.5;max_steps=200";
 const char *kAgent =
-    "actor_hidden=32,32;critic_hidden=32,32;batch=64;warmup=500;obs_scale=1,1,10,1";
+    "actor_hidden=32,32;critic_hidden=32,32;batch=64;warmup=500;obs_scale=1,1,10,1;unsafe_terminal_"
+    "lyapunov=20";
 
 cac_eval_result evaluate(cac_agent *agent, uint64_t seed, uint32_t episodes) {
     cac_env *env = nullptr;
@@ -34,6 +36,18 @@ TEST(Learning, StageOneReachesASafeRateOnCartpole) {
     EXPECT_LE(before.safe_rate, 0.3);
     EXPECT_GE(after.safe_rate, 0.8);
     EXPECT_GT(after.mean_initial_certificate, before.mean_initial_certificate);
+    // A short stage 2 (navigation under the restriction) keeps the policy safe.
+    ASSERT_EQ(cac_train(agent, env, 2, 4000, nullptr, nullptr), CAC_OK) << cac_last_error();
+    cac_train_stats stats{};
+    ASSERT_EQ(cac_agent_stats(agent, &stats), CAC_OK);
+    const cac_eval_result stage2 = evaluate(agent, 99, 50);
+    std::printf("after 4000 stage-2 steps: safe rate %.2f; restricted steps %llu of %llu\n",
+                stage2.safe_rate, (unsigned long long)stats.restrict_projected,
+                (unsigned long long)(stats.restrict_projected + stats.restrict_unconstrained +
+                                     stats.restrict_fallback));
+    EXPECT_GE(stage2.safe_rate, 0.8);
+    EXPECT_EQ(stats.restrict_projected + stats.restrict_unconstrained + stats.restrict_fallback,
+              4000u);
     cac_agent_destroy(agent);
     cac_env_destroy(env);
 }
