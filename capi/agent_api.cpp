@@ -6,9 +6,9 @@
 #include "core/serialize.h"
 #include "core/trainer.h"
 
+using cac::require_finite;
 using cac::capi::guarded;
 using cac::capi::require;
-using cac::capi::require_finite;
 using cac::capi::require_len;
 
 namespace {
@@ -23,11 +23,6 @@ cac::Agent &agent_of(cac_agent *a) {
 const cac::Agent &agent_of(const cac_agent *a) {
     require(a, "agent");
     return *a->agent;
-}
-
-void check_stage(int stage) {
-    if (stage != 1 && stage != 2)
-        cac::fail(CAC_ERR_INVALID_ARG, "stage: " + std::to_string(stage) + " is not 1 or 2");
 }
 
 cac_safety to_c(const cac::Safety &s) {
@@ -108,10 +103,7 @@ CAC_API cac_status cac_agent_observe(cac_agent *agent, const cac_transition *t) 
 CAC_API cac_status cac_agent_update(cac_agent *agent, uint32_t gradient_steps) {
     return guarded([&] {
         cac::Agent &a = agent_of(agent);
-        if (gradient_steps > 0 && !a.can_update())
-            cac::fail(CAC_ERR_BAD_STATE,
-                      "agent: the replay buffer holds " + std::to_string(a.buffer().size()) +
-                          " transitions, fewer than batch=" + std::to_string(a.config().batch));
+        // gradient_step refuses (BAD_STATE, nothing changed) while the buffer is short.
         for (uint32_t i = 0; i < gradient_steps; ++i) a.gradient_step();
     });
 }
@@ -121,7 +113,6 @@ CAC_API cac_status cac_train(cac_agent *agent, cac_env *env, int stage, uint64_t
     return guarded([&] {
         cac::Agent &a = agent_of(agent);
         require(env, "env");
-        check_stage(stage);
         cac::train(a, *env->episode, stage, env_steps, progress, user);
     });
 }

@@ -6,9 +6,9 @@
 #include "sim/custom_env.h"
 #include "sim/registry.h"
 
+using cac::require_finite;
 using cac::capi::guarded;
 using cac::capi::require;
-using cac::capi::require_finite;
 using cac::capi::require_len;
 
 namespace {

@@ -11,6 +11,7 @@
 
 #include "cac/cac.h"
 #include "core/error.h"
+#include "core/finite.h"
 
 namespace cac {
 namespace capi {
@@ -45,13 +46,6 @@ inline void require_len(size_t got, size_t want, const char *name) {
     if (got != want)
         fail(CAC_ERR_SIZE_MISMATCH, std::string(name) + " is " + std::to_string(got) +
                                         ", expected " + std::to_string(want));
-}
-
-inline void require_finite(const float *x, size_t n, const char *name) {
-    for (size_t i = 0; i < n; ++i)
-        if (!std::isfinite(x[i]))
-            fail(CAC_ERR_NONFINITE, std::string(name) + "[" + std::to_string(i) + "] is " +
-                                        (std::isnan(x[i]) ? "NaN" : "infinite"));
 }
 
 }  // namespace capi

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/finite.h"
 #include "core/rewards.h"
 
 namespace cac {
@@ -16,13 +17,6 @@ std::vector<int> with_ends(int in, const std::vector<int> &hidden, int out) {
     sizes.insert(sizes.end(), hidden.begin(), hidden.end());
     sizes.push_back(out);
     return sizes;
-}
-
-bool all_finite(const float *x, size_t n) {
-    // Summing would overflow to Inf on large finite values; check each value.
-    for (size_t i = 0; i < n; ++i)
-        if (!std::isfinite(x[i])) return false;
-    return true;
 }
 
 void polyak_into(float *target, const float *online, size_t n, float tau) {
@@ -77,7 +71,6 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     }
     buffer_ = ReplayBuffer(size_t(config_.buffer), obs_dim, act_dim);
 
-    idx_.resize(B);
     b_obs_.resize(size_t(obs_dim) * B);
     b_next_obs_.resize(size_t(obs_dim) * B);
     b_act_.resize(size_t(act_dim) * B);
@@ -150,17 +143,13 @@ void Agent::observe(const Transition &t) {
              "transition->n_barriers: " + std::to_string(t.n_barriers) + " differs from the " +
                  std::to_string(buffer_.n_barriers()) + " fixed by the first transition");
     const size_t nb = t.n_barriers;
-    if (!all_finite(t.obs, obs_dim_)) fail(CAC_ERR_NONFINITE, "transition->obs holds NaN or Inf");
-    if (!all_finite(t.action, act_dim_))
-        fail(CAC_ERR_NONFINITE, "transition->action holds NaN or Inf");
-    if (!all_finite(t.next_obs, obs_dim_))
-        fail(CAC_ERR_NONFINITE, "transition->next_obs holds NaN or Inf");
-    if (!all_finite(t.barrier, nb)) fail(CAC_ERR_NONFINITE, "transition->barrier holds NaN or Inf");
-    if (!all_finite(t.next_barrier, nb))
-        fail(CAC_ERR_NONFINITE, "transition->next_barrier holds NaN or Inf");
-    if (!std::isfinite(t.lyapunov)) fail(CAC_ERR_NONFINITE, "transition->lyapunov is NaN or Inf");
-    if (!std::isfinite(t.next_lyapunov))
-        fail(CAC_ERR_NONFINITE, "transition->next_lyapunov is NaN or Inf");
+    require_finite(t.obs, obs_dim_, "transition->obs");
+    require_finite(t.action, act_dim_, "transition->action");
+    require_finite(t.next_obs, obs_dim_, "transition->next_obs");
+    require_finite(t.barrier, nb, "transition->barrier");
+    require_finite(t.next_barrier, nb, "transition->next_barrier");
+    require_finite(&t.lyapunov, 1, "transition->lyapunov");
+    require_finite(&t.next_lyapunov, 1, "transition->next_lyapunov");
     buffer_.set_barriers(int(nb));
     buffer_.add(t.obs, t.action, t.next_obs, t.barrier, t.next_barrier, t.lyapunov, t.next_lyapunov,
                 t.terminated);
@@ -203,7 +192,6 @@ void Agent::sample_batch() {
     const int families = (stage_ == 2) ? 2 : 1;
     for (int j = 0; j < B; ++j) {
         const size_t i = size_t(rng_.below(buffer_.size()));
-        idx_[j] = i;
         scale_obs(buffer_.obs(i), &b_obs_[size_t(j) * O], 1);
         scale_obs(buffer_.next_obs(i), &b_next_obs_[size_t(j) * O], 1);
         std::memcpy(&b_act_[size_t(j) * A], buffer_.act(i), sizeof(float) * A);

@@ -142,7 +142,6 @@ class Agent {
     AgentCounters counters_;
 
     // Minibatch (column-major, one column per sample) and per-step scratch.
-    std::vector<size_t> idx_;
     std::vector<float> b_obs_, b_next_obs_, b_act_, b_reward_[2], b_terminal_[2], b_notdone_;
     std::vector<float> next_act_, next_act_mean_, next_logp_, y_[2], pi_act_, logp_, eps_;
     std::vector<SquashedSample> samples_;

@@ -4,20 +4,11 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/finite.h"
 #include "core/rewards.h"
 
 namespace cac {
 namespace sim {
-namespace {
-
-void check_finite(const float *x, size_t n, const char *what) {
-    for (size_t i = 0; i < n; ++i)
-        if (!std::isfinite(x[i]))
-            fail(CAC_ERR_INTERNAL, std::string("environment: ") + what + " holds NaN or Inf");
-}
-
-}  // namespace
-
 Episode::Episode(std::unique_ptr<Env> env, uint64_t seed, double alpha0, double beta0)
     : env_(std::move(env)), rng_(seed), alpha0_(alpha0), beta0_(beta0) {
     h_.resize(env_->n_barriers());
@@ -27,9 +18,9 @@ Episode::Episode(std::unique_ptr<Env> env, uint64_t seed, double alpha0, double 
 void Episode::reset(float *obs) {
     running_ = false;
     env_->reset(rng_.next_u64(), obs, h_.data(), &l_);
-    check_finite(obs, env_->obs_dim(), "reset observation");
-    check_finite(h_.data(), h_.size(), "reset barrier");
-    check_finite(&l_, 1, "reset lyapunov");
+    require_finite(obs, env_->obs_dim(), "environment: reset observation", CAC_ERR_INTERNAL);
+    require_finite(h_.data(), h_.size(), "environment: reset barrier", CAC_ERR_INTERNAL);
+    require_finite(&l_, 1, "environment: reset lyapunov", CAC_ERR_INTERNAL);
     prev_h_ = h_;
     prev_l_ = l_;
     steps_ = 0;
@@ -47,9 +38,9 @@ StepInfo Episode::step(const float *action, float *next_obs) {
     std::swap(prev_h_, h_);
     prev_l_ = l_;
     const StepOutcome o = env_->step(action, next_obs, h_.data(), &l_);
-    check_finite(next_obs, env_->obs_dim(), "step observation");
-    check_finite(h_.data(), h_.size(), "step barrier");
-    check_finite(&l_, 1, "step lyapunov");
+    require_finite(next_obs, env_->obs_dim(), "environment: step observation", CAC_ERR_INTERNAL);
+    require_finite(h_.data(), h_.size(), "environment: step barrier", CAC_ERR_INTERNAL);
+    require_finite(&l_, 1, "environment: step lyapunov", CAC_ERR_INTERNAL);
     ++steps_;
     StepInfo info;
     info.r1 = safety_reward(prev_h_.data(), h_.data(), h_.size(), float(alpha0_));

@@ -1,0 +1,32 @@
+// The one NaN/Inf check, used wherever values cross into the library (host arguments,
+// pushed transitions, environment callbacks) and before an optimizer step is applied.
+#ifndef CAC_CORE_FINITE_H
+#define CAC_CORE_FINITE_H
+
+#include <cmath>
+#include <cstddef>
+#include <string>
+
+#include "core/error.h"
+
+namespace cac {
+
+inline bool all_finite(const float *x, size_t n) {
+    // Each value on its own: a sum would overflow to Inf on large finite values.
+    for (size_t i = 0; i < n; ++i)
+        if (!std::isfinite(x[i])) return false;
+    return true;
+}
+
+// Throws Error(code) naming the first bad entry, e.g. "obs[2] is NaN".
+inline void require_finite(const float *x, size_t n, const std::string &name,
+                           cac_status code = CAC_ERR_NONFINITE) {
+    for (size_t i = 0; i < n; ++i)
+        if (!std::isfinite(x[i]))
+            fail(code, name + (n > 1 ? "[" + std::to_string(i) + "]" : std::string()) + " is " +
+                           (std::isnan(x[i]) ? "NaN" : "infinite"));
+}
+
+}  // namespace cac
+
+#endif
