@@ -17,6 +17,7 @@ option(CAC_BUILD_EXAMPLES "Build the examples" ON)
 include(GNUInstallDirs)
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fcl 0.7 REQUIRED)
 
 # Matrix products run on Eigen's kernels (core/gemm.h says why not a BLAS); they are only
 # fast when compiled for the machine's vector units. The default builds for the machine it
@@ -50,7 +51,7 @@ target_include_directories(cac_core PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_SOURC
 # and friends cannot be vectorized (Adam's update loop).
 target_compile_options(cac_core PRIVATE ${CAC_WARNINGS} -fno-math-errno PUBLIC ${CAC_ARCH_FLAGS})
 target_compile_definitions(cac_core PUBLIC EIGEN_NO_DEBUG EIGEN_DONT_PARALLELIZE)
-target_link_libraries(cac_core PUBLIC Eigen3::Eigen Threads::Threads)
+target_link_libraries(cac_core PUBLIC Eigen3::Eigen fcl Threads::Threads)
 
 add_library(cac SHARED ${CAC_CAPI_SOURCES})
 set_target_properties(cac PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

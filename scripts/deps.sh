@@ -2,8 +2,10 @@
 # Installs the Debian 12 packages cac needs to build and test, if any are missing.
 # Usage: scripts/deps.sh [--bench]   (--bench adds PyTorch for the reference benchmarks)
 set -euo pipefail
-packages=(build-essential cmake pkg-config python3 libeigen3-dev
-          libgtest-dev libbenchmark-dev)
+# libfcl-dev brings libccd-dev and liboctomap-dev; nlohmann-json3-dev is for the picture
+# tool only (examples/draw_auv), librsvg2-bin turns its SVG into PNG.
+packages=(build-essential cmake pkg-config python3 libeigen3-dev libfcl-dev libccd-dev
+          libgtest-dev libbenchmark-dev nlohmann-json3-dev librsvg2-bin)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch python3-numpy libopenblas0-pthread)
 fi

@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/rng.h"
+#include "sim/json.h"
 
 namespace cac {
 namespace sim {
@@ -20,12 +21,6 @@ double get_positive(Options &options, const char *key, double def, double hi) {
         fail(CAC_ERR_INVALID_ARG,
              std::string("cartpole option '") + key + "' must be > 0, got " + format_double(v));
     return v;
-}
-
-// JSON has no inf or nan; a state that blew up (huge tau, stepping on after termination)
-// still has to describe as valid JSON.
-std::string json_number(double v) {
-    return std::isfinite(v) ? format_double(v) : "null";
 }
 
 }  // namespace
@@ -109,7 +104,9 @@ StepOutcome CartPole::step(const float *action, float *next_obs, float *barrier,
     StepOutcome out;
     out.terminated = std::abs(s_[0]) > params_.x_threshold || std::abs(s_[2]) > theta_threshold_;
     out.collided = false;
-    out.goal_reached = std::abs(s_[0] - params_.target_x) <= params_.target_tolerance;
+    // A step that leaves the safe set is a failure wherever the cart is.
+    out.goal_reached =
+        !out.terminated && std::abs(s_[0] - params_.target_x) <= params_.target_tolerance;
     return out;
 }
 

@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/options.h"
+#include "sim/auv_pool.h"
 #include "sim/cartpole.h"
 
 namespace cac {
@@ -15,8 +16,11 @@ std::unique_ptr<Episode> make_builtin(const char *name, const char *options, uin
     std::unique_ptr<Env> env;
     if (n == "cartpole")
         env = make_cartpole(o);
+    else if (n == "auv_pool")
+        env = make_auv_pool(o);
     else
-        fail(CAC_ERR_INVALID_ARG, "name: unknown environment '" + n + "' (known: cartpole)");
+        fail(CAC_ERR_INVALID_ARG,
+             "name: unknown environment '" + n + "' (known: cartpole, auv_pool)");
     const double alpha0 = o.get_double("alpha0", 0.1, 1e-9, 0.999999999);
     const double beta0 = o.get_double("beta0", 0.1, 1e-9, 0.999999999);
     o.finish();

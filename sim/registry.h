@@ -9,7 +9,7 @@
 namespace cac {
 namespace sim {
 
-// name "cartpole"; options as documented in include/cac/cac.h (plus alpha0 and beta0,
+// name "cartpole" or "auv_pool"; options as documented in include/cac/cac.h (plus alpha0 and beta0,
 // the decay rates of the rewards reported in cac_step_info). Throws Error naming the
 // unknown name or key.
 std::unique_ptr<Episode> make_builtin(const char *name, const char *options, uint64_t seed);

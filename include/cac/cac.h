@@ -76,6 +76,26 @@
  *             length=0.5 (half-length), tau=0.02, x_threshold=2.4,
  *             theta_threshold_deg=12, reset_scale=0.8, reset_velocity=0.05, target_x=2,
  *             target_tolerance=0.2
+ *   auv_pool (SPEC 2.2; metres, seconds, degrees where the key says so):
+ *             pool_half_size=5 (pool [-5, 5]^2), wall_thickness=1, obstacles=9,
+ *             obstacle_size=1 (cube side), obstacle_margin=0.5 (centres this far inside
+ *             the walls; yaw uniform), start_clearance=1.5, goal_clearance=1 (FCL
+ *             distance from start and goal to every obstacle, by rejection sampling of
+ *             each obstacle, at most max_layout_draws=100000 draws), start_offset=1
+ *             (start corner this far from both walls), start_corner=-1 (drawn; 0..3 fix
+ *             it: (-,-), (+,-), (+,+), (-,+)), heading_spread_deg=30 (start heading toward
+ *             the centre +- this), goal_wall_margin=0.5 (goal uniform over the diagonal
+ *             half without the start, this far from the walls), goal_radius=1.5,
+ *             hull_length=0.6, hull_width=0.5, dt=0.0333333 (1/30), speed_ref=0.9,
+ *             speed_kp=2, speed_kd=0.05, yaw_kp=5, yaw_kd=0.05 (PD tracking of forward
+ *             speed and of the yaw-rate command max_yaw_rate * clip(a, -1, 1)),
+ *             max_yaw_rate=1, max_accel=1 (m/s^2), max_yaw_accel=2 (rad/s^2), beams=9,
+ *             beam_spread_deg=120 (beams evenly from -60 to +60 degrees of the heading),
+ *             max_range=10, safety_distance=1 and barrier_scale=5 (h = 5 (min d^2 - 1)),
+ *             max_steps=2000. Observation (beams + 8): ranges / max_range, yaw rate,
+ *             world velocity / speed_ref (x, y), x / half_size, y / half_size, yaw / pi,
+ *             goal x / half_size, goal y / half_size. Collision (FCL contact of the hull
+ *             with an obstacle or wall) and the goal terminate the episode.
  *   every environment: alpha0=0.1, beta0=0.1, the decay rates of the r1 and r2 reported in
  *             cac_step_info (an agent computes its own rewards from the stored barrier and
  *             Lyapunov values with its own alpha0 and beta0)
@@ -153,8 +173,11 @@ typedef struct cac_safety {
 typedef struct cac_eval_result {
     uint32_t episodes;
     double safe_rate;      /* episodes that never left the safe set or collided */
-    double goal_rate;      /* episodes that reached the goal (cart-pole: target) safely */
-    double collision_rate; /* episodes ended by a collision or by leaving the safe set */
+    double goal_rate;      /* episodes whose last step reached the goal (cart-pole: the
+                              target) and that never collided; an unsafe step of cart-pole
+                              ends its episode off the target */
+    double collision_rate; /* episodes ended (terminated, not at the goal) by a collision
+                              or by leaving the safe set */
     double mean_length, mean_success_length;
     double mean_return_safety, mean_return_navigation; /* undiscounted sums of r1 and r2 */
     double mean_initial_certificate;                   /* certificate of V1(s0) */
@@ -203,7 +226,18 @@ CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_le
                                 size_t obs_len, cac_step_info *info);
 /* JSON of the environment's layout and current pose, NUL-terminated. `*written` (may be
  * NULL) receives the length without the NUL, or the capacity needed (with the NUL) when
- * the call fails with CAC_ERR_BUFFER_TOO_SMALL. */
+ * the call fails with CAC_ERR_BUFFER_TOO_SMALL (buffer may be NULL to ask for the size).
+ * Lengths in metres, angles in radians (counter-clockwise).
+ *   cartpole: {"env":"cartpole","state":{"x","v","theta","omega"},"x_threshold",
+ *             "theta_threshold","target_x","target_tolerance"}
+ *   auv_pool: {"env":"auv_pool","pool":{"half_size","wall_thickness"},
+ *             "obstacles":[{"x","y","length","width","yaw"},...],
+ *             "vehicle":{"x","y","yaw","speed","yaw_rate","length","width","collided",
+ *                        "clearance" (FCL distance from hull to the nearest box)},
+ *             "start":{"x","y"},"goal":{"x","y","radius"},
+ *             "beams":[{"angle" (from the heading),"range"},...],"max_range","steps"}
+ *   host environments: {"env":"custom","obs_dim","act_dim","n_barriers",
+ *             "max_episode_steps"} */
 CAC_API cac_status cac_env_describe(const cac_env *env, char *buffer, size_t capacity,
                                     size_t *written);
 CAC_API void cac_env_destroy(cac_env *env);
@@ -215,6 +249,13 @@ CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *
  * restricted actor update. Going back from 2 to 1 is BAD_STATE. A trade-off agent
  * (reward=tradeoff:X) has one stage and accepts only 1. */
 CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage);
+/* Changes options of a live agent, e.g. between stage 1 and stage 2 (a stage-1 agent saved
+ * once can be continued with restrict=zero and with restrict=none). Only these keys may
+ * change: restrict, restrict_space, stage2_critic_warmup, stage2_fixed_alpha,
+ * safety_gradient, unsafe_terminal_value, unsafe_terminal_lyapunov, epsilon,
+ * updates_per_step, progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
+ * nothing; the new values are saved with the agent. Not while another thread queries it. */
+CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options);
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage);
 CAC_API cac_status cac_agent_act(cac_agent *agent, const float *obs, size_t obs_len,
                                  int deterministic, float *action, size_t act_len);
