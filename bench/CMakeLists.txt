@@ -6,3 +6,8 @@ find_package(benchmark REQUIRED)
 add_executable(cac_bench bench_cac.cpp)
 target_link_libraries(cac_bench PRIVATE cac benchmark::benchmark)
 target_compile_options(cac_bench PRIVATE ${CAC_WARNINGS})
+
+# The AUV pool's scan and step (internal API, so it links cac_core).
+add_executable(cac_bench_auv bench_auv.cpp)
+target_link_libraries(cac_bench_auv PRIVATE cac_core cac benchmark::benchmark)
+target_compile_options(cac_bench_auv PRIVATE ${CAC_WARNINGS})
