@@ -59,6 +59,10 @@ CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage) {
     return guarded([&] { agent_of(agent).set_stage(stage); });
 }
 
+CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options) {
+    return guarded([&] { agent_of(agent).set_options(options); });
+}
+
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage) {
     return guarded([&] {
         const cac::Agent &a = agent_of(agent);

@@ -89,6 +89,10 @@ double Agent::alpha() const {
     return std::exp(double(log_alpha_));
 }
 
+void Agent::set_options(const char *overrides) {
+    config_ = changed_agent_config(config_, overrides, obs_dim_, act_dim_);
+}
+
 void Agent::set_stage(int stage) {
     if (stage != 1 && stage != 2)
         fail(CAC_ERR_INVALID_ARG, "stage: " + std::to_string(stage) + " is not 1 or 2");

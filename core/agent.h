@@ -69,6 +69,8 @@ class Agent {
 
     // 1 or 2; 2 -> 1 and 2 on a trade-off agent throw BAD_STATE.
     void set_stage(int stage);
+    // Changes the keys of changed_agent_config (core/agent_config.h); all or nothing.
+    void set_options(const char *overrides);
 
     // One action for one observation (allocation-free). Stochastic draws use the agent's RNG.
     void act(const float *obs, bool deterministic, float *action);

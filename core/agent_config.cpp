@@ -112,4 +112,31 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     return c;
 }
 
+AgentConfig changed_agent_config(const AgentConfig &current, const char *overrides, int obs_dim,
+                                 int act_dim) {
+    static const char *const kChangeable[] = {"restrict",
+                                              "restrict_space",
+                                              "stage2_critic_warmup",
+                                              "stage2_fixed_alpha",
+                                              "safety_gradient",
+                                              "unsafe_terminal_value",
+                                              "unsafe_terminal_lyapunov",
+                                              "epsilon",
+                                              "updates_per_step",
+                                              "progress_every"};
+    std::string list;
+    for (const char *k : kChangeable) list += std::string(list.empty() ? "" : ", ") + k;
+    for (const std::string &key : Options(overrides).keys()) {
+        bool ok = false;
+        for (const char *k : kChangeable) ok = ok || key == k;
+        if (!ok)
+            fail(CAC_ERR_INVALID_ARG, "options: key '" + key +
+                                          "' cannot change after the agent is created "
+                                          "(these can: " +
+                                          list + ")");
+    }
+    return parse_agent_config(Options::merged(current.canonical, overrides).c_str(), obs_dim,
+                              act_dim);
+}
+
 }  // namespace cac

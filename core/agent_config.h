@@ -70,6 +70,13 @@ struct AgentConfig {
 // the key on any bad pair.
 AgentConfig parse_agent_config(const char *options, int obs_dim, int act_dim);
 
+// `current` with the keys of `overrides` changed, for keys that may change on a live agent
+// (those read afresh at every step: the stage-2 restriction and its schedule, the
+// certificate's epsilon, cac_train's pacing). Any other key is CAC_ERR_INVALID_ARG naming
+// it: network shapes, buffers, rates and seeds are fixed when the agent is made.
+AgentConfig changed_agent_config(const AgentConfig &current, const char *overrides,
+                                 int obs_dim, int act_dim);
+
 }  // namespace cac
 
 #endif

@@ -83,6 +83,23 @@ Options::Options(const char *text, const char *what) : what_(what) {
     }
 }
 
+std::vector<std::string> Options::keys() const {
+    std::vector<std::string> k;
+    for (const auto &kv : values_) k.push_back(kv.first);
+    return k;
+}
+
+std::string Options::merged(const std::string &base, const char *overrides) {
+    Options b(base.c_str()), o(overrides);
+    for (const auto &kv : o.values_) b.values_[kv.first] = kv.second;
+    std::string text;
+    for (const auto &kv : b.values_) {
+        if (!text.empty()) text += ';';
+        text += kv.first + '=' + kv.second;
+    }
+    return text;
+}
+
 const std::string *Options::lookup(const std::string &key) {
     auto it = values_.find(key);
     if (it == values_.end()) return nullptr;

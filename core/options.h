@@ -34,6 +34,12 @@ class Options {
 
     // Canonical text of every key asked for, with its effective value (for checkpoints).
     const std::string &canonical() const { return canonical_; }
+    // The keys given in the text, in sorted order (whether read yet or not).
+    std::vector<std::string> keys() const;
+    // `base` with every pair of `overrides` replacing the pair of the same key (or added):
+    // how a setting is changed on an object whose options text is `base`. Throws like the
+    // constructor on a malformed pair in either text.
+    static std::string merged(const std::string &base, const char *overrides);
 
   private:
     const std::string *lookup(const std::string &key);

@@ -125,7 +125,7 @@ cac_eval_result evaluate(Agent &agent, sim::Episode &env, uint32_t episodes) {
         Safety s0;
         agent.query_safety(1, obs.data(), nullptr, &s0);
         r.mean_initial_certificate += s0.certificate;
-        bool safe = true;
+        bool safe = true, collided = false;
         sim::StepInfo info;
         do {
             agent.act(obs.data(), true, action.data());
@@ -133,12 +133,17 @@ cac_eval_result evaluate(Agent &agent, sim::Episode &env, uint32_t episodes) {
             r.mean_return_safety += info.r1;
             r.mean_return_navigation += info.r2;
             if (info.unsafe || info.collided) safe = false;
+            collided = collided || info.collided;
             obs.swap(next_obs);
         } while (!(info.terminated || info.truncated));
         r.mean_length += env.steps();
         if (safe) r.safe_rate += 1;
-        if (info.terminated && (info.unsafe || info.collided)) r.collision_rate += 1;
-        if (safe && info.goal_reached) {
+        // Success is the goal at the last step without contact. Passing closer to an
+        // obstacle than the barrier's margin (auv_pool) is not a failure of the task; in
+        // cart-pole leaving the safe set ends the episode at a step that is not the target.
+        const bool success = info.goal_reached && !collided;
+        if (info.terminated && !success && (info.unsafe || info.collided)) r.collision_rate += 1;
+        if (success) {
             r.goal_rate += 1;
             r.mean_success_length += env.steps();
             ++successes;
