@@ -70,6 +70,11 @@ set_property(TARGET cac APPEND PROPERTY LINK_DEPENDS ${PROJECT_SOURCE_DIR}/capi/
 install(TARGETS cac EXPORT cacTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/cac DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
+# Before the subdirectories: examples/ registers tests of its own programs.
+if(CAC_BUILD_TESTS)
+  enable_testing()
+endif()
+
 if(EXISTS ${PROJECT_SOURCE_DIR}/bindings-c/CMakeLists.txt)
   add_subdirectory(bindings-c)
 endif()
@@ -80,6 +85,5 @@ if(CAC_BUILD_BENCH AND EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
 if(CAC_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()

@@ -1,6 +1,32 @@
-foreach(name train_cartpole safety_monitor)
+foreach(name train_cartpole safety_monitor record_auv table2)
   add_executable(${name} ${name}.c)
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic)
   target_link_libraries(${name} PRIVATE cac m)
 endforeach()
+
+# draw_auv (SVG of recorded auv_pool episodes) reads JSON with nlohmann/json; only this tool
+# uses it, the library does not.
+find_package(nlohmann_json 3 QUIET)
+if(nlohmann_json_FOUND)
+  add_executable(draw_auv draw_auv.cpp)
+  set_target_properties(draw_auv PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
+                        CXX_EXTENSIONS OFF)
+  target_compile_options(draw_auv PRIVATE -Wall -Wextra -pedantic)
+  target_link_libraries(draw_auv PRIVATE nlohmann_json::nlohmann_json)
+else()
+  message(STATUS "nlohmann_json 3 not found (Debian: nlohmann-json3-dev): skipping draw_auv")
+endif()
+
+if(CAC_BUILD_TESTS)
+  find_package(Python3 COMPONENTS Interpreter QUIET)
+  if(TARGET draw_auv AND Python3_FOUND)
+    add_test(NAME test_draw_auv
+             COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_draw_auv.sh
+                     $<TARGET_FILE:record_auv> $<TARGET_FILE:draw_auv> ${Python3_EXECUTABLE}
+                     ${CMAKE_CURRENT_BINARY_DIR}/test_draw_auv)
+    set_tests_properties(test_draw_auv PROPERTIES TIMEOUT 60)
+  else()
+    message(STATUS "test_draw_auv skipped (needs draw_auv and a Python 3 interpreter)")
+  endif()
+endif()

@@ -1,0 +1,424 @@
+/* Records episodes of an agent in the auv_pool environment for plotting (see draw_auv).
+ *
+ * Each episode runs with deterministic actions until the goal, a collision or the time
+ * limit, and is written to OUT_PREFIX-K.json (K = 0, 1, ...):
+ *   {"layout": <cac_env_describe right after reset>,
+ *    "poses": [[x, y, yaw], ...]   one per state, the first included (steps + 1 rows),
+ *    "outcome": "goal" | "collision" | "timeout", "steps": N, "seed": S,
+ *    "corner": C, "episode": E}
+ * The poses are the describe JSON's own numbers, copied verbatim (shortest round-trip form
+ * of the simulator's doubles). Files are written to OUT.tmp and renamed.
+ *
+ * usage: record_auv (AGENT.cac | --untrained) OUT_PREFIX [--seed N] [--corners]
+ *                   [--episodes N] [--env-options "k=v;..."]
+ *   --seed N         seed of the environment (and of an --untrained agent); default 1
+ *   --corners        one environment per start corner (start_corner=0..3: (-,-), (+,-),
+ *                    (+,+), (-,+)), each running the episodes; files are numbered
+ *                    corner * episodes + episode, so with one episode file K is corner K
+ *   --episodes N     episodes per environment (each reset draws a new layout); default 1
+ *   --env-options S  more auv_pool options, composed with start_corner by ';'
+ *   --untrained      instead of loading an agent, create a fresh one with
+ *                    actor_hidden=16;critic_hidden=16 (for smoke tests: no training needed)
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cac/cac.h"
+
+#define MAX_OBS 64
+#define MAX_ACT 8
+#define MAX_NUMBER 64 /* longest number token copied from the describe JSON */
+
+static int fail(cac_status s, const char *what) {
+    fprintf(stderr, "record_auv: %s failed: %s (%s)\n", what, cac_status_string(s),
+            cac_last_error());
+    return 1;
+}
+
+static void usage(const char *argv0) {
+    fprintf(stderr,
+            "usage: %s (AGENT.cac | --untrained) OUT_PREFIX [--seed N] [--corners] "
+            "[--episodes N] [--env-options \"k=v;...\"]\n",
+            argv0);
+}
+
+/* ---- a minimal reader for the describe JSON ------------------------------------------ */
+
+static const char *skip_ws(const char *p) {
+    while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r') ++p;
+    return p;
+}
+
+/* p at '"': returns the position after the closing quote, or NULL. */
+static const char *skip_string(const char *p) {
+    for (++p; *p; ++p) {
+        if (*p == '\\') {
+            if (!*++p) return NULL;
+        } else if (*p == '"') {
+            return p + 1;
+        }
+    }
+    return NULL;
+}
+
+/* Returns the position after the value starting at p (no leading blanks), or NULL. */
+static const char *skip_value(const char *p) {
+    int depth = 0;
+    if (*p == '"') return skip_string(p);
+    if (*p != '{' && *p != '[') { /* number, true, false, null */
+        const char *q = p;
+        while (*q && !strchr(",}] \t\n\r", *q)) ++q;
+        return q > p ? q : NULL;
+    }
+    while (*p) {
+        if (*p == '"') {
+            if (!(p = skip_string(p))) return NULL;
+            continue;
+        }
+        if (*p == '{' || *p == '[') ++depth;
+        if (*p == '}' || *p == ']') {
+            if (--depth == 0) return p + 1;
+        }
+        ++p;
+    }
+    return NULL;
+}
+
+/* obj at '{': the start of the value of member `key` (keys without escapes), or NULL. */
+static const char *object_member(const char *obj, const char *key) {
+    const size_t n = strlen(key);
+    const char *p;
+    if (!obj || *obj != '{') return NULL;
+    p = skip_ws(obj + 1);
+    if (*p == '}') return NULL;
+    for (;;) {
+        const char *k = p, *end;
+        if (*p != '"' || !(end = skip_string(p))) return NULL;
+        p = skip_ws(end);
+        if (*p != ':') return NULL;
+        p = skip_ws(p + 1);
+        if ((size_t)(end - k) == n + 2 && !strncmp(k + 1, key, n)) return p;
+        if (!(p = skip_value(p))) return NULL;
+        p = skip_ws(p);
+        if (*p != ',') return NULL;
+        p = skip_ws(p + 1);
+    }
+}
+
+/* The finite number at `value`: its text (verbatim, NUL-terminated) and its value. */
+static int read_number(const char *value, char text[MAX_NUMBER], double *out) {
+    const char *end = value ? skip_value(value) : NULL;
+    char *stop;
+    size_t n;
+    if (!end || (n = (size_t)(end - value)) >= MAX_NUMBER) return 0;
+    memcpy(text, value, n);
+    text[n] = '\0';
+    *out = strtod(text, &stop);
+    return stop != text && *stop == '\0' && isfinite(*out);
+}
+
+/* The vehicle's pose in describe JSON `json` as text "[x,y,yaw]" (exact numbers). */
+static int read_pose(const char *json, char *pose, size_t cap) {
+    static const char *keys[3] = {"x", "y", "yaw"};
+    const char *vehicle = object_member(skip_ws(json), "vehicle");
+    char text[3][MAX_NUMBER];
+    double v;
+    int i;
+    if (!vehicle) return 0;
+    for (i = 0; i < 3; ++i)
+        if (!read_number(object_member(vehicle, keys[i]), text[i], &v)) return 0;
+    return snprintf(pose, cap, "[%s,%s,%s]", text[0], text[1], text[2]) < (int)cap;
+}
+
+/* The corner (0..3) of the start position in `json`, or -1. */
+static int read_corner(const char *json) {
+    const char *start = object_member(skip_ws(json), "start");
+    char text[MAX_NUMBER];
+    double x, y;
+    if (!read_number(object_member(start, "x"), text, &x) ||
+        !read_number(object_member(start, "y"), text, &y))
+        return -1;
+    return y < 0 ? (x < 0 ? 0 : 1) : (x < 0 ? 3 : 2);
+}
+
+/* ---- describe with a growing buffer --------------------------------------------------- */
+
+typedef struct text_buffer {
+    char *data;
+    size_t cap;
+} text_buffer;
+
+static cac_status describe(const cac_env *env, text_buffer *buf) {
+    int attempt;
+    for (attempt = 0; attempt < 8; ++attempt) {
+        size_t written = 0;
+        char *grown;
+        cac_status s = cac_env_describe(env, buf->data, buf->cap, &written);
+        if (s != CAC_ERR_BUFFER_TOO_SMALL) return s;
+        if (written <= buf->cap) return s; /* no progress: report it as it is */
+        if (!(grown = (char *)realloc(buf->data, written))) {
+            fprintf(stderr, "record_auv: out of memory (describe buffer of %lu bytes)\n",
+                    (unsigned long)written);
+            return CAC_ERR_NOMEM;
+        }
+        buf->data = grown;
+        buf->cap = written;
+    }
+    return CAC_ERR_BUFFER_TOO_SMALL;
+}
+
+/* ---- one episode ---------------------------------------------------------------------- */
+
+typedef struct run_config {
+    unsigned long long seed;
+    int corner; /* -1: drawn by the environment */
+    unsigned long episode;
+    const char *path;
+} run_config;
+
+static int io_error(const char *what, const char *path) {
+    fprintf(stderr, "record_auv: %s %s: %s\n", what, path, strerror(errno));
+    return 1;
+}
+
+/* Runs one episode of agent on env and writes cfg->path. Returns 0 on success. */
+static int run_episode(cac_agent *agent, cac_env *env, size_t obs_dim, size_t act_dim,
+                       const run_config *cfg, text_buffer *buf) {
+    float obs[MAX_OBS], action[MAX_ACT];
+    char pose[3 * MAX_NUMBER + 8], *tmp;
+    const char *outcome = "timeout";
+    unsigned long steps = 0;
+    int corner = cfg->corner, rc = 1;
+    FILE *f = NULL;
+    cac_status s;
+
+    if (!(tmp = (char *)malloc(strlen(cfg->path) + 5))) {
+        fprintf(stderr, "record_auv: out of memory\n");
+        return 1;
+    }
+    strcpy(tmp, cfg->path);
+    strcat(tmp, ".tmp");
+
+    if ((s = cac_env_reset(env, obs, obs_dim)) != CAC_OK) {
+        rc = fail(s, "cac_env_reset");
+        goto done;
+    }
+    if ((s = describe(env, buf)) != CAC_OK) {
+        rc = fail(s, "cac_env_describe");
+        goto done;
+    }
+    if (!read_pose(buf->data, pose, sizeof pose)) {
+        fprintf(stderr, "record_auv: no vehicle pose in the describe JSON: %.200s\n", buf->data);
+        goto done;
+    }
+    if (corner < 0) corner = read_corner(buf->data);
+    if (!(f = fopen(tmp, "w"))) {
+        rc = io_error("cannot create", tmp);
+        goto done;
+    }
+    fprintf(f, "{\"layout\":%s,\n\"poses\":[%s", buf->data, pose);
+    for (;;) {
+        cac_step_info info;
+        if ((s = cac_agent_act(agent, obs, obs_dim, 1, action, act_dim)) != CAC_OK) {
+            rc = fail(s, "cac_agent_act");
+            goto done;
+        }
+        if ((s = cac_env_step(env, action, act_dim, obs, obs_dim, &info)) != CAC_OK) {
+            rc = fail(s, "cac_env_step");
+            goto done;
+        }
+        ++steps;
+        if ((s = describe(env, buf)) != CAC_OK) {
+            rc = fail(s, "cac_env_describe");
+            goto done;
+        }
+        if (!read_pose(buf->data, pose, sizeof pose)) {
+            fprintf(stderr, "record_auv: no vehicle pose in the describe JSON: %.200s\n",
+                    buf->data);
+            goto done;
+        }
+        fprintf(f, ",\n%s", pose);
+        if (info.terminated) {
+            /* auv_pool terminates at the goal or on contact; anything else left the safe set */
+            outcome = info.goal_reached ? "goal" : "collision";
+            break;
+        }
+        if (info.truncated) break;
+    }
+    fprintf(f,
+            "],\n\"outcome\":\"%s\",\"steps\":%lu,\"seed\":%llu,\"corner\":%d,\"episode\":%lu}\n",
+            outcome, steps, cfg->seed, corner, cfg->episode);
+    if (ferror(f)) {
+        rc = io_error("cannot write", tmp);
+        goto done;
+    }
+    if (fclose(f)) {
+        f = NULL;
+        rc = io_error("cannot write", tmp);
+        goto done;
+    }
+    f = NULL;
+    if (rename(tmp, cfg->path)) {
+        rc = io_error("cannot rename to", cfg->path);
+        goto done;
+    }
+    printf("%s: corner %d, %s after %lu steps\n", cfg->path, corner, outcome, steps);
+    rc = 0;
+done:
+    if (f) fclose(f);
+    if (rc) remove(tmp);
+    free(tmp);
+    return rc;
+}
+
+/* ---- main ----------------------------------------------------------------------------- */
+
+static int parse_count(const char *text, unsigned long long *out) {
+    char *end;
+    if (!text || !*text || *text == '-') return 0;
+    errno = 0;
+    *out = strtoull(text, &end, 10);
+    return errno == 0 && *end == '\0';
+}
+
+int main(int argc, char **argv) {
+    const char *positional[2] = {NULL, NULL}, *env_options = "";
+    unsigned long long seed = 1, episodes = 1, value;
+    int n_positional = 0, corners = 0, untrained = 0, i, rc = 0, first, last, c;
+    size_t obs_dim = 0, act_dim = 0, agent_obs = 0, agent_act = 0;
+    const char *agent_path, *prefix;
+    cac_agent *agent = NULL;
+    cac_env *env = NULL;
+    text_buffer buf = {NULL, 0};
+    char *options = NULL, *path = NULL;
+    cac_status s;
+
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--corners")) {
+            corners = 1;
+        } else if (!strcmp(a, "--untrained")) {
+            untrained = 1;
+        } else if (!strcmp(a, "--seed") || !strcmp(a, "--episodes") ||
+                   !strcmp(a, "--env-options")) {
+            if (i + 1 >= argc) {
+                fprintf(stderr, "record_auv: %s needs a value\n", a);
+                usage(argv[0]);
+                return 2;
+            }
+            if (!strcmp(a, "--env-options")) {
+                env_options = argv[++i];
+                continue;
+            }
+            if (!parse_count(argv[i + 1], &value) || (!strcmp(a, "--episodes") && value == 0)) {
+                fprintf(stderr, "record_auv: %s: invalid value '%s'\n", a, argv[i + 1]);
+                return 2;
+            }
+            if (!strcmp(a, "--seed"))
+                seed = value;
+            else
+                episodes = value;
+            ++i;
+        } else if (a[0] == '-' && a[1] == '-') {
+            fprintf(stderr, "record_auv: unknown option %s\n", a);
+            usage(argv[0]);
+            return 2;
+        } else if (n_positional < 2) {
+            positional[n_positional++] = a;
+        } else {
+            fprintf(stderr, "record_auv: unexpected argument %s\n", a);
+            usage(argv[0]);
+            return 2;
+        }
+    }
+    if (n_positional != (untrained ? 1 : 2)) {
+        usage(argv[0]);
+        return 2;
+    }
+    agent_path = untrained ? NULL : positional[0];
+    prefix = positional[n_positional - 1];
+    if (cac_version() / 10000 != CAC_VERSION_MAJOR) {
+        fprintf(stderr, "record_auv: library %s does not match header %d.%d\n",
+                cac_version_string(), CAC_VERSION_MAJOR, CAC_VERSION_MINOR);
+        return 1;
+    }
+
+    options = (char *)malloc(strlen(env_options) + 32);
+    path = (char *)malloc(strlen(prefix) + 32);
+    buf.cap = 512; /* grown on demand from the size the library asks for */
+    buf.data = (char *)malloc(buf.cap);
+    if (!options || !path || !buf.data) {
+        fprintf(stderr, "record_auv: out of memory\n");
+        rc = 1;
+        goto done;
+    }
+
+    first = corners ? 0 : -1;
+    last = corners ? 3 : -1;
+    for (c = first; c <= last && rc == 0; ++c) {
+        unsigned long long e;
+        if (c >= 0)
+            sprintf(options, "start_corner=%d%s%s", c, *env_options ? ";" : "", env_options);
+        else
+            strcpy(options, env_options);
+        if ((s = cac_env_create("auv_pool", options, seed, &env)) != CAC_OK) {
+            rc = fail(s, "cac_env_create(auv_pool)");
+            break;
+        }
+        if ((s = cac_env_dims(env, &obs_dim, &act_dim)) != CAC_OK) {
+            rc = fail(s, "cac_env_dims");
+            break;
+        }
+        if (obs_dim > MAX_OBS || act_dim > MAX_ACT || act_dim == 0) {
+            fprintf(stderr, "record_auv: unsupported dimensions obs %lu, act %lu\n",
+                    (unsigned long)obs_dim, (unsigned long)act_dim);
+            rc = 1;
+            break;
+        }
+        if (!agent) {
+            if (untrained)
+                s = cac_agent_create(obs_dim, act_dim, "actor_hidden=16;critic_hidden=16", seed,
+                                     &agent);
+            else
+                s = cac_agent_load(agent_path, &agent);
+            if (s != CAC_OK) {
+                rc = fail(s, untrained ? "cac_agent_create" : "cac_agent_load");
+                break;
+            }
+            if ((s = cac_agent_dims(agent, &agent_obs, &agent_act)) != CAC_OK) {
+                rc = fail(s, "cac_agent_dims");
+                break;
+            }
+            if (agent_obs != obs_dim || agent_act != act_dim) {
+                fprintf(stderr,
+                        "record_auv: the agent has obs %lu / act %lu, auv_pool needs %lu / %lu\n",
+                        (unsigned long)agent_obs, (unsigned long)agent_act, (unsigned long)obs_dim,
+                        (unsigned long)act_dim);
+                rc = 1;
+                break;
+            }
+        }
+        for (e = 0; e < episodes && rc == 0; ++e) {
+            run_config cfg;
+            unsigned long long index = (c >= 0 ? (unsigned long long)c * episodes : 0) + e;
+            sprintf(path, "%s-%llu.json", prefix, index);
+            cfg.seed = seed;
+            cfg.corner = c;
+            cfg.episode = (unsigned long)e;
+            cfg.path = path;
+            rc = run_episode(agent, env, obs_dim, act_dim, &cfg, &buf);
+        }
+        cac_env_destroy(env);
+        env = NULL;
+    }
+done:
+    cac_env_destroy(env);
+    cac_agent_destroy(agent);
+    free(buf.data);
+    free(options);
+    free(path);
+    return rc;
+}
