@@ -188,6 +188,9 @@ void AuvPool::observe(float *obs, float *barrier, float *lyapunov) const {
     obs[B + 5] = float(s_.yaw / kPi);
     obs[B + 6] = float(goal_x_ / p.half_size);
     obs[B + 7] = float(goal_y_ / p.half_size);
+    // In contact the distance to the obstacle is 0, whatever the beams see (a side contact
+    // can lie between beams): the barrier must call every collision unsafe.
+    if (collided_) dmin = 0.0;
     barrier[0] = float(p.barrier_scale * (dmin * dmin - p.safety_distance * p.safety_distance));
     const double ex = s_.x - goal_x_, ey = s_.y - goal_y_;
     *lyapunov = float(ex * ex + ey * ey);

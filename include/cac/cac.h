@@ -91,7 +91,8 @@
  *             speed and of the yaw-rate command max_yaw_rate * clip(a, -1, 1)),
  *             max_yaw_rate=1, max_accel=1 (m/s^2), max_yaw_accel=2 (rad/s^2), beams=9,
  *             beam_spread_deg=120 (beams evenly from -60 to +60 degrees of the heading),
- *             max_range=10, safety_distance=1 and barrier_scale=5 (h = 5 (min d^2 - 1)),
+ *             max_range=10, safety_distance=1 and barrier_scale=5 (h = 5 (min d^2 - 1), with
+ *             d = 0 while the hull is in contact),
  *             max_steps=2000. Observation (beams + 8): ranges / max_range, yaw rate,
  *             world velocity / speed_ref (x, y), x / half_size, y / half_size, yaw / pi,
  *             goal x / half_size, goal y / half_size. Collision (FCL contact of the hull

@@ -1,0 +1,320 @@
+/*
+ * The paper's Table II on auv_pool (SPEC 1.5, 4): trains one variant and evaluates it, with
+ * checkpoints as it goes, or assembles the table from the variants' results.
+ *
+ *   table2 --dir DIR --variant V [--steps N] [--seed S] [--eval-seed E] [--episodes K]
+ *          [--checkpoint-every C] [--threads T] [--options "key=value;..."]
+ *          [--env-options "key=value;..."]
+ *   table2 --dir DIR --report
+ *
+ * Variants: stage1 (CAC stage 1: pi_safe, reported as "stage 1 only"), cac (stage 2 with the
+ * restricted update, from stage1's final agent), unrestricted (stage 2 with e = g2, from the
+ * same agent), to0.5 and to0.25 (plain SAC on x r1 + (1 - x) r2). N is the budget in
+ * environment steps of the variant's own stage (default 100000); stage 2 starts from
+ * DIR/stage1.final.cac, so stage1 must be done first. Networks: the paper's critics 3x256 and
+ * actor 2x256. Every C steps (default 20000) the agent is saved to DIR/V.ckpt.cac (atomically);
+ * a rerun resumes from it (with a fresh episode: the environment's state is not in the
+ * checkpoint). The result goes to DIR/V.result (one CSV line), the agent to DIR/V.final.cac.
+ * --report writes DIR/table2.md and DIR/table2.csv from the results present.
+ *
+ * examples/table2.sh runs all five, two at a time, then the report.
+ */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "cac/cac.h"
+
+static const char *kNetworks = "critic_hidden=256,256,256;actor_hidden=256,256";
+
+typedef struct variant {
+    const char *name, *label;
+    int stage;                 /* 1 or 2 */
+    const char *options;       /* added at creation (stage 1, trade-off) */
+    const char *stage2_options; /* set on the loaded stage-1 agent */
+} variant;
+
+static const variant kVariants[] = {
+    {"to0.5", "T-O(0.5)", 1, "reward=tradeoff:0.5", NULL},
+    {"to0.25", "T-O(0.25)", 1, "reward=tradeoff:0.25", NULL},
+    {"stage1", "stage 1 only", 1, "", NULL},
+    {"unrestricted", "unrestricted", 2, NULL, "restrict=none"},
+    {"cac", "CAC", 2, NULL, "restrict=zero"},
+};
+enum { kNumVariants = sizeof kVariants / sizeof kVariants[0] };
+
+typedef struct run_config {
+    const char *dir, *variant, *options, *env_options;
+    unsigned long long steps, seed, eval_seed, checkpoint_every;
+    unsigned episodes, threads;
+    int report;
+} run_config;
+
+static double now_seconds(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int check(cac_status s, const char *what) {
+    if (s == CAC_OK) return 0;
+    fprintf(stderr, "table2: %s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
+    return 1;
+}
+
+static void path_of(char *out, size_t cap, const char *dir, const char *name, const char *ext) {
+    snprintf(out, cap, "%s/%s%s", dir, name, ext);
+}
+
+static int file_exists(const char *path) {
+    FILE *f = fopen(path, "rb");
+    if (f) fclose(f);
+    return f != NULL;
+}
+
+/* Writes text to path through a temporary file and a rename, so a reader never sees half. */
+static int write_atomic(const char *path, const char *text) {
+    char tmp[1024];
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "wb");
+    if (!f) {
+        fprintf(stderr, "table2: cannot write %s\n", tmp);
+        return 1;
+    }
+    const int bad = fputs(text, f) < 0;
+    if (fclose(f) != 0 || bad || rename(tmp, path) != 0) {
+        fprintf(stderr, "table2: cannot write %s\n", path);
+        remove(tmp);
+        return 1;
+    }
+    return 0;
+}
+
+typedef struct progress_state {
+    const char *name;
+    unsigned long long offset; /* env steps of the agent before this variant's stage */
+    double started;
+} progress_state;
+
+static int on_progress(void *user, const cac_train_stats *s) {
+    const progress_state *p = (const progress_state *)user;
+    printf("[%s] %llu steps  %.0f s  episodes %llu  recent safe %.2f  return r1 %.1f  r2 %.1f"
+           "  alpha %.4f  restrict %llu/%llu/%llu\n",
+           p->name, (unsigned long long)s->env_steps - p->offset, now_seconds() - p->started,
+           (unsigned long long)s->episodes, s->recent_safe_rate, s->recent_return_safety,
+           s->recent_return_navigation, s->alpha, (unsigned long long)s->restrict_unconstrained,
+           (unsigned long long)s->restrict_projected, (unsigned long long)s->restrict_fallback);
+    fflush(stdout);
+    return 0;
+}
+
+/* The agent to continue: the checkpoint if there is one, else a new agent (stage 1 and
+ * trade-off) or stage 1's final agent switched to stage 2. *offset receives the env steps
+ * the agent had before this variant's stage began. */
+static int start_agent(const run_config *c, const variant *v, cac_agent **agent,
+                       unsigned long long *offset) {
+    char ckpt[1024], base[1024], options[2048];
+    path_of(ckpt, sizeof ckpt, c->dir, v->name, ".ckpt.cac");
+    path_of(base, sizeof base, c->dir, "stage1", ".final.cac");
+    *offset = 0;
+    if (v->stage == 2) {
+        cac_agent *s1 = NULL;
+        cac_train_stats st;
+        if (check(cac_agent_load(base, &s1), "loading stage 1's final agent (run stage1 first)") ||
+            check(cac_agent_stats(s1, &st), "cac_agent_stats")) {
+            cac_agent_destroy(s1);
+            return 1;
+        }
+        *offset = st.env_steps;
+        if (file_exists(ckpt)) {
+            cac_agent_destroy(s1);
+            return check(cac_agent_load(ckpt, agent), "loading the checkpoint");
+        }
+        *agent = s1;
+        return check(cac_agent_set_stage(s1, 2), "cac_agent_set_stage") ||
+               check(cac_agent_set_options(s1, v->stage2_options), "cac_agent_set_options");
+    }
+    if (file_exists(ckpt)) return check(cac_agent_load(ckpt, agent), "loading the checkpoint");
+    snprintf(options, sizeof options, "%s;%s;threads=%u;%s", kNetworks,
+             v->options, c->threads, c->options);
+    return check(cac_agent_create(17, 1, options, c->seed, agent), "cac_agent_create");
+}
+
+static int run_variant(const run_config *c, const variant *v) {
+    char ckpt[1024], final_path[1024], result_path[1024], env_options[1024], line[1024];
+    path_of(ckpt, sizeof ckpt, c->dir, v->name, ".ckpt.cac");
+    path_of(final_path, sizeof final_path, c->dir, v->name, ".final.cac");
+    path_of(result_path, sizeof result_path, c->dir, v->name, ".result");
+    snprintf(env_options, sizeof env_options, "%s", c->env_options);
+    if (file_exists(result_path)) {
+        printf("[%s] already done (%s)\n", v->name, result_path);
+        return 0;
+    }
+    cac_agent *agent = NULL;
+    cac_env *env = NULL, *eval_env = NULL;
+    unsigned long long offset = 0;
+    int rc = 1;
+    if (start_agent(c, v, &agent, &offset)) goto done;
+    /* Each run (or resumed run) gets its own episode seeds, so a resume does not replay the
+     * layouts it already trained on. */
+    cac_train_stats st;
+    if (check(cac_agent_stats(agent, &st), "cac_agent_stats")) goto done;
+    if (check(cac_env_create("auv_pool", env_options, c->seed * 1000003ULL + st.env_steps, &env),
+              "cac_env_create"))
+        goto done;
+    progress_state p = {v->name, offset, now_seconds()};
+    for (;;) {
+        if (check(cac_agent_stats(agent, &st), "cac_agent_stats")) goto done;
+        const unsigned long long done_steps = st.env_steps - offset;
+        if (done_steps >= c->steps) break;
+        unsigned long long chunk = c->steps - done_steps;
+        if (chunk > c->checkpoint_every) chunk = c->checkpoint_every;
+        if (check(cac_train(agent, env, v->stage, chunk, on_progress, &p), "cac_train") ||
+            check(cac_agent_save(agent, ckpt), "saving the checkpoint"))
+            goto done;
+    }
+    const double train_seconds = now_seconds() - p.started;
+    cac_eval_result r;
+    if (check(cac_env_create("auv_pool", env_options, c->eval_seed, &eval_env), "cac_env_create") ||
+        check(cac_evaluate(agent, eval_env, c->episodes, &r), "cac_evaluate") ||
+        check(cac_agent_save(agent, final_path), "saving the final agent"))
+        goto done;
+    /* name,label,steps,seed,eval_seed,episodes,success,collision,safe,mean_success_length,
+     * mean_length,initial_certificate,train_seconds_this_run */
+    snprintf(line, sizeof line, "%s,%s,%llu,%llu,%llu,%u,%.4f,%.4f,%.4f,%.1f,%.1f,%.4f,%.0f\n",
+             v->name, v->label, c->steps, c->seed, c->eval_seed, r.episodes, r.goal_rate,
+             r.collision_rate, r.safe_rate, r.mean_success_length, r.mean_length,
+             r.mean_initial_certificate, train_seconds);
+    if (write_atomic(result_path, line)) goto done;
+    printf("[%s] done: success %.0f%%  collision %.0f%%  mean successful length %.0f  (%.0f s)\n",
+           v->name, 100 * r.goal_rate, 100 * r.collision_rate, r.mean_success_length,
+           train_seconds);
+    rc = 0;
+done:
+    cac_env_destroy(eval_env);
+    cac_env_destroy(env);
+    cac_agent_destroy(agent);
+    return rc;
+}
+
+/* Reads DIR/V.result for every variant present and writes table2.csv and table2.md. */
+static int report(const run_config *c) {
+    char md[8192], csv[8192], path[1024];
+    size_t nm = 0, nc = 0;
+    nc += (size_t)snprintf(csv + nc, sizeof csv - nc,
+                           "variant,label,steps,seed,eval_seed,episodes,success,collision,safe,"
+                           "mean_success_length,mean_length,initial_certificate,train_seconds\n");
+    nm += (size_t)snprintf(md + nm, sizeof md - nm,
+                           "| variant | success | collision | length | steps per stage | "
+                           "train seed | eval seed | episodes |\n|---|---|---|---|---|---|---|---|\n");
+    int found = 0;
+    for (int i = 0; i < kNumVariants; ++i) {
+        path_of(path, sizeof path, c->dir, kVariants[i].name, ".result");
+        FILE *f = fopen(path, "rb");
+        if (!f) continue;
+        char line[1024], name[64], label[64];
+        unsigned long long steps, seed, eval_seed;
+        unsigned episodes;
+        double success, collision, safe, slen, mlen, cert, secs;
+        const int ok = fgets(line, sizeof line, f) != NULL &&
+                       sscanf(line, "%63[^,],%63[^,],%llu,%llu,%llu,%u,%lf,%lf,%lf,%lf,%lf,%lf,%lf",
+                              name, label, &steps, &seed, &eval_seed, &episodes, &success,
+                              &collision, &safe, &slen, &mlen, &cert, &secs) == 13;
+        fclose(f);
+        if (!ok) {
+            fprintf(stderr, "table2: %s is not a result line\n", path);
+            return 1;
+        }
+        ++found;
+        nc += (size_t)snprintf(csv + nc, sizeof csv - nc, "%s", line);
+        char length[32];
+        if (success > 0)
+            snprintf(length, sizeof length, "%.0f", slen);
+        else
+            snprintf(length, sizeof length, "n/a");
+        nm += (size_t)snprintf(md + nm, sizeof md - nm,
+                               "| %s | %.0f%% | %.0f%% | %s | %llu | %llu | %llu | %u |\n", label,
+                               100 * success, 100 * collision, length, steps, seed, eval_seed,
+                               episodes);
+    }
+    if (!found) {
+        fprintf(stderr, "table2: no results in %s\n", c->dir);
+        return 1;
+    }
+    char md_path[1024], csv_path[1024];
+    path_of(md_path, sizeof md_path, c->dir, "table2", ".md");
+    path_of(csv_path, sizeof csv_path, c->dir, "table2", ".csv");
+    if (write_atomic(md_path, md) || write_atomic(csv_path, csv)) return 1;
+    fputs(md, stdout);
+    return 0;
+}
+
+static int parse_u64(const char *s, unsigned long long *out) {
+    char *end = NULL;
+    const unsigned long long v = strtoull(s, &end, 10);
+    if (!*s || *end || s[0] == '-') return 1;
+    *out = v;
+    return 0;
+}
+
+static int usage(void) {
+    fprintf(stderr,
+            "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25 [--steps N]\n"
+            "              [--seed S] [--eval-seed E] [--episodes K] [--checkpoint-every C]\n"
+            "              [--threads T] [--options \"k=v;...\"] [--env-options \"k=v;...\"]\n"
+            "       table2 --dir DIR --report\n");
+    return 2;
+}
+
+int main(int argc, char **argv) {
+    run_config c = {NULL, NULL, "", "", 100000, 1, 1001, 20000, 100, 1, 0};
+    for (int i = 1; i < argc; ++i) {
+        const char *a = argv[i], *next = i + 1 < argc ? argv[i + 1] : NULL;
+        unsigned long long v = 0;
+        if (!strcmp(a, "--report")) {
+            c.report = 1;
+            continue;
+        }
+        if (!next) return usage();
+        ++i;
+        if (!strcmp(a, "--dir"))
+            c.dir = next;
+        else if (!strcmp(a, "--variant"))
+            c.variant = next;
+        else if (!strcmp(a, "--options"))
+            c.options = next;
+        else if (!strcmp(a, "--env-options"))
+            c.env_options = next;
+        else if (parse_u64(next, &v))
+            return usage();
+        else if (!strcmp(a, "--steps"))
+            c.steps = v;
+        else if (!strcmp(a, "--seed"))
+            c.seed = v;
+        else if (!strcmp(a, "--eval-seed"))
+            c.eval_seed = v;
+        else if (!strcmp(a, "--episodes") && v > 0 && v < 1000000)
+            c.episodes = (unsigned)v;
+        else if (!strcmp(a, "--checkpoint-every") && v > 0)
+            c.checkpoint_every = v;
+        else if (!strcmp(a, "--threads") && v > 0 && v <= 64)
+            c.threads = (unsigned)v;
+        else
+            return usage();
+    }
+    if (!c.dir) return usage();
+    if (c.report) return report(&c);
+    if (!c.variant) return usage();
+    for (int i = 0; i < kNumVariants; ++i)
+        if (!strcmp(c.variant, kVariants[i].name)) {
+            printf("table2 %s: variant %s, %llu steps, seed %llu, eval seed %llu, %u episodes, "
+                   "threads %u, networks %s, options '%s', env options '%s'\n",
+                   cac_version_string(), c.variant, c.steps, c.seed, c.eval_seed, c.episodes,
+                   c.threads, kNetworks, c.options, c.env_options);
+            return run_variant(&c, &kVariants[i]);
+        }
+    fprintf(stderr, "table2: unknown variant '%s'\n", c.variant);
+    return usage();
+}

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Table II on auv_pool: the five variants of SPEC 1.5, two at a time on a 2-core machine,
+# then the table (DIR/table2.md and DIR/table2.csv). A rerun resumes: finished variants are
+# skipped and unfinished ones continue from their last checkpoint.
+#
+#   examples/table2.sh [BUILD_DIR] [DIR] [STEPS] [SEED]
+#
+#   BUILD_DIR  default build;  DIR default table2-results;  STEPS per stage, default 100000;
+#   SEED training seed, default 1 (evaluation: 100 episodes on layouts of seed 1001).
+# Extra agent options: TABLE2_OPTIONS="key=value;...". Logs: DIR/<variant>.log.
+#
+# Order: stage 1 beside T-O(0.5); then CAC beside the unrestricted stage 2 (both continue
+# stage 1's agent); then T-O(0.25) with two threads.
+set -euo pipefail
+build=${1:-build}
+dir=${2:-table2-results}
+steps=${3:-100000}
+seed=${4:-1}
+bin="$build/examples/table2"
+[[ -x "$bin" ]] || { echo "table2.sh: $bin is not built" >&2; exit 1; }
+mkdir -p "$dir"
+run() {  # variant threads
+    "$bin" --dir "$dir" --variant "$1" --steps "$steps" --seed "$seed" --threads "$2" \
+        --options "${TABLE2_OPTIONS:-}" >>"$dir/$1.log" 2>&1
+}
+started=$(date +%s)
+run stage1 1 & a=$!
+run to0.5 1 & b=$!
+wait $a
+wait $b
+run cac 1 & a=$!
+run unrestricted 1 & b=$!
+wait $a
+wait $b
+run to0.25 2
+"$bin" --dir "$dir" --report
+echo "table2.sh: $(( $(date +%s) - started )) s in all; budget $steps steps per stage, seed $seed"
