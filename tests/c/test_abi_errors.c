@@ -1494,6 +1494,126 @@ done:
     CHECK(count_entries_with_prefix(g_prefix, NULL) == 0);
 }
 
+/* auv_pool through the public header: dimensions, options naming the key, describe's
+ * buffer rules, refusal of non-finite actions, and that a collision ends the episode as
+ * an unsafe, terminated step. */
+static void test_auv_pool(void) {
+    cac_env *env = ENV_SENTINEL;
+    const char *bad[][2] = {
+        {"obstacles=-1", "obstacles"},
+        {"beams=0", "beams"},
+        {"dt=0", "dt"},
+        {"start_corner=4", "start_corner"},
+        {"pool_half_size=abc", "pool_half_size"},
+        {"start_offset=6", "start_offset"},
+        {"max_range=-3", "max_range"},
+        {"hull_width=nan", "hull_width"},
+        {"force_mag=10", "force_mag"},
+        {"goal_radius=0", "goal_radius"},
+    };
+    float obs[17], next_obs[17], action[1] = {0.0f}, nan_action[1];
+    cac_step_info info;
+    size_t od = 0, ad = 0, needed = 0, written = 0, i;
+    char *buf = NULL;
+    int steps = 0, obstacles = 0;
+    const char *p;
+
+    for (i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        env = ENV_SENTINEL;
+        EXPECT_ERR(CAC_ERR_INVALID_ARG, bad[i][1], cac_env_create("auv_pool", bad[i][0], 1, &env));
+        CHECK(env == ENV_SENTINEL);
+    }
+    env = NULL;
+    EXPECT_OK(cac_env_create("auv_pool", "beams=5", 1, &env));
+    EXPECT_OK(cac_env_dims(env, &od, &ad));
+    CHECK(od == 13 && ad == 1);
+    cac_env_destroy(env);
+    env = NULL;
+    EXPECT_OK(cac_env_create("auv_pool", NULL, 2, &env));
+    if (!env) return;
+    EXPECT_OK(cac_env_dims(env, &od, &ad));
+    CHECK(od == 17 && ad == 1);
+    EXPECT_OK(cac_env_reset(env, obs, 17));
+
+    /* describe: ask for the size, then exactly that capacity; one byte less fails. */
+    EXPECT_ERR(CAC_ERR_BUFFER_TOO_SMALL, "capacity", cac_env_describe(env, NULL, 0, &needed));
+    CHECK(needed > 100);
+    buf = (char *)malloc(needed);
+    if (!buf) return;
+    fill_sentinel(buf, needed);
+    written = 12345;
+    EXPECT_ERR(CAC_ERR_BUFFER_TOO_SMALL, "needed",
+               cac_env_describe(env, buf, needed - 1, &written));
+    CHECK(is_sentinel(buf, needed) && written == needed);
+    EXPECT_OK(cac_env_describe(env, buf, needed, &written));
+    CHECK(written == needed - 1 && buf[written] == '\0' && strlen(buf) == written);
+    CHECK(strstr(buf, "\"env\":\"auv_pool\"") != NULL && strstr(buf, "\"goal\"") != NULL);
+    p = strstr(buf, "\"obstacles\":[");
+    for (; p && (p = strstr(p, "\"length\":1,\"width\":1")) != NULL; ++p) ++obstacles;
+    CHECK(obstacles == 9);
+
+    /* A NaN action is refused and changes nothing. */
+    nan_action[0] = NAN;
+    fill_sentinel(next_obs, sizeof next_obs);
+    EXPECT_ERR(CAC_ERR_NONFINITE, "action", cac_env_step(env, nan_action, 1, next_obs, 17, &info));
+    CHECK(is_sentinel(next_obs, sizeof next_obs));
+
+    /* Straight ahead from the corner: the vehicle ends at an obstacle, a wall or the goal. */
+    do {
+        EXPECT_OK(cac_env_step(env, action, 1, next_obs, 17, &info));
+        ++steps;
+    } while (!info.terminated && !info.truncated && steps < 3000);
+    CHECK(info.terminated && steps < 2000);
+    CHECK(info.collided ? (info.unsafe && info.barrier < 0 && !info.goal_reached)
+                        : info.goal_reached);
+    EXPECT_ERR(CAC_ERR_BAD_STATE, "reset", cac_env_step(env, action, 1, next_obs, 17, &info));
+    free(buf);
+    cac_env_destroy(env);
+}
+
+/* cac_agent_set_options: only the per-step keys change; failures change nothing; the new
+ * values are saved with the agent. */
+static void test_set_options(void) {
+    cac_agent *a = small_agent(21), *b = NULL;
+    char before[128], after[128], again[128];
+    const char *bad[][2] = {
+        {"actor_hidden=8", "actor_hidden"}, {"batch=4", "batch"},
+        {"restrict=sideways", "restrict"},  {"bogus=1", "bogus"},
+        {"epsilon=2", "epsilon"},           {"restrict=none;lr_actor=1", "lr_actor"},
+        {"restrict", "restrict"},
+    };
+    size_t i;
+    if (!a) return;
+    tmp_name(before, sizeof before, "opts_before.cac");
+    tmp_name(after, sizeof after, "opts_after.cac");
+    tmp_name(again, sizeof again, "opts_again.cac");
+    EXPECT_ERR(CAC_ERR_NULL_ARG, "agent", cac_agent_set_options(NULL, "restrict=none"));
+    EXPECT_OK(cac_agent_save(a, before));
+    for (i = 0; i < sizeof bad / sizeof bad[0]; ++i)
+        EXPECT_ERR(CAC_ERR_INVALID_ARG, bad[i][1], cac_agent_set_options(a, bad[i][0]));
+    EXPECT_OK(cac_agent_set_options(a, NULL));
+    EXPECT_OK(cac_agent_set_options(a, ""));
+    EXPECT_OK(cac_agent_save(a, after));
+    CHECK(same_file_bytes(before, after));
+    EXPECT_OK(cac_agent_set_options(a, "restrict=cos:0.2;epsilon=0.1;stage2_critic_warmup=5"));
+    EXPECT_OK(cac_agent_save(a, after));
+    CHECK(!same_file_bytes(before, after));
+    EXPECT_OK(cac_agent_load(after, &b));
+    if (b) {
+        EXPECT_OK(cac_agent_save(b, again));
+        CHECK(same_file_bytes(after, again));
+        /* Setting the old values back gives the original bytes. */
+        EXPECT_OK(cac_agent_set_options(b, "restrict=zero;epsilon=0.05;stage2_critic_warmup=0"));
+        EXPECT_OK(cac_agent_save(b, again));
+        CHECK(same_file_bytes(before, again));
+    }
+    remove(before);
+    remove(after);
+    remove(again);
+    cac_agent_destroy(b);
+    cac_agent_destroy(a);
+}
+
 int main(void) {
     snprintf(g_prefix, sizeof g_prefix, "test_abi_errors_%ld_", (long)getpid());
     test_library();
@@ -1508,6 +1628,8 @@ int main(void) {
     test_queries();
     test_train_evaluate();
     test_checkpoints();
+    test_auv_pool();
+    test_set_options();
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed > 0 ? 1 : 0;
 }
