@@ -18,13 +18,15 @@ inline bool all_finite(const float *x, size_t n) {
     return true;
 }
 
-// Throws Error(code) naming the first bad entry, e.g. "obs[2] is NaN".
-inline void require_finite(const float *x, size_t n, const std::string &name,
+// Throws Error(code) naming the first bad entry, e.g. "obs[2] is NaN". The name is a plain
+// C string so that a passing check allocates nothing (a std::string parameter would copy a
+// long literal to the heap on every call: environment steps and pushed transitions).
+inline void require_finite(const float *x, size_t n, const char *name,
                            cac_status code = CAC_ERR_NONFINITE) {
     for (size_t i = 0; i < n; ++i)
         if (!std::isfinite(x[i]))
-            fail(code, name + (n > 1 ? "[" + std::to_string(i) + "]" : std::string()) + " is " +
-                           (std::isnan(x[i]) ? "NaN" : "infinite"));
+            fail(code, std::string(name) + (n > 1 ? "[" + std::to_string(i) + "]" : std::string()) +
+                           " is " + (std::isnan(x[i]) ? "NaN" : "infinite"));
 }
 
 }  // namespace cac

@@ -3,9 +3,11 @@
 // counts the calls made while an agent takes gradient steps and answers safety queries.
 #include <malloc.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 #include <vector>
 
 #include "cac/cac.h"
@@ -132,6 +134,53 @@ int main() {
         expect_no_alloc(what, count([&] { cac_agent_act(agent, obs.data(), s.obs, 0, &a, 1); }));
         cac_agent_destroy(agent);
     }
+    // Environment steps: cart-pole, and auv_pool's PD step, FCL contact test and 9-beam scan.
+    // FCL's box-box test builds a std::vector of contact points whenever two boxes touch,
+    // whatever the request asks for; contact ends the episode, so that is once per episode,
+    // and the test holds it to that one step and to a handful of calls.
+    for (const char *name : {"cartpole", "auv_pool"}) {
+        cac_env *env = nullptr;
+        if (cac_env_create(name, nullptr, 3, &env) != CAC_OK) {
+            std::printf("FAIL: create %s: %s\n", name, cac_last_error());
+            return 1;
+        }
+        size_t od = 0, ad = 0;
+        cac_env_dims(env, &od, &ad);
+        std::vector<float> obs(od);
+        float a = 0.4f;
+        cac_step_info info{};
+        long free_steps = 0, free_calls = 0, contact_steps = 0, contact_calls = 0;
+        for (int e = 0; e < 4; ++e) {
+            cac_env_reset(env, obs.data(), od);
+            do {
+                const long calls = count([&] { cac_env_step(env, &a, 1, obs.data(), od, &info); });
+                if (info.collided) {
+                    ++contact_steps;
+                    contact_calls = std::max(contact_calls, calls);
+                } else {
+                    ++free_steps;
+                    free_calls += calls;
+                }
+            } while (!info.terminated && !info.truncated);
+        }
+        char what[128];
+        std::snprintf(what, sizeof what, "%s: %ld environment steps without contact", name,
+                      free_steps);
+        expect_no_alloc(what, free_calls);
+        if (contact_calls > 4) {
+            ++failures;
+            std::printf("FAIL: %s: a contact step made %ld allocation calls\n", name,
+                        contact_calls);
+        } else {
+            ++passes;
+        }
+        if (std::string(name) == "auv_pool" && contact_steps == 0) {
+            ++failures;
+            std::printf("FAIL: auv_pool: no episode ended in contact; the test saw none\n");
+        }
+        cac_env_destroy(env);
+    }
+
     // The counter itself must see allocations, or the test proves nothing.
     const long seen = count([] {
         void *p = std::malloc(100);
