@@ -41,7 +41,7 @@ if [[ ! -f "$BUILD/CMakeCache.txt" ]]; then
     cmake -S "$REPO" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release >"$RESULTS/cmake-configure.log"
 fi
 echo "== building cac_bench in $BUILD"
-cmake --build "$BUILD" --target cac_bench -j"$(nproc)" >"$RESULTS/cmake-build.log" 2>&1 || {
+cmake --build "$BUILD" --target cac_bench cac_bench_auv -j"$(nproc)" >"$RESULTS/cmake-build.log" 2>&1 || {
     tail -30 "$RESULTS/cmake-build.log"
     exit 1
 }
@@ -223,5 +223,39 @@ for label, name, div, unit, torch_us, target, note in rows:
     else:
         tgt = ""
     print(f"| {label} | {fmt(c, unit)} | {fmt(torch_us, unit)} | {ratio} | {tgt} | {fmt(ce, unit)} | {note} |")
+EOF
+
+# ---- the AUV pool's geometry: FCL scan beside a plain analytic scan in the same run ----
+echo "== cac_bench_auv"
+"$BUILD/bench/cac_bench_auv" --benchmark_repetitions="$REPS" --benchmark_min_time="$MIN_TIME" \
+    --benchmark_out="$RESULTS/cac_auv.json" --benchmark_out_format=json \
+    --benchmark_report_aggregates_only=true 2>&1 | tee "$RESULTS/cac_auv.txt"
+"$PYTHON" - "$RESULTS" <<'EOF' | tee -a "$RESULTS/summary.md"
+import json, sys, pathlib
+res = pathlib.Path(sys.argv[1])
+to_us = {"ns": 1e-3, "us": 1.0, "ms": 1e3, "s": 1e6}
+med, cpu = {}, {}
+for b in json.loads((res / "cac_auv.json").read_text())["benchmarks"]:
+    if b.get("aggregate_name", "median") == "median":
+        med[b.get("run_name", b["name"])] = b["real_time"] * to_us[b["time_unit"]]
+        cpu[b.get("run_name", b["name"])] = b["cpu_time"] * to_us[b["time_unit"]]
+rows = [("one 9-beam scan, 9 cubes + 4 walls, FCL broadphase + exact", "BM_AuvScanFcl", 5.0),
+        ("same scan, plain analytic loop over every box (reference)", "BM_AuvScanAnalytic", None),
+        ("one environment step (PD, FCL contact, scan, observation)", "BM_AuvStep", 10.0),
+        ("one step through cac_env_step (checks, rewards)", "BM_AuvStepCApi", 10.0),
+        ("one reset (layout by rejection sampling, FCL distances)", "BM_AuvReset", None)]
+print("\n## auv_pool geometry\n")
+# CPU time beside real time: on a loaded machine only the CPU time means anything.
+print("| measurement | real time | CPU time | target (real time) |")
+print("|---|---|---|---|")
+for label, name, target in rows:
+    t = med.get(name)
+    if t is None:
+        continue
+    tgt = f"<= {target:g} us: {'met' if t <= target else 'NOT met'}" if target else ""
+    print(f"| {label} | {t:.2f} us | {cpu[name]:.2f} us | {tgt} |")
+a, f = med.get("BM_AuvScanAnalytic"), med.get("BM_AuvScanFcl")
+if a and f:
+    print(f"\nFCL scan / analytic scan: {f / a:.2f}x the time")
 EOF
 echo "== summary written to $RESULTS/summary.md"
