@@ -67,14 +67,13 @@ void BM_AuvScanFcl(benchmark::State &state) {
     state.SetLabel("9 beams, 9 cubes + 4 walls, FCL broadphase + exact");
 }
 
-// The plain reference: every beam against every box, no culling.
+// The plain reference: every beam against every box (the same exact test), no culling.
 void BM_AuvScanAnalytic(benchmark::State &state) {
     auto env = make_env();
     const Cases c = make_cases(*env, kCases);
     const size_t B = env->params().beams;
     env->set_layout(c.layouts[0], 0, 0);
-    std::vector<Box2> boxes = env->world().obstacles();
-    for (const Box2 &w : env->world().walls()) boxes.push_back(w);
+    const std::vector<cac::sim::BoxFrame> boxes = env->world().frames();
     size_t i = 0;
     double sink = 0;
     for (auto _ : state) {
@@ -83,7 +82,7 @@ void BM_AuvScanAnalytic(benchmark::State &state) {
             const double a = s.yaw + env->beam_angle(k);
             const double ux = std::cos(a), uy = std::sin(a);
             double best = 10.0;
-            for (const Box2 &b : boxes)
+            for (const cac::sim::BoxFrame &b : boxes)
                 best = std::min(best, cac::sim::ray_box_range(b, s.x, s.y, ux, uy));
             sink += best;
         }

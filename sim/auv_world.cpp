@@ -41,7 +41,7 @@ size_t box_index(const fcl::CollisionObjectd *o) {
 }
 
 struct BeamQuery {
-    const std::vector<Box2> *boxes;
+    const std::vector<BoxFrame> *frames;
     const fcl::CollisionObjectd *beam;
     double ox, oy, ux, uy, best;
 };
@@ -51,7 +51,7 @@ struct BeamQuery {
 bool beam_candidate(fcl::CollisionObjectd *a, fcl::CollisionObjectd *b, void *data) {
     auto *q = static_cast<BeamQuery *>(data);
     const fcl::CollisionObjectd *other = (a == q->beam) ? b : a;
-    const double t = ray_box_range((*q->boxes)[box_index(other)], q->ox, q->oy, q->ux, q->uy);
+    const double t = ray_box_range((*q->frames)[box_index(other)], q->ox, q->oy, q->ux, q->uy);
     q->best = std::min(q->best, t);
     return false;
 }
@@ -87,13 +87,24 @@ bool clearance_candidate(fcl::CollisionObjectd *a, fcl::CollisionObjectd *b, voi
 
 }  // namespace
 
-double ray_box_range(const Box2 &box, double ox, double oy, double ux, double uy) {
+BoxFrame frame_of(const Box2 &box) {
+    BoxFrame f;
+    f.x = box.x;
+    f.y = box.y;
+    f.hx = 0.5 * box.length;
+    f.hy = 0.5 * box.width;
+    f.c = std::cos(box.yaw);
+    f.s = std::sin(box.yaw);
+    return f;
+}
+
+double ray_box_range(const BoxFrame &box, double ox, double oy, double ux, double uy) {
     // Slab method in the box's frame: the ray is inside the box for t in [t_in, t_out].
-    const double c = std::cos(box.yaw), s = std::sin(box.yaw);
+    const double c = box.c, s = box.s;
     const double dx = ox - box.x, dy = oy - box.y;
     const double p[2] = {c * dx + s * dy, -s * dx + c * dy};
     const double d[2] = {c * ux + s * uy, -s * ux + c * uy};
-    const double half[2] = {0.5 * box.length, 0.5 * box.width};
+    const double half[2] = {box.hx, box.hy};
     const double inf = std::numeric_limits<double>::infinity();
     double t_in = -inf, t_out = inf;
     for (int k = 0; k < 2; ++k) {
@@ -118,6 +129,7 @@ AuvWorld::AuvWorld(double half_size, double wall_thickness, size_t n_obstacles, 
     walls_ = {{c, 0, w, len, 0}, {-c, 0, w, len, 0}, {0, c, len, w, 0}, {0, -c, len, w, 0}};
     boxes_ = obstacles_;
     boxes_.insert(boxes_.end(), walls_.begin(), walls_.end());
+    for (const Box2 &b : boxes_) frames_.push_back(frame_of(b));
     for (size_t i = 0; i < boxes_.size(); ++i) {
         shapes_.emplace_back();
         objects_.push_back(make_box_object(boxes_[i], &shapes_.back()));
@@ -149,6 +161,7 @@ void AuvWorld::set_obstacle(size_t i, const Box2 &b) {
     if (i >= obstacles_.size()) fail(CAC_ERR_INTERNAL, "auv_pool: obstacle index");
     obstacles_[i] = b;
     boxes_[i] = b;
+    frames_[i] = frame_of(b);
     shapes_[i]->side = Eigen::Vector3d(b.length, b.width, kHeight);
     shapes_[i]->computeLocalAABB();
     place(*objects_[i], b);
@@ -197,7 +210,7 @@ double AuvWorld::ray_range(double x, double y, double angle, double max_range) c
     t.translation() = Eigen::Vector3d(0.5 * (x + ex), 0.5 * (y + ey), 0.0);
     beam_->setTransform(t);
     beam_->computeAABB();
-    BeamQuery q{&boxes_, beam_.get(), x, y, ux, uy, max_range};
+    BeamQuery q{&frames_, beam_.get(), x, y, ux, uy, max_range};
     manager_->collide(beam_.get(), &q, beam_candidate);
     return std::min(q.best, max_range);
 }

@@ -25,6 +25,13 @@ struct Box2 {
     double yaw = 0;
 };
 
+// A box as the ray test wants it: centre, half sides and its rotation's cosine and sine,
+// computed once per placement rather than once per beam.
+struct BoxFrame {
+    double x = 0, y = 0, hx = 0.5, hy = 0.5, c = 1, s = 0;
+};
+BoxFrame frame_of(const Box2 &box);
+
 class AuvWorld {
   public:
     // A square pool [-half_size, half_size]^2 with walls of `wall_thickness` outside it,
@@ -44,6 +51,8 @@ class AuvWorld {
     size_t n_obstacles() const { return obstacles_.size(); }
     const std::vector<Box2> &obstacles() const { return obstacles_; }
     const std::vector<Box2> &walls() const { return walls_; }
+    // Obstacles then walls, as the ray test sees them.
+    const std::vector<BoxFrame> &frames() const { return frames_; }
     double half_size() const { return half_size_; }
 
     // FCL contact between the hull (at its last set_hull pose) and any obstacle or wall.
@@ -68,6 +77,7 @@ class AuvWorld {
     // Boxes in the broadphase, obstacles first then walls; the index of each box is its
     // object's user data so callbacks can find the exact rectangle.
     std::vector<Box2> boxes_;
+    std::vector<BoxFrame> frames_;                           // frames_[i] = frame_of(boxes_[i])
     std::vector<std::shared_ptr<fcl::Box<double>>> shapes_;  // objects_[i]'s box
     std::vector<std::unique_ptr<Object>> objects_;
     std::unique_ptr<Manager> manager_;
@@ -82,7 +92,10 @@ class AuvWorld {
 
 // The exact range along a ray (origin o, unit direction u) to a rectangle's boundary, or
 // +infinity when the ray misses it; 0 when o is inside. Exposed for tests and benchmarks.
-double ray_box_range(const Box2 &box, double ox, double oy, double ux, double uy);
+double ray_box_range(const BoxFrame &box, double ox, double oy, double ux, double uy);
+inline double ray_box_range(const Box2 &box, double ox, double oy, double ux, double uy) {
+    return ray_box_range(frame_of(box), ox, oy, ux, uy);
+}
 
 }  // namespace sim
 }  // namespace cac
