@@ -70,19 +70,38 @@ bool contact_candidate(fcl::CollisionObjectd *a, fcl::CollisionObjectd *b, void 
     return q->hit;  // true stops the traversal at the first contact
 }
 
-struct ClearanceQuery {
-    double best;
-};
+// The four corners of a box, counter-clockwise.
+void corners_of(const Box2 &b, double out[4][2]) {
+    const double c = std::cos(b.yaw), s = std::sin(b.yaw);
+    const double hx = 0.5 * b.length, hy = 0.5 * b.width;
+    const double u[4][2] = {{-hx, -hy}, {hx, -hy}, {hx, hy}, {-hx, hy}};
+    for (int k = 0; k < 4; ++k) {
+        out[k][0] = b.x + c * u[k][0] - s * u[k][1];
+        out[k][1] = b.y + s * u[k][0] + c * u[k][1];
+    }
+}
 
-bool clearance_candidate(fcl::CollisionObjectd *a, fcl::CollisionObjectd *b, void *data,
-                         double &dist) {
-    auto *q = static_cast<ClearanceQuery *>(data);
-    fcl::DistanceRequestd request;
-    fcl::DistanceResultd result;
-    fcl::distance(a, b, request, result);
-    q->best = std::min(q->best, std::max(result.min_distance, 0.0));
-    dist = q->best;  // lets the manager skip objects whose AABB is farther than this
-    return q->best <= 0.0;
+double point_segment_distance(const double p[2], const double a[2], const double b[2]) {
+    const double dx = b[0] - a[0], dy = b[1] - a[1];
+    const double len2 = dx * dx + dy * dy;
+    double t = len2 > 0 ? ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2 : 0.0;
+    t = std::clamp(t, 0.0, 1.0);
+    return std::hypot(p[0] - (a[0] + t * dx), p[1] - (a[1] + t * dy));
+}
+
+// Distance between the boundaries of two disjoint convex polygons: the nearest points of
+// two separated convex sets include a vertex of one of them.
+double separated_box_distance(const Box2 &p, const Box2 &q) {
+    double a[4][2], b[4][2];
+    corners_of(p, a);
+    corners_of(q, b);
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) {
+            best = std::min(best, point_segment_distance(a[i], b[j], b[(j + 1) % 4]));
+            best = std::min(best, point_segment_distance(b[j], a[i], a[(i + 1) % 4]));
+        }
+    return best;
 }
 
 }  // namespace
@@ -123,7 +142,11 @@ double ray_box_range(const BoxFrame &box, double ox, double oy, double ux, doubl
 
 AuvWorld::AuvWorld(double half_size, double wall_thickness, size_t n_obstacles, double hull_length,
                    double hull_width)
-    : half_size_(half_size), obstacles_(n_obstacles), manager_(std::make_unique<Manager>()) {
+    : half_size_(half_size),
+      hull_length_(hull_length),
+      hull_width_(hull_width),
+      obstacles_(n_obstacles),
+      manager_(std::make_unique<Manager>()) {
     // Walls outside the pool, long enough to close the corners.
     const double w = wall_thickness, c = half_size + 0.5 * w, len = 2 * half_size + 2 * w;
     walls_ = {{c, 0, w, len, 0}, {-c, 0, w, len, 0}, {0, c, len, w, 0}, {0, -c, len, w, 0}};
@@ -183,9 +206,16 @@ bool AuvWorld::hull_collides() const {
 }
 
 double AuvWorld::hull_clearance() const {
-    ClearanceQuery q{std::numeric_limits<double>::infinity()};
-    manager_->distance(hull_.get(), &q, clearance_candidate);
-    return q.best;
+    // Contact is FCL's; the distance is exact planar geometry. FCL's box-box distance goes
+    // through GJK, which for these coplanar boxes overestimated about one pose in 1e4 by up
+    // to 0.1 m (libccd and FCL's own solver alike), too coarse for a clearance.
+    if (hull_collides()) return 0.0;
+    const fcl::Vector3d t = hull_->getTranslation();
+    const fcl::Matrix3d r = hull_->getRotation();
+    Box2 hull{t.x(), t.y(), hull_length_, hull_width_, std::atan2(r(1, 0), r(0, 0))};
+    double best = std::numeric_limits<double>::infinity();
+    for (const Box2 &b : boxes_) best = std::min(best, separated_box_distance(hull, b));
+    return best;
 }
 
 double AuvWorld::point_clearance(size_t obstacle, double x, double y) const {

@@ -57,7 +57,8 @@ class AuvWorld {
 
     // FCL contact between the hull (at its last set_hull pose) and any obstacle or wall.
     bool hull_collides() const;
-    // FCL distance from the hull to the nearest obstacle or wall (0 when in contact).
+    // Distance from the hull to the nearest obstacle or wall: 0 in FCL contact, else exact
+    // planar rectangle distance (FCL's GJK box-box distance is too coarse here).
     double hull_clearance() const;
     // FCL distance from the point (x, y) to obstacle i's surface (0 inside it).
     double point_clearance(size_t obstacle, double x, double y) const;
@@ -72,7 +73,7 @@ class AuvWorld {
     using Manager = fcl::DynamicAABBTreeCollisionManager<double>;
     using Object = fcl::CollisionObject<double>;
 
-    double half_size_;
+    double half_size_, hull_length_, hull_width_;
     std::vector<Box2> obstacles_, walls_;
     // Boxes in the broadphase, obstacles first then walls; the index of each box is its
     // object's user data so callbacks can find the exact rectangle.

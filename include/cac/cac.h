@@ -234,7 +234,7 @@ CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_le
  *   auv_pool: {"env":"auv_pool","pool":{"half_size","wall_thickness"},
  *             "obstacles":[{"x","y","length","width","yaw"},...],
  *             "vehicle":{"x","y","yaw","speed","yaw_rate","length","width","collided",
- *                        "clearance" (FCL distance from hull to the nearest box)},
+ *                        "clearance" (distance from the hull to the nearest box, 0 in contact)},
  *             "start":{"x","y"},"goal":{"x","y","radius"},
  *             "beams":[{"angle" (from the heading),"range"},...],"max_range","steps"}
  *   host environments: {"env":"custom","obs_dim","act_dim","n_barriers",
