@@ -41,6 +41,7 @@ static const cac_loader_entry cac_loader_entries[] = {
     CAC_LOADER_ENTRY(agent_save),      CAC_LOADER_ENTRY(agent_load),
     CAC_LOADER_ENTRY(agent_dims),      CAC_LOADER_ENTRY(agent_destroy),
     CAC_LOADER_ENTRY(query_safety),    CAC_LOADER_ENTRY(query_safety_batch),
+    CAC_LOADER_ENTRY(agent_set_options),
 };
 
 #define CAC_LOADER_N_ENTRIES (sizeof cac_loader_entries / sizeof cac_loader_entries[0])

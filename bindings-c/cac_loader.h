@@ -92,6 +92,9 @@ typedef struct cac_api {
     cac_status (*query_safety_batch)(const cac_agent *agent, size_t n, const float *obs,
                                      size_t obs_len, const float *actions, size_t act_len,
                                      cac_safety *out);
+
+    /* ---- added in 0.1 after the first calls (new entries go at the end) ---- */
+    cac_status (*agent_set_options)(cac_agent *agent, const char *options);
 } cac_api;
 
 /*

@@ -19,6 +19,7 @@ HEADER = os.path.join(HERE, "..", "..", "include", "cac", "cac.h")
 
 # cac_status values (append-only, from the header).
 OK, NULL_ARG, INVALID_ARG, SIZE_MISMATCH, NONFINITE, BAD_STATE = 0, 1, 2, 3, 4, 5
+BUFFER_TOO_SMALL = 8  # after CAC_ERR_IO (6) and CAC_ERR_FORMAT (7)
 IO, FORMAT, BUFFER_TOO_SMALL, NOMEM, INTERNAL = 6, 7, 8, 9, 10
 
 SMALL = b"actor_hidden=16;critic_hidden=16;batch=8;buffer=100;warmup=0"
@@ -97,6 +98,7 @@ def load_library():
         "cac_env_destroy": (None, [E]),
         "cac_agent_create": (st, [c_size_t, c_size_t, c_char_p, c_uint64, POINTER(A)]),
         "cac_agent_set_stage": (st, [A, c_int]),
+        "cac_agent_set_options": (st, [A, c_char_p]),
         "cac_agent_get_stage": (st, [A, POINTER(c_int)]),
         "cac_agent_act": (st, [A, POINTER(c_float), c_size_t, c_int, POINTER(c_float),
                                c_size_t]),
@@ -335,6 +337,41 @@ class AgentOptionsTest(unittest.TestCase):
             self.assertEqual(LIB.cac_agent_set_stage(t, 2), BAD_STATE)
         finally:
             LIB.cac_agent_destroy(t)
+
+    def test_set_options_between_stages(self):
+        a = make_agent(4, 1)
+        try:
+            self.assertEqual(LIB.cac_agent_set_stage(a, 2), OK)
+            self.assertEqual(LIB.cac_agent_set_options(a, b"restrict=none;epsilon=0.1"), OK)
+            self.assertEqual(LIB.cac_agent_set_options(a, b"critic_hidden=8"), INVALID_ARG)
+            self.assertIn(b"critic_hidden", LIB.cac_last_error())
+            self.assertEqual(LIB.cac_agent_set_options(a, b"restrict=maybe"), INVALID_ARG)
+            self.assertIn(b"restrict", LIB.cac_last_error())
+        finally:
+            LIB.cac_agent_destroy(a)
+
+    def test_auv_pool_describe(self):
+        env = c_void_p()
+        self.assertEqual(LIB.cac_env_create(b"auv_pool", b"start_corner=2", 5, byref(env)), OK)
+        try:
+            od, ad = c_size_t(), c_size_t()
+            self.assertEqual(LIB.cac_env_dims(env, byref(od), byref(ad)), OK)
+            self.assertEqual((od.value, ad.value), (17, 1))
+            obs = (c_float * 17)()
+            self.assertEqual(LIB.cac_env_reset(env, obs, 17), OK)
+            need = c_size_t()
+            self.assertEqual(LIB.cac_env_describe(env, None, 0, byref(need)), BUFFER_TOO_SMALL)
+            buf = ctypes.create_string_buffer(need.value)
+            self.assertEqual(LIB.cac_env_describe(env, buf, need.value, byref(need)), OK)
+            d = json.loads(buf.value.decode())
+            self.assertEqual(d["env"], "auv_pool")
+            self.assertEqual(len(d["obstacles"]), 9)
+            self.assertEqual((d["start"]["x"], d["start"]["y"]), (4, 4))  # corner 2 is (+,+)
+            self.assertLess(d["goal"]["x"] + d["goal"]["y"], 0)  # the opposite diagonal half
+            self.assertAlmostEqual(obs[12], d["vehicle"]["x"] / 5, places=6)
+            self.assertAlmostEqual(obs[4], d["beams"][4]["range"] / 10, places=6)
+        finally:
+            LIB.cac_env_destroy(env)
 
 
 class HostEnvTrainingTest(unittest.TestCase):
