@@ -16,12 +16,15 @@
 #include "cac/cac.h"
 
 /* The cart-pole defaults of this example: small networks suit a 4-dimensional state; the
- * pole angle (radians, within +-0.21) is scaled up to the range of the other inputs; and an
+ * pole angle (radians, within +-0.21) is scaled up to the range of the other inputs; an
  * unsafe ending costs the navigation critic as much as standing at the far wall forever
  * ((-2.4 - 2)^2 = 19.4 is the largest Lyapunov value in the safe set), so that leaving the
- * track next to the target never looks cheaper than staying on it. */
+ * track next to the target never looks cheaper than staying on it; and stage 2 moves the
+ * actor at a third of stage 1's rate: at 3e-4 the carts of seeds 1-3 ended 0%, 0% and 37% at
+ * the target (100% safe), at 1e-4 17%, 100% and 100% (100% safe). */
 static const char *kDefaultOptions =
-    "actor_hidden=64,64;critic_hidden=64,64;obs_scale=1,1,10,1;unsafe_terminal_lyapunov=20";
+    "actor_hidden=64,64;critic_hidden=64,64;obs_scale=1,1,10,1;unsafe_terminal_lyapunov=20;"
+    "lr_actor_stage2=1e-4";
 
 static double now_seconds(void) {
     struct timespec ts;
