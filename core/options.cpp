@@ -128,6 +128,12 @@ double Options::get_double(const std::string &key, double def, double lo, double
     return v;
 }
 
+double Options::get_positive(const std::string &key, double def, double hi) {
+    const double v = get_double(key, def, 0.0, hi);
+    if (!(v > 0)) bad_value(key, "must be > 0, got " + format_double(v));
+    return v;
+}
+
 int64_t Options::get_int(const std::string &key, int64_t def, int64_t lo, int64_t hi) {
     int64_t v = def;
     if (const std::string *s = lookup(key)) {

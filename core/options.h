@@ -18,6 +18,8 @@ class Options {
     explicit Options(const char *text, const char *what = "options");
 
     double get_double(const std::string &key, double def, double lo, double hi);
+    // A double in (0, hi]: masses, lengths, time steps, where 0 would divide by zero.
+    double get_positive(const std::string &key, double def, double hi);
     int64_t get_int(const std::string &key, int64_t def, int64_t lo, int64_t hi);
     bool get_bool(const std::string &key, bool def);
     std::string get_string(const std::string &key, const std::string &def);

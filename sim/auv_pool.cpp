@@ -12,14 +12,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-double get_positive(Options &options, const char *key, double def, double hi) {
-    const double v = options.get_double(key, def, 0.0, hi);
-    if (!(v > 0))
-        fail(CAC_ERR_INVALID_ARG,
-             std::string("auv_pool option '") + key + "' must be > 0, got " + format_double(v));
-    return v;
-}
-
 // Wraps an angle into (-pi, pi].
 double wrap_angle(double a) {
     a = std::remainder(a, 2 * kPi);
@@ -36,34 +28,34 @@ void corner_signs(int k, double *sx, double *sy) {
 
 AuvPoolParams auv_pool_params(Options &o) {
     AuvPoolParams p;
-    p.half_size = get_positive(o, "pool_half_size", 5.0, 1e4);
-    p.wall_thickness = get_positive(o, "wall_thickness", 1.0, 1e4);
+    p.half_size = o.get_positive("pool_half_size", 5.0, 1e4);
+    p.wall_thickness = o.get_positive("wall_thickness", 1.0, 1e4);
     p.obstacles = uint32_t(o.get_int("obstacles", 9, 0, 1000));
-    p.obstacle_size = get_positive(o, "obstacle_size", 1.0, 1e4);
+    p.obstacle_size = o.get_positive("obstacle_size", 1.0, 1e4);
     p.obstacle_margin = o.get_double("obstacle_margin", 0.5, 0.0, p.half_size);
     p.start_clearance = o.get_double("start_clearance", 1.5, 0.0, 1e4);
     p.goal_clearance = o.get_double("goal_clearance", 1.0, 0.0, 1e4);
-    p.start_offset = get_positive(o, "start_offset", 1.0, p.half_size);
+    p.start_offset = o.get_positive("start_offset", 1.0, p.half_size);
     p.heading_spread_deg = o.get_double("heading_spread_deg", 30.0, 0.0, 180.0);
     p.start_corner = int(o.get_int("start_corner", -1, -1, 3));
     p.goal_wall_margin = o.get_double("goal_wall_margin", 0.5, 0.0, p.half_size);
-    p.goal_radius = get_positive(o, "goal_radius", 1.5, 1e4);
-    p.hull_length = get_positive(o, "hull_length", 0.6, 1e3);
-    p.hull_width = get_positive(o, "hull_width", 0.5, 1e3);
-    p.dt = get_positive(o, "dt", 1.0 / 30.0, 10.0);
-    p.speed_ref = get_positive(o, "speed_ref", 0.9, 1e3);
+    p.goal_radius = o.get_positive("goal_radius", 1.5, 1e4);
+    p.hull_length = o.get_positive("hull_length", 0.6, 1e3);
+    p.hull_width = o.get_positive("hull_width", 0.5, 1e3);
+    p.dt = o.get_positive("dt", 1.0 / 30.0, 10.0);
+    p.speed_ref = o.get_positive("speed_ref", 0.9, 1e3);
     p.speed_kp = o.get_double("speed_kp", 2.0, 0.0, 1e6);
     p.speed_kd = o.get_double("speed_kd", 0.05, 0.0, 1e6);
     p.yaw_kp = o.get_double("yaw_kp", 5.0, 0.0, 1e6);
     p.yaw_kd = o.get_double("yaw_kd", 0.05, 0.0, 1e6);
-    p.max_accel = get_positive(o, "max_accel", 1.0, 1e6);
-    p.max_yaw_accel = get_positive(o, "max_yaw_accel", 2.0, 1e6);
-    p.max_yaw_rate = get_positive(o, "max_yaw_rate", 1.0, 1e3);
+    p.max_accel = o.get_positive("max_accel", 1.0, 1e6);
+    p.max_yaw_accel = o.get_positive("max_yaw_accel", 2.0, 1e6);
+    p.max_yaw_rate = o.get_positive("max_yaw_rate", 1.0, 1e3);
     p.beams = uint32_t(o.get_int("beams", 9, 1, 360));
     p.beam_spread_deg = o.get_double("beam_spread_deg", 120.0, 0.0, 360.0);
-    p.max_range = get_positive(o, "max_range", 10.0, 1e4);
+    p.max_range = o.get_positive("max_range", 10.0, 1e4);
     p.safety_distance = o.get_double("safety_distance", 1.0, 0.0, 1e4);
-    p.barrier_scale = get_positive(o, "barrier_scale", 5.0, 1e6);
+    p.barrier_scale = o.get_positive("barrier_scale", 5.0, 1e6);
     p.max_steps = uint32_t(o.get_int("max_steps", 2000, 1, 1000000000));
     p.max_layout_draws = uint32_t(o.get_int("max_layout_draws", 100000, 1, 100000000));
     // A start corner outside the pool or a goal square of no area would make reset loop.

@@ -13,35 +13,25 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Options::get_double takes a closed range; masses, lengths and the time step must be
-// strictly positive (a zero mass or length divides by zero in the dynamics).
-double get_positive(Options &options, const char *key, double def, double hi) {
-    const double v = options.get_double(key, def, 0.0, hi);
-    if (!(v > 0))
-        fail(CAC_ERR_INVALID_ARG,
-             std::string("cartpole option '") + key + "' must be > 0, got " + format_double(v));
-    return v;
-}
-
 }  // namespace
 
 CartPoleParams cartpole_params(Options &options) {
     CartPoleParams p;
     p.max_steps = uint32_t(options.get_int("max_steps", 500, 1, 1000000000));
-    p.force_mag = get_positive(options, "force_mag", 10.0, 1e6);
+    p.force_mag = options.get_positive("force_mag", 10.0, 1e6);
     p.gravity = options.get_double("gravity", 9.8, 0.0, 1e4);
-    p.masscart = get_positive(options, "masscart", 1.0, 1e6);
-    p.masspole = get_positive(options, "masspole", 0.1, 1e6);
-    p.length = get_positive(options, "length", 0.5, 1e4);
-    p.tau = get_positive(options, "tau", 0.02, 1.0);
-    p.x_threshold = get_positive(options, "x_threshold", 2.4, 1e6);
+    p.masscart = options.get_positive("masscart", 1.0, 1e6);
+    p.masspole = options.get_positive("masspole", 0.1, 1e6);
+    p.length = options.get_positive("length", 0.5, 1e4);
+    p.tau = options.get_positive("tau", 0.02, 1.0);
+    p.x_threshold = options.get_positive("x_threshold", 2.4, 1e6);
     // Beyond 90 degrees the pole hangs below the cart; the barrier h2 would call that safe.
-    p.theta_threshold_deg = get_positive(options, "theta_threshold_deg", 12.0, 90.0);
-    p.reset_scale = get_positive(options, "reset_scale", 0.8, 1.0);
+    p.theta_threshold_deg = options.get_positive("theta_threshold_deg", 12.0, 90.0);
+    p.reset_scale = options.get_positive("reset_scale", 0.8, 1.0);
     p.reset_velocity = options.get_double("reset_velocity", 0.05, 0.0, 1e3);
     // A target outside the safe range would make the navigation task contradict the barrier.
     p.target_x = options.get_double("target_x", 2.0, -p.x_threshold, p.x_threshold);
-    p.target_tolerance = get_positive(options, "target_tolerance", 0.2, 1e6);
+    p.target_tolerance = options.get_positive("target_tolerance", 0.2, 1e6);
     return p;
 }
 
