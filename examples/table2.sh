@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Table II on auv_pool: the five variants of SPEC 1.5, two at a time on a 2-core machine,
+# Table II on auv_pool: the five variants of SPEC 1.5, in two rounds on a 2-core machine,
 # then the table (DIR/table2.md and DIR/table2.csv). A rerun resumes: finished variants are
 # skipped and unfinished ones continue from their last checkpoint.
 #
@@ -9,8 +9,9 @@
 #   SEED training seed, default 1 (evaluation: 100 episodes on layouts of seed 1001).
 # Extra agent options: TABLE2_OPTIONS="key=value;...". Logs: DIR/<variant>.log.
 #
-# Order: stage 1 beside T-O(0.5); then CAC beside the unrestricted stage 2 (both continue
-# stage 1's agent); then T-O(0.25) with two threads.
+# Order: stage 1 beside T-O(0.5); then CAC, the unrestricted stage 2 (both continue stage
+# 1's agent) and T-O(0.25) together, three processes on two cores, which keeps both cores
+# busy to the end (a second thread speeds a step up only 1.6x).
 set -euo pipefail
 build=${1:-build}
 dir=${2:-table2-results}
@@ -30,8 +31,9 @@ wait $a
 wait $b
 run cac 1 & a=$!
 run unrestricted 1 & b=$!
+run to0.25 1 & c=$!
 wait $a
 wait $b
-run to0.25 2
+wait $c
 "$bin" --dir "$dir" --report
 echo "table2.sh: $(( $(date +%s) - started )) s in all; budget $steps steps per stage, seed $seed"
