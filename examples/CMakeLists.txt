@@ -19,6 +19,10 @@ else()
 endif()
 
 if(CAC_BUILD_TESTS)
+  add_test(NAME test_table2
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_table2.sh
+                   $<TARGET_FILE:table2> ${CMAKE_CURRENT_BINARY_DIR}/test_table2)
+  set_tests_properties(test_table2 PROPERTIES TIMEOUT 120)
   find_package(Python3 COMPONENTS Interpreter QUIET)
   if(TARGET draw_auv AND Python3_FOUND)
     add_test(NAME test_draw_auv

@@ -31,8 +31,8 @@ static const char *kNetworks = "critic_hidden=256,256,256;actor_hidden=256,256";
 
 typedef struct variant {
     const char *name, *label;
-    int stage;                 /* 1 or 2 */
-    const char *options;       /* added at creation (stage 1, trade-off) */
+    int stage;                  /* 1 or 2 */
+    const char *options;        /* added at creation (stage 1, trade-off) */
     const char *stage2_options; /* set on the loaded stage-1 agent */
 } variant;
 
@@ -100,12 +100,13 @@ typedef struct progress_state {
 
 static int on_progress(void *user, const cac_train_stats *s) {
     const progress_state *p = (const progress_state *)user;
-    printf("[%s] %llu steps  %.0f s  episodes %llu  recent safe %.2f  return r1 %.1f  r2 %.1f"
-           "  alpha %.4f  restrict %llu/%llu/%llu\n",
-           p->name, (unsigned long long)s->env_steps - p->offset, now_seconds() - p->started,
-           (unsigned long long)s->episodes, s->recent_safe_rate, s->recent_return_safety,
-           s->recent_return_navigation, s->alpha, (unsigned long long)s->restrict_unconstrained,
-           (unsigned long long)s->restrict_projected, (unsigned long long)s->restrict_fallback);
+    printf(
+        "[%s] %llu steps  %.0f s  episodes %llu  recent safe %.2f  return r1 %.1f  r2 %.1f"
+        "  alpha %.4f  restrict %llu/%llu/%llu\n",
+        p->name, (unsigned long long)s->env_steps - p->offset, now_seconds() - p->started,
+        (unsigned long long)s->episodes, s->recent_safe_rate, s->recent_return_safety,
+        s->recent_return_navigation, s->alpha, (unsigned long long)s->restrict_unconstrained,
+        (unsigned long long)s->restrict_projected, (unsigned long long)s->restrict_fallback);
     fflush(stdout);
     return 0;
 }
@@ -137,8 +138,8 @@ static int start_agent(const run_config *c, const variant *v, cac_agent **agent,
                check(cac_agent_set_options(s1, v->stage2_options), "cac_agent_set_options");
     }
     if (file_exists(ckpt)) return check(cac_agent_load(ckpt, agent), "loading the checkpoint");
-    snprintf(options, sizeof options, "%s;%s;threads=%u;%s", kNetworks,
-             v->options, c->threads, c->options);
+    snprintf(options, sizeof options, "%s;%s;threads=%u;%s", kNetworks, v->options, c->threads,
+             c->options);
     return check(cac_agent_create(17, 1, options, c->seed, agent), "cac_agent_create");
 }
 
@@ -161,6 +162,9 @@ static int run_variant(const run_config *c, const variant *v) {
      * layouts it already trained on. */
     cac_train_stats st;
     if (check(cac_agent_stats(agent, &st), "cac_agent_stats")) goto done;
+    if (st.env_steps > offset)
+        printf("[%s] resuming from %s at %llu steps\n", v->name, ckpt,
+               (unsigned long long)(st.env_steps - offset));
     if (check(cac_env_create("auv_pool", env_options, c->seed * 1000003ULL + st.env_steps, &env),
               "cac_env_create"))
         goto done;
@@ -206,9 +210,10 @@ static int report(const run_config *c) {
     nc += (size_t)snprintf(csv + nc, sizeof csv - nc,
                            "variant,label,steps,seed,eval_seed,episodes,success,collision,safe,"
                            "mean_success_length,mean_length,initial_certificate,train_seconds\n");
-    nm += (size_t)snprintf(md + nm, sizeof md - nm,
-                           "| variant | success | collision | length | steps per stage | "
-                           "train seed | eval seed | episodes |\n|---|---|---|---|---|---|---|---|\n");
+    nm += (size_t)snprintf(
+        md + nm, sizeof md - nm,
+        "| variant | success | collision | length | steps per stage | "
+        "train seed | eval seed | episodes |\n|---|---|---|---|---|---|---|---|\n");
     int found = 0;
     for (int i = 0; i < kNumVariants; ++i) {
         path_of(path, sizeof path, c->dir, kVariants[i].name, ".result");
@@ -234,10 +239,9 @@ static int report(const run_config *c) {
             snprintf(length, sizeof length, "%.0f", slen);
         else
             snprintf(length, sizeof length, "n/a");
-        nm += (size_t)snprintf(md + nm, sizeof md - nm,
-                               "| %s | %.0f%% | %.0f%% | %s | %llu | %llu | %llu | %u |\n", label,
-                               100 * success, 100 * collision, length, steps, seed, eval_seed,
-                               episodes);
+        nm += (size_t)snprintf(
+            md + nm, sizeof md - nm, "| %s | %.0f%% | %.0f%% | %s | %llu | %llu | %llu | %u |\n",
+            label, 100 * success, 100 * collision, length, steps, seed, eval_seed, episodes);
     }
     if (!found) {
         fprintf(stderr, "table2: no results in %s\n", c->dir);
@@ -309,10 +313,11 @@ int main(int argc, char **argv) {
     if (!c.variant) return usage();
     for (int i = 0; i < kNumVariants; ++i)
         if (!strcmp(c.variant, kVariants[i].name)) {
-            printf("table2 %s: variant %s, %llu steps, seed %llu, eval seed %llu, %u episodes, "
-                   "threads %u, networks %s, options '%s', env options '%s'\n",
-                   cac_version_string(), c.variant, c.steps, c.seed, c.eval_seed, c.episodes,
-                   c.threads, kNetworks, c.options, c.env_options);
+            printf(
+                "table2 %s: variant %s, %llu steps, seed %llu, eval seed %llu, %u episodes, "
+                "threads %u, networks %s, options '%s', env options '%s'\n",
+                cac_version_string(), c.variant, c.steps, c.seed, c.eval_seed, c.episodes,
+                c.threads, kNetworks, c.options, c.env_options);
             return run_variant(&c, &kVariants[i]);
         }
     fprintf(stderr, "table2: unknown variant '%s'\n", c.variant);
