@@ -213,7 +213,8 @@ StepOutcome AuvPool::step(const float *action, float *next_obs, float *barrier, 
 
     StepOutcome out;
     out.collided = collided_;
-    out.goal_reached = !collided_ && double(*lyapunov) < p.goal_radius * p.goal_radius;
+    const double ex = s_.x - goal_x_, ey = s_.y - goal_y_;  // in double, not the float l
+    out.goal_reached = !collided_ && ex * ex + ey * ey < p.goal_radius * p.goal_radius;
     out.terminated = out.collided || out.goal_reached;
     return out;
 }
