@@ -75,8 +75,7 @@ AuvPool::AuvPool(const AuvPoolParams &params)
       world_(params.half_size, params.wall_thickness, params.obstacles, params.hull_length,
              params.hull_width),
       beam_angles_(params.beams),
-      ranges_(params.beams),
-      layout_(params.obstacles) {
+      ranges_(params.beams) {
     const double spread = params.beam_spread_deg * kPi / 180.0;
     for (uint32_t k = 0; k < params.beams; ++k)
         beam_angles_[k] = params.beams == 1 ? 0.0 : -0.5 * spread + spread * k / (params.beams - 1);
@@ -106,7 +105,7 @@ void AuvPool::sample_layout(Rng &rng) {
     // Obstacles one at a time, each redrawn until the start and the goal keep their
     // clearances from it (FCL distance from the point to the box).
     const double c = p.half_size - p.obstacle_margin;
-    for (size_t i = 0; i < layout_.size(); ++i) {
+    for (size_t i = 0; i < world_.n_obstacles(); ++i) {
         for (draws = 0;; ++draws) {
             if (draws >= p.max_layout_draws)
                 fail(CAC_ERR_INVALID_ARG,
@@ -120,10 +119,8 @@ void AuvPool::sample_layout(Rng &rng) {
             b.yaw = rng.uniform(-kPi, kPi);
             world_.set_obstacle(i, b);
             if (world_.point_clearance(i, start_x_, start_y_) >= p.start_clearance &&
-                world_.point_clearance(i, goal_x_, goal_y_) >= p.goal_clearance) {
-                layout_[i] = b;
+                world_.point_clearance(i, goal_x_, goal_y_) >= p.goal_clearance)
                 break;
-            }
         }
     }
     world_.refit();
@@ -143,9 +140,8 @@ void AuvPool::reset(uint64_t seed, float *obs, float *barrier, float *lyapunov) 
 }
 
 void AuvPool::set_layout(const std::vector<Box2> &obstacles, double goal_x, double goal_y) {
-    if (obstacles.size() != layout_.size())
-        fail(CAC_ERR_INVALID_ARG, "obstacles: expected " + std::to_string(layout_.size()));
-    layout_ = obstacles;
+    if (obstacles.size() != world_.n_obstacles())
+        fail(CAC_ERR_INVALID_ARG, "obstacles: expected " + std::to_string(world_.n_obstacles()));
     world_.set_obstacles(obstacles);
     goal_x_ = goal_x;
     goal_y_ = goal_y;
@@ -224,8 +220,9 @@ std::string AuvPool::describe() const {
     std::string j = "{\"env\":\"auv_pool\",\"pool\":{\"half_size\":" + json_number(p.half_size);
     j += ",\"wall_thickness\":" + json_number(p.wall_thickness) + "}";
     j += ",\"obstacles\":[";
-    for (size_t i = 0; i < layout_.size(); ++i) {
-        const Box2 &b = layout_[i];
+    const std::vector<Box2> &obstacles = world_.obstacles();
+    for (size_t i = 0; i < obstacles.size(); ++i) {
+        const Box2 &b = obstacles[i];
         if (i) j += ",";
         j += "{\"x\":" + json_number(b.x) + ",\"y\":" + json_number(b.y) +
              ",\"length\":" + json_number(b.length) + ",\"width\":" + json_number(b.width) +

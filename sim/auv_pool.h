@@ -92,7 +92,6 @@ class AuvPool : public Env {
     AuvState s_;
     double start_x_ = 0, start_y_ = 0, goal_x_ = 0, goal_y_ = 0;
     std::vector<double> beam_angles_, ranges_;
-    std::vector<Box2> layout_;  // scratch for sampling
     uint32_t steps_ = 0;
     bool collided_ = false;
 };

@@ -143,8 +143,7 @@ double ray_box_range(const BoxFrame &box, double ox, double oy, double ux, doubl
 AuvWorld::AuvWorld(double half_size, double wall_thickness, size_t n_obstacles, double hull_length,
                    double hull_width)
     : half_size_(half_size),
-      hull_length_(hull_length),
-      hull_width_(hull_width),
+      hull_box_{0, 0, hull_length, hull_width, 0},
       obstacles_(n_obstacles),
       manager_(std::make_unique<Manager>()) {
     // Walls outside the pool, long enough to close the corners.
@@ -162,7 +161,7 @@ AuvWorld::AuvWorld(double half_size, double wall_thickness, size_t n_obstacles, 
     for (auto &o : objects_) raw.push_back(o.get());
     manager_->registerObjects(raw);
     manager_->setup();
-    hull_ = make_box_object({0, 0, hull_length, hull_width, 0}, nullptr);
+    hull_ = make_box_object(hull_box_, nullptr);
     // The beam's stand-in for the broadphase is its axis-aligned bounding box, an unrotated
     // FCL box resized to each ray (FCL bounds rotated objects by a sphere, which would cull
     // nothing). It is a little taller than the world so every box overlaps it in z.
@@ -195,6 +194,9 @@ void AuvWorld::refit() {
 }
 
 void AuvWorld::set_hull(double x, double y, double yaw) {
+    hull_box_.x = x;
+    hull_box_.y = y;
+    hull_box_.yaw = yaw;
     hull_->setTransform(planar_pose(x, y, yaw));
     hull_->computeAABB();
 }
@@ -210,11 +212,8 @@ double AuvWorld::hull_clearance() const {
     // through GJK, which for these coplanar boxes overestimated about one pose in 1e4 by up
     // to 0.1 m (libccd and FCL's own solver alike), too coarse for a clearance.
     if (hull_collides()) return 0.0;
-    const fcl::Vector3d t = hull_->getTranslation();
-    const fcl::Matrix3d r = hull_->getRotation();
-    Box2 hull{t.x(), t.y(), hull_length_, hull_width_, std::atan2(r(1, 0), r(0, 0))};
     double best = std::numeric_limits<double>::infinity();
-    for (const Box2 &b : boxes_) best = std::min(best, separated_box_distance(hull, b));
+    for (const Box2 &b : boxes_) best = std::min(best, separated_box_distance(hull_box_, b));
     return best;
 }
 

@@ -73,7 +73,8 @@ class AuvWorld {
     using Manager = fcl::DynamicAABBTreeCollisionManager<double>;
     using Object = fcl::CollisionObject<double>;
 
-    double half_size_, hull_length_, hull_width_;
+    double half_size_;
+    Box2 hull_box_;  // the hull's size and its last set_hull pose
     std::vector<Box2> obstacles_, walls_;
     // Boxes in the broadphase, obstacles first then walls; the index of each box is its
     // object's user data so callbacks can find the exact rectangle.
