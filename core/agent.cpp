@@ -64,6 +64,8 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
             c.q[k].resize(B);
             dl_da_[f][k].resize(size_t(act_dim) * B);
             dq_[f][k].resize(B);
+            dq_kept_[f][k].resize(B);
+            min_cols_[f][k].resize(B);
         }
         y_[f].resize(B);
         b_reward_[f].resize(B);
@@ -217,9 +219,11 @@ namespace {
 // Writes [obs_j; act_j] into column j of a critic input (O + A rows).
 void fill_critic_input(float *in, const float *obs, const float *act, int O, int A, int B) {
     for (int j = 0; j < B; ++j) {
+        // Loops rather than memcpy calls: the rows are a few floats each.
         float *col = in + size_t(j) * (O + A);
-        std::memcpy(col, obs + size_t(j) * O, sizeof(float) * O);
-        std::memcpy(col + O, act + size_t(j) * A, sizeof(float) * A);
+        const float *o = obs + size_t(j) * O, *a = act + size_t(j) * A;
+        for (int i = 0; i < O; ++i) col[i] = o[i];
+        for (int i = 0; i < A; ++i) col[O + i] = a[i];
     }
 }
 
@@ -432,14 +436,27 @@ void Agent::actor_gradients(int families, float alpha) {
 }
 
 void Agent::critic_action_grad(int family, int twin) {
+    // dJ/dQ_twin is nonzero only on the samples where this twin is the minimum: the backward
+    // pass runs on those columns alone, about half the batch.
     TwinCritic &c = critic_[family];
     const int B = config_.batch, O = obs_dim_, A = act_dim_;
-    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], B, dq_[family][twin].data(), nullptr,
-                 false, true);
-    const float *gin = c.ws[twin].input_grad();
+    const float *dq = dq_[family][twin].data();
+    int *idx = min_cols_[family][twin].data();
+    float *dq_kept = dq_kept_[family][twin].data();
+    int n = 0;
     for (int j = 0; j < B; ++j)
-        std::memcpy(&dl_da_[family][twin][size_t(j) * A], gin + size_t(j) * (O + A) + O,
-                    sizeof(float) * A);
+        if (dq[j] != 0.0f) {
+            idx[n] = j;
+            dq_kept[n++] = dq[j];
+        }
+    float *dl_da = dl_da_[family][twin].data();
+    std::fill(dl_da, dl_da + size_t(A) * B, 0.0f);
+    if (n == 0) return;
+    mlp_keep_columns(c.layout, c.ws[twin], idx, n);
+    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], n, dq_kept, nullptr, false, true);
+    const float *gin = c.ws[twin].input_grad();
+    for (int k = 0; k < n; ++k)
+        std::memcpy(&dl_da[size_t(idx[k]) * A], gin + size_t(k) * (O + A) + O, sizeof(float) * A);
 }
 
 double Agent::actor_objective(const float *obs, const float *eps, int family,

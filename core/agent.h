@@ -149,6 +149,9 @@ class Agent {
     std::vector<SquashedSample> samples_;
     std::vector<float> dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)
     std::vector<float> dq_[2][2], dout_actor_;
+    // critic_action_grad: the samples where each twin is the minimum, and their dJ/dQ.
+    std::vector<int> min_cols_[2][2];
+    std::vector<float> dq_kept_[2][2];
     double actor_loss_[2] = {0, 0};
 };
 

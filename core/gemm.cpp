@@ -95,13 +95,40 @@ using ConstMat = Eigen::Map<const Eigen::MatrixXf, 0, Eigen::OuterStride<>>;
 using ConstVec = Eigen::Map<const Eigen::VectorXf>;
 using Vec = Eigen::Map<Eigen::VectorXf>;
 
+namespace {
+
+// Sixteen floats; aligned(4) lets a vector load or store any float address. GCC lowers the
+// arithmetic to whatever the target has (one AVX-512 register, two AVX ones, ...).
+typedef float Vec16 __attribute__((vector_size(64), aligned(4)));
+
+// y[0 .. 16 NV) += A x for NV vectors of rows. The NV accumulators are independent chains of
+// fused multiply-adds, enough of them to hide the FMA latency, while each column of A is
+// read once, in order: the product is bound by the rate at which A streams from cache.
+template <int NV>
+void gemv_rows(int k, const float *A, size_t lda, const float *x, float *y) {
+    Vec16 acc[NV];
+    for (int v = 0; v < NV; ++v) acc[v] = *reinterpret_cast<const Vec16 *>(y + 16 * v);
+    for (int p = 0; p < k; ++p) {
+        const float *col = A + size_t(p) * lda;
+        const float xp = x[p];
+        for (int v = 0; v < NV; ++v) acc[v] += *reinterpret_cast<const Vec16 *>(col + 16 * v) * xp;
+    }
+    for (int v = 0; v < NV; ++v) *reinterpret_cast<Vec16 *>(y + 16 * v) = acc[v];
+}
+
+}  // namespace
+
 void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate) {
-    ConstMat a(A, m, k, Eigen::OuterStride<>(lda));
-    Vec out(y, m);
-    if (accumulate)
-        out.noalias() += a * ConstVec(x, k);
-    else
-        out.noalias() = a * ConstVec(x, k);
+    if (!accumulate) std::fill(y, y + m, 0.0f);
+    int i = 0;
+    for (; i + 256 <= m; i += 256) gemv_rows<16>(k, A + i, size_t(lda), x, y + i);
+    for (; i + 128 <= m; i += 128) gemv_rows<8>(k, A + i, size_t(lda), x, y + i);
+    for (; i + 16 <= m; i += 16) gemv_rows<1>(k, A + i, size_t(lda), x, y + i);
+    if (i == m) return;
+    // The last rows (fewer than 16, or a one-row output layer): Eigen's kernel, which for a
+    // short column vectorizes along k instead.
+    ConstMat a(A + i, m - i, k, Eigen::OuterStride<>(lda));
+    Vec(y + i, m - i).noalias() += a * ConstVec(x, k);
 }
 
 void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate) {

@@ -43,7 +43,11 @@ namespace {
 // Without a GEMM context (the reentrant queries) the product needs no packing buffers.
 void dense_forward(GemmContext *gemm, const float *w, const float *b, int rows, int cols,
                    const float *in, int batch, float *out, bool relu) {
-    for (int j = 0; j < batch; ++j) std::memcpy(out + size_t(j) * rows, b, sizeof(float) * rows);
+    // A loop, not one memcpy per sample: at a width of 64 the calls cost more than the copy.
+    for (int j = 0; j < batch; ++j) {
+        float *col = out + size_t(j) * rows;
+        for (int i = 0; i < rows; ++i) col[i] = b[i];
+    }
     if (batch == 1) {
         gemv_n(rows, cols, w, rows, in, out, true);
     } else if (!gemm) {
@@ -100,6 +104,17 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
             // A select, not a branch: the mask is data-dependent and a branch mispredicts.
             for (size_t i = 0; i < n; ++i) dx[i] = a[i] > 0.0f ? dx[i] : 0.0f;
         }
+    }
+}
+
+void mlp_keep_columns(const MlpLayout &layout, MlpWorkspace &ws, const int *idx, int n) {
+    for (int i = 0; i <= layout.layers(); ++i) {
+        const size_t rows = size_t(layout.size(i));
+        float *a = ws.act(i);
+        // idx is increasing, so idx[k] >= k: each copy reads a column not yet overwritten.
+        for (int k = 0; k < n; ++k)
+            if (idx[k] != k)
+                std::memcpy(a + k * rows, a + size_t(idx[k]) * rows, sizeof(float) * rows);
     }
 }
 

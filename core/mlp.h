@@ -81,6 +81,12 @@ void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws,
 void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch,
                   const float *dout, float *grad, bool accumulate, bool want_input_grad);
 
+// Keeps only the samples (columns) idx[0] < idx[1] < ... < idx[n-1] of every activation,
+// moved to the front in that order, so that a backward pass over a subset of a forward
+// batch runs on n columns instead of all of them (the actor's gradient through the minimum
+// of twin critics reaches each sample through one twin only).
+void mlp_keep_columns(const MlpLayout &layout, MlpWorkspace &ws, const int *idx, int n);
+
 // Forward pass of a few samples using caller-provided scratch (two buffers of
 // layout.max_width() * batch floats), for the const, reentrant safety queries. `in` is
 // inputs x batch, `out` outputs x batch, both column-major.

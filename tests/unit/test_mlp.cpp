@@ -105,6 +105,42 @@ TEST(MlpGradient, AccumulateAddsToExistingGradient) {
     for (size_t i = 0; i < g1.size(); ++i) EXPECT_FLOAT_EQ(g2[i], g1[i] + 1.0f);
 }
 
+// A backward pass on kept columns gives each kept sample the input gradient that the full
+// pass gives it when the dropped samples' output gradients are zero.
+TEST(MlpGradient, KeptColumnsMatchTheFullPassWithZeroedSamples) {
+    MlpLayout layout({6, 32, 32, 1});
+    Rng rng(5);
+    std::vector<float> params(layout.num_params());
+    layout.init(params.data(), rng);
+    const int B = 40;
+    std::vector<float> x(size_t(6) * B), dout(B, 0.0f);
+    for (auto &v : x) v = float(rng.uniform(-2, 2));
+    std::vector<int> kept;
+    for (int j = 0; j < B; ++j)
+        if (rng.uniform(0, 1) < 0.5) {
+            kept.push_back(j);
+            dout[j] = float(rng.uniform(-1, 1));
+        }
+    ASSERT_GT(kept.size(), 5u);
+    ASSERT_LT(kept.size(), size_t(B - 5));
+    MlpWorkspace full(layout, B), part(layout, B);
+    std::copy(x.begin(), x.end(), full.input());
+    std::copy(x.begin(), x.end(), part.input());
+    mlp_forward(layout, params.data(), full, B);
+    mlp_forward(layout, params.data(), part, B);
+    mlp_backward(layout, params.data(), full, B, dout.data(), nullptr, false, true);
+    const int n = int(kept.size());
+    std::vector<float> dkept(n);
+    for (int k = 0; k < n; ++k) dkept[k] = dout[kept[k]];
+    mlp_keep_columns(layout, part, kept.data(), n);
+    mlp_backward(layout, params.data(), part, n, dkept.data(), nullptr, false, true);
+    for (int k = 0; k < n; ++k)
+        for (int i = 0; i < 6; ++i) {
+            const float want = full.input_grad()[size_t(kept[k]) * 6 + i];
+            EXPECT_NEAR(part.input_grad()[size_t(k) * 6 + i], want, 1e-6f * (1 + std::fabs(want)));
+        }
+}
+
 TEST(MlpForward, ScratchPathMatchesWorkspacePath) {
     MlpLayout layout({5, 16, 16, 3});
     Rng rng(3);
@@ -196,6 +232,36 @@ TEST(Gemm, MatchesNaiveProductForAllOrdersAndShapes) {
             for (size_t i = 0; i < c.size(); ++i)
                 ASSERT_NEAR(c[i], ref[i], 1e-4)
                     << m << "x" << n << "x" << k << " variant " << variant;
+        }
+    }
+}
+
+// Every row-block path of the matrix-vector kernels (256, 128 and 16 rows, the last rows),
+// with a leading dimension larger than the rows, overwriting and accumulating.
+TEST(Gemm, MatrixVectorMatchesNaiveProduct) {
+    Rng rng(11);
+    for (int m : {1, 5, 16, 17, 64, 130, 256, 300, 529}) {
+        for (int k : {1, 3, 18, 256}) {
+            const int lda = m + 3;
+            std::vector<float> a(size_t(lda) * k), x(k), xt(m);
+            for (auto &v : a) v = float(rng.uniform(-1, 1));
+            for (auto &v : x) v = float(rng.uniform(-1, 1));
+            for (auto &v : xt) v = float(rng.uniform(-1, 1));
+            for (bool accumulate : {false, true}) {
+                std::vector<float> y(m, 0.25f), yt(k, -0.5f);
+                gemv_n(m, k, a.data(), lda, x.data(), y.data(), accumulate);
+                gemv_t(m, k, a.data(), lda, xt.data(), yt.data(), accumulate);
+                for (int i = 0; i < m; ++i) {
+                    double ref = accumulate ? 0.25 : 0.0;
+                    for (int p = 0; p < k; ++p) ref += double(a[i + size_t(p) * lda]) * x[p];
+                    ASSERT_NEAR(y[i], ref, 1e-4) << m << "x" << k << " row " << i;
+                }
+                for (int p = 0; p < k; ++p) {
+                    double ref = accumulate ? -0.5 : 0.0;
+                    for (int i = 0; i < m; ++i) ref += double(a[i + size_t(p) * lda]) * xt[i];
+                    ASSERT_NEAR(yt[p], ref, 1e-4) << m << "x" << k << " column " << p;
+                }
+            }
         }
     }
 }
