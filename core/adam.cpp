@@ -24,7 +24,10 @@ void Adam::update(const float *grad, Use &&use) {
 }
 
 void Adam::step(float *params, const float *grad) {
-    const float lr = float(config_.lr);
+    step(params, grad, float(config_.lr));
+}
+
+void Adam::step(float *params, const float *grad, float lr) {
     update(grad, [&](size_t i, float d) { params[i] -= lr * d; });
 }
 

@@ -23,6 +23,8 @@ class Adam {
 
     // params -= lr * mhat / (sqrt(vhat) + eps), elementwise; allocation-free.
     void step(float *params, const float *grad);
+    // The same with a rate given for this step (a schedule) instead of config().lr.
+    void step(float *params, const float *grad, float lr);
     // Updates the moments with grad like step() but writes the direction
     // mhat / (sqrt(vhat) + eps) instead of applying it (the step would be -lr * direction).
     void direction(const float *grad, float *dir);

@@ -337,7 +337,7 @@ void Agent::gradient_step() {
             branch =
                 restrict_direction(config_.restrict, g1_.data(), d2_.data(), e_.data(), e_.size());
             if (all_finite(e_.data(), e_.size())) {
-                const float lr = float(config_.lr_actor_stage2);
+                const float lr = float(config_.stage2_actor_rate(stage2_steps_));
                 for (size_t i = 0; i < e_.size(); ++i) actor_params_[i] -= lr * e_[i];
             } else {
                 ++counters_.refused_steps;
@@ -346,7 +346,8 @@ void Agent::gradient_step() {
             branch =
                 restrict_direction(config_.restrict, g1_.data(), g2_.data(), e_.data(), e_.size());
             if (all_finite(e_.data(), e_.size()))
-                actor_adam2_.step(actor_params_.data(), e_.data());
+                actor_adam2_.step(actor_params_.data(), e_.data(),
+                                  float(config_.stage2_actor_rate(stage2_steps_)));
             else
                 ++counters_.refused_steps;
         }

@@ -43,6 +43,12 @@ double AgentConfig::v_max() const {
     return per_step / (1.0 - gamma);
 }
 
+double AgentConfig::stage2_actor_rate(uint64_t stage2_steps) const {
+    if (lr_actor_stage2_decay <= 0) return lr_actor_stage2;
+    const double left = 1.0 - double(stage2_steps) / double(lr_actor_stage2_decay);
+    return left > 0.0 ? lr_actor_stage2 * left : 0.0;
+}
+
 AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     Options o(text);
     AgentConfig c;
@@ -60,6 +66,8 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.updates_per_step = int(o.get_int("updates_per_step", c.updates_per_step, 0, 1000));
     c.lr_actor = o.get_double("lr_actor", c.lr_actor, 0.0, 1.0);
     c.lr_actor_stage2 = o.get_double("lr_actor_stage2", c.lr_actor, 0.0, 1.0);
+    c.lr_actor_stage2_decay =
+        o.get_int("lr_actor_stage2_decay", c.lr_actor_stage2_decay, 0, int64_t(1) << 40);
     c.lr_critic = o.get_double("lr_critic", c.lr_critic, 0.0, 1.0);
     c.lr_alpha = o.get_double("lr_alpha", c.lr_alpha, 0.0, 1.0);
     c.alpha_init = o.get_double("alpha_init", c.alpha_init, 1e-8, 1e4);
@@ -114,16 +122,11 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
 
 AgentConfig changed_agent_config(const AgentConfig &current, const char *overrides, int obs_dim,
                                  int act_dim) {
-    static const char *const kChangeable[] = {"restrict",
-                                              "restrict_space",
-                                              "stage2_critic_warmup",
-                                              "stage2_fixed_alpha",
-                                              "safety_gradient",
-                                              "unsafe_terminal_value",
-                                              "unsafe_terminal_lyapunov",
-                                              "epsilon",
-                                              "updates_per_step",
-                                              "progress_every"};
+    static const char *const kChangeable[] = {
+        "restrict",        "lr_actor_stage2",       "lr_actor_stage2_decay",
+        "restrict_space",  "stage2_critic_warmup",  "stage2_fixed_alpha",
+        "safety_gradient", "unsafe_terminal_value", "unsafe_terminal_lyapunov",
+        "epsilon",         "updates_per_step",      "progress_every"};
     std::string list;
     for (const char *k : kChangeable) list += std::string(list.empty() ? "" : ", ") + k;
     for (const std::string &key : Options(overrides).keys()) {

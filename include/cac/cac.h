@@ -34,6 +34,8 @@
  *   updates_per_step=1         gradient steps per environment step in cac_train
  *   lr_actor=3e-4, lr_critic=3e-4, lr_alpha=3e-4   Adam learning rates
  *   lr_actor_stage2=lr_actor   the actor's rate in stage 2 (its own Adam moments)
+ *   lr_actor_stage2_decay=0    if > 0, that rate falls linearly to 0 over this many stage-2
+ *                              gradient steps and stays there (0: constant)
  *   alpha_init=1               initial entropy temperature
  *   target_entropy=-act_dim    target entropy of the automatic temperature
  *   safety_target_action=mean  next action in the safety critic's target: mean (the
@@ -252,9 +254,9 @@ CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *
 CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage);
 /* Changes options of a live agent, e.g. between stage 1 and stage 2 (a stage-1 agent saved
  * once can be continued with restrict=zero and with restrict=none). Only these keys may
- * change: restrict, restrict_space, stage2_critic_warmup, stage2_fixed_alpha,
- * safety_gradient, unsafe_terminal_value, unsafe_terminal_lyapunov, epsilon,
- * updates_per_step, progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
+ * change: restrict, lr_actor_stage2, lr_actor_stage2_decay, restrict_space,
+ * stage2_critic_warmup, stage2_fixed_alpha, safety_gradient, unsafe_terminal_value,
+ * unsafe_terminal_lyapunov, epsilon, updates_per_step, progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
  * nothing; the new values are saved with the agent. Not while another thread queries it. */
 CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options);
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage);

@@ -1580,7 +1580,7 @@ static void test_set_options(void) {
         {"actor_hidden=8", "actor_hidden"}, {"batch=4", "batch"},
         {"restrict=sideways", "restrict"},  {"bogus=1", "bogus"},
         {"epsilon=2", "epsilon"},           {"restrict=none;lr_actor=1", "lr_actor"},
-        {"restrict", "restrict"},
+        {"restrict", "restrict"},           {"lr_actor_stage2_decay=-1", "lr_actor_stage2_decay"},
     };
     size_t i;
     if (!a) return;

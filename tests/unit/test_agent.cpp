@@ -211,6 +211,37 @@ TEST(AgentRestrict, StageTwoStepRespectsTheSafetyGradient) {
     }
 }
 
+// lr_actor_stage2_decay: the stage-2 actor moves by steps shrinking linearly with the rate
+// and not at all once the schedule has run out, in both restriction spaces.
+TEST(AgentSchedule, StageTwoActorRateDecaysToZero) {
+    const AgentConfig c =
+        parse_agent_config("lr_actor_stage2=1e-3;lr_actor_stage2_decay=100", kObs, kAct);
+    EXPECT_DOUBLE_EQ(c.stage2_actor_rate(0), 1e-3);
+    EXPECT_DOUBLE_EQ(c.stage2_actor_rate(25), 7.5e-4);
+    EXPECT_DOUBLE_EQ(c.stage2_actor_rate(100), 0.0);
+    EXPECT_DOUBLE_EQ(c.stage2_actor_rate(1000), 0.0);
+    EXPECT_DOUBLE_EQ(parse_agent_config("lr_actor_stage2=1e-3", kObs, kAct).stage2_actor_rate(1e9),
+                     1e-3);
+    for (const char *space : {"step", "gradient"}) {
+        const std::string opts =
+            std::string(kSmall) + ";lr_actor_stage2_decay=3;restrict_space=" + space;
+        auto a = make_agent(opts.c_str(), 4);
+        fill(*a, 80, 2);
+        a->set_stage(2);
+        for (int i = 0; i < 6; ++i) {
+            const std::vector<float> before = a->actor_params();
+            a->gradient_step();
+            double moved = 0;
+            for (size_t k = 0; k < before.size(); ++k)
+                moved = std::max(moved, std::fabs(double(a->actor_params()[k]) - before[k]));
+            if (i < 3)
+                EXPECT_GT(moved, 0.0) << space << " step " << i;
+            else
+                EXPECT_EQ(moved, 0.0) << space << " step " << i;
+        }
+    }
+}
+
 TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
     // One transition that ends in an unsafe state: the navigation critic's regression target
     // is r2 + gamma * (-beta0 l' / (1 - gamma)); with a fresh critic that pulls its outputs
