@@ -97,23 +97,41 @@ using Vec = Eigen::Map<Eigen::VectorXf>;
 
 namespace {
 
-// Sixteen floats; aligned(4) lets a vector load or store any float address. GCC lowers the
-// arithmetic to whatever the target has (one AVX-512 register, two AVX ones, ...).
-typedef float Vec16 __attribute__((vector_size(64), aligned(4)));
+// Sixteen floats; aligned(4) lets a vector load or store any float address and may_alias
+// lets it read float arrays. GCC lowers the arithmetic to whatever the target has (one
+// AVX-512 register, two AVX ones, ...).
+typedef float Vec16 __attribute__((vector_size(64), aligned(4), may_alias));
 
-// y[0 .. 16 NV) += A x for NV vectors of rows. The NV accumulators are independent chains of
-// fused multiply-adds, enough of them to hide the FMA latency, while each column of A is
-// read once, in order: the product is bound by the rate at which A streams from cache.
+// y[0 .. 16 NV) += A x for NV vectors of rows. Each column of A is read once, in order, and
+// the accumulators form at least eight independent chains of fused multiply-adds, enough to
+// hide their latency: NV vectors times KU interleaved partial sums over the columns (a narrow
+// block splits the columns among KU sets, summed at the end). The product is then bound by
+// the rate at which A streams from cache.
 template <int NV>
 void gemv_rows(int k, const float *A, size_t lda, const float *x, float *y) {
-    Vec16 acc[NV];
-    for (int v = 0; v < NV; ++v) acc[v] = *reinterpret_cast<const Vec16 *>(y + 16 * v);
-    for (int p = 0; p < k; ++p) {
+    constexpr int KU = NV >= 8 ? 1 : 8 / NV;
+    Vec16 acc[KU][NV];
+    for (int u = 0; u < KU; ++u)
+        for (int v = 0; v < NV; ++v)
+            acc[u][v] = u == 0 ? *reinterpret_cast<const Vec16 *>(y + 16 * v) : Vec16{};
+    int p = 0;
+    for (; p + KU <= k; p += KU)
+        for (int u = 0; u < KU; ++u) {
+            const float *col = A + size_t(p + u) * lda;
+            const float xp = x[p + u];
+            for (int v = 0; v < NV; ++v)
+                acc[u][v] += *reinterpret_cast<const Vec16 *>(col + 16 * v) * xp;
+        }
+    for (; p < k; ++p) {
         const float *col = A + size_t(p) * lda;
-        const float xp = x[p];
-        for (int v = 0; v < NV; ++v) acc[v] += *reinterpret_cast<const Vec16 *>(col + 16 * v) * xp;
+        for (int v = 0; v < NV; ++v)
+            acc[0][v] += *reinterpret_cast<const Vec16 *>(col + 16 * v) * x[p];
     }
-    for (int v = 0; v < NV; ++v) *reinterpret_cast<Vec16 *>(y + 16 * v) = acc[v];
+    for (int v = 0; v < NV; ++v) {
+        Vec16 sum = acc[0][v];
+        for (int u = 1; u < KU; ++u) sum += acc[u][v];
+        *reinterpret_cast<Vec16 *>(y + 16 * v) = sum;
+    }
 }
 
 }  // namespace
@@ -123,6 +141,8 @@ void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, boo
     int i = 0;
     for (; i + 256 <= m; i += 256) gemv_rows<16>(k, A + i, size_t(lda), x, y + i);
     for (; i + 128 <= m; i += 128) gemv_rows<8>(k, A + i, size_t(lda), x, y + i);
+    for (; i + 64 <= m; i += 64) gemv_rows<4>(k, A + i, size_t(lda), x, y + i);
+    for (; i + 32 <= m; i += 32) gemv_rows<2>(k, A + i, size_t(lda), x, y + i);
     for (; i + 16 <= m; i += 16) gemv_rows<1>(k, A + i, size_t(lda), x, y + i);
     if (i == m) return;
     // The last rows (fewer than 16, or a one-row output layer): Eigen's kernel, which for a

@@ -236,12 +236,12 @@ TEST(Gemm, MatchesNaiveProductForAllOrdersAndShapes) {
     }
 }
 
-// Every row-block path of the matrix-vector kernels (256, 128 and 16 rows, the last rows),
+// Every row-block path of the matrix-vector kernels (256, 128, 64, 32 and 16 rows, the last rows),
 // with a leading dimension larger than the rows, overwriting and accumulating.
 TEST(Gemm, MatrixVectorMatchesNaiveProduct) {
     Rng rng(11);
-    for (int m : {1, 5, 16, 17, 64, 130, 256, 300, 529}) {
-        for (int k : {1, 3, 18, 256}) {
+    for (int m : {1, 5, 16, 17, 32, 64, 130, 256, 300, 529}) {
+        for (int k : {1, 3, 7, 18, 256}) {
             const int lda = m + 3;
             std::vector<float> a(size_t(lda) * k), x(k), xt(m);
             for (auto &v : a) v = float(rng.uniform(-1, 1));
