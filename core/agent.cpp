@@ -165,8 +165,9 @@ float Agent::batch_reward(int family, size_t i) const {
     const int nb = buffer_.n_barriers();
     const float r1 = safety_reward(buffer_.barrier(i), buffer_.next_barrier(i), size_t(nb),
                                    float(config_.alpha0));
-    const float r2 =
-        navigation_reward(buffer_.lyapunov(i), buffer_.next_lyapunov(i), float(config_.beta0));
+    const float r2 = navigation_reward(float(config_.navigation_lyapunov(buffer_.lyapunov(i))),
+                                       float(config_.navigation_lyapunov(buffer_.next_lyapunov(i))),
+                                       float(config_.beta0));
     if (family == 1) return r2;
     if (config_.tradeoff)
         return float(config_.tradeoff_x) * r1 + float(1.0 - config_.tradeoff_x) * r2;
@@ -182,7 +183,7 @@ float Agent::terminal_value(int family, size_t i) const {
     // The Lyapunov function stays at l(s') forever: r2 = -beta0 l(s') at every later step.
     const double l = config_.unsafe_terminal_lyapunov >= 0 ? config_.unsafe_terminal_lyapunov
                                                            : double(buffer_.next_lyapunov(i));
-    const double stay = -config_.beta0 * l / (1.0 - config_.gamma);
+    const double stay = -config_.beta0 * config_.navigation_lyapunov(l) / (1.0 - config_.gamma);
     if (family == 1) return float(stay);
     return config_.tradeoff ? float((1.0 - config_.tradeoff_x) * stay) : 0.0f;
 }

@@ -43,6 +43,11 @@ double AgentConfig::v_max() const {
     return per_step / (1.0 - gamma);
 }
 
+double AgentConfig::navigation_lyapunov(double l) const {
+    if (lyapunov_power == 1.0) return l;
+    return l > 0.0 ? std::pow(l, lyapunov_power) : 0.0;
+}
+
 double AgentConfig::stage2_actor_rate(uint64_t stage2_steps) const {
     if (lr_actor_stage2_decay <= 0) return lr_actor_stage2;
     const double left = 1.0 - double(stage2_steps) / double(lr_actor_stage2_decay);
@@ -74,6 +79,7 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.target_entropy = o.get_double("target_entropy", -double(act_dim), -1e4, 1e4);
     c.alpha0 = o.get_double("alpha0", c.alpha0, 1e-9, 0.999999999);
     c.beta0 = o.get_double("beta0", c.beta0, 1e-9, 0.999999999);
+    c.lyapunov_power = o.get_double("lyapunov_power", c.lyapunov_power, 0.05, 20.0);
     c.restrict = parse_restrict(o.get_string("restrict", "zero"));
     const std::string space = o.get_string("restrict_space", "step");
     if (space != "step" && space != "gradient")

@@ -33,6 +33,13 @@ struct AgentConfig {
     double alpha_init = 1.0;
     double target_entropy = -1.0;
     double alpha0 = 0.1, beta0 = 0.1;
+    // The navigation rewards see l^lyapunov_power instead of l (1: l itself). A power below 1
+    // steepens the cost next to the goal, where a quadratic l is flat: with l = (x - 2)^2,
+    // power 0.5 prices a cart resting 0.2 from its target at 0.2 rather than 0.04 per unit
+    // of beta0. Still a Lyapunov function: the power is increasing and keeps l = 0 at the goal.
+    double lyapunov_power = 1.0;
+    // l^lyapunov_power.
+    double navigation_lyapunov(double l) const;
     RestrictConfig restrict;
     // Where the stage-2 restriction acts: on the Adam step of the navigation gradient
     // (true, default), so the first-order guarantee e.g1 >= c holds for the step actually

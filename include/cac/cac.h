@@ -47,6 +47,9 @@
  *   stage2_fixed_alpha=0       1: keep the entropy temperature stage 1 ended with in stage 2
  *   alpha0=0.1                 barrier decay rate in (0, 1): delta_h = min(h' + (alpha0-1)h, 0)
  *   beta0=0.1                  Lyapunov decay rate in (0, 1)
+ *   lyapunov_power=1           the navigation rewards (and the unsafe-ending value) use
+ *                              l^POWER instead of l, POWER in [0.05, 20]; below 1 it
+ *                              steepens a quadratic l next to the goal
  *   restrict=zero              stage-2 actor direction: zero (e.g1 >= 0, paper Eq. 10),
  *                              dot:DELTA (e.g1 >= DELTA), cos:DELTA (cos(e, g1) >= DELTA,
  *                              DELTA in [0, 1)), none (unrestricted, e = g2)

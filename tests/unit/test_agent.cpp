@@ -244,27 +244,37 @@ TEST(AgentSchedule, StageTwoActorRateDecaysToZero) {
 
 TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
     // One transition that ends in an unsafe state: the navigation critic's regression target
-    // is r2 + gamma * (-beta0 l' / (1 - gamma)); with a fresh critic that pulls its outputs
-    // on this sample far below the plain target r2.
-    for (bool on : {true, false}) {
-        const std::string opts = std::string(
-                                     "actor_hidden=8;critic_hidden=8;batch=4;buffer=10;"
-                                     "warmup=0;lr_critic=0.01;unsafe_terminal_value=") +
-                                 (on ? "1" : "0");
+    // is r2 + gamma * (-beta0 L' / (1 - gamma)) with L = l^lyapunov_power; with a fresh
+    // critic that pulls its outputs on this sample far below the plain target r2.
+    struct Case {
+        const char *options;
+        double want;
+    };
+    const Case cases[] = {
+        // r2 = -max(4 - 0.9 * 4, 0) = -0.4; staying: -0.1 * 4 / 0.01 = -40.
+        {"unsafe_terminal_value=1", -0.4 + 0.99 * -40.0},
+        {"unsafe_terminal_value=0", -0.4},
+        // L = sqrt(4) = 2: r2 = -max(2 - 0.9 * 2, 0) = -0.2; staying: -0.1 * 2 / 0.01 = -20.
+        {"unsafe_terminal_value=1;lyapunov_power=0.5", -0.2 + 0.99 * -20.0},
+        {"unsafe_terminal_value=0;lyapunov_power=0.5", -0.2},
+    };
+    for (const Case &tc : cases) {
+        const std::string opts =
+            std::string(
+                "actor_hidden=8;critic_hidden=8;batch=4;buffer=10;warmup=0;lr_critic=0.01;") +
+            tc.options;
         auto a = make_agent(opts.c_str(), 3);
         float o[kObs] = {0.5f, 0.1f, 0.0f}, act[kAct] = {0.2f, 0.2f};
         float h[2] = {0.5f, 0.5f}, h2[2] = {-0.1f, 0.5f};
         for (int i = 0; i < 4; ++i) a->observe(Transition{o, act, o, h, h2, 2, 4.0f, 4.0f, true});
         a->set_stage(2);
         for (int i = 0; i < 400; ++i) a->gradient_step();
-        // r2 = -max(4 - 0.9 * 4, 0) = -0.4; staying: -0.1 * 4 / 0.01 = -40.
-        const double want = on ? -0.4 + 0.99 * -40.0 : -0.4;
         const TwinCritic &c = a->navigation_critic();
         std::vector<float> in(o, o + kObs);
         in.insert(in.end(), act, act + kAct);
         float q[1], s1[16], s2[16];
         mlp_forward_scratch(c.layout, c.params[0].data(), in.data(), 1, s1, s2, q);
-        EXPECT_NEAR(q[0], want, 0.05 * std::fabs(want) + 0.1) << "unsafe_terminal_value " << on;
+        EXPECT_NEAR(q[0], tc.want, 0.05 * std::fabs(tc.want) + 0.1) << tc.options;
     }
 }
 
