@@ -23,6 +23,11 @@ if(CAC_BUILD_TESTS)
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_table2.sh
                    $<TARGET_FILE:table2> ${CMAKE_CURRENT_BINARY_DIR}/test_table2)
   set_tests_properties(test_table2 PROPERTIES TIMEOUT 120)
+  add_test(NAME test_train_cartpole
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_train_cartpole.sh
+                   $<TARGET_FILE:train_cartpole> $<TARGET_FILE:safety_monitor>
+                   ${CMAKE_CURRENT_BINARY_DIR}/test_train_cartpole)
+  set_tests_properties(test_train_cartpole PROPERTIES TIMEOUT 120)
   find_package(Python3 COMPONENTS Interpreter QUIET)
   if(TARGET draw_auv AND Python3_FOUND)
     add_test(NAME test_draw_auv

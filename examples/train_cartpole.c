@@ -6,6 +6,13 @@
  *                       [--options "key=value;..."] [--episodes N] [--quiet]
  *                       [--load PATH]   (continue from a saved agent; --stage1 0 skips it)
  *                       [--mid-eval]    (also evaluate halfway through stage 2, as Table I)
+ *                       [--select-every STEPS]   (default 20000; 0: keep the last policy)
+ *
+ * Stage 2 keeps a snapshot every STEPS steps and evaluates it on a validation environment
+ * (seed + 2000, apart from the evaluation seed + 1000); the job delivers the snapshot that
+ * is safest there, then closest to the target, the later one on ties. It prints the last
+ * policy's evaluation too: the cart's resting point follows small changes of the policy, so
+ * the last policy may have drifted from the target that an earlier one held.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
@@ -19,12 +26,13 @@
  * pole angle (radians, within +-0.21) is scaled up to the range of the other inputs; an
  * unsafe ending costs the navigation critic as much as standing at the far wall forever
  * ((-2.4 - 2)^2 = 19.4 is the largest Lyapunov value in the safe set), so that leaving the
- * track next to the target never looks cheaper than staying on it; and stage 2 moves the
- * actor at a third of stage 1's rate: at 3e-4 the carts of seeds 1-3 ended 0%, 0% and 37% at
- * the target (100% safe), at 1e-4 17%, 100% and 100% (100% safe). */
+ * track next to the target never looks cheaper than staying on it; the navigation rewards
+ * see |x - 2| = sqrt(l) (lyapunov_power=0.5), whose cost does not flatten out next to the
+ * target as (x - 2)^2 does; and the stage-2 actor rate starts at 3e-4 and decays to 0 over
+ * stage 2 (set in main). Seeds 1-3 with the snapshot selection below: see README. */
 static const char *kDefaultOptions =
     "actor_hidden=64,64;critic_hidden=64,64;obs_scale=1,1,10,1;unsafe_terminal_lyapunov=20;"
-    "lr_actor_stage2=1e-4";
+    "lyapunov_power=0.5;lr_actor_stage2=3e-4";
 
 static double now_seconds(void) {
     struct timespec ts;
@@ -63,8 +71,10 @@ static int check(cac_status s, const char *what) {
     return 0;
 }
 
-static int evaluate(cac_agent *agent, unsigned long long seed, unsigned episodes,
-                    const char *label) {
+/* Evaluates over `episodes` episodes of an environment seeded with `seed`; prints the result
+ * under `label` unless it is NULL; stores it in *out if out is not NULL. */
+static int evaluate(cac_agent *agent, unsigned long long seed, unsigned episodes, const char *label,
+                    cac_eval_result *out) {
     cac_env *env = NULL;
     cac_eval_result r;
     if (check(cac_env_create("cartpole", NULL, seed, &env), "cac_env_create")) return 1;
@@ -72,18 +82,21 @@ static int evaluate(cac_agent *agent, unsigned long long seed, unsigned episodes
         cac_env_destroy(env);
         return 1;
     }
-    printf(
-        "%s: safe rate %.1f%%, target rate %.1f%%, mean initial certificate %.3f, "
-        "mean length %.1f (%u episodes, eval seed %llu)\n",
-        label, 100.0 * r.safe_rate, 100.0 * r.goal_rate, r.mean_initial_certificate, r.mean_length,
-        r.episodes, seed);
-    fflush(stdout);
+    if (label) {
+        printf(
+            "%s: safe rate %.1f%%, target rate %.1f%%, mean initial certificate %.3f, "
+            "mean length %.1f (%u episodes, eval seed %llu)\n",
+            label, 100.0 * r.safe_rate, 100.0 * r.goal_rate, r.mean_initial_certificate,
+            r.mean_length, r.episodes, seed);
+        fflush(stdout);
+    }
+    if (out) *out = r;
     cac_env_destroy(env);
     return 0;
 }
 
 int main(int argc, char **argv) {
-    unsigned long long stage1 = 50000, stage2 = 200000, seed = 1;
+    unsigned long long stage1 = 50000, stage2 = 200000, seed = 1, select_every = 20000;
     unsigned episodes = 100;
     const char *out = "cartpole_agent.cac";
     const char *options = kDefaultOptions;
@@ -107,6 +120,8 @@ int main(int argc, char **argv) {
             episodes = (unsigned)atoi(argv[++i]);
         else if (!strcmp(argv[i], "--load") && i + 1 < argc)
             load = argv[++i];
+        else if (!strcmp(argv[i], "--select-every") && i + 1 < argc)
+            select_every = strtoull(argv[++i], NULL, 10);
         else if (!strcmp(argv[i], "--quiet"))
             quiet = 1;
         else if (!strcmp(argv[i], "--mid-eval"))
@@ -116,7 +131,7 @@ int main(int argc, char **argv) {
                 stderr,
                 "usage: %s [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]\n"
                 "          [--options \"key=value;...\"] [--episodes N] [--quiet] [--load PATH]\n"
-                "          [--mid-eval]\n",
+                "          [--mid-eval] [--select-every STEPS]\n",
                 argv[0]);
             return 2;
         }
@@ -139,21 +154,72 @@ int main(int argc, char **argv) {
     if (stage1 > 0) {
         if (check(cac_train(agent, env, 1, stage1, on_progress, &p), "cac_train stage 1"))
             goto fail;
-        if (evaluate(agent, seed + 1000, episodes, "after stage 1")) goto fail;
+        if (evaluate(agent, seed + 1000, episodes, "after stage 1", NULL)) goto fail;
     }
     if (stage2 > 0) {
-        unsigned long long first = mid_eval ? stage2 / 2 : stage2;
-        char label[64];
+        unsigned long long done, chunk, best_step = 0;
+        char label[64], best_path[4096];
+        cac_eval_result best;
+        int stage_now = 1;
+        memset(&best, 0, sizeof best);
+        best.safe_rate = best.goal_rate = -1.0;
+        snprintf(best_path, sizeof best_path, "%s.snapshot", out);
+        /* The stage-2 actor rate decays to 0 over this run's stage-2 budget (unless the
+         * options say otherwise, or a loaded agent is already in stage 2): the cart's resting
+         * point follows small changes of the policy, and a policy still moving at full rate
+         * when training stops leaves it wherever the last steps put it. */
+        if (check(cac_agent_get_stage(agent, &stage_now), "cac_agent_get_stage")) goto fail;
+        if (stage_now == 1 && !strstr(options, "lr_actor_stage2_decay")) {
+            char decay[64];
+            snprintf(decay, sizeof decay, "lr_actor_stage2_decay=%llu", stage2);
+            if (check(cac_agent_set_options(agent, decay), "cac_agent_set_options")) goto fail;
+            printf("stage 2: %s\n", decay);
+        }
         p.stage = 2;
-        if (check(cac_train(agent, env, 2, first, on_progress, &p), "cac_train stage 2")) goto fail;
-        if (mid_eval) {
-            snprintf(label, sizeof label, "after %llu stage-2 steps", first);
-            if (evaluate(agent, seed + 1000, episodes, label)) goto fail;
-            if (check(cac_train(agent, env, 2, stage2 - first, on_progress, &p),
-                      "cac_train stage 2"))
+        for (done = 0; done < stage2; done += chunk) {
+            chunk = stage2 - done;
+            if (select_every > 0 && chunk > select_every - done % select_every)
+                chunk = select_every - done % select_every;
+            if (mid_eval && done < stage2 / 2 && done + chunk > stage2 / 2)
+                chunk = stage2 / 2 - done;
+            if (check(cac_train(agent, env, 2, chunk, on_progress, &p), "cac_train stage 2"))
+                goto fail;
+            if (mid_eval && done + chunk == stage2 / 2) {
+                snprintf(label, sizeof label, "after %llu stage-2 steps", stage2 / 2);
+                if (evaluate(agent, seed + 1000, episodes, label, NULL)) goto fail;
+            }
+            if (select_every > 0 &&
+                ((done + chunk) % select_every == 0 || done + chunk == stage2)) {
+                cac_eval_result v;
+                if (evaluate(agent, seed + 2000, episodes, NULL, &v)) goto fail;
+                /* Safety first, then the target; a tie goes to the later snapshot. */
+                if (v.safe_rate > best.safe_rate ||
+                    (v.safe_rate == best.safe_rate && v.goal_rate >= best.goal_rate)) {
+                    if (check(cac_agent_save(agent, best_path), "cac_agent_save (snapshot)"))
+                        goto fail;
+                    best = v;
+                    best_step = done + chunk;
+                }
+                if (!quiet)
+                    printf("  stage-2 step %7llu: validation safe %5.1f%%, target %5.1f%%\n",
+                           done + chunk, 100.0 * v.safe_rate, 100.0 * v.goal_rate);
+            }
+        }
+        if (evaluate(agent, seed + 1000, episodes,
+                     select_every > 0 ? "after stage 2 (last policy)" : "after stage 2", NULL))
+            goto fail;
+        if (select_every > 0) {
+            cac_agent_destroy(agent);
+            agent = NULL;
+            if (check(cac_agent_load(best_path, &agent), "cac_agent_load (snapshot)")) goto fail;
+            remove(best_path);
+            printf(
+                "selected the stage-2 snapshot at step %llu (validation seed %llu: safe %.1f%%, "
+                "target %.1f%%)\n",
+                best_step, seed + 2000, 100.0 * best.safe_rate, 100.0 * best.goal_rate);
+            if (evaluate(agent, seed + 1000, episodes, "after stage 2 (selected snapshot)", NULL))
                 goto fail;
         }
-        if (evaluate(agent, seed + 1000, episodes, "after stage 2")) goto fail;
     }
     if (check(cac_agent_save(agent, out), "cac_agent_save")) goto fail;
     printf("saved %s (%.0f s in all)\n", out, now_seconds() - p.start);

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The main job at tiny budgets: stage-2 snapshots are validated, the delivered agent is the
+# snapshot the rule picks (safest on validation, then closest to the target, the later one
+# on ties), no snapshot file is left behind, and --select-every 0 keeps the last policy.
+#
+# usage: test_train_cartpole.sh TRAIN_CARTPOLE SAFETY_MONITOR WORK_DIR
+set -euo pipefail
+
+train=$1
+monitor=$2
+work=$3
+
+fail() {
+    echo "FAIL: $*" >&2
+    exit 1
+}
+
+rm -rf "$work"
+mkdir -p "$work"
+cd "$work"
+
+"$train" --seed 5 --stage1 3000 --stage2 4000 --select-every 1000 --episodes 4 --mid-eval \
+    --out agent.cac > run.out
+cat run.out
+grep -q '^after stage 1: ' run.out || fail "no stage-1 evaluation"
+grep -q '^after 2000 stage-2 steps: ' run.out || fail "no mid-stage-2 evaluation"
+grep -q '^after stage 2 (last policy): ' run.out || fail "no evaluation of the last policy"
+grep -q '^after stage 2 (selected snapshot): ' run.out || fail "no evaluation of the selection"
+[ "$(grep -c 'validation safe' run.out)" -eq 4 ] || fail "expected 4 validated snapshots"
+[ -f agent.cac ] || fail "agent.cac not saved"
+[ ! -e agent.cac.snapshot ] || fail "snapshot file left behind"
+
+# The snapshot the rule picks from the validation lines must be the one the job selected.
+want=$(sed -nE 's/.*stage-2 step +([0-9]+): validation safe +([0-9.]+)%, target +([0-9.]+)%.*/\1 \2 \3/p' run.out |
+    awk 'BEGIN { bs = -1; bt = -1 }
+         { if ($2 > bs || ($2 == bs && $3 >= bt)) { bs = $2; bt = $3; step = $1 } }
+         END { print step }')
+got=$(sed -nE 's/^selected the stage-2 snapshot at step ([0-9]+) .*/\1/p' run.out)
+[ -n "$got" ] || fail "no selection line"
+[ "$got" = "$want" ] || fail "selected step $got, the rule picks $want"
+
+# The delivered agent loads and serves queries.
+"$monitor" agent.cac --steps 20 > monitor.out || fail "safety_monitor could not use agent.cac"
+
+# Without selection the job delivers the last policy.
+"$train" --seed 5 --stage1 2000 --stage2 2000 --select-every 0 --episodes 2 --quiet \
+    --out last.cac > last.out
+grep -q '^after stage 2: ' last.out || fail "no final evaluation without selection"
+if grep -q 'selected' last.out; then fail "selection ran with --select-every 0"; fi
+echo "PASS"
