@@ -2,10 +2,16 @@
  * safety monitor. At each control step it asks how safe the current state is under the
  * learned policy (V1), then rates candidate actions from its own nominal controller and a
  * few alternatives (Q1). The nominal action goes through when it is certified, or when it
- * costs at most MARGIN of certificate against the learned policy's own action (a learned
- * V1 rarely reaches 1 - epsilon everywhere); otherwise the best-rated candidate is applied.
+ * costs at most a margin of certificate against the learned policy's own action (a learned
+ * V1 rarely reaches 1 - epsilon everywhere); otherwise the learned policy's action is
+ * applied. That is the action the certificate speaks for (V1(s) = Q1(s, pi(s))); the other
+ * candidates are rated and printed, but Q1 is learned mostly from the policy's own actions,
+ * and between actions far from them its differences are small and not reliable (a monitor
+ * that applied the best-rated one pushed the cart off the track with a = 0 at cert 0.852
+ * against 0.849 for a = 1).
  *
- * usage: safety_monitor AGENT_FILE [--steps N] [--seed N]
+ * usage: safety_monitor AGENT_FILE [--steps N] [--seed N] [--margin M]
+ * Exit status: 0, or 3 when the cart left the safe set at some step, 1 on an API error.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,8 +20,10 @@
 #include "cac/cac.h"
 
 #define N_CANDIDATES 5
-/* Certificate the nominal action may give up per step against the policy's own action. Any
- * margin compounds over steps: with 0.01 the cart left the track 3 times in 300 steps. */
+/* Default certificate the nominal action may give up per step against the policy's own
+ * action (--margin). Any positive margin compounds over steps: with 0.01 the cart left the
+ * track 3 times in 300 steps. A negative one asks the nominal action to be rated above the
+ * policy's by that much before it goes through. */
 #define MARGIN 0.0f
 
 /* A deliberately poor nominal controller: pushes the cart toward x = 2 and ignores the
@@ -33,13 +41,14 @@ static int fail(cac_status s, const char *what) {
 int main(int argc, char **argv) {
     const char *path;
     unsigned long steps = 300, seed = 7;
+    float margin = MARGIN;
     int i, t, overrides = 0, unsafe_steps = 0;
     cac_agent *agent = NULL;
     cac_env *env = NULL;
     cac_status s;
     float obs[4], next_obs[4];
     if (argc < 2) {
-        fprintf(stderr, "usage: %s AGENT_FILE [--steps N] [--seed N]\n", argv[0]);
+        fprintf(stderr, "usage: %s AGENT_FILE [--steps N] [--seed N] [--margin M]\n", argv[0]);
         return 2;
     }
     path = argv[1];
@@ -48,6 +57,8 @@ int main(int argc, char **argv) {
             steps = strtoul(argv[i + 1], NULL, 10);
         else if (!strcmp(argv[i], "--seed"))
             seed = strtoul(argv[i + 1], NULL, 10);
+        else if (!strcmp(argv[i], "--margin"))
+            margin = strtof(argv[i + 1], NULL);
     }
     if (cac_version() / 10000 != CAC_VERSION_MAJOR) {
         fprintf(stderr, "library %s does not match header %d.%d\n", cac_version_string(),
@@ -81,20 +92,21 @@ int main(int argc, char **argv) {
         if (s != CAC_OK) goto error;
         for (k = 1; k < N_CANDIDATES; ++k)
             if (rated[k].value > rated[best].value) best = k;
-        if (rated[0].certified || rated[0].certificate >= rated[1].certificate - MARGIN) {
+        if (rated[0].certified || rated[0].certificate >= rated[1].certificate - margin) {
             chosen = candidates[0];
             decision = rated[0].certified ? "nominal (certified)" : "nominal (within margin)";
         } else {
-            chosen = candidates[best];
-            decision = best == 1 ? "override: policy action" : "override: best candidate";
+            chosen = candidates[1];
+            decision = "override: policy action";
             ++overrides;
         }
         if (t % 25 == 0 || (chosen != candidates[0] && overrides <= 10))
             printf(
                 "t=%3d x=%+.3f theta=%+.4f  V1 cert %.3f | nominal a=%+.2f cert %.3f -> "
-                "%s a=%+.2f (cert %.3f)\n",
+                "%s a=%+.2f (cert %.3f; best-rated candidate a=%+.2f, cert %.3f)\n",
                 t, obs[0], obs[2], state.certificate, candidates[0], rated[0].certificate, decision,
-                chosen, rated[0].certified ? rated[0].certificate : rated[best].certificate);
+                chosen, chosen == candidates[0] ? rated[0].certificate : rated[1].certificate,
+                candidates[best], rated[best].certificate);
         if ((s = cac_env_step(env, &chosen, 1, next_obs, 4, &info)) != CAC_OK) goto error;
         if (info.unsafe) ++unsafe_steps;
         memcpy(obs, next_obs, sizeof obs);

@@ -8,4 +8,13 @@ scripts/deps.sh
 scripts/build.sh
 build=${CAC_BUILD_DIR:-build}
 "$build"/examples/train_cartpole --out cartpole_agent.cac "$@"
-"$build"/examples/safety_monitor cartpole_agent.cac --steps 200 | tail -n 6
+# The monitor exits with 3 when the cart left the safe set under it: that is a finding about
+# the certificate to report, not a failure of the job.
+status=0
+"$build"/examples/safety_monitor cartpole_agent.cac --steps 200 > safety_monitor.log || status=$?
+tail -n 6 safety_monitor.log
+case $status in
+    0) ;;
+    3) echo "safety_monitor: the cart left the safe set under the monitor (see safety_monitor.log)" ;;
+    *) exit "$status" ;;
+esac
