@@ -79,7 +79,8 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.target_entropy = o.get_double("target_entropy", -double(act_dim), -1e4, 1e4);
     c.alpha0 = o.get_double("alpha0", c.alpha0, 1e-9, 0.999999999);
     c.beta0 = o.get_double("beta0", c.beta0, 1e-9, 0.999999999);
-    c.lyapunov_power = o.get_double("lyapunov_power", c.lyapunov_power, 0.05, 20.0);
+    // At most 4, so that l^POWER stays finite in float for any l below 1e9.
+    c.lyapunov_power = o.get_double("lyapunov_power", c.lyapunov_power, 0.05, 4.0);
     c.restrict = parse_restrict(o.get_string("restrict", "zero"));
     const std::string space = o.get_string("restrict_space", "step");
     if (space != "step" && space != "gradient")

@@ -25,8 +25,9 @@ struct AgentConfig {
     int updates_per_step = 1;
     double lr_actor = 3e-4, lr_critic = 3e-4, lr_alpha = 3e-4;
     double lr_actor_stage2 = 3e-4;  // the actor's rate in stage 2 (default: lr_actor)
-    // If > 0, that rate falls linearly to 0 over this many stage-2 gradient steps and then
-    // stays there, so the policy settles instead of wandering with the critics' noise.
+    // If > 0, that rate falls linearly to 0 over this many stage-2 gradient steps (those of
+    // stage2_critic_warmup included) and then stays there, so the policy settles instead of
+    // wandering with the critics' noise.
     int64_t lr_actor_stage2_decay = 0;
     // The stage-2 actor rate after `stage2_steps` stage-2 gradient steps.
     double stage2_actor_rate(uint64_t stage2_steps) const;
@@ -85,7 +86,7 @@ AgentConfig parse_agent_config(const char *options, int obs_dim, int act_dim);
 // `current` with the keys of `overrides` changed, for keys that may change on a live agent
 // (those read afresh at every step: the stage-2 restriction, actor rate and schedules, the
 // certificate's epsilon, cac_train's pacing). Any other key is CAC_ERR_INVALID_ARG naming
-// it: network shapes, buffers, rates and seeds are fixed when the agent is made.
+// it: network shapes, buffers, seeds and the other rates are fixed when the agent is made.
 AgentConfig changed_agent_config(const AgentConfig &current, const char *overrides, int obs_dim,
                                  int act_dim);
 

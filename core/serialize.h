@@ -47,6 +47,7 @@ class ByteReader {
     ByteReader(const uint8_t *data, size_t size) : p_(data), end_(data + size) {}
     void raw(void *dst, size_t n) {
         if (size_t(end_ - p_) < n) fail(CAC_ERR_FORMAT, "checkpoint: unexpected end of data");
+        if (n == 0) return;  // dst may be NULL for an empty array
         std::memcpy(dst, p_, n);
         p_ += n;
     }

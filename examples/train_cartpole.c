@@ -105,6 +105,8 @@ int main(int argc, char **argv) {
     cac_env *env = NULL;
     cac_agent *agent = NULL;
     progress_state p;
+    char best_path[4096];
+    int have_snapshot = 0; /* best_path exists and must not outlive the run */
     for (i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--stage1") && i + 1 < argc)
             stage1 = strtoull(argv[++i], NULL, 10);
@@ -148,6 +150,7 @@ int main(int argc, char **argv) {
         goto fail;
     }
 
+    snprintf(best_path, sizeof best_path, "%s.snapshot", out);
     p.quiet = quiet;
     p.start = now_seconds();
     p.stage = 1;
@@ -158,18 +161,18 @@ int main(int argc, char **argv) {
     }
     if (stage2 > 0) {
         unsigned long long done, chunk, best_step = 0;
-        char label[64], best_path[4096];
+        char label[64];
         cac_eval_result best;
         int stage_now = 1;
         memset(&best, 0, sizeof best);
         best.safe_rate = best.goal_rate = -1.0;
-        snprintf(best_path, sizeof best_path, "%s.snapshot", out);
-        /* The stage-2 actor rate decays to 0 over this run's stage-2 budget (unless the
-         * options say otherwise, or a loaded agent is already in stage 2): the cart's resting
-         * point follows small changes of the policy, and a policy still moving at full rate
-         * when training stops leaves it wherever the last steps put it. */
+        /* The stage-2 actor rate decays to 0 over this run's stage-2 budget (one gradient step
+         * per environment step, this example's updates_per_step; not when the options set the
+         * decay, nor for a loaded agent, whose options are its own): the cart's resting point
+         * follows small changes of the policy, and a policy still moving at full rate when
+         * training stops leaves it wherever the last steps put it. */
         if (check(cac_agent_get_stage(agent, &stage_now), "cac_agent_get_stage")) goto fail;
-        if (stage_now == 1 && !strstr(options, "lr_actor_stage2_decay")) {
+        if (!load && stage_now == 1 && !strstr(options, "lr_actor_stage2_decay")) {
             char decay[64];
             snprintf(decay, sizeof decay, "lr_actor_stage2_decay=%llu", stage2);
             if (check(cac_agent_set_options(agent, decay), "cac_agent_set_options")) goto fail;
@@ -195,6 +198,7 @@ int main(int argc, char **argv) {
                 /* Safety first, then the target; a tie goes to the later snapshot. */
                 if (v.safe_rate > best.safe_rate ||
                     (v.safe_rate == best.safe_rate && v.goal_rate >= best.goal_rate)) {
+                    have_snapshot = 1;
                     if (check(cac_agent_save(agent, best_path), "cac_agent_save (snapshot)"))
                         goto fail;
                     best = v;
@@ -209,14 +213,21 @@ int main(int argc, char **argv) {
                      select_every > 0 ? "after stage 2 (last policy)" : "after stage 2", NULL))
             goto fail;
         if (select_every > 0) {
+            cac_agent *selected = NULL;
+            cac_eval_result v;
+            if (check(cac_agent_load(best_path, &selected), "cac_agent_load (snapshot)")) goto fail;
             cac_agent_destroy(agent);
-            agent = NULL;
-            if (check(cac_agent_load(best_path, &agent), "cac_agent_load (snapshot)")) goto fail;
+            agent = selected;
             remove(best_path);
+            have_snapshot = 0;
             printf(
                 "selected the stage-2 snapshot at step %llu (validation seed %llu: safe %.1f%%, "
                 "target %.1f%%)\n",
                 best_step, seed + 2000, 100.0 * best.safe_rate, 100.0 * best.goal_rate);
+            /* The agent now in hand must be that snapshot: it scores the same again. */
+            if (evaluate(agent, seed + 2000, episodes, NULL, &v)) goto fail;
+            printf("delivered agent on validation seed %llu: safe %.1f%%, target %.1f%%\n",
+                   seed + 2000, 100.0 * v.safe_rate, 100.0 * v.goal_rate);
             if (evaluate(agent, seed + 1000, episodes, "after stage 2 (selected snapshot)", NULL))
                 goto fail;
         }
@@ -227,6 +238,7 @@ int main(int argc, char **argv) {
     cac_env_destroy(env);
     return 0;
 fail:
+    if (have_snapshot) remove(best_path);
     cac_agent_destroy(agent);
     cac_env_destroy(env);
     return 1;

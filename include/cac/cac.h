@@ -35,7 +35,8 @@
  *   lr_actor=3e-4, lr_critic=3e-4, lr_alpha=3e-4   Adam learning rates
  *   lr_actor_stage2=lr_actor   the actor's rate in stage 2 (its own Adam moments)
  *   lr_actor_stage2_decay=0    if > 0, that rate falls linearly to 0 over this many stage-2
- *                              gradient steps and stays there (0: constant)
+ *                              gradient steps (stage2_critic_warmup's included) and stays
+ *                              there (0: constant)
  *   alpha_init=1               initial entropy temperature
  *   target_entropy=-act_dim    target entropy of the automatic temperature
  *   safety_target_action=mean  next action in the safety critic's target: mean (the
@@ -47,9 +48,10 @@
  *   stage2_fixed_alpha=0       1: keep the entropy temperature stage 1 ended with in stage 2
  *   alpha0=0.1                 barrier decay rate in (0, 1): delta_h = min(h' + (alpha0-1)h, 0)
  *   beta0=0.1                  Lyapunov decay rate in (0, 1)
- *   lyapunov_power=1           the navigation rewards (and the unsafe-ending value) use
- *                              l^POWER instead of l, POWER in [0.05, 20]; below 1 it
- *                              steepens a quadratic l next to the goal
+ *   lyapunov_power=1           the agent's navigation rewards (and the unsafe-ending value)
+ *                              use l^POWER instead of l, POWER in [0.05, 4]; below 1 it
+ *                              steepens a quadratic l next to the goal. The r2 an
+ *                              environment reports in cac_step_info uses l itself
  *   restrict=zero              stage-2 actor direction: zero (e.g1 >= 0, paper Eq. 10),
  *                              dot:DELTA (e.g1 >= DELTA), cos:DELTA (cos(e, g1) >= DELTA,
  *                              DELTA in [0, 1)), none (unrestricted, e = g2)
@@ -59,8 +61,9 @@
  *                              computed from the raw gradients g1, g2 and fed to Adam
  *   stage2_critic_warmup=0     first stage-2 gradient steps that train only the critics
  *   unsafe_terminal_value=1    at a termination in an unsafe state the navigation target
- *                              adds gamma * (-beta0 l(s') / (1 - gamma)), the return of
- *                              staying there forever (0: nothing, the plain SAC target);
+ *                              adds gamma * (-beta0 L / (1 - gamma)) with
+ *                              L = l(s')^lyapunov_power, the return of staying there
+ *                              forever (0: nothing, the plain SAC target);
  *                              without it, non-positive navigation rewards make ending an
  *                              episode early look best
  *   unsafe_terminal_lyapunov=-1  if >= 0, the Lyapunov value used in that return instead of

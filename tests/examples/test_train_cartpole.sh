@@ -38,6 +38,10 @@ want=$(sed -nE 's/.*stage-2 step +([0-9]+): validation safe +([0-9.]+)%, target 
 got=$(sed -nE 's/^selected the stage-2 snapshot at step ([0-9]+) .*/\1/p' run.out)
 [ -n "$got" ] || fail "no selection line"
 [ "$got" = "$want" ] || fail "selected step $got, the rule picks $want"
+# ... and the agent in hand after the selection scores what that snapshot scored.
+chosen=$(sed -nE 's/^selected the stage-2 snapshot at step [0-9]+ \(validation seed [0-9]+: (safe [0-9.]+%, target [0-9.]+%)\)$/\1/p' run.out)
+again=$(sed -nE 's/^delivered agent on validation seed [0-9]+: (safe [0-9.]+%, target [0-9.]+%)$/\1/p' run.out)
+[ -n "$chosen" ] && [ "$chosen" = "$again" ] || fail "delivered agent scores '$again', the snapshot '$chosen'"
 
 # The delivered agent loads and serves queries (exit 3: the cart left the safe set, which an
 # agent trained for a few thousand steps may let happen).

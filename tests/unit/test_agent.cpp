@@ -242,6 +242,23 @@ TEST(AgentSchedule, StageTwoActorRateDecaysToZero) {
     }
 }
 
+// lr_actor_stage2 changed on a live agent takes effect at the next step, in both spaces.
+TEST(AgentSchedule, StageTwoRateChangesOnALiveAgent) {
+    for (const char *space : {"step", "gradient"}) {
+        const std::string opts = std::string(kSmall) + ";lr_actor_stage2=0;restrict_space=" + space;
+        auto a = make_agent(opts.c_str(), 8);
+        fill(*a, 80, 3);
+        a->set_stage(2);
+        std::vector<float> before = a->actor_params();
+        a->gradient_step();
+        EXPECT_EQ(a->actor_params(), before) << space << ": moved at rate 0";
+        a->set_options("lr_actor_stage2=1e-3");
+        before = a->actor_params();
+        a->gradient_step();
+        EXPECT_NE(a->actor_params(), before) << space << ": did not move at rate 1e-3";
+    }
+}
+
 TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
     // One transition that ends in an unsafe state: the navigation critic's regression target
     // is r2 + gamma * (-beta0 L' / (1 - gamma)) with L = l^lyapunov_power; with a fresh
