@@ -11,14 +11,8 @@ draw=$2
 python=$3
 work=$4
 
-fail() {
-    echo "FAIL: $*" >&2
-    exit 1
-}
-
-rm -rf "$work"
-mkdir -p "$work"
-cd "$work"
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+enter_fresh_dir "$work"
 
 # Short episodes keep the test fast; the agent needs no training (--untrained).
 "$record" --untrained ep --corners --seed 3 --env-options "max_steps=400" > record.out

@@ -5,10 +5,9 @@
 set -euo pipefail
 bin=$1
 dir=$2
-rm -rf "$dir"
-mkdir -p "$dir"
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+enter_fresh_dir "$dir"
 fast="warmup=100;batch=16;buffer=2000"
-fail() { echo "FAIL: $*" >&2; exit 1; }
 
 run() { "$bin" --dir "$dir" --episodes 3 --checkpoint-every 150 --options "$fast" "$@"; }
 run --variant stage1 --steps 300 >"$dir/stage1.out"

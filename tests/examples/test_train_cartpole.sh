@@ -10,14 +10,8 @@ train=$1
 monitor=$2
 work=$3
 
-fail() {
-    echo "FAIL: $*" >&2
-    exit 1
-}
-
-rm -rf "$work"
-mkdir -p "$work"
-cd "$work"
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+enter_fresh_dir "$work"
 
 "$train" --seed 5 --stage1 3000 --stage2 4000 --select-every 1000 --episodes 4 --mid-eval \
     --out agent.cac > run.out
