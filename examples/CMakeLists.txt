@@ -1,4 +1,4 @@
-foreach(name train_cartpole safety_monitor record_auv table2)
+foreach(name train_cartpole safety_monitor record_auv table2 certificate_check)
   add_executable(${name} ${name}.c)
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic)
@@ -26,7 +26,7 @@ if(CAC_BUILD_TESTS)
   add_test(NAME test_train_cartpole
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_train_cartpole.sh
                    $<TARGET_FILE:train_cartpole> $<TARGET_FILE:safety_monitor>
-                   ${CMAKE_CURRENT_BINARY_DIR}/test_train_cartpole)
+                   $<TARGET_FILE:certificate_check> ${CMAKE_CURRENT_BINARY_DIR}/test_train_cartpole)
   set_tests_properties(test_train_cartpole PROPERTIES TIMEOUT 120)
   find_package(Python3 COMPONENTS Interpreter QUIET)
   if(TARGET draw_auv AND Python3_FOUND)

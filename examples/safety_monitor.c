@@ -5,10 +5,10 @@
  * costs at most a margin of certificate against the learned policy's own action (a learned
  * V1 rarely reaches 1 - epsilon everywhere); otherwise the learned policy's action is
  * applied. That is the action the certificate speaks for (V1(s) = Q1(s, pi(s))); the other
- * candidates are rated and printed, but Q1 is learned mostly from the policy's own actions,
- * and between actions far from them its differences are small and not reliable (a monitor
- * that applied the best-rated one pushed the cart off the track with a = 0 at cert 0.852
- * against 0.849 for a = 1).
+ * candidates are rated and printed. A monitor that applied the best-rated candidate pushed
+ * the cart off the track with a = 0 (cert 0.852 against 0.849 for a = 1): Q1(s, a) prices one
+ * step of a followed by the policy, so between actions its differences are small, and a
+ * choice that is harmless once compounds when it is made at every step.
  *
  * usage: safety_monitor AGENT_FILE [--steps N] [--seed N] [--margin M]
  * Exit status: 0, or 3 when the cart left the safe set at some step, 1 on an API error.

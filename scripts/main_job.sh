@@ -8,6 +8,8 @@ scripts/deps.sh
 scripts/build.sh
 build=${CAC_BUILD_DIR:-build}
 "$build"/examples/train_cartpole --out cartpole_agent.cac "$@"
+# How well V1(s0) predicts what happens from s0 (2000 episodes over the whole track, 1 s).
+"$build"/examples/certificate_check cartpole_agent.cac | sed -n '2,5p;$p'
 # The monitor exits with 3 when the cart left the safe set under it: that is a finding about
 # the certificate to report, not a failure of the job.
 status=0

@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # The main job at tiny budgets: stage-2 snapshots are validated, the delivered agent is the
 # snapshot the rule picks (safest on validation, then closest to the target, the later one
-# on ties), no snapshot file is left behind, and --select-every 0 keeps the last policy.
+# on ties), no snapshot file is left behind, the delivered agent serves the safety monitor and
+# the certificate check, and --select-every 0 keeps the last policy.
 #
-# usage: test_train_cartpole.sh TRAIN_CARTPOLE SAFETY_MONITOR WORK_DIR
+# usage: test_train_cartpole.sh TRAIN_CARTPOLE SAFETY_MONITOR CERTIFICATE_CHECK WORK_DIR
 set -euo pipefail
 
 train=$1
 monitor=$2
-work=$3
+check=$3
+work=$4
 
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 enter_fresh_dir "$work"
@@ -44,6 +46,17 @@ status=0
 [ "$status" -eq 0 ] || [ "$status" -eq 3 ] || fail "safety_monitor exited with $status"
 grep -q '^60 steps, [0-9]* overrides of the nominal controller, [0-9]* unsafe steps$' monitor.out ||
     fail "safety_monitor printed no summary"
+
+# The certificate check runs on it and prints its figures in range.
+"$check" agent.cac --episodes 60 > check.out || fail "certificate_check failed"
+cat check.out
+awk '/^AUROC/ { v = $NF; ok = (v == "nan" || (v >= 0 && v <= 1)) } END { exit !ok }' check.out ||
+    fail "no AUROC in [0, 1]"
+awk '/^calibration/ { ok = ($NF >= 0 && $NF <= 1) } END { exit !ok }' check.out ||
+    fail "no mean |certificate - G/V_max| in [0, 1]"
+[ "$(grep -c '/ ' check.out)" -ge 6 ] || fail "no grid"
+if "$check" agent.cac --episodes 1 2> check.err; then fail "--episodes 1 accepted"; fi
+grep -q 'episodes >= 2' check.err || fail "no message for --episodes 1"
 
 # Without selection the job delivers the last policy.
 "$train" --seed 5 --stage1 2000 --stage2 2000 --select-every 0 --episodes 2 --quiet \
