@@ -162,15 +162,17 @@ void Agent::observe(const Transition &t) {
 }
 
 float Agent::batch_reward(int family, size_t i) const {
-    const int nb = buffer_.n_barriers();
-    const float r1 = safety_reward(buffer_.barrier(i), buffer_.next_barrier(i), size_t(nb),
-                                   float(config_.alpha0));
-    const float r2 = navigation_reward(float(config_.navigation_lyapunov(buffer_.lyapunov(i))),
-                                       float(config_.navigation_lyapunov(buffer_.next_lyapunov(i))),
-                                       float(config_.beta0));
-    if (family == 1) return r2;
+    // Only the reward the family needs: sample_batch asks once per family and sample.
+    const auto r2 = [&] {
+        return navigation_reward(float(config_.navigation_lyapunov(buffer_.lyapunov(i))),
+                                 float(config_.navigation_lyapunov(buffer_.next_lyapunov(i))),
+                                 float(config_.beta0));
+    };
+    if (family == 1) return r2();
+    const float r1 = safety_reward(buffer_.barrier(i), buffer_.next_barrier(i),
+                                   size_t(buffer_.n_barriers()), float(config_.alpha0));
     if (config_.tradeoff)
-        return float(config_.tradeoff_x) * r1 + float(1.0 - config_.tradeoff_x) * r2;
+        return float(config_.tradeoff_x) * r1 + float(1.0 - config_.tradeoff_x) * r2();
     return r1;
 }
 
