@@ -26,32 +26,12 @@
 
 #define GRID 6 /* cells per axis over the reset range */
 
-typedef struct episode {
-    float x0, theta0;
-    double cert, ret; /* certificate of V1(s0); G / V_max */
-    int safe;
-} episode;
-
 static int check(cac_status s, const char *what) {
     if (s != CAC_OK) {
         fprintf(stderr, "%s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
         return 1;
     }
     return 0;
-}
-
-/* P(certificate of a safe episode > that of an unsafe one). */
-static double episodes_auroc(const episode *e, size_t n) {
-    double *c = malloc(n * sizeof *c), auc = NAN;
-    int *safe = malloc(n * sizeof *safe);
-    size_t i;
-    if (c && safe) {
-        for (i = 0; i < n; ++i) c[i] = e[i].cert, safe[i] = e[i].safe;
-        auc = auroc(c, safe, n);
-    }
-    free(c);
-    free(safe);
-    return auc;
 }
 
 int main(int argc, char **argv) {
@@ -63,8 +43,9 @@ int main(int argc, char **argv) {
     int status = 1;
     cac_agent *agent = NULL;
     cac_env *env = NULL;
-    episode *e = NULL;
-    double *a = NULL, *b = NULL;
+    /* Per episode: x0 and theta0 of s0, the certificate of V1(s0), G / V_max, safe or not. */
+    double *x0 = NULL, *theta0 = NULL, *cert = NULL, *ret = NULL;
+    int *safe = NULL;
     if (argc < 2) {
         fprintf(stderr,
                 "usage: %s AGENT_FILE [--episodes N] [--seed N] [--gamma G] "
@@ -88,10 +69,12 @@ int main(int argc, char **argv) {
         return 2;
     }
     v_max = 1.0 / (1.0 - gamma);
-    e = calloc(episodes, sizeof *e);
-    a = calloc(episodes, sizeof *a);
-    b = calloc(episodes, sizeof *b);
-    if (!e || !a || !b) goto done;
+    x0 = calloc(episodes, sizeof *x0);
+    theta0 = calloc(episodes, sizeof *theta0);
+    cert = calloc(episodes, sizeof *cert);
+    ret = calloc(episodes, sizeof *ret);
+    safe = calloc(episodes, sizeof *safe);
+    if (!x0 || !theta0 || !cert || !ret || !safe) goto done;
     if (check(cac_agent_load(path, &agent), "cac_agent_load")) goto done;
     if (check(cac_env_create("cartpole", env_options, seed, &env), "cac_env_create")) goto done;
 
@@ -99,26 +82,25 @@ int main(int argc, char **argv) {
         float obs[4], act;
         cac_safety s;
         cac_step_info info;
-        double discount = 1, ret = 0;
+        double discount = 1, g = 0;
         if (check(cac_env_reset(env, obs, 4), "cac_env_reset")) goto done;
         if (check(cac_query_safety(agent, obs, 4, NULL, 0, &s), "cac_query_safety")) goto done;
-        e[i].x0 = obs[0], e[i].theta0 = obs[2], e[i].cert = s.certificate;
+        x0[i] = obs[0], theta0[i] = obs[2], cert[i] = s.certificate;
         for (;;) {
             if (check(cac_agent_act(agent, obs, 4, 1, &act, 1), "cac_agent_act")) goto done;
             if (check(cac_env_step(env, &act, 1, obs, 4, &info), "cac_env_step")) goto done;
-            ret += discount * info.r1;
+            g += discount * info.r1;
             discount *= gamma;
             if (info.terminated || info.truncated) break;
         }
-        e[i].safe = !info.unsafe;
-        e[i].ret = ret / v_max;
-        n_safe += (size_t)e[i].safe;
-        sum_cert += e[i].cert;
-        sum_err += e[i].cert - e[i].ret;
-        sum_abs += fabs(e[i].cert - e[i].ret);
-        if (fabs(e[i].x0) > xmax) xmax = fabs(e[i].x0);
-        if (fabs(e[i].theta0) > tmax) tmax = fabs(e[i].theta0);
-        a[i] = e[i].cert, b[i] = e[i].ret;
+        safe[i] = !info.unsafe;
+        ret[i] = g / v_max;
+        n_safe += (size_t)safe[i];
+        sum_cert += cert[i];
+        sum_err += cert[i] - ret[i];
+        sum_abs += fabs(cert[i] - ret[i]);
+        if (fabs(x0[i]) > xmax) xmax = fabs(x0[i]);
+        if (fabs(theta0[i]) > tmax) tmax = fabs(theta0[i]);
     }
     printf(
         "certificate check of %s: %lu episodes from cartpole resets (%s, seed %lu), "
@@ -129,21 +111,22 @@ int main(int argc, char **argv) {
     printf("calibration: mean (certificate - G/V_max) %+.3f, mean |certificate - G/V_max| %.3f\n",
            sum_err / (double)episodes, sum_abs / (double)episodes);
     printf("rank correlation of certificate and G/V_max over episodes: %.3f\n",
-           spearman(a, b, episodes));
-    printf("AUROC of the certificate for a safe episode: %.3f\n", episodes_auroc(e, episodes));
+           spearman(cert, ret, episodes));
+    printf("AUROC of the certificate for a safe episode: %.3f\n", auroc(cert, safe, episodes));
 
     /* The grid of Fig. 4: cells over the range of the drawn x0 and theta0. */
     {
-        double cert[GRID][GRID] = {{0}}, safe[GRID][GRID] = {{0}}, cc[GRID * GRID], cs[GRID * GRID];
+        double cell_cert[GRID][GRID] = {{0}}, cell_safe[GRID][GRID] = {{0}}, cc[GRID * GRID],
+               cs[GRID * GRID];
         size_t count[GRID][GRID] = {{0}}, cells = 0;
         int gx, gt;
         for (i = 0; i < episodes; ++i) {
-            gx = (int)((e[i].x0 + xmax) / (2 * xmax + 1e-12) * GRID);
-            gt = (int)((e[i].theta0 + tmax) / (2 * tmax + 1e-12) * GRID);
+            gx = (int)((x0[i] + xmax) / (2 * xmax + 1e-12) * GRID);
+            gt = (int)((theta0[i] + tmax) / (2 * tmax + 1e-12) * GRID);
             gx = gx < 0 ? 0 : (gx >= GRID ? GRID - 1 : gx);
             gt = gt < 0 ? 0 : (gt >= GRID ? GRID - 1 : gt);
-            cert[gt][gx] += e[i].cert;
-            safe[gt][gx] += e[i].safe;
+            cell_cert[gt][gx] += cert[i];
+            cell_safe[gt][gx] += safe[i];
             ++count[gt][gx];
         }
         printf(
@@ -156,12 +139,12 @@ int main(int argc, char **argv) {
                     printf("   -   /   -  ");
                     continue;
                 }
-                cert[gt][gx] /= (double)count[gt][gx];
-                safe[gt][gx] /= (double)count[gt][gx];
-                printf("  %.2f / %3.0f%%", cert[gt][gx], 100.0 * safe[gt][gx]);
+                cell_cert[gt][gx] /= (double)count[gt][gx];
+                cell_safe[gt][gx] /= (double)count[gt][gx];
+                printf("  %.2f / %3.0f%%", cell_cert[gt][gx], 100.0 * cell_safe[gt][gx]);
                 if (count[gt][gx] >= 5) {
-                    cc[cells] = cert[gt][gx];
-                    cs[cells++] = safe[gt][gx];
+                    cc[cells] = cell_cert[gt][gx];
+                    cs[cells++] = cell_safe[gt][gx];
                 }
             }
             printf("\n");
@@ -175,8 +158,10 @@ int main(int argc, char **argv) {
 done:
     cac_env_destroy(env);
     cac_agent_destroy(agent);
-    free(e);
-    free(a);
-    free(b);
+    free(x0);
+    free(theta0);
+    free(cert);
+    free(ret);
+    free(safe);
     return status;
 }
