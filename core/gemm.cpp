@@ -1,11 +1,14 @@
 #include "core/gemm.h"
 
+#include "core/gemm_tiles.h"
+
 // GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics as Eigen
 // instantiates them (a known false positive); it is silenced for this file only.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <Eigen/Core>
 #include <algorithm>
+#include <vector>
 
 namespace cac {
 
@@ -14,8 +17,12 @@ using Blocking = ei::gemm_blocking_space<Eigen::ColMajor, float, float, Eigen::D
                                          Eigen::Dynamic, Eigen::Dynamic, 1, false>;
 
 struct GemmContext::Impl {
-    Impl(int m, int n, int k) : blocking(m, n, k, 1, true) { blocking.allocateAll(); }
+    Impl(int m, int n, int k) : blocking(m, n, k, 1, true) {
+        blocking.allocateAll();  // also on AVX-512 builds, for a product too large to transpose
+        if (tiles::available()) transposed.resize(size_t(m) * size_t(k));
+    }
     Blocking blocking;
+    std::vector<float> transposed;  // op(A) of a tn product, for the tiled kernel
 };
 
 GemmContext::GemmContext() = default;
@@ -27,68 +34,109 @@ GemmContext &GemmContext::operator=(GemmContext &&) noexcept = default;
 
 namespace {
 
-void clear(int m, int n, float *C, int ldc) {
-    for (int j = 0; j < n; ++j) std::fill(C + size_t(j) * ldc, C + size_t(j) * ldc + m, 0.0f);
+// C's starting values when the product does not accumulate: the bias down every column, or 0.
+void prologue(int m, int n, float *C, int ldc, bool accumulate, const GemmEpilogue &ep) {
+    if (accumulate) return;
+    for (int j = 0; j < n; ++j) {
+        float *c = C + size_t(j) * ldc;
+        if (ep.bias)
+            for (int i = 0; i < m; ++i) c[i] = ep.bias[i];
+        else
+            std::fill(c, c + m, 0.0f);
+    }
 }
 
-// Eigen's sequential GEMM kernel: C += A B with the given storage orders, using the
-// context's packing buffers (so it never allocates).
+// The epilogue on column j of C (m rows), after a product that did not fuse it.
+void epilogue_column(int m, int j, float *c, const GemmEpilogue &ep) {
+    if (ep.relu)
+        for (int i = 0; i < m; ++i) c[i] = c[i] > 0.0f ? c[i] : 0.0f;
+    if (ep.gate) {
+        const float *g = ep.gate + size_t(j) * ep.ldg;
+        for (int i = 0; i < m; ++i) c[i] = g[i] > 0.0f ? c[i] : 0.0f;
+    }
+}
+
+void epilogue(int m, int n, float *C, int ldc, const GemmEpilogue &ep) {
+    if (!ep.relu && !ep.gate) return;
+    for (int j = 0; j < n; ++j) epilogue_column(m, j, C + size_t(j) * ldc, ep);
+}
+
+// C (+)= op(A) op(B) with the given storage orders, then the epilogue: the tiled kernel where
+// the build has it, else Eigen's sequential kernel on the context's packing buffers (so it
+// never allocates).
 template <int LhsOrder, int RhsOrder>
-void run(Blocking &blocking, int m, int n, int k, const float *A, int lda, const float *B, int ldb,
-         float *C, int ldc, bool accumulate) {
-    if (!accumulate) clear(m, n, C, ldc);
-    if (m == 0 || n == 0 || k == 0) return;
-    // A one-wide product (a network's single output, or its gradient) wastes most of a
-    // packed kernel: as an outer product or a matrix-vector product it streams once.
+void run(Blocking &blocking, std::vector<float> &transposed, int m, int n, int k, const float *A,
+         int lda, const float *B, int ldb, float *C, int ldc, bool accumulate,
+         const GemmEpilogue &ep) {
+    if (m == 0 || n == 0) return;
     // Element (i, p) of op(A) and (p, j) of op(B), for either storage order.
     const size_t as = LhsOrder == Eigen::ColMajor ? 1 : size_t(lda);  // step in i
     const size_t ak = LhsOrder == Eigen::ColMajor ? size_t(lda) : 1;  // step in p
     const size_t bk = RhsOrder == Eigen::ColMajor ? 1 : size_t(ldb);  // step in p
     const size_t bs = RhsOrder == Eigen::ColMajor ? size_t(ldb) : 1;  // step in j
-    if (k == 1) {
-        for (int j = 0; j < n; ++j) {
-            const float b = B[j * bs];
-            float *c = C + size_t(j) * ldc;
-            for (int i = 0; i < m; ++i) c[i] += A[i * as] * b;
+    // A one-wide product (a network's single output, or its gradient) wastes most of a
+    // tiled kernel: as an outer product or a matrix-vector product it streams once.
+    if (k <= 1 || (m == 1 && ak == 1 && ldc == 1)) {
+        prologue(m, n, C, ldc, accumulate, ep);
+        if (k == 1) {  // an outer product, column by column with the epilogue while it is hot
+            for (int j = 0; j < n; ++j) {
+                const float b = B[j * bs];
+                float *c = C + size_t(j) * ldc;
+                for (int i = 0; i < m; ++i) c[i] += A[i * as] * b;
+                epilogue_column(m, j, c, ep);
+            }
+            return;
         }
-        return;
-    }
-    if (m == 1 && ak == 1 && ldc == 1) {
-        if (bs == 1) {  // rows of op(B) are contiguous: a sum of scaled rows, vectorized
+        if (k > 1 && bs == 1) {  // rows of op(B) are contiguous: a sum of scaled rows
             for (int p = 0; p < k; ++p) {
                 const float a = A[p];
                 const float *row = B + p * bk;
                 for (int j = 0; j < n; ++j) C[j] += a * row[j];
             }
-        } else {  // columns of op(B) are contiguous: C^T += op(B)^T a, a matrix-vector product
+        } else if (k > 1) {  // columns of op(B) are contiguous: C^T += op(B)^T a
             gemv_t(k, n, B, ldb, A, C, true);
         }
+        epilogue(m, n, C, ldc, ep);
         return;
     }
+    if (tiles::available()) {
+        if (LhsOrder == Eigen::ColMajor) {
+            tiles::product(m, n, k, A, size_t(lda), B, bk, bs, C, size_t(ldc), accumulate, ep);
+            return;
+        }
+        if (size_t(m) * size_t(k) <= transposed.size()) {
+            float *T = transposed.data();  // op(A), m x k, column-major
+            tiles::transpose(k, m, A, size_t(lda), T, size_t(m));
+            tiles::product(m, n, k, T, size_t(m), B, bk, bs, C, size_t(ldc), accumulate, ep);
+            return;
+        }
+    }
+    prologue(m, n, C, ldc, accumulate, ep);
     ei::general_matrix_matrix_product<Eigen::Index, float, LhsOrder, false, float, RhsOrder, false,
                                       Eigen::ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc,
                                                                1.0f, blocking, nullptr);
+    epilogue(m, n, C, ldc, ep);
 }
 
 }  // namespace
 
 void GemmContext::nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb,
-                     float *C, int ldc, bool accumulate) {
-    run<Eigen::ColMajor, Eigen::ColMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc,
-                                          accumulate);
+                     float *C, int ldc, bool accumulate, const GemmEpilogue &ep) {
+    run<Eigen::ColMajor, Eigen::ColMajor>(impl_->blocking, impl_->transposed, m, n, k, A, lda, B,
+                                          ldb, C, ldc, accumulate, ep);
 }
 
 void GemmContext::nt(int m, int n, int k, const float *A, int lda, const float *B, int ldb,
-                     float *C, int ldc, bool accumulate) {
+                     float *C, int ldc, bool accumulate, const GemmEpilogue &ep) {
     // B^T of a column-major n x k matrix is a row-major k x n one with the same stride.
-    run<Eigen::ColMajor, Eigen::RowMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc,
-                                          accumulate);
+    run<Eigen::ColMajor, Eigen::RowMajor>(impl_->blocking, impl_->transposed, m, n, k, A, lda, B,
+                                          ldb, C, ldc, accumulate, ep);
 }
 
 void GemmContext::tn(int m, int n, int k, const float *A, int lda, const float *B, int ldb,
-                     float *C, int ldc, bool accumulate) {
-    run<Eigen::RowMajor, Eigen::ColMajor>(impl_->blocking, m, n, k, A, lda, B, ldb, C, ldc,
-                                          accumulate);
+                     float *C, int ldc, bool accumulate, const GemmEpilogue &ep) {
+    run<Eigen::RowMajor, Eigen::ColMajor>(impl_->blocking, impl_->transposed, m, n, k, A, lda, B,
+                                          ldb, C, ldc, accumulate, ep);
 }
 
 using ConstMat = Eigen::Map<const Eigen::MatrixXf, 0, Eigen::OuterStride<>>;
@@ -193,6 +241,10 @@ void gemm_few_block(int m, int k, const float *A, int lda, const float *X, int l
 
 void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int ldx, float *Y,
               int ldy) {
+    if (tiles::available() && m > 1 && k > 1) {  // the tiled kernel needs no buffers for nn
+        tiles::product(m, n, k, A, size_t(lda), X, 1, size_t(ldx), Y, size_t(ldy), true, {});
+        return;
+    }
     int j = 0;
     for (; j + 8 <= n; j += 8)
         gemm_few_block<8>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy);

@@ -1,20 +1,32 @@
-// Matrix products of the MLPs, on Eigen's own kernels.
+// Matrix products of the MLPs: a register-tiled kernel of our own on AVX-512 builds
+// (core/gemm_tiles.h), Eigen's kernels on any other.
 //
 // Why not a BLAS: Debian's single-threaded OpenBLAS is not safe to call from several
 // threads at once (its buffer allocator has no locks; our own tests caught corrupted
 // results), and its threaded build starts a thread pool in the host process and is tuned
 // through process-wide settings. Eigen's GEMM, compiled for the machine (CAC_MARCH) and
 // given packing buffers made once, runs as fast as OpenBLAS here, keeps no global state
-// and allocates nothing per call. Measured numbers: bench/.
+// and allocates nothing per call; the tiled kernel is faster still. Measured numbers: bench/.
 #ifndef CAC_CORE_GEMM_H
 #define CAC_CORE_GEMM_H
 
+#include <cstddef>
 #include <memory>
 
 namespace cac {
 
-// The packing buffers of one thread's matrix products, sized for the largest product it
-// will run (any product with m <= max_m, n <= max_n, k <= max_k).
+// What a product does to each element of C before storing it, fused into the product so
+// that the networks' bias, ReLU and ReLU-derivative passes cost no extra sweep over C.
+struct GemmEpilogue {
+    const float *bias = nullptr;  // C(i, j) starts at bias[i] instead of 0 (not with accumulate)
+    bool relu = false;            // then C(i, j) = max(C(i, j), 0)
+    const float *gate = nullptr;  // then C(i, j) = 0 where gate[i + j * ldg] <= 0
+    size_t ldg = 0;
+};
+
+// The buffers of one thread's matrix products, sized for the largest product it will run
+// (any product with m <= max_m, n <= max_n, k <= max_k): Eigen's packing buffers, or the
+// transpose that the tiled kernel (core/gemm_tiles.h) needs for tn.
 class GemmContext {
   public:
     GemmContext();
@@ -25,12 +37,13 @@ class GemmContext {
 
     // Column-major C (m x n, leading dimension ldc) = [C +] op(A) op(B):
     // nn: A m x k, B k x n;  nt: A m x k, B n x k (C = A B^T);  tn: A k x m, B k x n.
+    // The epilogue, if any, follows the product (and the accumulation).
     void nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
-            int ldc, bool accumulate);
+            int ldc, bool accumulate, const GemmEpilogue &ep = {});
     void nt(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
-            int ldc, bool accumulate);
+            int ldc, bool accumulate, const GemmEpilogue &ep = {});
     void tn(int m, int n, int k, const float *A, int lda, const float *B, int ldb, float *C,
-            int ldc, bool accumulate);
+            int ldc, bool accumulate, const GemmEpilogue &ep = {});
 
   private:
     struct Impl;
@@ -42,9 +55,10 @@ class GemmContext {
 void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
 void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
 
-// Y (m x n) += A (m x k) X (k x n) for a few columns, without packing (stateless, reentrant,
-// allocation-free): every column of A is read once per eight columns of X. For the batched
-// safety queries, where a packed GEMM would need per-call buffers.
+// Y (m x n) += A (m x k) X (k x n) without buffers (stateless, reentrant, allocation-free):
+// the tiled kernel where the build has it, else a loop that reads every column of A once per
+// eight columns of X. For the batched safety queries, where a packed GEMM would need per-call
+// buffers.
 void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int ldx, float *Y,
               int ldy);
 

@@ -43,18 +43,22 @@ namespace {
 // Without a GEMM context (the reentrant queries) the product needs no packing buffers.
 void dense_forward(GemmContext *gemm, const float *w, const float *b, int rows, int cols,
                    const float *in, int batch, float *out, bool relu) {
+    if (gemm && batch > 1) {  // the bias and the ReLU ride along with the product's stores
+        GemmEpilogue ep;
+        ep.bias = b;
+        ep.relu = relu;
+        gemm->nn(rows, batch, cols, w, rows, in, cols, out, rows, false, ep);
+        return;
+    }
     // A loop, not one memcpy per sample: at a width of 64 the calls cost more than the copy.
     for (int j = 0; j < batch; ++j) {
         float *col = out + size_t(j) * rows;
         for (int i = 0; i < rows; ++i) col[i] = b[i];
     }
-    if (batch == 1) {
+    if (batch == 1)
         gemv_n(rows, cols, w, rows, in, out, true);
-    } else if (!gemm) {
+    else
         gemm_few(rows, batch, cols, w, rows, in, cols, out, rows);
-    } else {
-        gemm->nn(rows, batch, cols, w, rows, in, cols, out, rows, true);
-    }
     if (relu) {
         const size_t n = size_t(rows) * batch;
         for (size_t i = 0; i < n; ++i) out[i] = out[i] > 0.0f ? out[i] : 0.0f;
@@ -94,10 +98,16 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
         // dX = W^T dZ, then through the ReLU of activation l (none on the input).
         float *dx = ws.delta(l);
         const float *w = params + layout.weight_offset(l);
-        if (batch == 1)
-            gemv_t(rows, cols, w, rows, dz, dx, false);
-        else
-            ws.gemm().tn(cols, batch, rows, w, rows, dz, rows, dx, cols, false);
+        if (batch > 1) {  // the ReLU's derivative rides along with the product's stores
+            GemmEpilogue ep;
+            if (l > 0) {
+                ep.gate = ws.act(l);
+                ep.ldg = size_t(cols);
+            }
+            ws.gemm().tn(cols, batch, rows, w, rows, dz, rows, dx, cols, false, ep);
+            continue;
+        }
+        gemv_t(rows, cols, w, rows, dz, dx, false);
         if (l > 0) {
             const float *a = ws.act(l);
             const size_t n = size_t(cols) * batch;
