@@ -203,7 +203,8 @@ void Agent::sample_batch() {
         const size_t i = size_t(rng_.below(buffer_.size()));
         scale_obs(buffer_.obs(i), &b_obs_[size_t(j) * O], 1);
         scale_obs(buffer_.next_obs(i), &b_next_obs_[size_t(j) * O], 1);
-        std::memcpy(&b_act_[size_t(j) * A], buffer_.act(i), sizeof(float) * A);
+        const float *act = buffer_.act(i);  // a loop: a memcpy call per sample costs more
+        for (int k = 0; k < A; ++k) b_act_[size_t(j) * A + k] = act[k];
         b_notdone_[j] = buffer_.terminated(i) ? 0.0f : 1.0f;
         for (int f = 0; f < families; ++f) {
             b_reward_[f][j] = batch_reward(f, i);
@@ -457,10 +458,11 @@ void Agent::critic_action_grad(int family, int twin) {
     std::fill(dl_da, dl_da + size_t(A) * B, 0.0f);
     if (n == 0) return;
     mlp_keep_columns(c.layout, c.ws[twin], idx, n);
-    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], n, dq_kept, nullptr, false, true);
+    // Only dQ/da: the input gradient's action rows.
+    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], n, dq_kept, nullptr, false, true, O);
     const float *gin = c.ws[twin].input_grad();
     for (int k = 0; k < n; ++k)
-        std::memcpy(&dl_da[size_t(idx[k]) * A], gin + size_t(k) * (O + A) + O, sizeof(float) * A);
+        for (int a = 0; a < A; ++a) dl_da[size_t(idx[k]) * A + a] = gin[size_t(k) * A + a];
 }
 
 double Agent::actor_objective(const float *obs, const float *eps, int family,

@@ -82,7 +82,10 @@ void run(Blocking &blocking, std::vector<float> &transposed, int m, int n, int k
             for (int j = 0; j < n; ++j) {
                 const float b = B[j * bs];
                 float *c = C + size_t(j) * ldc;
-                for (int i = 0; i < m; ++i) c[i] += A[i * as] * b;
+                if (as == 1)  // contiguous: vectorized
+                    for (int i = 0; i < m; ++i) c[i] += A[i] * b;
+                else
+                    for (int i = 0; i < m; ++i) c[i] += A[i * as] * b;
                 epilogue_column(m, j, c, ep);
             }
             return;
@@ -241,10 +244,6 @@ void gemm_few_block(int m, int k, const float *A, int lda, const float *X, int l
 
 void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int ldx, float *Y,
               int ldy) {
-    if (tiles::available() && m > 1 && k > 1) {  // the tiled kernel needs no buffers for nn
-        tiles::product(m, n, k, A, size_t(lda), X, 1, size_t(ldx), Y, size_t(ldy), true, {});
-        return;
-    }
     int j = 0;
     for (; j + 8 <= n; j += 8)
         gemm_few_block<8>(m, k, A, lda, X + size_t(j) * ldx, ldx, Y + size_t(j) * ldy, ldy);

@@ -55,10 +55,10 @@ class GemmContext {
 void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
 void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
 
-// Y (m x n) += A (m x k) X (k x n) without buffers (stateless, reentrant, allocation-free):
-// the tiled kernel where the build has it, else a loop that reads every column of A once per
-// eight columns of X. For the batched safety queries, where a packed GEMM would need per-call
-// buffers.
+// Y (m x n) += A (m x k) X (k x n) for a few columns, without packing (stateless, reentrant,
+// allocation-free): every column of A is read once per eight columns of X. For the batched
+// safety queries, where a packed GEMM would need per-call buffers. (The tiled kernel reads A
+// once per six columns, and the queries' weights stream from L3: it measured slower here.)
 void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int ldx, float *Y,
               int ldy);
 

@@ -76,7 +76,8 @@ void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws,
 }
 
 void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch,
-                  const float *dout, float *grad, bool accumulate, bool want_input_grad) {
+                  const float *dout, float *grad, bool accumulate, bool want_input_grad,
+                  int input_grad_first) {
     const int L = layout.layers();
     // The output layer is linear: its pre-activation delta is dout itself.
     std::memcpy(ws.delta(L), dout, sizeof(float) * size_t(layout.outputs()) * batch);
@@ -95,25 +96,29 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
             }
         }
         if (l == 0 && !want_input_grad) break;
-        // dX = W^T dZ, then through the ReLU of activation l (none on the input).
+        if (l == 0) {  // the input's rows from input_grad_first on: W's columns from there on
+            const int r0 = input_grad_first, m = cols - input_grad_first;
+            const float *w = params + layout.weight_offset(0) + size_t(r0) * rows;
+            if (batch > 1)
+                ws.gemm().tn(m, batch, rows, w, rows, dz, rows, ws.delta(0), m, false);
+            else
+                gemv_t(rows, m, w, rows, dz, ws.delta(0), false);
+            break;
+        }
+        // dX = W^T dZ, then through the ReLU of activation l.
         float *dx = ws.delta(l);
         const float *w = params + layout.weight_offset(l);
         if (batch > 1) {  // the ReLU's derivative rides along with the product's stores
             GemmEpilogue ep;
-            if (l > 0) {
-                ep.gate = ws.act(l);
-                ep.ldg = size_t(cols);
-            }
+            ep.gate = ws.act(l);
+            ep.ldg = size_t(cols);
             ws.gemm().tn(cols, batch, rows, w, rows, dz, rows, dx, cols, false, ep);
             continue;
         }
         gemv_t(rows, cols, w, rows, dz, dx, false);
-        if (l > 0) {
-            const float *a = ws.act(l);
-            const size_t n = size_t(cols) * batch;
-            // A select, not a branch: the mask is data-dependent and a branch mispredicts.
-            for (size_t i = 0; i < n; ++i) dx[i] = a[i] > 0.0f ? dx[i] : 0.0f;
-        }
+        const float *a = ws.act(l);
+        // A select, not a branch: the mask is data-dependent and a branch mispredicts.
+        for (int i = 0; i < cols; ++i) dx[i] = a[i] > 0.0f ? dx[i] : 0.0f;
     }
 }
 

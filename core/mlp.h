@@ -77,9 +77,11 @@ void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws,
 // Backward pass after mlp_forward on the same workspace. dout: dLoss/dOutput (outputs x
 // batch). grad (num_params values) receives the parameter gradient, overwritten or added to
 // (`accumulate`); grad may be NULL to skip it. With want_input_grad, ws.input_grad() holds
-// dLoss/dInput afterwards.
+// dLoss/dInput afterwards: its rows input_grad_first .. inputs-1 only, packed as
+// (inputs - input_grad_first) x batch (the critics' action gradient needs the action rows).
 void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch,
-                  const float *dout, float *grad, bool accumulate, bool want_input_grad);
+                  const float *dout, float *grad, bool accumulate, bool want_input_grad,
+                  int input_grad_first = 0);
 
 // Keeps only the samples (columns) idx[0] < idx[1] < ... < idx[n-1] of every activation,
 // moved to the front in that order, so that a backward pass over a subset of a forward

@@ -139,6 +139,20 @@ TEST(MlpGradient, KeptColumnsMatchTheFullPassWithZeroedSamples) {
             const float want = full.input_grad()[size_t(kept[k]) * 6 + i];
             EXPECT_NEAR(part.input_grad()[size_t(k) * 6 + i], want, 1e-6f * (1 + std::fabs(want)));
         }
+    // The last two input rows alone (the critics' action rows), packed 2 x n, at batch n and 1.
+    mlp_backward(layout, params.data(), part, n, dkept.data(), nullptr, false, true, 4);
+    for (int k = 0; k < n; ++k)
+        for (int i = 0; i < 2; ++i) {
+            const float want = full.input_grad()[size_t(kept[k]) * 6 + 4 + i];
+            EXPECT_NEAR(part.input_grad()[size_t(k) * 2 + i], want, 1e-6f * (1 + std::fabs(want)));
+        }
+    const int second = 1;  // part's columns are kept[0], kept[1], ... now
+    mlp_keep_columns(layout, part, &second, 1);
+    mlp_backward(layout, params.data(), part, 1, dkept.data() + 1, nullptr, false, true, 4);
+    for (int i = 0; i < 2; ++i) {
+        const float want = full.input_grad()[size_t(kept[1]) * 6 + 4 + i];
+        EXPECT_NEAR(part.input_grad()[i], want, 1e-6f * (1 + std::fabs(want)));
+    }
 }
 
 TEST(MlpForward, ScratchPathMatchesWorkspacePath) {
