@@ -1,6 +1,7 @@
 #include "core/mlp.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstring>
 
@@ -78,6 +79,7 @@ void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws,
 void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch,
                   const float *dout, float *grad, bool accumulate, bool want_input_grad,
                   int input_grad_first) {
+    assert(input_grad_first >= 0 && input_grad_first <= layout.inputs());
     const int L = layout.layers();
     // The output layer is linear: its pre-activation delta is dout itself.
     std::memcpy(ws.delta(L), dout, sizeof(float) * size_t(layout.outputs()) * batch);

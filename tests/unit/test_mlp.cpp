@@ -146,6 +146,12 @@ TEST(MlpGradient, KeptColumnsMatchTheFullPassWithZeroedSamples) {
             const float want = full.input_grad()[size_t(kept[k]) * 6 + 4 + i];
             EXPECT_NEAR(part.input_grad()[size_t(k) * 2 + i], want, 1e-6f * (1 + std::fabs(want)));
         }
+    // The last input row alone (one action: a one-row product), packed 1 x n.
+    mlp_backward(layout, params.data(), part, n, dkept.data(), nullptr, false, true, 5);
+    for (int k = 0; k < n; ++k) {
+        const float want = full.input_grad()[size_t(kept[k]) * 6 + 5];
+        EXPECT_NEAR(part.input_grad()[k], want, 1e-6f * (1 + std::fabs(want)));
+    }
     const int second = 1;  // part's columns are kept[0], kept[1], ... now
     mlp_keep_columns(layout, part, &second, 1);
     mlp_backward(layout, params.data(), part, 1, dkept.data() + 1, nullptr, false, true, 4);
@@ -153,6 +159,10 @@ TEST(MlpGradient, KeptColumnsMatchTheFullPassWithZeroedSamples) {
         const float want = full.input_grad()[size_t(kept[1]) * 6 + 4 + i];
         EXPECT_NEAR(part.input_grad()[i], want, 1e-6f * (1 + std::fabs(want)));
     }
+    // The same at batch 1.
+    mlp_backward(layout, params.data(), part, 1, dkept.data() + 1, nullptr, false, true, 5);
+    const float want = full.input_grad()[size_t(kept[1]) * 6 + 5];
+    EXPECT_NEAR(part.input_grad()[0], want, 1e-6f * (1 + std::fabs(want)));
 }
 
 TEST(MlpForward, ScratchPathMatchesWorkspacePath) {
@@ -251,65 +261,78 @@ TEST(Gemm, MatchesNaiveProductForAllOrdersAndShapes) {
 }
 
 // Every tile shape of the product (1 to 4 row vectors, a partial last one, 1 to 6 columns),
-// the one-wide shapes (k = 1, m = 1), leading dimensions larger than the rows, with and without
-// accumulation, and every epilogue (bias, ReLU, gate) against a triple loop in double precision.
+// the one-wide shapes (k = 1, m = 1 with ldc = 1), tight and padded leading dimensions, with
+// and without accumulation, every epilogue (bias, ReLU, gate, ReLU with gate; gates of exactly
+// 0 and NaN close like the scalar `g > 0 ? x : 0`), and the tn product too large for the
+// context's transpose buffer (Eigen's kernel), against a triple loop in double precision.
 TEST(Gemm, EdgesLeadingDimensionsAndEpiloguesMatchNaiveProduct) {
     Rng rng(13);
-    GemmContext ctx(300, 300, 300);
-    const int shapes[][3] = {{64, 256, 64},   {130, 17, 33}, {17, 13, 256},
-                             {256, 7, 18},    {5, 11, 64},   {2, 256, 9},
-                             {300, 300, 300}, {64, 9, 1},    {1, 40, 7}};
-    for (const auto &sh : shapes) {
-        const int m = sh[0], n = sh[1], k = sh[2];
-        const int ldc = m + 5, ldg = m + 1;
-        for (int variant = 0; variant < 3; ++variant) {
-            const int a_rows = variant == 2 ? k : m, a_cols = variant == 2 ? m : k;
-            const int a_ld = a_rows + 3;
-            const int b_rows = variant == 1 ? n : k, b_cols = variant == 1 ? k : n;
-            const int b_ld = b_rows + 2;
-            std::vector<float> a(size_t(a_ld) * a_cols), b(size_t(b_ld) * b_cols);
-            std::vector<float> bias(m), gate(size_t(ldg) * n);
-            for (auto &v : a) v = float(rng.uniform(-1, 1));
-            for (auto &v : b) v = float(rng.uniform(-1, 1));
-            for (auto &v : bias) v = float(rng.uniform(-1, 1));
-            for (auto &v : gate) v = float(rng.uniform(-1, 1));
-            for (int mode = 0; mode < 4; ++mode) {  // plain+accumulate, bias, bias+relu, gate
-                GemmEpilogue ep;
-                if (mode == 1 || mode == 2) ep.bias = bias.data();
-                ep.relu = mode == 2;
-                if (mode == 3) {
-                    ep.gate = gate.data();
-                    ep.ldg = size_t(ldg);
-                }
-                const bool accumulate = mode == 0 || mode == 3;
-                std::vector<float> c(size_t(ldc) * n, 0.75f), ref = c;
-                for (int i = 0; i < m; ++i)
-                    for (int j = 0; j < n; ++j) {
-                        double acc = accumulate ? 0.75 : (ep.bias ? bias[i] : 0.0);
-                        for (int p = 0; p < k; ++p) {
-                            const float av =
-                                variant == 2 ? a[p + size_t(i) * a_ld] : a[i + size_t(p) * a_ld];
-                            const float bv =
-                                variant == 1 ? b[j + size_t(p) * b_ld] : b[p + size_t(j) * b_ld];
-                            acc += double(av) * bv;
-                        }
-                        if (ep.relu && acc < 0) acc = 0;
-                        if (ep.gate && gate[i + size_t(j) * ldg] <= 0) acc = 0;
-                        ref[i + size_t(j) * ldc] = float(acc);
+    GemmContext big(300, 300, 300), small(8, 8, 8);
+    const int shapes[][3] = {{64, 256, 64}, {130, 17, 33}, {17, 13, 256},   {256, 7, 18},
+                             {5, 11, 64},   {2, 256, 9},   {300, 300, 300}, {64, 9, 1},
+                             {1, 40, 7},    {50, 2, 17},   {120, 14, 40},   {57, 8, 64}};
+    for (const auto &sh : shapes)
+        for (int pad : {0, 3}) {
+            const int m = sh[0], n = sh[1], k = sh[2];
+            const int ldc = m + pad, ldg = m + 2 * pad;
+            for (int variant = 0; variant < 4; ++variant) {  // nn, nt, tn, tn on `small`
+                const bool tn = variant >= 2;
+                if (variant == 3 && size_t(m) * k <= 64) continue;  // would fit: not a fallback
+                const int a_rows = tn ? k : m, a_cols = tn ? m : k, a_ld = a_rows + pad;
+                const int b_rows = variant == 1 ? n : k, b_cols = variant == 1 ? k : n;
+                const int b_ld = b_rows + pad;
+                std::vector<float> a(size_t(a_ld) * a_cols), b(size_t(b_ld) * b_cols);
+                std::vector<float> bias(m), gate(size_t(ldg) * n);
+                for (auto &v : a) v = float(rng.uniform(-1, 1));
+                for (auto &v : b) v = float(rng.uniform(-1, 1));
+                for (auto &v : bias) v = float(rng.uniform(-1, 1));
+                for (size_t i = 0; i < gate.size(); ++i)
+                    gate[i] = i % 7 == 3
+                                  ? 0.0f
+                                  : (i % 11 == 5 ? std::nanf("") : float(rng.uniform(-1, 1)));
+                // plain + accumulate, bias, bias + ReLU, gate + accumulate, ReLU + gate
+                for (int mode = 0; mode < 5; ++mode) {
+                    GemmEpilogue ep;
+                    if (mode == 1 || mode == 2) ep.bias = bias.data();
+                    ep.relu = mode == 2 || mode == 4;
+                    if (mode >= 3) {
+                        ep.gate = gate.data();
+                        ep.ldg = size_t(ldg);
                     }
-                if (variant == 0)
-                    ctx.nn(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate, ep);
-                if (variant == 1)
-                    ctx.nt(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate, ep);
-                if (variant == 2)
-                    ctx.tn(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate, ep);
-                // Rows below m of each column (the padding up to ldc) must be untouched.
-                for (size_t i = 0; i < c.size(); ++i)
-                    ASSERT_NEAR(c[i], ref[i], 2e-4) << m << "x" << n << "x" << k << " variant "
-                                                    << variant << " mode " << mode << " at " << i;
+                    const bool accumulate = mode == 0 || mode == 3;
+                    std::vector<float> c(size_t(ldc) * n, 0.75f), ref = c;
+                    for (int i = 0; i < m; ++i)
+                        for (int j = 0; j < n; ++j) {
+                            double acc = accumulate ? 0.75 : (ep.bias ? bias[i] : 0.0);
+                            for (int p = 0; p < k; ++p) {
+                                const float av =
+                                    tn ? a[p + size_t(i) * a_ld] : a[i + size_t(p) * a_ld];
+                                const float bv = variant == 1 ? b[j + size_t(p) * b_ld]
+                                                              : b[p + size_t(j) * b_ld];
+                                acc += double(av) * bv;
+                            }
+                            if (ep.relu && acc < 0) acc = 0;
+                            if (ep.gate && !(gate[i + size_t(j) * ldg] > 0)) acc = 0;
+                            ref[i + size_t(j) * ldc] = float(acc);
+                        }
+                    GemmContext &ctx = variant == 3 ? small : big;
+                    if (variant == 0)
+                        ctx.nn(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate,
+                               ep);
+                    if (variant == 1)
+                        ctx.nt(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate,
+                               ep);
+                    if (tn)
+                        ctx.tn(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate,
+                               ep);
+                    // Rows below m of each column (the padding up to ldc) must be untouched.
+                    for (size_t i = 0; i < c.size(); ++i)
+                        ASSERT_NEAR(c[i], ref[i], 2e-4)
+                            << m << "x" << n << "x" << k << " pad " << pad << " variant " << variant
+                            << " mode " << mode << " at " << i;
+                }
             }
         }
-    }
 }
 
 // Every row-block path of the matrix-vector kernels (256, 128, 64, 32 and 16 rows, the last rows),
