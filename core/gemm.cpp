@@ -76,20 +76,21 @@ void run(Blocking &blocking, std::vector<float> &transposed, int m, int n, int k
     const size_t bs = RhsOrder == Eigen::ColMajor ? size_t(ldb) : 1;  // step in j
     // A one-wide product (a network's single output, or its gradient) wastes most of a
     // tiled kernel: as an outer product or a matrix-vector product it streams once.
-    if (k <= 1 || (m == 1 && ak == 1 && ldc == 1)) {
-        prologue(m, n, C, ldc, accumulate, ep);
-        if (k == 1) {  // an outer product, column by column with the epilogue while it is hot
-            for (int j = 0; j < n; ++j) {
-                const float b = B[j * bs];
-                float *c = C + size_t(j) * ldc;
-                if (as == 1)  // contiguous: vectorized
-                    for (int i = 0; i < m; ++i) c[i] += A[i] * b;
-                else
-                    for (int i = 0; i < m; ++i) c[i] += A[i * as] * b;
-                epilogue_column(m, j, c, ep);
-            }
-            return;
+    if (k == 1) {  // an outer product, a column at a time: its passes stay in L1
+        for (int j = 0; j < n; ++j) {
+            const float b = B[j * bs];
+            float *c = C + size_t(j) * ldc;
+            prologue(m, 1, c, ldc, accumulate, ep);
+            if (as == 1)  // contiguous: vectorized
+                for (int i = 0; i < m; ++i) c[i] += A[i] * b;
+            else
+                for (int i = 0; i < m; ++i) c[i] += A[i * as] * b;
+            epilogue_column(m, j, c, ep);
         }
+        return;
+    }
+    if (k == 0 || (m == 1 && ak == 1 && ldc == 1)) {
+        prologue(m, n, C, ldc, accumulate, ep);
         if (k > 1 && bs == 1) {  // rows of op(B) are contiguous: a sum of scaled rows
             for (int p = 0; p < k; ++p) {
                 const float a = A[p];

@@ -66,6 +66,23 @@ void dense_forward(GemmContext *gemm, const float *w, const float *b, int rows, 
     }
 }
 
+// gb (rows) [+]= the sum of dz's columns, in blocks of rows whose running sums stay in
+// registers: summed into gb itself, every column would store and reload it (the compiler
+// cannot rule out that gb and dz overlap). Same order of additions, so the same bits.
+void bias_gradient(int rows, int batch, const float *dz, float *gb, bool accumulate) {
+    constexpr int kBlock = 64;
+    for (int i0 = 0; i0 < rows; i0 += kBlock) {
+        const int r = std::min(kBlock, rows - i0);
+        float sum[kBlock];
+        for (int i = 0; i < r; ++i) sum[i] = accumulate ? gb[i0 + i] : 0.0f;
+        for (int j = 0; j < batch; ++j) {
+            const float *col = dz + size_t(j) * rows + i0;
+            for (int i = 0; i < r; ++i) sum[i] += col[i];
+        }
+        for (int i = 0; i < r; ++i) gb[i0 + i] = sum[i];
+    }
+}
+
 }  // namespace
 
 void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch) {
@@ -90,12 +107,7 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
             // dW = dZ * X^T, db = sum of dZ's columns.
             float *gw = grad + layout.weight_offset(l);
             ws.gemm().nt(rows, cols, batch, dz, rows, ws.act(l), cols, gw, rows, accumulate);
-            float *gb = grad + layout.bias_offset(l);
-            if (!accumulate) std::fill(gb, gb + rows, 0.0f);
-            for (int j = 0; j < batch; ++j) {
-                const float *col = dz + size_t(j) * rows;
-                for (int i = 0; i < rows; ++i) gb[i] += col[i];
-            }
+            bias_gradient(rows, batch, dz, grad + layout.bias_offset(l), accumulate);
         }
         if (l == 0 && !want_input_grad) break;
         if (l == 0) {  // the input's rows from input_grad_first on: W's columns from there on
