@@ -11,3 +11,8 @@ target_compile_options(cac_bench PRIVATE ${CAC_WARNINGS})
 add_executable(cac_bench_auv bench_auv.cpp)
 target_link_libraries(cac_bench_auv PRIVATE cac_core cac benchmark::benchmark)
 target_compile_options(cac_bench_auv PRIVATE ${CAC_WARNINGS})
+
+# The matrix products at the networks' shapes beside Eigen's own (internal API: cac_core).
+add_executable(cac_bench_gemm bench_gemm.cpp)
+target_link_libraries(cac_bench_gemm PRIVATE cac_core benchmark::benchmark)
+target_compile_options(cac_bench_gemm PRIVATE ${CAC_WARNINGS})

@@ -41,7 +41,7 @@ if [[ ! -f "$BUILD/CMakeCache.txt" ]]; then
     cmake -S "$REPO" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release >"$RESULTS/cmake-configure.log"
 fi
 echo "== building cac_bench in $BUILD"
-cmake --build "$BUILD" --target cac_bench cac_bench_auv -j"$(nproc)" >"$RESULTS/cmake-build.log" 2>&1 || {
+cmake --build "$BUILD" --target cac_bench cac_bench_auv cac_bench_gemm -j"$(nproc)" >"$RESULTS/cmake-build.log" 2>&1 || {
     tail -30 "$RESULTS/cmake-build.log"
     exit 1
 }
@@ -257,5 +257,30 @@ for label, name, target in rows:
 a, f = med.get("BM_AuvScanAnalytic"), med.get("BM_AuvScanFcl")
 if a and f:
     print(f"\nFCL scan / analytic scan: {f / a:.2f}x the time")
+EOF
+# ---- the matrix products: GemmContext beside Eigen's kernel and the FMA peak, same run ----
+echo "== cac_bench_gemm"
+"$BUILD/bench/cac_bench_gemm" --benchmark_repetitions="$REPS" --benchmark_min_time="$MIN_TIME" \
+    --benchmark_out="$RESULTS/cac_gemm.json" --benchmark_out_format=json \
+    --benchmark_report_aggregates_only=true 2>&1 | tee "$RESULTS/cac_gemm.txt"
+"$PYTHON" - "$RESULTS" <<'EOF' | tee -a "$RESULTS/summary.md"
+import json, sys, pathlib
+res = pathlib.Path(sys.argv[1])
+rate = {}
+for b in json.loads((res / "cac_gemm.json").read_text())["benchmarks"]:
+    if b.get("aggregate_name", "median") == "median":
+        rate[b.get("run_name", b["name"])] = b["FLOP/s"] / 1e9
+print("\n## matrix products (GFLOP/s of CPU time, median)\n")
+peak = rate.get("BM_FmaPeak")
+if peak:
+    print(f"FMA peak of one core (16 independent chains): {peak:.0f} GFLOP/s\n")
+print("| product (M x N x K) | GemmContext | Eigen's kernel | ratio |")
+print("|---|---|---|---|")
+for name, g in rate.items():
+    if not name.startswith("BM_GemmContext/"):
+        continue
+    shape = name.split("/", 1)[1]
+    e = rate.get("BM_EigenProduct/" + shape)
+    print(f"| {shape} | {g:.0f} | {e:.0f} | {g / e:.2f}x |" if e else f"| {shape} | {g:.0f} | | |")
 EOF
 echo "== summary written to $RESULTS/summary.md"

@@ -1,0 +1,147 @@
+// The networks' matrix products at the shapes of a gradient step: GemmContext (the tiled
+// AVX-512 kernel on such builds) beside Eigen's own product of the same operands in the same
+// run, with the FLOP rate of each, and the rate of a plain loop of independent FMAs (what one
+// core can do at most). Shapes: M x N x K of C = op(A) op(B), N the batch of 256 for the
+// forward (nn) and input-gradient (tn) products, the layer's inputs for the weight gradient (nt).
+#include <benchmark/benchmark.h>
+
+// GCC 12 reports -W(maybe-)uninitialized inside its own AVX-512 intrinsics (a known false
+// positive, as in core/gemm.cpp and core/gemm_tiles.cpp).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <Eigen/Core>
+#include <algorithm>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+#include <string>
+#include <vector>
+
+#include "core/gemm.h"
+
+namespace {
+
+namespace ei = Eigen::internal;
+using Blocking = ei::gemm_blocking_space<Eigen::ColMajor, float, float, Eigen::Dynamic,
+                                         Eigen::Dynamic, Eigen::Dynamic, 1, false>;
+
+enum class Op { nn, nt, tn };
+
+struct Operands {
+    std::vector<float> a, b, c;
+    Operands(int m, int n, int k) : a(size_t(m) * k), b(size_t(k) * n), c(size_t(m) * n) {
+        for (size_t i = 0; i < a.size(); ++i) a[i] = float(int(i % 17) - 8) / 16.0f;
+        for (size_t i = 0; i < b.size(); ++i) b[i] = float(int(i % 13) - 6) / 16.0f;
+    }
+};
+
+void set_rate(benchmark::State &state, int m, int n, int k) {
+    state.counters["FLOP/s"] =
+        benchmark::Counter(2.0 * m * n * k, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_GemmContext(benchmark::State &state, Op op, int m, int n, int k) {
+    Operands x(m, n, k);
+    cac::GemmContext ctx(m, n, k);  // as MlpWorkspace makes it: sized for the product
+    for (auto _ : state) {
+        if (op == Op::nn) ctx.nn(m, n, k, x.a.data(), m, x.b.data(), k, x.c.data(), m, false);
+        if (op == Op::nt) ctx.nt(m, n, k, x.a.data(), m, x.b.data(), n, x.c.data(), m, false);
+        if (op == Op::tn) ctx.tn(m, n, k, x.a.data(), k, x.b.data(), k, x.c.data(), m, false);
+        benchmark::ClobberMemory();
+    }
+    set_rate(state, m, n, k);
+}
+
+// Eigen's sequential GEMM kernel with packing buffers made once: GemmContext's product on
+// builds without AVX-512, and on every build before the tiled kernel.
+template <int LhsOrder, int RhsOrder>
+void eigen_gemm(Blocking &blocking, int m, int n, int k, const float *A, int lda, const float *B,
+                int ldb, float *C, int ldc) {
+    for (int j = 0; j < n; ++j) std::fill(C + size_t(j) * ldc, C + size_t(j) * ldc + m, 0.0f);
+    ei::general_matrix_matrix_product<Eigen::Index, float, LhsOrder, false, float, RhsOrder, false,
+                                      Eigen::ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc,
+                                                               1.0f, blocking, nullptr);
+}
+
+void BM_EigenProduct(benchmark::State &state, Op op, int m, int n, int k) {
+    Operands x(m, n, k);
+    Blocking blocking(m, n, k, 1, true);
+    blocking.allocateAll();
+    for (auto _ : state) {
+        if (op == Op::nn)
+            eigen_gemm<Eigen::ColMajor, Eigen::ColMajor>(blocking, m, n, k, x.a.data(), m,
+                                                         x.b.data(), k, x.c.data(), m);
+        if (op == Op::nt)
+            eigen_gemm<Eigen::ColMajor, Eigen::RowMajor>(blocking, m, n, k, x.a.data(), m,
+                                                         x.b.data(), n, x.c.data(), m);
+        if (op == Op::tn)
+            eigen_gemm<Eigen::RowMajor, Eigen::ColMajor>(blocking, m, n, k, x.a.data(), k,
+                                                         x.b.data(), k, x.c.data(), m);
+        benchmark::ClobberMemory();
+    }
+    set_rate(state, m, n, k);
+}
+
+#if defined(__AVX512F__)
+// Sixteen independent chains of fused multiply-adds on 16 floats each: the core's peak.
+void BM_FmaPeak(benchmark::State &state) {
+    __m512 acc[16];
+    for (int i = 0; i < 16; ++i) acc[i] = _mm512_set1_ps(float(i) * 1e-3f);
+    const __m512 a = _mm512_set1_ps(0.999f), b = _mm512_set1_ps(1e-4f);
+    constexpr int kRounds = 1024;
+    for (auto _ : state) {
+        for (int r = 0; r < kRounds; ++r) {
+            for (int i = 0; i < 16; ++i) acc[i] = _mm512_fmadd_ps(acc[i], a, b);
+            asm volatile("" : : "v"(acc[0]));  // the loop is not folded away
+        }
+    }
+    float sum = 0;
+    for (int i = 0; i < 16; ++i) sum += _mm512_reduce_add_ps(acc[i]);
+    benchmark::DoNotOptimize(sum);
+    state.counters["FLOP/s"] =
+        benchmark::Counter(2.0 * 16 * 16 * kRounds, benchmark::Counter::kIsIterationInvariantRate);
+}
+#endif
+
+struct Shape {
+    const char *name;
+    Op op;
+    int m, n, k;
+};
+
+// AUV: hidden 256, input 18 (obs 17 + action); cart-pole: hidden 64, input 5.
+const Shape kShapes[] = {
+    {"auv_hidden_forward_nn", Op::nn, 256, 256, 256},
+    {"auv_hidden_wgrad_nt", Op::nt, 256, 256, 256},
+    {"auv_hidden_xgrad_tn", Op::tn, 256, 256, 256},
+    {"auv_input_forward_nn", Op::nn, 256, 256, 18},
+    {"auv_input_wgrad_nt", Op::nt, 256, 18, 256},
+    {"cartpole_hidden_forward_nn", Op::nn, 64, 256, 64},
+    {"cartpole_hidden_wgrad_nt", Op::nt, 64, 64, 256},
+    {"cartpole_hidden_xgrad_tn", Op::tn, 64, 256, 64},
+};
+
+}  // namespace
+
+int main(int argc, char **argv) {
+#if defined(__AVX512F__)
+    benchmark::RegisterBenchmark("BM_FmaPeak", BM_FmaPeak);
+#endif
+    for (const Shape &s : kShapes) {
+        const std::string shape = std::string(s.name) + "/" + std::to_string(s.m) + "x" +
+                                  std::to_string(s.n) + "x" + std::to_string(s.k);
+        benchmark::RegisterBenchmark(("BM_GemmContext/" + shape).c_str(), BM_GemmContext, s.op, s.m,
+                                     s.n, s.k)
+            ->Unit(benchmark::kMicrosecond);
+        benchmark::RegisterBenchmark(("BM_EigenProduct/" + shape).c_str(), BM_EigenProduct, s.op,
+                                     s.m, s.n, s.k)
+            ->Unit(benchmark::kMicrosecond);
+    }
+    benchmark::Initialize(&argc, argv);
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}
+
+#pragma GCC diagnostic pop
