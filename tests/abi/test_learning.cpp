@@ -8,7 +8,7 @@
 // The thresholds hold on both products the library has (the tiled AVX-512 kernel and Eigen's,
 // a -DCAC_MARCH=x86-64-v3 build), whose roundings send training down different paths: with
 // 12000 stage-1 steps both reached 1.00; with 8000 the Eigen build reached only 0.50. After
-// stage 2 they kept 0.86 and 0.78.
+// stage 2 they kept 0.78 to 0.94 over the library's changes of rounding so far.
 #include <gtest/gtest.h>
 
 #include "cac/cac.h"
