@@ -14,5 +14,5 @@ target_compile_options(cac_bench_auv PRIVATE ${CAC_WARNINGS})
 
 # The matrix products at the networks' shapes beside Eigen's own (internal API: cac_core).
 add_executable(cac_bench_gemm bench_gemm.cpp)
-target_link_libraries(cac_bench_gemm PRIVATE cac_core benchmark::benchmark)
+target_link_libraries(cac_bench_gemm PRIVATE cac_core benchmark::benchmark ${CMAKE_DL_LIBS})
 target_compile_options(cac_bench_gemm PRIVATE ${CAC_WARNINGS})

@@ -1,9 +1,11 @@
 // The networks' matrix products at the shapes of a gradient step: GemmContext (the tiled
-// AVX-512 kernel on such builds) beside Eigen's own product of the same operands in the same
-// run, with the FLOP rate of each, and the rate of a plain loop of independent FMAs (what one
-// core can do at most). Shapes: M x N x K of C = op(A) op(B), N the batch of 256 for the
-// forward (nn) and input-gradient (tn) products, the layer's inputs for the weight gradient (nt).
+// AVX-512 kernel on such builds) beside Eigen's own product and single-threaded OpenBLAS on
+// the same operands in the same run, with the FLOP rate of each, and the rate of a plain loop
+// of independent FMAs (what one core can do at most). Shapes: M x N x K of C = op(A) op(B), N the
+// batch of 256 for the forward (nn) and input-gradient (tn) products, the layer's inputs for the
+// weight gradient (nt).
 #include <benchmark/benchmark.h>
+#include <dlfcn.h>
 
 // GCC 12 reports -W(maybe-)uninitialized inside its own AVX-512 intrinsics (a known false
 // positive, as in core/gemm.cpp and core/gemm_tiles.cpp).
@@ -83,6 +85,43 @@ void BM_EigenProduct(benchmark::State &state, Op op, int m, int n, int k) {
     set_rate(state, m, n, k);
 }
 
+// Debian's single-threaded OpenBLAS, opened at run time if it is there (the library does not
+// link a BLAS; core/gemm.h says why): the reference SPEC 5 quotes. Run with OPENBLAS_CORETYPE
+// unset, or it uses the kernels that variable names.
+using Sgemm = void (*)(int, int, int, int, int, int, float, const float *, int, const float *, int,
+                       float, float *, int);
+Sgemm openblas_sgemm() {
+    static Sgemm fn = [] {
+        void *lib = dlopen("/usr/lib/x86_64-linux-gnu/openblas-serial/libopenblas.so.0",
+                           RTLD_NOW | RTLD_LOCAL);
+        return lib ? reinterpret_cast<Sgemm>(dlsym(lib, "cblas_sgemm")) : nullptr;
+    }();
+    return fn;
+}
+
+void BM_OpenBlas(benchmark::State &state, Op op, int m, int n, int k) {
+    const Sgemm sgemm = openblas_sgemm();
+    if (!sgemm) {
+        state.SkipWithError("no openblas-serial/libopenblas.so.0");
+        return;
+    }
+    constexpr int kColMajor = 102, kNoTrans = 111, kTrans = 112;  // cblas.h's values
+    Operands x(m, n, k);
+    for (auto _ : state) {
+        if (op == Op::nn)
+            sgemm(kColMajor, kNoTrans, kNoTrans, m, n, k, 1.0f, x.a.data(), m, x.b.data(), k, 0.0f,
+                  x.c.data(), m);
+        if (op == Op::nt)
+            sgemm(kColMajor, kNoTrans, kTrans, m, n, k, 1.0f, x.a.data(), m, x.b.data(), n, 0.0f,
+                  x.c.data(), m);
+        if (op == Op::tn)
+            sgemm(kColMajor, kTrans, kNoTrans, m, n, k, 1.0f, x.a.data(), k, x.b.data(), k, 0.0f,
+                  x.c.data(), m);
+        benchmark::ClobberMemory();
+    }
+    set_rate(state, m, n, k);
+}
+
 #if defined(__AVX512F__)
 // Sixteen independent chains of fused multiply-adds on 16 floats each: the core's peak.
 void BM_FmaPeak(benchmark::State &state) {
@@ -136,6 +175,9 @@ int main(int argc, char **argv) {
             ->Unit(benchmark::kMicrosecond);
         benchmark::RegisterBenchmark(("BM_EigenProduct/" + shape).c_str(), BM_EigenProduct, s.op,
                                      s.m, s.n, s.k)
+            ->Unit(benchmark::kMicrosecond);
+        benchmark::RegisterBenchmark(("BM_OpenBlas/" + shape).c_str(), BM_OpenBlas, s.op, s.m, s.n,
+                                     s.k)
             ->Unit(benchmark::kMicrosecond);
     }
     benchmark::Initialize(&argc, argv);

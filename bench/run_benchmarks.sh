@@ -259,8 +259,8 @@ if a and f:
     print(f"\nFCL scan / analytic scan: {f / a:.2f}x the time")
 EOF
 # ---- the matrix products: GemmContext beside Eigen's kernel and the FMA peak, same run ----
-echo "== cac_bench_gemm"
-"$BUILD/bench/cac_bench_gemm" --benchmark_repetitions="$REPS" --benchmark_min_time="$MIN_TIME" \
+echo "== cac_bench_gemm (clean env: OpenBLAS picks its kernels from the CPU)"
+"${CLEAN[@]}" "$BUILD/bench/cac_bench_gemm" --benchmark_repetitions="$REPS" --benchmark_min_time="$MIN_TIME" \
     --benchmark_out="$RESULTS/cac_gemm.json" --benchmark_out_format=json \
     --benchmark_report_aggregates_only=true 2>&1 | tee "$RESULTS/cac_gemm.txt"
 "$PYTHON" - "$RESULTS" <<'EOF' | tee -a "$RESULTS/summary.md"
@@ -274,13 +274,15 @@ print("\n## matrix products (GFLOP/s of CPU time, median)\n")
 peak = rate.get("BM_FmaPeak")
 if peak:
     print(f"FMA peak of one core (16 independent chains): {peak:.0f} GFLOP/s\n")
-print("| product (M x N x K) | GemmContext | Eigen's kernel | ratio |")
-print("|---|---|---|---|")
+print("| product (M x N x K) | GemmContext | Eigen's kernel | OpenBLAS, 1 thread | vs Eigen | vs OpenBLAS |")
+print("|---|---|---|---|---|---|")
+cell = lambda x: f"{x:.0f}" if x else "—"
 for name, g in rate.items():
     if not name.startswith("BM_GemmContext/"):
         continue
     shape = name.split("/", 1)[1]
-    e = rate.get("BM_EigenProduct/" + shape)
-    print(f"| {shape} | {g:.0f} | {e:.0f} | {g / e:.2f}x |" if e else f"| {shape} | {g:.0f} | | |")
+    e, o = rate.get("BM_EigenProduct/" + shape), rate.get("BM_OpenBlas/" + shape)
+    vs = lambda x: f"{g / x:.2f}x" if x else "—"
+    print(f"| {shape} | {g:.0f} | {cell(e)} | {cell(o)} | {vs(e)} | {vs(o)} |")
 EOF
 echo "== summary written to $RESULTS/summary.md"
