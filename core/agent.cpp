@@ -70,13 +70,13 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
         y_[f].resize(B);
         b_reward_[f].resize(B);
         b_terminal_[f].resize(B);
+        b_notdone_[f].resize(B);
     }
     buffer_ = ReplayBuffer(size_t(config_.buffer), obs_dim, act_dim);
 
     b_obs_.resize(size_t(obs_dim) * B);
     b_next_obs_.resize(size_t(obs_dim) * B);
     b_act_.resize(size_t(act_dim) * B);
-    b_notdone_.resize(B);
     next_act_.resize(size_t(act_dim) * B);
     next_act_mean_.resize(size_t(act_dim) * B);
     next_logp_.resize(B);
@@ -176,6 +176,17 @@ float Agent::batch_reward(int family, size_t i) const {
     return r1;
 }
 
+// Whether critic family's target continues past transition i: always but at a termination;
+// for the safety critic also at a termination in a safe state (safe_termination_bootstraps).
+bool Agent::bootstraps(int family, size_t i) const {
+    if (!buffer_.terminated(i)) return true;
+    if (family != 0 || config_.tradeoff || !config_.safe_termination_bootstraps) return false;
+    const float *h = buffer_.next_barrier(i);
+    for (int k = 0; k < buffer_.n_barriers(); ++k)
+        if (!(h[k] >= 0.0f)) return false;
+    return true;
+}
+
 float Agent::terminal_value(int family, size_t i) const {
     if (!config_.unsafe_terminal_value || !buffer_.terminated(i)) return 0.0f;
     const float *h = buffer_.next_barrier(i);
@@ -205,8 +216,8 @@ void Agent::sample_batch() {
         scale_obs(buffer_.next_obs(i), &b_next_obs_[size_t(j) * O], 1);
         const float *act = buffer_.act(i);  // a loop: a memcpy call per sample costs more
         for (int k = 0; k < A; ++k) b_act_[size_t(j) * A + k] = act[k];
-        b_notdone_[j] = buffer_.terminated(i) ? 0.0f : 1.0f;
         for (int f = 0; f < families; ++f) {
+            b_notdone_[f][j] = bootstraps(f, i) ? 1.0f : 0.0f;
             b_reward_[f][j] = batch_reward(f, i);
             b_terminal_[f][j] = terminal_value(f, i);
         }
@@ -317,7 +328,7 @@ void Agent::gradient_step() {
         for (int j = 0; j < B; ++j) {
             float next_v = std::min(c.q[0][j], c.q[1][j]);
             if (soft) next_v -= alpha * next_logp_[j];
-            y_[f][j] = b_reward_[f][j] + gamma * (b_notdone_[j] * next_v + b_terminal_[f][j]);
+            y_[f][j] = b_reward_[f][j] + gamma * (b_notdone_[f][j] * next_v + b_terminal_[f][j]);
         }
     }
 

@@ -117,6 +117,7 @@ class Agent {
     void actor_gradients(int families, float alpha);
     float batch_reward(int family, size_t index) const;
     float terminal_value(int family, size_t index) const;
+    bool bootstraps(int family, size_t index) const;
     void run_twins(int families, void (Agent::*fn)(int, int));
     Safety make_safety(float value) const;
     // Copies rows observations (row-major) into out, scaled by obs_scale.
@@ -144,7 +145,7 @@ class Agent {
     AgentCounters counters_;
 
     // Minibatch (column-major, one column per sample) and per-step scratch.
-    std::vector<float> b_obs_, b_next_obs_, b_act_, b_reward_[2], b_terminal_[2], b_notdone_;
+    std::vector<float> b_obs_, b_next_obs_, b_act_, b_reward_[2], b_terminal_[2], b_notdone_[2];
     std::vector<float> next_act_, next_act_mean_, next_logp_, y_[2], pi_act_, logp_, eps_;
     std::vector<SquashedSample> samples_;
     std::vector<float> dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)

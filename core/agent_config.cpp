@@ -91,6 +91,8 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.unsafe_terminal_value = o.get_bool("unsafe_terminal_value", c.unsafe_terminal_value);
     c.unsafe_terminal_lyapunov =
         o.get_double("unsafe_terminal_lyapunov", c.unsafe_terminal_lyapunov, -1.0, 1e12);
+    c.safe_termination_bootstraps =
+        o.get_bool("safe_termination_bootstraps", c.safe_termination_bootstraps);
     c.stage2_fixed_alpha = o.get_bool("stage2_fixed_alpha", c.stage2_fixed_alpha);
     const std::string sta = o.get_string("safety_target_action", "mean");
     if (sta != "sample" && sta != "mean")
@@ -133,7 +135,8 @@ AgentConfig changed_agent_config(const AgentConfig &current, const char *overrid
         "restrict",        "lr_actor_stage2",       "lr_actor_stage2_decay",
         "restrict_space",  "stage2_critic_warmup",  "stage2_fixed_alpha",
         "safety_gradient", "unsafe_terminal_value", "unsafe_terminal_lyapunov",
-        "epsilon",         "updates_per_step",      "progress_every"};
+        "epsilon",         "updates_per_step",      "progress_every",
+        "safe_termination_bootstraps"};
     std::string list;
     for (const char *k : kChangeable) list += std::string(list.empty() ? "" : ", ") + k;
     for (const std::string &key : Options(overrides).keys()) {

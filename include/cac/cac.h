@@ -68,6 +68,11 @@
  *                              episode early look best
  *   unsafe_terminal_lyapunov=-1  if >= 0, the Lyapunov value used in that return instead of
  *                              l(s'), e.g. the largest l over the safe set
+ *   safe_termination_bootstraps=1  a termination in a safe state (every h_i(s') >= 0, as at
+ *                              auv_pool's goal) is terminal for the navigation critic only:
+ *                              the safety critic's target bootstraps there, as at the time
+ *                              limit, so reaching the goal does not read as a failure
+ *                              (0: terminal for both, SPEC 1.6's target)
  *   reward=cac                 cac (two critics), or tradeoff:X with X in [0, 1]: one critic
  *                              trained on X r1 + (1 - X) r2 (the trade-off baseline)
  *   epsilon=0.05               certified = certificate >= 1 - epsilon, epsilon in [0, 1]
@@ -262,7 +267,8 @@ CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage);
  * once can be continued with restrict=zero and with restrict=none). Only these keys may
  * change: restrict, lr_actor_stage2, lr_actor_stage2_decay, restrict_space,
  * stage2_critic_warmup, stage2_fixed_alpha, safety_gradient, unsafe_terminal_value,
- * unsafe_terminal_lyapunov, epsilon, updates_per_step, progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
+ * unsafe_terminal_lyapunov, safe_termination_bootstraps, epsilon, updates_per_step,
+ * progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
  * nothing; the new values are saved with the agent. Not while another thread queries it. */
 CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options);
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage);

@@ -295,6 +295,46 @@ TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
     }
 }
 
+TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
+    // A transition from s back to s with the policy's own deterministic action (the actor
+    // does not learn), so the safety target bootstraps on the very sample being fitted:
+    // y = r1 + gamma Q1(s, a). With r1 = 1 and gamma 0.5 its fixed point is 2, where a
+    // terminal target stays r1. A termination in an unsafe state is terminal either way.
+    struct Case {
+        const char *options;
+        bool unsafe_end;
+        double want;
+    };
+    // Unsafe end: h = 0.5 -> -0.1 gives exp(-0.1 - 0.9 * 0.5) = exp(-0.55); the second
+    // barrier stays at 0.5 (r = 1): r1 = (exp(-0.55) + 1) / 2.
+    const double unsafe_r1 = 0.5 * (std::exp(-0.55) + 1.0);
+    const Case cases[] = {
+        {"safe_termination_bootstraps=1", false, 2.0},
+        {"safe_termination_bootstraps=0", false, 1.0},
+        {"safe_termination_bootstraps=1", true, unsafe_r1},
+        {"safe_termination_bootstraps=0", true, unsafe_r1},
+    };
+    for (const Case &tc : cases) {
+        const std::string opts =
+            std::string("actor_hidden=8;critic_hidden=8;batch=4;buffer=10;warmup=0;"
+                        "lr_critic=0.01;lr_actor=0;gamma=0.5;tau=0.05;") +
+            tc.options;
+        auto a = make_agent(opts.c_str(), 3);
+        float o[kObs] = {0.5f, 0.1f, 0.0f}, act[kAct];
+        a->act(o, true, act);
+        float h[2] = {0.5f, 0.5f}, h_safe[2] = {0.5f, 0.5f}, h_unsafe[2] = {-0.1f, 0.5f};
+        const float *h2 = tc.unsafe_end ? h_unsafe : h_safe;
+        for (int i = 0; i < 4; ++i) a->observe(Transition{o, act, o, h, h2, 2, 4.0f, 4.0f, true});
+        for (int i = 0; i < 1500; ++i) a->gradient_step();
+        const TwinCritic &c = a->safety_critic();
+        std::vector<float> in(o, o + kObs);
+        in.insert(in.end(), act, act + kAct);
+        float q[1], s1[16], s2[16];
+        mlp_forward_scratch(c.layout, c.params[0].data(), in.data(), 1, s1, s2, q);
+        EXPECT_NEAR(q[0], tc.want, 0.03) << tc.options << (tc.unsafe_end ? ", unsafe end" : "");
+    }
+}
+
 TEST(AgentQuery, StateQueryUsesTheDeterministicAction) {
     auto a = make_agent(kSmall, 6);
     fill(*a, 40, 3);
