@@ -131,12 +131,19 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
 
 AgentConfig changed_agent_config(const AgentConfig &current, const char *overrides, int obs_dim,
                                  int act_dim) {
-    static const char *const kChangeable[] = {
-        "restrict",        "lr_actor_stage2",       "lr_actor_stage2_decay",
-        "restrict_space",  "stage2_critic_warmup",  "stage2_fixed_alpha",
-        "safety_gradient", "unsafe_terminal_value", "unsafe_terminal_lyapunov",
-        "epsilon",         "updates_per_step",      "progress_every",
-        "safe_termination_bootstraps"};
+    static const char *const kChangeable[] = {"restrict",
+                                              "lr_actor_stage2",
+                                              "lr_actor_stage2_decay",
+                                              "restrict_space",
+                                              "stage2_critic_warmup",
+                                              "stage2_fixed_alpha",
+                                              "safety_gradient",
+                                              "unsafe_terminal_value",
+                                              "unsafe_terminal_lyapunov",
+                                              "epsilon",
+                                              "updates_per_step",
+                                              "progress_every",
+                                              "safe_termination_bootstraps"};
     std::string list;
     for (const char *k : kChangeable) list += std::string(list.empty() ? "" : ", ") + k;
     for (const std::string &key : Options(overrides).keys()) {
