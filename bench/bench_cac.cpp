@@ -49,6 +49,8 @@ const StepShape kStepShapes[] = {
      benchmark::kMicrosecond},
     {"cartpole_b256", 4, 1, "critic_hidden=64,64;actor_hidden=64,64;batch=256", 2, 1,
      benchmark::kMicrosecond},
+    {"cartpole_b256", 4, 1, "critic_hidden=64,64;actor_hidden=64,64;batch=256", 2, 2,
+     benchmark::kMicrosecond},
     {"cartpole_c3x64_b256", 4, 1, "critic_hidden=64,64,64;actor_hidden=64,64;batch=256", 1, 1,
      benchmark::kMicrosecond},
     {"cartpole_c3x64_b256", 4, 1, "critic_hidden=64,64,64;actor_hidden=64,64;batch=256", 2, 1,

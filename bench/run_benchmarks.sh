@@ -169,6 +169,7 @@ rows = [
      torch_step.get((1, 4, 64, 1)), 500, "PyTorch critics 3x64, cac 2x64"),
     ("cart-pole stage-2 step (example defaults: c2x64 a2x64 b256)", "BM_GradientStep/cartpole_b256/2/1", 1, "us",
      torch_step.get((2, 4, 64, 1)), 500, "PyTorch critics 3x64, cac 2x64"),
+    ("cart-pole stage-2 step, 2 threads (example defaults, b256)", "BM_GradientStep/cartpole_b256/2/2", 1, "us", None, None, ""),
     ("cart-pole stage-1 step, c2x64 b128", "BM_GradientStep/cartpole/1/1", 1, "us",
      torch_step.get((1, 4, 64, 1)), None, "PyTorch: c3x64 a2x64 b256 (not the same shape)"),
     ("cart-pole stage-2 step, c2x64 b128", "BM_GradientStep/cartpole/2/1", 1, "us",
