@@ -56,11 +56,6 @@ void epilogue_column(int m, int j, float *c, const GemmEpilogue &ep) {
     }
 }
 
-void epilogue(int m, int n, float *C, int ldc, const GemmEpilogue &ep) {
-    if (!ep.relu && !ep.gate) return;
-    for (int j = 0; j < n; ++j) epilogue_column(m, j, C + size_t(j) * ldc, ep);
-}
-
 // C (+)= op(A) op(B) with the given storage orders, then the epilogue: the tiled kernel where
 // the build has it, else Eigen's sequential kernel on the context's packing buffers (so it
 // never allocates).
@@ -89,18 +84,23 @@ void run(Blocking &blocking, std::vector<float> &transposed, int m, int n, int k
         }
         return;
     }
-    if (k == 0 || (m == 1 && ak == 1 && ldc == 1)) {
+    if (k == 0) {  // nothing to multiply: C is its starting value
         prologue(m, n, C, ldc, accumulate, ep);
-        if (k > 1 && bs == 1) {  // rows of op(B) are contiguous: a sum of scaled rows
+        apply_epilogue(m, n, C, ldc, ep);
+        return;
+    }
+    if (m == 1 && ak == 1 && ldc == 1) {  // one row: C is a row vector
+        prologue(m, n, C, ldc, accumulate, ep);
+        if (bs == 1) {  // rows of op(B) are contiguous: a sum of scaled rows
             for (int p = 0; p < k; ++p) {
                 const float a = A[p];
                 const float *row = B + p * bk;
                 for (int j = 0; j < n; ++j) C[j] += a * row[j];
             }
-        } else if (k > 1) {  // columns of op(B) are contiguous: C^T += op(B)^T a
+        } else {  // columns of op(B) are contiguous: C^T += op(B)^T a
             gemv_t(k, n, B, ldb, A, C, true);
         }
-        epilogue(m, n, C, ldc, ep);
+        apply_epilogue(m, n, C, ldc, ep);
         return;
     }
     if (tiles::available()) {
@@ -119,10 +119,15 @@ void run(Blocking &blocking, std::vector<float> &transposed, int m, int n, int k
     ei::general_matrix_matrix_product<Eigen::Index, float, LhsOrder, false, float, RhsOrder, false,
                                       Eigen::ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc,
                                                                1.0f, blocking, nullptr);
-    epilogue(m, n, C, ldc, ep);
+    apply_epilogue(m, n, C, ldc, ep);
 }
 
 }  // namespace
+
+void apply_epilogue(int m, int n, float *C, int ldc, const GemmEpilogue &ep) {
+    if (!ep.relu && !ep.gate) return;
+    for (int j = 0; j < n; ++j) epilogue_column(m, j, C + size_t(j) * ldc, ep);
+}
 
 void GemmContext::nn(int m, int n, int k, const float *A, int lda, const float *B, int ldb,
                      float *C, int ldc, bool accumulate, const GemmEpilogue &ep) {

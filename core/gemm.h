@@ -24,6 +24,11 @@ struct GemmEpilogue {
     size_t ldg = 0;
 };
 
+// The epilogue's ReLU and gate on C (m x n, leading dimension ldc) as a separate sweep, for
+// the products that do not fuse it (gemv_n, gemv_t, gemm_few). Not the bias: that is C's
+// starting value.
+void apply_epilogue(int m, int n, float *C, int ldc, const GemmEpilogue &ep);
+
 // The buffers of one thread's matrix products, sized for the largest product it will run
 // (any product with m <= max_m, n <= max_n, k <= max_k): Eigen's packing buffers, or the
 // transpose that the tiled kernel (core/gemm_tiles.h) needs for tn.

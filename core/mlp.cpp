@@ -60,10 +60,9 @@ void dense_forward(GemmContext *gemm, const float *w, const float *b, int rows, 
         gemv_n(rows, cols, w, rows, in, out, true);
     else
         gemm_few(rows, batch, cols, w, rows, in, cols, out, rows);
-    if (relu) {
-        const size_t n = size_t(rows) * batch;
-        for (size_t i = 0; i < n; ++i) out[i] = out[i] > 0.0f ? out[i] : 0.0f;
-    }
+    GemmEpilogue ep;
+    ep.relu = relu;
+    apply_epilogue(rows, batch, out, rows, ep);
 }
 
 // gb (rows) [+]= the sum of dz's columns, in blocks of rows whose running sums stay in
@@ -130,9 +129,9 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
             continue;
         }
         gemv_t(rows, cols, w, rows, dz, dx, false);
-        const float *a = ws.act(l);
-        // A select, not a branch: the mask is data-dependent and a branch mispredicts.
-        for (int i = 0; i < cols; ++i) dx[i] = a[i] > 0.0f ? dx[i] : 0.0f;
+        GemmEpilogue ep;
+        ep.gate = ws.act(l);
+        apply_epilogue(cols, 1, dx, cols, ep);
     }
 }
 
