@@ -259,6 +259,15 @@ TEST(AgentSchedule, StageTwoRateChangesOnALiveAgent) {
     }
 }
 
+// The first twin's output at (obs, act), for networks of width <= 16.
+float first_twin_output(const TwinCritic &c, const float *obs, const float *act) {
+    std::vector<float> in(obs, obs + kObs);
+    in.insert(in.end(), act, act + kAct);
+    float q[1], s1[16], s2[16];
+    mlp_forward_scratch(c.layout, c.params[0].data(), in.data(), 1, s1, s2, q);
+    return q[0];
+}
+
 TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
     // One transition that ends in an unsafe state: the navigation critic's regression target
     // is r2 + gamma * (-beta0 L' / (1 - gamma)) with L = l^lyapunov_power; with a fresh
@@ -286,12 +295,8 @@ TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
         for (int i = 0; i < 4; ++i) a->observe(Transition{o, act, o, h, h2, 2, 4.0f, 4.0f, true});
         a->set_stage(2);
         for (int i = 0; i < 400; ++i) a->gradient_step();
-        const TwinCritic &c = a->navigation_critic();
-        std::vector<float> in(o, o + kObs);
-        in.insert(in.end(), act, act + kAct);
-        float q[1], s1[16], s2[16];
-        mlp_forward_scratch(c.layout, c.params[0].data(), in.data(), 1, s1, s2, q);
-        EXPECT_NEAR(q[0], tc.want, 0.05 * std::fabs(tc.want) + 0.1) << tc.options;
+        const float q = first_twin_output(a->navigation_critic(), o, act);
+        EXPECT_NEAR(q, tc.want, 0.05 * std::fabs(tc.want) + 0.1) << tc.options;
     }
 }
 
@@ -315,10 +320,10 @@ TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
         {"safe_termination_bootstraps=0", true, unsafe_r1},
     };
     for (const Case &tc : cases) {
-        const std::string opts =
-            std::string("actor_hidden=8;critic_hidden=8;batch=4;buffer=10;warmup=0;"
-                        "lr_critic=0.01;lr_actor=0;gamma=0.5;tau=0.05;") +
-            tc.options;
+        const std::string opts = std::string(
+                                     "actor_hidden=8;critic_hidden=8;batch=4;buffer=10;warmup=0;"
+                                     "lr_critic=0.01;lr_actor=0;gamma=0.5;tau=0.05;") +
+                                 tc.options;
         auto a = make_agent(opts.c_str(), 3);
         float o[kObs] = {0.5f, 0.1f, 0.0f}, act[kAct];
         a->act(o, true, act);
@@ -326,12 +331,8 @@ TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
         const float *h2 = tc.unsafe_end ? h_unsafe : h_safe;
         for (int i = 0; i < 4; ++i) a->observe(Transition{o, act, o, h, h2, 2, 4.0f, 4.0f, true});
         for (int i = 0; i < 1500; ++i) a->gradient_step();
-        const TwinCritic &c = a->safety_critic();
-        std::vector<float> in(o, o + kObs);
-        in.insert(in.end(), act, act + kAct);
-        float q[1], s1[16], s2[16];
-        mlp_forward_scratch(c.layout, c.params[0].data(), in.data(), 1, s1, s2, q);
-        EXPECT_NEAR(q[0], tc.want, 0.03) << tc.options << (tc.unsafe_end ? ", unsafe end" : "");
+        const float q = first_twin_output(a->safety_critic(), o, act);
+        EXPECT_NEAR(q, tc.want, 0.03) << tc.options << (tc.unsafe_end ? ", unsafe end" : "");
     }
 }
 
