@@ -72,7 +72,9 @@
  *                              auv_pool's goal) is terminal for the navigation critic only:
  *                              the safety critic's target bootstraps there, as at the time
  *                              limit, so reaching the goal does not read as a failure
- *                              (0: terminal for both, SPEC 1.6's target)
+ *                              (0: terminal for both, SPEC 1.6's target). A host whose
+ *                              episodes end in a failure must report some h_i(s') < 0
+ *                              there, as auv_pool does at a collision (h = -5)
  *   reward=cac                 cac (two critics), or tradeoff:X with X in [0, 1]: one critic
  *                              trained on X r1 + (1 - X) r2 (the trade-off baseline)
  *   epsilon=0.05               certified = certificate >= 1 - epsilon, epsilon in [0, 1]
