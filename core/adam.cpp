@@ -31,6 +31,14 @@ void Adam::step(float *params, const float *grad, float lr) {
     update(grad, [&](size_t i, float d) { params[i] -= lr * d; });
 }
 
+void Adam::step_and_average(float *params, const float *grad, float *average, float tau) {
+    const float lr = float(config_.lr);
+    update(grad, [&](size_t i, float d) {
+        params[i] -= lr * d;
+        average[i] += tau * (params[i] - average[i]);
+    });
+}
+
 void Adam::direction(const float *grad, float *dir) {
     update(grad, [&](size_t i, float d) { dir[i] = d; });
 }

@@ -25,6 +25,10 @@ class Adam {
     void step(float *params, const float *grad);
     // The same with a rate given for this step (a schedule) instead of config().lr.
     void step(float *params, const float *grad, float lr);
+    // step(params, grad), then average += tau * (params - average) for every coordinate in
+    // the same pass: the Polyak average of a target network, while params are in registers
+    // (the separate pass re-read all of them).
+    void step_and_average(float *params, const float *grad, float *average, float tau);
     // Updates the moments with grad like step() but writes the direction
     // mhat / (sqrt(vhat) + eps) instead of applying it (the step would be -lr * direction).
     void direction(const float *grad, float *dir);

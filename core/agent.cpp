@@ -204,7 +204,8 @@ float Agent::terminal_value(int family, size_t i) const {
 // ---- the gradient step -----------------------------------------------------------------
 //
 // Order (as in SAC): sample; critic targets from the target networks and a fresh next
-// action; critic regression; actor loss on the updated critics; temperature; Polyak.
+// action; critic regression (with the targets' Polyak step in the same pass as Adam's);
+// actor loss on the updated critics; temperature.
 // The twin networks of every active critic are independent tasks for the thread pool.
 
 void Agent::sample_batch() {
@@ -270,9 +271,17 @@ void Agent::critic_update(int family, int twin) {
     c.mse[twin] = loss / B;
     mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], B, dq, c.grad[twin].data(), false,
                  false);
-    // The optimizer step belongs to the same task, so it runs in parallel with the twin's.
+    // The optimizer step belongs to the same task, so it runs in parallel with the twin's,
+    // and so does the target's Polyak step: nothing reads the target again in this gradient
+    // step, and the critic's parameters do not change after this, so averaging them now
+    // gives the same target as at the end of the step.
     c.refused[twin] = !all_finite(c.grad[twin].data(), c.grad[twin].size());
-    if (!c.refused[twin]) c.adam[twin].step(c.params[twin].data(), c.grad[twin].data());
+    const float tau = float(config_.tau);
+    if (c.refused[twin])
+        polyak_into(c.target[twin].data(), c.params[twin].data(), c.params[twin].size(), tau);
+    else
+        c.adam[twin].step_and_average(c.params[twin].data(), c.grad[twin].data(),
+                                      c.target[twin].data(), tau);
 }
 
 void Agent::actor_critic_grad(int family, int twin) {
@@ -283,12 +292,6 @@ void Agent::actor_critic_grad(int family, int twin) {
     fill_critic_input(c.ws[twin].input(), b_obs_.data(), pi_act_.data(), obs_dim_, act_dim_, B);
     mlp_forward(c.layout, c.params[twin].data(), c.ws[twin], B);
     std::memcpy(c.q[twin].data(), c.ws[twin].output(), sizeof(float) * B);
-}
-
-void Agent::polyak(int family, int twin) {
-    TwinCritic &c = critic_[family];
-    polyak_into(c.target[twin].data(), c.params[twin].data(), c.params[twin].size(),
-                float(config_.tau));
 }
 
 void Agent::gradient_step() {
@@ -397,7 +400,6 @@ void Agent::gradient_step() {
         ++counters_.refused_steps;
     }
 
-    run_twins(families, &Agent::polyak);
     ++counters_.gradient_steps;
 }
 

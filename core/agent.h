@@ -110,7 +110,6 @@ class Agent {
     void critic_targets(int family, int twin);
     void critic_update(int family, int twin);
     void actor_critic_grad(int family, int twin);
-    void polyak(int family, int twin);
     void critic_action_grad(int family, int twin);
     // Policy sample on b_obs_ with noise eps_, the critics' action gradients and the actor
     // gradients g1_ (and g2_ with two families); actor_loss_[f] = J_f.

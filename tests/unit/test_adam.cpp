@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "core/adam.h"
 
@@ -37,6 +38,26 @@ TEST(Adam, ThreeStepsMatchHandComputation) {
     EXPECT_EQ(adam.steps(), 3u);
     // Hand values of the moments after three steps.
     EXPECT_NEAR(adam.m()[0], 0.9 * (0.9 * 0.05 - 0.02) + 0.01, 1e-7);
+}
+
+// step_and_average is step() followed by the Polyak step, bit for bit.
+TEST(Adam, StepAndAverageIsAStepThenPolyak) {
+    const size_t n = 37;
+    Adam a(n, AdamConfig{}), b(n, AdamConfig{});
+    std::vector<float> pa(n), pb(n), ta(n), tb(n), g(n);
+    for (size_t i = 0; i < n; ++i) {
+        pa[i] = pb[i] = 0.1f * float(i) - 1.0f;
+        ta[i] = tb[i] = 0.05f * float(i);
+    }
+    const float tau = 0.005f;
+    for (int t = 0; t < 3; ++t) {
+        for (size_t i = 0; i < n; ++i) g[i] = std::sin(float(i + 7 * t));
+        a.step_and_average(pa.data(), g.data(), ta.data(), tau);
+        b.step(pb.data(), g.data());
+        for (size_t i = 0; i < n; ++i) tb[i] += tau * (pb[i] - tb[i]);
+        EXPECT_EQ(pa, pb) << "step " << t;
+        EXPECT_EQ(ta, tb) << "step " << t;
+    }
 }
 
 TEST(Adam, ZeroGradientLeavesParametersAlone) {
