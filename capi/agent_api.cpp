@@ -99,8 +99,8 @@ CAC_API cac_status cac_agent_observe(cac_agent *agent, const cac_transition *t) 
         cac::Agent &a = agent_of(agent);
         require(t, "transition");
         a.observe(cac::Transition{t->obs, t->action, t->next_obs, t->barrier, t->next_barrier,
-                                  t->n_barriers, t->lyapunov, t->next_lyapunov,
-                                  t->terminated != 0});
+                                  t->n_barriers, t->lyapunov, t->next_lyapunov, t->terminated != 0,
+                                  t->truncated != 0});
     });
 }
 

@@ -157,8 +157,12 @@ void Agent::observe(const Transition &t) {
     require_finite(&t.lyapunov, 1, "transition->lyapunov");
     require_finite(&t.next_lyapunov, 1, "transition->next_lyapunov");
     buffer_.set_barriers(int(nb));
+    const ReplayBuffer::Ending ending =
+        t.terminated ? ReplayBuffer::kTerminated
+                     : ((t.truncated && config_.timelimit_terminal) ? ReplayBuffer::kTimeLimit
+                                                                    : ReplayBuffer::kContinues);
     buffer_.add(t.obs, t.action, t.next_obs, t.barrier, t.next_barrier, t.lyapunov, t.next_lyapunov,
-                t.terminated);
+                ending);
 }
 
 float Agent::batch_reward(int family, size_t i) const {
@@ -181,6 +185,7 @@ float Agent::batch_reward(int family, size_t i) const {
 bool Agent::bootstraps(int family, size_t i) const {
     if (!buffer_.terminated(i)) return true;
     if (family != 0 || config_.tradeoff || !config_.safe_termination_bootstraps) return false;
+    if (buffer_.ending(i) == ReplayBuffer::kTimeLimit) return false;  // terminal by choice
     const float *h = buffer_.next_barrier(i);
     for (int k = 0; k < buffer_.n_barriers(); ++k)
         if (!(h[k] >= 0.0f)) return false;
@@ -323,7 +328,8 @@ void Agent::gradient_step() {
         }
     }
 
-    // Targets y = r + gamma (1 - terminated) (min_k Q'_k(s', a') [- alpha log pi(a'|s')]).
+    // Targets y = r + gamma (notdone (min_k Q'_k(s', a') [- alpha log pi(a'|s')]) + terminal):
+    // notdone per family (bootstraps()), terminal the navigation value of an unsafe ending.
     run_twins(families, &Agent::critic_targets);
     for (int f = 0; f < families; ++f) {
         const bool soft = (f == 1) || config_.tradeoff || config_.backup_entropy;

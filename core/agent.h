@@ -36,6 +36,7 @@ struct Transition {
     size_t n_barriers;
     float lyapunov, next_lyapunov;
     bool terminated;
+    bool truncated = false;  // the time limit: terminal only with timelimit_terminal=1
 };
 
 struct Safety {

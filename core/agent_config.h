@@ -51,15 +51,15 @@ struct AgentConfig {
     // there forever, gamma * (-beta0 l(s') / (1 - gamma)), instead of nothing: otherwise
     // non-positive navigation rewards make ending the episode early look best.
     bool unsafe_terminal_value = true;
-    // A termination in a safe state (every h_i(s') >= 0; auv_pool's goal) ends the
-    // navigation return, but for the safety critic it is no failure: its target bootstraps
-    // there as at the time limit. Treated as terminal, reaching the goal would cost the
-    // certificate every later r1 exactly as a collision does, and stage 1 and the restricted
-    // update would both steer away from the goal.
-    bool safe_termination_bootstraps = true;
     // If >= 0, the Lyapunov value used for that staying return instead of l(s') (e.g. the
     // largest l over the safe set, so that no unsafe ending looks cheap).
     double unsafe_terminal_lyapunov = -1;
+    // A termination in a safe state (every h_i(s') >= 0; auv_pool's goal reached in the
+    // safe set) ends the navigation return, but for the safety critic (of a cac agent) it is
+    // no failure: its target bootstraps there as at the time limit. Treated as terminal,
+    // reaching the goal would cost the certificate every later r1, as a collision does, and
+    // stage 1 and the restricted update would both steer away from the goal.
+    bool safe_termination_bootstraps = true;
     // g1 of the restricted update: the gradient of J1 (with its entropy term, as the paper
     // writes it) or of the safety critic term alone, E[-min Q1] (safety_gradient=critic): J1
     // and J2 share the entropy term, which otherwise dominates g1 once Q1 is flat.

@@ -74,7 +74,11 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
     const uint64_t obs_dim = r.u64(), act_dim = r.u64();
     if (obs_dim == 0 || obs_dim > 4000 || act_dim == 0 || act_dim > 64)
         fail(CAC_ERR_FORMAT, "checkpoint: bad dimensions");
-    const std::string options = r.str(1 << 16);
+    std::string options = r.str(1 << 16);
+    // Checkpoints from before safe_termination_bootstraps existed trained with a terminal
+    // safety target at every termination: they resume with it, as they ran.
+    if (options.find("safe_termination_bootstraps=") == std::string::npos)
+        options += std::string(options.empty() ? "" : ";") + "safe_termination_bootstraps=0";
     AgentConfig config;
     try {
         config = parse_agent_config(options.c_str(), int(obs_dim), int(act_dim));
@@ -117,6 +121,9 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
         ++a;
     });
     r.prefix_into(b.done_flags(), size_t(n), "replay buffer");
+    for (size_t i = 0; i < size_t(n); ++i)
+        if (b.done_flags()[i] > ReplayBuffer::kTimeLimit)
+            fail(CAC_ERR_FORMAT, "checkpoint: bad episode ending in the replay buffer");
     b.restore_position(size_t(n), size_t(next));
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");
     return agent;

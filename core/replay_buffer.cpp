@@ -22,7 +22,7 @@ void ReplayBuffer::set_barriers(int n) {
 }
 
 void ReplayBuffer::add(const float *obs, const float *act, const float *next_obs, const float *h,
-                       const float *h_next, float l, float l_next, bool terminated) {
+                       const float *h_next, float l, float l_next, Ending ending) {
     const size_t i = next_;
     std::memcpy(obs_.data() + i * obs_dim_, obs, sizeof(float) * obs_dim_);
     std::memcpy(act_.data() + i * act_dim_, act, sizeof(float) * act_dim_);
@@ -31,7 +31,7 @@ void ReplayBuffer::add(const float *obs, const float *act, const float *next_obs
     std::memcpy(h_next_.data() + i * n_barriers_, h_next, sizeof(float) * n_barriers_);
     l_[i] = l;
     l_next_[i] = l_next;
-    done_[i] = terminated ? 1 : 0;
+    done_[i] = ending;
     next_ = (next_ + 1) % capacity_;
     if (size_ < capacity_) ++size_;
 }

@@ -27,8 +27,12 @@ class ReplayBuffer {
     // Fixes the barrier count (allocating its storage). No-op if already n.
     void set_barriers(int n);
 
+    // How a stored transition ended its episode: not at all, by the environment's
+    // termination, or at the time limit treated as terminal (timelimit_terminal=1).
+    enum Ending : uint8_t { kContinues = 0, kTerminated = 1, kTimeLimit = 2 };
+
     void add(const float *obs, const float *act, const float *next_obs, const float *h,
-             const float *h_next, float l, float l_next, bool terminated);
+             const float *h_next, float l, float l_next, Ending ending);
 
     const float *obs(size_t i) const { return obs_.data() + i * obs_dim_; }
     const float *act(size_t i) const { return act_.data() + i * act_dim_; }
@@ -37,7 +41,9 @@ class ReplayBuffer {
     const float *next_barrier(size_t i) const { return h_next_.data() + i * n_barriers_; }
     float lyapunov(size_t i) const { return l_[i]; }
     float next_lyapunov(size_t i) const { return l_next_[i]; }
-    bool terminated(size_t i) const { return done_[i] != 0; }
+    // Terminal for the critics' targets (either ending).
+    bool terminated(size_t i) const { return done_[i] != kContinues; }
+    Ending ending(size_t i) const { return Ending(done_[i]); }
 
     // For checkpoints: raw arrays and the ring position.
     void restore_position(size_t size, size_t next) { size_ = size, next_ = next; }

@@ -83,9 +83,9 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
         else
             agent.act(obs.data(), false, action.data());
         const sim::StepInfo info = env.step(action.data(), next_obs.data());
-        Transition tr{obs.data(),          action.data(),  next_obs.data(),
-                      env.prev_barrier(),  env.barrier(),  env.n_barriers(),
-                      env.prev_lyapunov(), env.lyapunov(), info.terminated};
+        Transition tr{obs.data(),      action.data(),    next_obs.data(),     env.prev_barrier(),
+                      env.barrier(),   env.n_barriers(), env.prev_lyapunov(), env.lyapunov(),
+                      info.terminated, info.truncated};
         agent.observe(tr);
         AgentCounters &c = agent.counters();
         ++c.env_steps;

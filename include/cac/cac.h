@@ -69,17 +69,21 @@
  *   unsafe_terminal_lyapunov=-1  if >= 0, the Lyapunov value used in that return instead of
  *                              l(s'), e.g. the largest l over the safe set
  *   safe_termination_bootstraps=1  a termination in a safe state (every h_i(s') >= 0, as at
- *                              auv_pool's goal) is terminal for the navigation critic only:
- *                              the safety critic's target bootstraps there, as at the time
- *                              limit, so reaching the goal does not read as a failure
- *                              (0: terminal for both, SPEC 1.6's target). A host whose
- *                              episodes end in a failure must report some h_i(s') < 0
- *                              there, as auv_pool does at a collision (h = -5)
+ *                              auv_pool's goal when reached in the safe set) is terminal
+ *                              for the navigation critic only: the safety critic's target
+ *                              bootstraps there, as at the time limit, so reaching the goal
+ *                              does not read as a failure (0: terminal for both, SPEC 1.6's
+ *                              target; checkpoints older than this key load with 0). Not for
+ *                              trade-off agents (one critic, every termination terminal)
+ *                              nor for time limits made terminal by timelimit_terminal. A
+ *                              host whose episodes end in a failure must report some
+ *                              h_i(s') < 0 there, as auv_pool does at a collision (h = -5)
  *   reward=cac                 cac (two critics), or tradeoff:X with X in [0, 1]: one critic
  *                              trained on X r1 + (1 - X) r2 (the trade-off baseline)
  *   epsilon=0.05               certified = certificate >= 1 - epsilon, epsilon in [0, 1]
  *   backup_entropy=0           1: the safety critic's target keeps SAC's entropy term
- *   timelimit_terminal=0       1: treat truncation as terminal (no bootstrap); V_max becomes
+ *   timelimit_terminal=0       1: treat truncation (cac_step_info.truncated, or a pushed
+ *                              transition's `truncated`) as terminal (no bootstrap); V_max becomes
  *                              (1 - gamma^max_steps) / (1 - gamma) with max_steps below
  *   max_steps=500              episode length used for V_max when timelimit_terminal=1
  *   threads=1                  worker threads for gradient steps, 1..64; the results do not

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/agent.h"
@@ -302,22 +304,30 @@ TEST(AgentTerminal, UnsafeTerminationGetsTheStayingValue) {
 
 TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
     // A transition from s back to s with the policy's own deterministic action (the actor
-    // does not learn), so the safety target bootstraps on the very sample being fitted:
+    // does not learn), so a bootstrapping target reads the very sample being fitted:
     // y = r1 + gamma Q1(s, a). With r1 = 1 and gamma 0.5 its fixed point is 2, where a
-    // terminal target stays r1. A termination in an unsafe state is terminal either way.
+    // terminal target stays r1 = 1. A termination in an unsafe state is terminal either
+    // way; so is the navigation critic's and the trade-off critic's at any termination, and
+    // a time limit made terminal by timelimit_terminal.
+    enum End { kSafeEnd, kUnsafeEnd, kTimeLimit };
     struct Case {
         const char *options;
-        bool unsafe_end;
+        End end;
+        int stage, family;  // the critic read: 0 safety (or trade-off), 1 navigation
         double want;
     };
     // Unsafe end: h = 0.5 -> -0.1 gives exp(-0.1 - 0.9 * 0.5) = exp(-0.55); the second
-    // barrier stays at 0.5 (r = 1): r1 = (exp(-0.55) + 1) / 2.
+    // barrier stays at 0.5 (r = 1): r1 = (exp(-0.55) + 1) / 2. l = 4 -> 4: r2 = -0.4.
     const double unsafe_r1 = 0.5 * (std::exp(-0.55) + 1.0);
     const Case cases[] = {
-        {"safe_termination_bootstraps=1", false, 2.0},
-        {"safe_termination_bootstraps=0", false, 1.0},
-        {"safe_termination_bootstraps=1", true, unsafe_r1},
-        {"safe_termination_bootstraps=0", true, unsafe_r1},
+        {"safe_termination_bootstraps=1", kSafeEnd, 1, 0, 2.0},
+        {"safe_termination_bootstraps=0", kSafeEnd, 1, 0, 1.0},
+        {"safe_termination_bootstraps=1", kUnsafeEnd, 1, 0, unsafe_r1},
+        {"safe_termination_bootstraps=0", kUnsafeEnd, 1, 0, unsafe_r1},
+        {"safe_termination_bootstraps=1", kSafeEnd, 2, 1, -0.4},
+        {"reward=tradeoff:0.5", kSafeEnd, 1, 0, 0.5 * 1.0 + 0.5 * -0.4},
+        {"timelimit_terminal=0", kTimeLimit, 1, 0, 2.0},
+        {"timelimit_terminal=1", kTimeLimit, 1, 0, 1.0},
     };
     for (const Case &tc : cases) {
         const std::string opts = std::string(
@@ -328,11 +338,55 @@ TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
         float o[kObs] = {0.5f, 0.1f, 0.0f}, act[kAct];
         a->act(o, true, act);
         float h[2] = {0.5f, 0.5f}, h_safe[2] = {0.5f, 0.5f}, h_unsafe[2] = {-0.1f, 0.5f};
-        const float *h2 = tc.unsafe_end ? h_unsafe : h_safe;
-        for (int i = 0; i < 4; ++i) a->observe(Transition{o, act, o, h, h2, 2, 4.0f, 4.0f, true});
+        const float *h2 = tc.end == kUnsafeEnd ? h_unsafe : h_safe;
+        for (int i = 0; i < 4; ++i)
+            a->observe(Transition{o, act, o, h, h2, 2, 4.0f, 4.0f, tc.end != kTimeLimit,
+                                  tc.end == kTimeLimit});
+        if (tc.stage == 2) a->set_stage(2);
         for (int i = 0; i < 1500; ++i) a->gradient_step();
-        const float q = first_twin_output(a->safety_critic(), o, act);
-        EXPECT_NEAR(q, tc.want, 0.03) << tc.options << (tc.unsafe_end ? ", unsafe end" : "");
+        const float q =
+            first_twin_output(tc.family ? a->navigation_critic() : a->safety_critic(), o, act);
+        EXPECT_NEAR(q, tc.want, 0.03) << tc.options << ", ending " << tc.end << ", stage "
+                                      << tc.stage << ", critic " << tc.family;
+    }
+}
+
+// A checkpoint from before safe_termination_bootstraps existed (its options text lacks the
+// key) resumes with the terminal target it trained with; a new one keeps its own setting.
+TEST(AgentTerminal, CheckpointsWithoutTheKeyLoadWithoutTheBootstrap) {
+    auto a = make_agent(kSmall, 5);
+    fill(*a, 20, 4);
+    std::vector<uint8_t> file;
+    a->save(file);
+    const uint8_t *payload;
+    size_t size;
+    unwrap_file(kFileKindAgent, file, &payload, &size);
+    EXPECT_TRUE(Agent::load(payload, size)->config().safe_termination_bootstraps);
+    // The payload: obs_dim, act_dim (u64 each), then the options as a u64 length and bytes.
+    std::vector<uint8_t> old(payload, payload + size);
+    uint64_t len;
+    std::memcpy(&len, old.data() + 16, sizeof len);
+    std::string options(reinterpret_cast<const char *>(old.data() + 24), size_t(len));
+    const std::string key = ";safe_termination_bootstraps=1";
+    const size_t at = options.find(key);
+    ASSERT_NE(at, std::string::npos) << options;
+    options.erase(at, key.size());
+    const uint64_t new_len = options.size();
+    std::vector<uint8_t> rebuilt(old.begin(), old.begin() + 16);
+    rebuilt.insert(rebuilt.end(), reinterpret_cast<const uint8_t *>(&new_len),
+                   reinterpret_cast<const uint8_t *>(&new_len) + sizeof new_len);
+    rebuilt.insert(rebuilt.end(), options.begin(), options.end());
+    rebuilt.insert(rebuilt.end(), old.begin() + 24 + long(len), old.end());
+    auto b = Agent::load(rebuilt.data(), rebuilt.size());
+    EXPECT_FALSE(b->config().safe_termination_bootstraps);
+    EXPECT_NE(b->config().canonical.find("safe_termination_bootstraps=0"), std::string::npos);
+    // The payload ends with the replay buffer's episode endings, one byte each: 0, 1 or 2.
+    old.back() = 7;
+    try {
+        Agent::load(old.data(), old.size());
+        ADD_FAILURE() << "an ending of 7 was accepted";
+    } catch (const Error &e) {
+        EXPECT_EQ(e.code(), CAC_ERR_FORMAT) << e.what();
     }
 }
 
