@@ -1,4 +1,4 @@
-foreach(name train_cartpole safety_monitor record_auv table2 certificate_check)
+foreach(name train_cartpole safety_monitor record_auv table2 certificate_check auv_reactive)
   add_executable(${name} ${name}.c)
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic)
@@ -19,6 +19,10 @@ else()
 endif()
 
 if(CAC_BUILD_TESTS)
+  # The hand-written yardstick of Table II keeps its level on the evaluation layouts (82%).
+  add_test(NAME test_auv_reactive COMMAND auv_reactive --episodes 100 --seed 1001)
+  set_tests_properties(test_auv_reactive PROPERTIES PASS_REGULAR_EXPRESSION
+                       "success (7[5-9]|8[0-9]|9[0-9]|100)%  collision (1?[0-9]|2[0-5])%")
   add_test(NAME test_table2
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_table2.sh
                    $<TARGET_FILE:table2> ${CMAKE_CURRENT_BINARY_DIR}/test_table2)

@@ -1,0 +1,115 @@
+/* A reactive rule for auv_pool written by hand, no learning: a yardstick for Table II's
+ * learned policies on the same evaluation layouts. The yaw-rate command is
+ *
+ *     a = clip(goal_gain * bearing_error + beam_gain * (left - right), -1, 1),
+ *
+ * with left and right the sums of the four beams on each side (in tenths of the 10 m
+ * range), and a full turn toward the freer side whenever one of the three front beams
+ * reads under --near metres.
+ *
+ * usage: auv_reactive [--episodes N] [--seed N] [--goal-gain G] [--beam-gain K]
+ *                     [--near METRES] [--env-options "key=value;..."]
+ *
+ * Prints success, collision and time-limit rates over the episodes and the mean length of
+ * the successful ones, as table2's report counts them.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cac/cac.h"
+
+#define OBS 17
+#define PI 3.14159265358979323846
+
+/* The observation of SPEC 2.2: beams 0..8 (from -60 to +60 degrees, so 0 is rightmost)
+ * over 10, then yaw rate, world velocity over 0.9 (2), x/5, y/5, yaw/pi, goal x/5, y/5. */
+static float command(const float *o, double goal_gain, double beam_gain, double near) {
+    const double right = o[0] + o[1] + o[2] + o[3], left = o[5] + o[6] + o[7] + o[8];
+    double front = o[3];
+    if (o[4] < front) front = o[4];
+    if (o[5] < front) front = o[5];
+    const double dx = 5.0 * (o[15] - o[12]), dy = 5.0 * (o[16] - o[13]), yaw = PI * o[14];
+    double err = atan2(dy, dx) - yaw;
+    while (err > PI) err -= 2 * PI;
+    while (err < -PI) err += 2 * PI;
+    double a = goal_gain * err + beam_gain * (left - right);
+    if (10.0 * front < near) a = left > right ? 1.0 : -1.0;
+    return (float)(a > 1 ? 1 : (a < -1 ? -1 : a));
+}
+
+int main(int argc, char **argv) {
+    unsigned long episodes = 100, seed = 1001;
+    double goal_gain = 1.0, beam_gain = 1.0, near = 2.0;
+    const char *env_options = "";
+    for (int i = 1; i < argc; ++i) {
+        const char *a = argv[i], *next = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!next) {
+            fprintf(stderr, "auv_reactive: %s needs a value\n", a);
+            return 2;
+        }
+        ++i;
+        if (!strcmp(a, "--episodes"))
+            episodes = strtoul(next, NULL, 10);
+        else if (!strcmp(a, "--seed"))
+            seed = strtoul(next, NULL, 10);
+        else if (!strcmp(a, "--goal-gain"))
+            goal_gain = atof(next);
+        else if (!strcmp(a, "--beam-gain"))
+            beam_gain = atof(next);
+        else if (!strcmp(a, "--near"))
+            near = atof(next);
+        else if (!strcmp(a, "--env-options"))
+            env_options = next;
+        else {
+            fprintf(stderr, "auv_reactive: unknown argument %s\n", a);
+            return 2;
+        }
+    }
+    cac_env *env = NULL;
+    size_t obs_dim = 0, act_dim = 0;
+    if (cac_env_create("auv_pool", env_options, seed, &env) != CAC_OK ||
+        cac_env_dims(env, &obs_dim, &act_dim) != CAC_OK || obs_dim != OBS || act_dim != 1 ||
+        episodes == 0) {
+        fprintf(stderr, "auv_reactive: cannot set up auv_pool: %s\n", cac_last_error());
+        cac_env_destroy(env);
+        return 1;
+    }
+    unsigned long goals = 0, collisions = 0, timeouts = 0, goal_steps = 0;
+    for (unsigned long ep = 0; ep < episodes; ++ep) {
+        float o[OBS], a[1];
+        cac_step_info info;
+        unsigned long steps = 0;
+        if (cac_env_reset(env, o, OBS) != CAC_OK) {
+            fprintf(stderr, "auv_reactive: reset failed: %s\n", cac_last_error());
+            cac_env_destroy(env);
+            return 1;
+        }
+        do {
+            a[0] = command(o, goal_gain, beam_gain, near);
+            if (cac_env_step(env, a, 1, o, OBS, &info) != CAC_OK) {
+                fprintf(stderr, "auv_reactive: step failed: %s\n", cac_last_error());
+                cac_env_destroy(env);
+                return 1;
+            }
+            ++steps;
+        } while (!info.terminated && !info.truncated);
+        if (info.collided) {
+            ++collisions;
+        } else if (info.goal_reached) {
+            ++goals;
+            goal_steps += steps;
+        } else {
+            ++timeouts;
+        }
+    }
+    printf(
+        "auv_reactive (goal gain %.2f, beam gain %.2f, near %.2f m), %lu episodes of seed %lu:"
+        " success %.0f%%  collision %.0f%%  time limit %.0f%%  mean successful length %.0f\n",
+        goal_gain, beam_gain, near, episodes, seed, 100.0 * goals / episodes,
+        100.0 * collisions / episodes, 100.0 * timeouts / episodes,
+        goals ? (double)goal_steps / goals : 0.0);
+    cac_env_destroy(env);
+    return 0;
+}
