@@ -186,18 +186,12 @@ bool Agent::bootstraps(int family, size_t i) const {
     if (!buffer_.terminated(i)) return true;
     if (family != 0 || config_.tradeoff || !config_.safe_termination_bootstraps) return false;
     if (buffer_.ending(i) == ReplayBuffer::kTimeLimit) return false;  // terminal by choice
-    const float *h = buffer_.next_barrier(i);
-    for (int k = 0; k < buffer_.n_barriers(); ++k)
-        if (!(h[k] >= 0.0f)) return false;
-    return true;
+    return buffer_.next_safe(i);
 }
 
 float Agent::terminal_value(int family, size_t i) const {
-    if (!config_.unsafe_terminal_value || !buffer_.terminated(i)) return 0.0f;
-    const float *h = buffer_.next_barrier(i);
-    bool unsafe = false;
-    for (int k = 0; k < buffer_.n_barriers(); ++k) unsafe = unsafe || h[k] < 0.0f;
-    if (!unsafe) return 0.0f;
+    if (!config_.unsafe_terminal_value || !buffer_.terminated(i) || buffer_.next_safe(i))
+        return 0.0f;
     // The Lyapunov function stays at l(s') forever: r2 = -beta0 l(s') at every later step.
     const double l = config_.unsafe_terminal_lyapunov >= 0 ? config_.unsafe_terminal_lyapunov
                                                            : double(buffer_.next_lyapunov(i));

@@ -44,6 +44,14 @@ class ReplayBuffer {
     // Terminal for the critics' targets (either ending).
     bool terminated(size_t i) const { return done_[i] != kContinues; }
     Ending ending(size_t i) const { return Ending(done_[i]); }
+    // Whether s' of transition i is in the safe set: every h_i(s') >= 0 (stored values are
+    // finite: observe refuses NaN).
+    bool next_safe(size_t i) const {
+        const float *h = next_barrier(i);
+        for (int k = 0; k < n_barriers_; ++k)
+            if (h[k] < 0.0f) return false;
+        return true;
+    }
 
     // For checkpoints: raw arrays and the ring position.
     void restore_position(size_t size, size_t next) { size_ = size, next_ = next; }
