@@ -4,7 +4,7 @@
  *
  *   table2 --dir DIR --variant V [--steps N] [--seed S] [--eval-seed E] [--episodes K]
  *          [--checkpoint-every C] [--threads T] [--options "key=value;..."]
- *          [--env-options "key=value;..."]
+ *          [--env-options "key=value;..."] [--stage2-options "key=value;..."]
  *   table2 --dir DIR --report
  *
  * Variants: stage1 (CAC stage 1: pi_safe, reported as "stage 1 only"), cac (stage 2 with the
@@ -16,6 +16,9 @@
  * a rerun resumes from it (with a fresh episode: the environment's state is not in the
  * checkpoint). The result goes to DIR/V.result (one CSV line), the agent to DIR/V.final.cac.
  * --report writes DIR/table2.md and DIR/table2.csv from the results present.
+ * --options apply when an agent is created (stage1, to0.5, to0.25); --stage2-options are set
+ * on stage 1's agent after the variant's own (cac, unrestricted), from the keys that
+ * cac_agent_set_options accepts, e.g. "safety_gradient=critic".
  *
  * examples/table2.sh runs all five, two at a time, then the report.
  */
@@ -46,7 +49,7 @@ static const variant kVariants[] = {
 enum { kNumVariants = sizeof kVariants / sizeof kVariants[0] };
 
 typedef struct run_config {
-    const char *dir, *variant, *options, *env_options;
+    const char *dir, *variant, *options, *env_options, *stage2_options;
     unsigned long long steps, seed, eval_seed, checkpoint_every;
     unsigned episodes, threads;
     int report;
@@ -135,7 +138,8 @@ static int start_agent(const run_config *c, const variant *v, cac_agent **agent,
         }
         *agent = s1;
         return check(cac_agent_set_stage(s1, 2), "cac_agent_set_stage") ||
-               check(cac_agent_set_options(s1, v->stage2_options), "cac_agent_set_options");
+               check(cac_agent_set_options(s1, v->stage2_options), "cac_agent_set_options") ||
+               check(cac_agent_set_options(s1, c->stage2_options), "--stage2-options");
     }
     if (file_exists(ckpt)) return check(cac_agent_load(ckpt, agent), "loading the checkpoint");
     snprintf(options, sizeof options, "%s;%s;threads=%u;%s", kNetworks, v->options, c->threads,
@@ -268,12 +272,13 @@ static int usage(void) {
             "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25 [--steps N]\n"
             "              [--seed S] [--eval-seed E] [--episodes K] [--checkpoint-every C]\n"
             "              [--threads T] [--options \"k=v;...\"] [--env-options \"k=v;...\"]\n"
+            "              [--stage2-options \"k=v;...\"]\n"
             "       table2 --dir DIR --report\n");
     return 2;
 }
 
 int main(int argc, char **argv) {
-    run_config c = {NULL, NULL, "", "", 100000, 1, 1001, 20000, 100, 1, 0};
+    run_config c = {NULL, NULL, "", "", "", 100000, 1, 1001, 20000, 100, 1, 0};
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i], *next = i + 1 < argc ? argv[i + 1] : NULL;
         unsigned long long v = 0;
@@ -291,6 +296,8 @@ int main(int argc, char **argv) {
             c.options = next;
         else if (!strcmp(a, "--env-options"))
             c.env_options = next;
+        else if (!strcmp(a, "--stage2-options"))
+            c.stage2_options = next;
         else if (parse_u64(next, &v))
             return usage();
         else if (!strcmp(a, "--steps"))
@@ -315,9 +322,9 @@ int main(int argc, char **argv) {
         if (!strcmp(c.variant, kVariants[i].name)) {
             printf(
                 "table2 %s: variant %s, %llu steps, seed %llu, eval seed %llu, %u episodes, "
-                "threads %u, networks %s, options '%s', env options '%s'\n",
+                "threads %u, networks %s, options '%s', env options '%s', stage-2 options '%s'\n",
                 cac_version_string(), c.variant, c.steps, c.seed, c.eval_seed, c.episodes,
-                c.threads, kNetworks, c.options, c.env_options);
+                c.threads, kNetworks, c.options, c.env_options, c.stage2_options);
             return run_variant(&c, &kVariants[i]);
         }
     fprintf(stderr, "table2: unknown variant '%s'\n", c.variant);

@@ -35,6 +35,20 @@ run --variant cac --steps 450 >"$dir/cac2.out"
 grep -q "resuming from .*cac.ckpt.cac at 300 steps" "$dir/cac2.out" || fail "no resume at 300"
 grep -q "^cac,CAC,450," "$dir/cac.result" || fail "the resumed result is not for 450 steps"
 
+# --stage2-options reach the stage-2 agent (its checkpoint keeps them); a key that cannot
+# change on a live agent is refused, naming it.
+run --variant unrestricted --steps 150 --stage2-options "safety_gradient=critic" \
+    >"$dir/unr.out"
+grep -q "stage-2 options 'safety_gradient=critic'" "$dir/unr.out" || fail "options not echoed"
+grep -q "safety_gradient=critic" "$dir/unrestricted.final.cac" ||
+    fail "the stage-2 agent does not carry safety_gradient=critic"
+rm -f "$dir/unrestricted".*
+if run --variant unrestricted --steps 150 --stage2-options "gamma=0.5" >/dev/null \
+    2>"$dir/err3.txt"; then
+    fail "a key fixed at creation was accepted as a stage-2 option"
+fi
+grep -q "gamma" "$dir/err3.txt" || fail "the message does not name the key"
+
 # Bad use is refused with a message.
 if "$bin" --dir "$dir" --variant bogus 2>"$dir/err.txt"; then fail "unknown variant accepted"; fi
 grep -q "bogus" "$dir/err.txt" || fail "the message does not name the variant"
