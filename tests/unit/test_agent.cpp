@@ -414,6 +414,25 @@ TEST(AgentQuery, StateQueryUsesTheDeterministicAction) {
     }
 }
 
+// A query alternates which twin it evaluates first (to keep the weights in cache): the answer
+// must not depend on it. The twins differ, so a query that kept the wrong one, or the first
+// one, would answer differently on alternate calls.
+TEST(AgentQuery, RepeatedQueriesAnswerTheSameBits) {
+    auto a = make_agent(kSmall, 8);
+    fill(*a, 40, 3);
+    for (int i = 0; i < 5; ++i) a->gradient_step();
+    const float obs[kObs] = {0.3f, -0.2f, 0.7f}, act[kAct] = {0.4f};
+    for (const float *action : {act, static_cast<const float *>(nullptr)}) {
+        Safety first;
+        a->query_safety(1, obs, action, &first);
+        for (int i = 0; i < 3; ++i) {  // consecutive calls: both orders
+            Safety again;
+            a->query_safety(1, obs, action, &again);
+            EXPECT_EQ(again.value, first.value) << "call " << i;
+        }
+    }
+}
+
 // obs_scale multiplies observations before the networks: an agent with it answers on raw
 // observations exactly as the same agent without it answers on scaled ones, and the scale
 // survives a checkpoint.
