@@ -5,6 +5,7 @@
 #include <cstring>
 #include <string>
 
+#include "core/copy.h"
 #include "core/error.h"
 #include "core/finite.h"
 #include "core/rewards.h"
@@ -126,7 +127,7 @@ void Agent::random_action(float *action) {
 void Agent::scale_obs(const float *in, float *out, size_t rows) const {
     const size_t O = size_t(obs_dim_);
     if (config_.obs_scale.empty()) {
-        std::memcpy(out, in, sizeof(float) * O * rows);
+        copy_floats(out, in, O * rows);
         return;
     }
     for (size_t r = 0; r < rows; ++r)
@@ -214,8 +215,7 @@ void Agent::sample_batch() {
         const size_t i = size_t(rng_.below(buffer_.size()));
         scale_obs(buffer_.obs(i), &b_obs_[size_t(j) * O], 1);
         scale_obs(buffer_.next_obs(i), &b_next_obs_[size_t(j) * O], 1);
-        const float *act = buffer_.act(i);  // a loop: a memcpy call per sample costs more
-        for (int k = 0; k < A; ++k) b_act_[size_t(j) * A + k] = act[k];
+        copy_floats(&b_act_[size_t(j) * A], buffer_.act(i), size_t(A));
         for (int f = 0; f < families; ++f) {
             b_notdone_[f][j] = bootstraps(f, i) ? 1.0f : 0.0f;
             b_reward_[f][j] = batch_reward(f, i);
@@ -234,11 +234,9 @@ namespace {
 // Writes [obs_j; act_j] into column j of a critic input (O + A rows).
 void fill_critic_input(float *in, const float *obs, const float *act, int O, int A, int B) {
     for (int j = 0; j < B; ++j) {
-        // Loops rather than memcpy calls: the rows are a few floats each.
         float *col = in + size_t(j) * (O + A);
-        const float *o = obs + size_t(j) * O, *a = act + size_t(j) * A;
-        for (int i = 0; i < O; ++i) col[i] = o[i];
-        for (int i = 0; i < A; ++i) col[O + i] = a[i];
+        copy_floats(col, obs + size_t(j) * O, size_t(O));
+        copy_floats(col + O, act + size_t(j) * A, size_t(A));
     }
 }
 

@@ -75,6 +75,13 @@ void run(Blocking &blocking, std::vector<float> &transposed, int m, int n, int k
         for (int j = 0; j < n; ++j) {
             const float b = B[j * bs];
             float *c = C + size_t(j) * ldc;
+            if (as == 1 && !accumulate && !ep.bias && !ep.relu && ep.gate) {
+                // A delta through a ReLU (the output layer's input gradient) in one pass, with
+                // the bits of the three below (0 + x is not x for x = -0).
+                const float *g = ep.gate + size_t(j) * ep.ldg;
+                for (int i = 0; i < m; ++i) c[i] = g[i] > 0.0f ? 0.0f + A[i] * b : 0.0f;
+                continue;
+            }
             prologue(m, 1, c, ldc, accumulate, ep);
             if (as == 1)  // contiguous: vectorized
                 for (int i = 0; i < m; ++i) c[i] += A[i] * b;

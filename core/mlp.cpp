@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "core/copy.h"
+
 namespace cac {
 
 MlpLayout::MlpLayout(std::vector<int> sizes) : sizes_(std::move(sizes)) {
@@ -141,8 +143,7 @@ void mlp_keep_columns(const MlpLayout &layout, MlpWorkspace &ws, const int *idx,
         float *a = ws.act(i);
         // idx is increasing, so idx[k] >= k: each copy reads a column not yet overwritten.
         for (int k = 0; k < n; ++k)
-            if (idx[k] != k)
-                std::memcpy(a + k * rows, a + size_t(idx[k]) * rows, sizeof(float) * rows);
+            if (idx[k] != k) copy_floats(a + k * rows, a + size_t(idx[k]) * rows, rows);
     }
 }
 

@@ -290,8 +290,8 @@ TEST(Gemm, EdgesLeadingDimensionsAndEpiloguesMatchNaiveProduct) {
                     gate[i] = i % 7 == 3
                                   ? 0.0f
                                   : (i % 11 == 5 ? std::nanf("") : float(rng.uniform(-1, 1)));
-                // plain + accumulate, bias, bias + ReLU, gate + accumulate, ReLU + gate
-                for (int mode = 0; mode < 5; ++mode) {
+                // plain + accumulate, bias, bias + ReLU, gate + accumulate, ReLU + gate, gate
+                for (int mode = 0; mode < 6; ++mode) {
                     GemmEpilogue ep;
                     if (mode == 1 || mode == 2) ep.bias = bias.data();
                     ep.relu = mode == 2 || mode == 4;
