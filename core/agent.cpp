@@ -74,6 +74,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
         b_notdone_[f].resize(B);
     }
     buffer_ = ReplayBuffer(size_t(config_.buffer), obs_dim, act_dim);
+    for (int f = 0; f < families; ++f) reward_[f].resize(size_t(config_.buffer));
 
     b_obs_.resize(size_t(obs_dim) * B);
     b_next_obs_.resize(size_t(obs_dim) * B);
@@ -162,12 +163,20 @@ void Agent::observe(const Transition &t) {
         t.terminated ? ReplayBuffer::kTerminated
                      : ((t.truncated && config_.timelimit_terminal) ? ReplayBuffer::kTimeLimit
                                                                     : ReplayBuffer::kContinues);
+    const size_t slot = buffer_.next_slot();
     buffer_.add(t.obs, t.action, t.next_obs, t.barrier, t.next_barrier, t.lyapunov, t.next_lyapunov,
                 ending);
+    store_rewards(slot, slot + 1);
+}
+
+void Agent::store_rewards(size_t first, size_t last) {
+    const int families = config_.tradeoff ? 1 : 2;
+    for (size_t i = first; i < last; ++i)
+        for (int f = 0; f < families; ++f) reward_[f][i] = batch_reward(f, i);
 }
 
 float Agent::batch_reward(int family, size_t i) const {
-    // Only the reward the family needs: sample_batch asks once per family and sample.
+    // Only the reward the family needs: store_rewards asks once per family and transition.
     const auto r2 = [&] {
         return navigation_reward(float(config_.navigation_lyapunov(buffer_.lyapunov(i))),
                                  float(config_.navigation_lyapunov(buffer_.next_lyapunov(i))),
@@ -218,7 +227,7 @@ void Agent::sample_batch() {
         copy_floats(&b_act_[size_t(j) * A], buffer_.act(i), size_t(A));
         for (int f = 0; f < families; ++f) {
             b_notdone_[f][j] = bootstraps(f, i) ? 1.0f : 0.0f;
-            b_reward_[f][j] = batch_reward(f, i);
+            b_reward_[f][j] = reward_[f][i];
             b_terminal_[f][j] = terminal_value(f, i);
         }
     }

@@ -116,6 +116,8 @@ class Agent {
     // gradients g1_ (and g2_ with two families); actor_loss_[f] = J_f.
     void actor_gradients(int families, float alpha);
     float batch_reward(int family, size_t index) const;
+    // Fills reward_ for buffer slots [first, last) from the stored values.
+    void store_rewards(size_t first, size_t last);
     float terminal_value(int family, size_t index) const;
     bool bootstraps(int family, size_t index) const;
     void run_twins(int families, void (Agent::*fn)(int, int));
@@ -142,6 +144,10 @@ class Agent {
     float log_alpha_ = 0;
     Adam alpha_adam_;
     ReplayBuffer buffer_;
+    // Each stored transition's reward for each critic family, computed once when it arrives
+    // (alpha0, beta0, lyapunov_power and the reward kind are fixed at creation) and after a
+    // checkpoint is read, not for every sample of every batch. Derived: not saved.
+    std::vector<float> reward_[2];
     AgentCounters counters_;
 
     // Minibatch (column-major, one column per sample) and per-step scratch.

@@ -125,6 +125,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
         if (b.done_flags()[i] > ReplayBuffer::kTimeLimit)
             fail(CAC_ERR_FORMAT, "checkpoint: bad episode ending in the replay buffer");
     b.restore_position(size_t(n), size_t(next));
+    g.store_rewards(0, size_t(n));
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");
     return agent;
 }
