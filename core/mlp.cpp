@@ -67,20 +67,33 @@ void dense_forward(GemmContext *gemm, const float *w, const float *b, int rows, 
     apply_epilogue(rows, batch, out, rows, ep);
 }
 
-// gb (rows) [+]= the sum of dz's columns, in blocks of rows whose running sums stay in
-// registers: summed into gb itself, every column would store and reload it (the compiler
-// cannot rule out that gb and dz overlap). Same order of additions, so the same bits.
+// gb[0 .. r) [+]= the sum of dz's columns over rows [0, r) (leading dimension ld), with the
+// running sums in a local array: summed into gb itself, every column would store and reload
+// them (the compiler cannot rule out that gb and dz overlap). R > 0 fixes r at compile time,
+// so that the sums stay in registers.
+template <int R>
+void bias_block(int r, int batch, const float *dz, size_t ld, float *gb, bool accumulate) {
+    constexpr int kMax = R > 0 ? R : 64;
+    if (R > 0) r = R;
+    float sum[kMax];
+    for (int i = 0; i < r; ++i) sum[i] = accumulate ? gb[i] : 0.0f;
+    for (int j = 0; j < batch; ++j) {
+        const float *col = dz + size_t(j) * ld;
+        for (int i = 0; i < r; ++i) sum[i] += col[i];
+    }
+    for (int i = 0; i < r; ++i) gb[i] = sum[i];
+}
+
+// gb (rows) [+]= the sum of dz's columns, in blocks of 64 rows. Every block adds the columns
+// in the same order, so the bits do not depend on the blocking.
 void bias_gradient(int rows, int batch, const float *dz, float *gb, bool accumulate) {
     constexpr int kBlock = 64;
     for (int i0 = 0; i0 < rows; i0 += kBlock) {
         const int r = std::min(kBlock, rows - i0);
-        float sum[kBlock];
-        for (int i = 0; i < r; ++i) sum[i] = accumulate ? gb[i0 + i] : 0.0f;
-        for (int j = 0; j < batch; ++j) {
-            const float *col = dz + size_t(j) * rows + i0;
-            for (int i = 0; i < r; ++i) sum[i] += col[i];
-        }
-        for (int i = 0; i < r; ++i) gb[i0 + i] = sum[i];
+        if (r == kBlock)
+            bias_block<kBlock>(r, batch, dz + i0, size_t(rows), gb + i0, accumulate);
+        else
+            bias_block<0>(r, batch, dz + i0, size_t(rows), gb + i0, accumulate);
     }
 }
 
