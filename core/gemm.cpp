@@ -110,6 +110,22 @@ void run(Blocking &blocking, std::vector<float> &transposed, int m, int n, int k
         apply_epilogue(m, n, C, ldc, ep);
         return;
     }
+    if (RhsOrder == Eigen::RowMajor && LhsOrder == Eigen::ColMajor && m < 16 && n >= 32 &&
+        !ep.bias && !ep.relu && !ep.gate && tiles::available() &&
+        size_t(m) * size_t(n) <= transposed.size()) {
+        // A few rows (the weight gradient of a narrow output layer) would fill few of a
+        // tile's sixteen lanes: C^T = op(B)^T op(A)^T puts n on them instead. Each element is
+        // still one chain of fused multiply-adds over p from its starting value: same bits.
+        float *T = transposed.data();  // C^T, n x m, column-major
+        if (accumulate)
+            for (int j = 0; j < n; ++j)
+                for (int r = 0; r < m; ++r) T[j + size_t(r) * n] = C[r + size_t(j) * ldc];
+        tiles::product(n, m, k, B, size_t(ldb), A, size_t(lda), 1, T, size_t(n), accumulate,
+                       GemmEpilogue{});
+        for (int j = 0; j < n; ++j)
+            for (int r = 0; r < m; ++r) C[r + size_t(j) * ldc] = T[j + size_t(r) * n];
+        return;
+    }
     if (tiles::available()) {
         if (LhsOrder == Eigen::ColMajor) {
             tiles::product(m, n, k, A, size_t(lda), B, bk, bs, C, size_t(ldc), accumulate, ep);

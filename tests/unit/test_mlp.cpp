@@ -270,7 +270,8 @@ TEST(Gemm, EdgesLeadingDimensionsAndEpiloguesMatchNaiveProduct) {
     GemmContext big(300, 300, 300), small(8, 8, 8);
     const int shapes[][3] = {{64, 256, 64}, {130, 17, 33}, {17, 13, 256},   {256, 7, 18},
                              {5, 11, 64},   {2, 256, 9},   {300, 300, 300}, {64, 9, 1},
-                             {1, 40, 7},    {50, 2, 17},   {120, 14, 40},   {57, 8, 64}};
+                             {1, 40, 7},    {50, 2, 17},   {120, 14, 40},   {57, 8, 64},
+                             {3, 64, 256},  {15, 33, 5}};
     for (const auto &sh : shapes)
         for (int pad : {0, 3}) {
             const int m = sh[0], n = sh[1], k = sh[2];
