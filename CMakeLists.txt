@@ -52,6 +52,12 @@ target_include_directories(cac_core PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_SOURC
 target_compile_options(cac_core PRIVATE ${CAC_WARNINGS} -fno-math-errno PUBLIC ${CAC_ARCH_FLAGS})
 target_compile_definitions(cac_core PUBLIC EIGEN_NO_DEBUG EIGEN_DONT_PARALLELIZE)
 target_link_libraries(cac_core PUBLIC Eigen3::Eigen fcl Threads::Threads)
+# glibc's vector math library (part of libc6), for core/vector_math.cpp's AVX-512 path.
+find_library(CAC_MVEC_LIBRARY mvec)
+if(CAC_MVEC_LIBRARY)
+  target_compile_definitions(cac_core PRIVATE CAC_HAVE_MVEC)
+  target_link_libraries(cac_core PUBLIC ${CAC_MVEC_LIBRARY})
+endif()
 
 add_library(cac SHARED ${CAC_CAPI_SOURCES})
 set_target_properties(cac PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

@@ -315,18 +315,15 @@ void Agent::gradient_step() {
     std::memcpy(actor_ws_.input(), b_next_obs_.data(), sizeof(float) * O * B);
     mlp_forward(actor_layout_, actor_params_.data(), actor_ws_, B);
     {
+        // eps_ and samples_ serve the actor's own sampling again further down.
         const float *out = actor_ws_.output();
-        for (int j = 0; j < B; ++j) {
-            float lp = 0;
-            for (int k = 0; k < A; ++k) {
-                const float *col = out + size_t(j) * 2 * A;
-                const SquashedSample s = squashed_sample(col[k], col[A + k], float(rng_.normal()));
-                next_act_[size_t(j) * A + k] = s.action;
-                next_act_mean_[size_t(j) * A + k] = std::tanh(col[k]);
-                lp += s.log_prob;
-            }
-            next_logp_[j] = lp;
-        }
+        rng_.normal_n(eps_.data(), eps_.size());
+        squashed_sample_n(out, A, B, eps_.data(), samples_.data(), next_logp_.data());
+        for (size_t i = 0; i < samples_.size(); ++i) next_act_[i] = samples_[i].action;
+        for (int j = 0; j < B; ++j)
+            for (int k = 0; k < A; ++k)
+                next_act_mean_[size_t(j) * A + k] = out[size_t(j) * 2 * A + k];
+        tanh_n(next_act_mean_.data(), next_act_mean_.data(), next_act_mean_.size());
     }
 
     // Targets y = r + gamma (notdone (min_k Q'_k(s', a') [- alpha log pi(a'|s')]) + terminal):
@@ -351,7 +348,7 @@ void Agent::gradient_step() {
     }
 
     // Actor: a ~ pi(.|s) by reparameterisation, then g_f = grad J_f for each family.
-    for (auto &e : eps_) e = float(rng_.normal());
+    rng_.normal_n(eps_.data(), eps_.size());
     actor_gradients(families, alpha);
     if (families == 2 && stage2_steps_ < uint64_t(config_.stage2_critic_warmup)) {
         // The navigation critic starts from scratch: let it learn before it steers.
@@ -414,20 +411,8 @@ void Agent::actor_gradients(int families, float alpha) {
     const int B = config_.batch, O = obs_dim_, A = act_dim_;
     std::memcpy(actor_ws_.input(), b_obs_.data(), sizeof(float) * O * B);
     mlp_forward(actor_layout_, actor_params_.data(), actor_ws_, B);
-    {
-        const float *out = actor_ws_.output();
-        for (int j = 0; j < B; ++j) {
-            float lp = 0;
-            const float *col = out + size_t(j) * 2 * A;
-            for (int k = 0; k < A; ++k) {
-                const size_t i = size_t(j) * A + k;
-                samples_[i] = squashed_sample(col[k], col[A + k], eps_[i]);
-                pi_act_[i] = samples_[i].action;
-                lp += samples_[i].log_prob;
-            }
-            logp_[j] = lp;
-        }
-    }
+    squashed_sample_n(actor_ws_.output(), A, B, eps_.data(), samples_.data(), logp_.data());
+    for (size_t i = 0; i < samples_.size(); ++i) pi_act_[i] = samples_[i].action;
     run_twins(families, &Agent::actor_critic_grad);
     // dJ/dQ_min = -1/B on the twin that is the minimum for each sample, 0 on the other.
     for (int f = 0; f < families; ++f) {

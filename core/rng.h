@@ -4,8 +4,12 @@
 #ifndef CAC_CORE_RNG_H
 #define CAC_CORE_RNG_H
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+
+#include "core/vector_math.h"
 
 namespace cac {
 
@@ -54,6 +58,24 @@ class Rng {
         while (u1 <= 0.0) u1 = uniform();
         const double u2 = uniform();
         return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+    }
+
+    // n draws of normal(), from the same uniforms in the same order; the logarithms and
+    // cosines run over arrays (vector_math.h), so the values can differ from normal()'s in
+    // the last bits.
+    void normal_n(float *out, size_t n) {
+        constexpr size_t kChunk = 64;
+        double u1[kChunk], u2[kChunk], y[kChunk];
+        for (size_t i0 = 0; i0 < n; i0 += kChunk) {
+            const size_t m = std::min(kChunk, n - i0);
+            for (size_t q = 0; q < m; ++q) {
+                u1[q] = uniform();
+                while (u1[q] <= 0.0) u1[q] = uniform();
+                u2[q] = uniform();
+            }
+            box_muller_n(u1, u2, y, m);
+            for (size_t q = 0; q < m; ++q) out[i0 + q] = float(y[q]);
+        }
     }
 
     const uint64_t *state() const { return s_; }

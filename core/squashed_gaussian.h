@@ -6,7 +6,11 @@
 #ifndef CAC_CORE_SQUASHED_GAUSSIAN_H
 #define CAC_CORE_SQUASHED_GAUSSIAN_H
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
+
+#include "core/vector_math.h"
 
 namespace cac {
 
@@ -38,6 +42,49 @@ inline SquashedSample squashed_sample(float mu, float log_std_raw, float eps) {
     const float log_det = 2.0f * (0.69314718f - s.u - softplus(-2.0f * s.u));
     s.log_prob = float(-0.5 * double(eps) * eps - ls - kHalfLog2Pi) - log_det;
     return s;
+}
+
+// squashed_sample for every component of a batch: out holds the actor's outputs (column j:
+// mu_0 .. mu_{A-1}, log_std_0 .. log_std_{A-1}), eps and samples one value per component
+// (index j A + k), logp the sum of each column's log_prob terms. The transcendental
+// functions run over arrays (vector_math.h), a chunk at a time on the stack.
+inline void squashed_sample_n(const float *out, int A, int B, const float *eps,
+                              SquashedSample *samples, float *logp) {
+    constexpr size_t kChunk = 64;
+    const size_t n = size_t(A) * size_t(B);
+    float ls[kChunk], st[kChunk], u[kChunk], act[kChunk], t[kChunk], sp[kChunk];
+    for (size_t i0 = 0; i0 < n; i0 += kChunk) {
+        const size_t m = std::min(kChunk, n - i0);
+        for (size_t q = 0; q < m; ++q) {
+            const size_t i = i0 + q, j = i / size_t(A), k = i % size_t(A);
+            const float raw = out[j * 2 * A + A + k];
+            ls[q] = raw < kLogStdMin ? kLogStdMin : (raw > kLogStdMax ? kLogStdMax : raw);
+        }
+        exp_n(ls, st, m);
+        for (size_t q = 0; q < m; ++q) {
+            const size_t i = i0 + q, j = i / size_t(A), k = i % size_t(A);
+            u[q] = out[j * 2 * A + k] + st[q] * eps[i];
+            t[q] = -2.0f * u[q];
+        }
+        tanh_n(u, act, m);
+        softplus_n(t, sp, m);
+        for (size_t q = 0; q < m; ++q) {
+            const size_t i = i0 + q, j = i / size_t(A), k = i % size_t(A);
+            SquashedSample &s = samples[i];
+            const float raw = out[j * 2 * A + A + k];
+            s.clamped = raw < kLogStdMin || raw > kLogStdMax;
+            s.std = st[q];
+            s.u = u[q];
+            s.action = act[q];
+            const float log_det = 2.0f * (0.69314718f - u[q] - sp[q]);
+            s.log_prob = float(-0.5 * double(eps[i]) * eps[i] - ls[q] - kHalfLog2Pi) - log_det;
+        }
+    }
+    for (int j = 0; j < B; ++j) {
+        float lp = 0;
+        for (int k = 0; k < A; ++k) lp += samples[size_t(j) * A + k].log_prob;
+        logp[j] = lp;
+    }
 }
 
 // Derivatives of one component's loss term  alpha * log_prob + dl_da * action  (dl_da is

@@ -1,14 +1,16 @@
-// Learning through the public API with fixed seeds: a short stage-1 run on an easier
-// cart-pole (smaller reset region, shorter episodes) must reach a safe rate that an
-// untrained agent does not, its certificate must grow, and a short stage 2 must keep most
-// of that safety (with the example's pricing of unsafe endings and its navigation rewards;
-// without the pricing this run fell to 50%). Seconds, not minutes: the full experiment is
+// Learning through the public API with fixed seeds: a stage-1 run on an easier cart-pole
+// (smaller reset region, shorter episodes) must reach a safe rate that an untrained agent
+// does not, its certificate must grow, and a short stage 2 must keep most of that safety
+// (with the example's pricing of unsafe endings and its navigation rewards; without the
+// pricing this run fell to 50%). Seconds, not minutes: the full experiment is
 // examples/train_cartpole.
 //
-// The thresholds hold on both products the library has (the tiled AVX-512 kernel and Eigen's,
-// a -DCAC_MARCH=x86-64-v3 build), whose roundings send training down different paths: with
-// 12000 stage-1 steps both reached 1.00; with 8000 the Eigen build reached only 0.50. After
-// stage 2 they kept 0.78 to 0.94 over the library's changes of rounding so far.
+// How many stage-1 steps: twelve seeds of this run, on two roundings of the library (before
+// and after the sampler's vector math), reached a stage-1 safe rate of 0.8 in 2 and 1 of 12
+// after 12000 steps (medians 0.39 and 0.25: the threshold held only for this seed, and any
+// change of rounding could break it), and in 6 and 8 of 12 after 36000 steps (medians 0.86
+// and 0.89, every seed above 0.28 and 0.54). This seed reached 1.00 and 0.92 there, and 0.98
+// on both after stage 2.
 #include <gtest/gtest.h>
 
 #include "cac/cac.h"
@@ -35,9 +37,9 @@ TEST(Learning, StageOneReachesASafeRateOnCartpole) {
     ASSERT_EQ(cac_env_create("cartpole", kEnv, 11, &env), CAC_OK);
     ASSERT_EQ(cac_agent_create(4, 1, kAgent, 11, &agent), CAC_OK);
     const cac_eval_result before = evaluate(agent, 99, 50);
-    ASSERT_EQ(cac_train(agent, env, 1, 12000, nullptr, nullptr), CAC_OK) << cac_last_error();
+    ASSERT_EQ(cac_train(agent, env, 1, 36000, nullptr, nullptr), CAC_OK) << cac_last_error();
     const cac_eval_result after = evaluate(agent, 99, 50);
-    std::printf("safe rate untrained %.2f, after 12000 steps %.2f; initial certificate %.3f\n",
+    std::printf("safe rate untrained %.2f, after 36000 steps %.2f; initial certificate %.3f\n",
                 before.safe_rate, after.safe_rate, after.mean_initial_certificate);
     EXPECT_LE(before.safe_rate, 0.3);
     EXPECT_GE(after.safe_rate, 0.8);
