@@ -79,6 +79,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     b_obs_.resize(size_t(obs_dim) * B);
     b_next_obs_.resize(size_t(obs_dim) * B);
     b_act_.resize(size_t(act_dim) * B);
+    b_index_.resize(B);
     next_act_.resize(size_t(act_dim) * B);
     next_act_mean_.resize(size_t(act_dim) * B);
     next_logp_.resize(B);
@@ -220,8 +221,20 @@ float Agent::terminal_value(int family, size_t i) const {
 void Agent::sample_batch() {
     const int B = config_.batch, O = obs_dim_, A = act_dim_;
     const int families = (stage_ == 2) ? 2 : 1;
+    // The indices first, then the copies, each prefetching the rows of a later sample: the
+    // rows lie anywhere in the buffer, and each would otherwise wait for memory in turn.
+    for (int j = 0; j < B; ++j) b_index_[j] = size_t(rng_.below(buffer_.size()));
+    constexpr int kAhead = 8;
     for (int j = 0; j < B; ++j) {
-        const size_t i = size_t(rng_.below(buffer_.size()));
+        if (j + kAhead < B) {
+            const size_t later = b_index_[j + kAhead];
+            __builtin_prefetch(buffer_.obs(later));
+            __builtin_prefetch(buffer_.next_obs(later));
+            __builtin_prefetch(buffer_.act(later));
+            __builtin_prefetch(buffer_.next_barrier(later));
+            __builtin_prefetch(&reward_[0][later]);
+        }
+        const size_t i = b_index_[j];
         scale_obs(buffer_.obs(i), &b_obs_[size_t(j) * O], 1);
         scale_obs(buffer_.next_obs(i), &b_next_obs_[size_t(j) * O], 1);
         copy_floats(&b_act_[size_t(j) * A], buffer_.act(i), size_t(A));

@@ -152,6 +152,7 @@ class Agent {
 
     // Minibatch (column-major, one column per sample) and per-step scratch.
     std::vector<float> b_obs_, b_next_obs_, b_act_, b_reward_[2], b_terminal_[2], b_notdone_[2];
+    std::vector<size_t> b_index_;  // the batch's buffer slots
     std::vector<float> next_act_, next_act_mean_, next_logp_, y_[2], pi_act_, logp_, eps_;
     std::vector<SquashedSample> samples_;
     std::vector<float> dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)
