@@ -10,7 +10,8 @@
 // after 12000 steps (medians 0.39 and 0.25: the threshold held only for this seed, and any
 // change of rounding could break it), and in 6 and 8 of 12 after 36000 steps (medians 0.86
 // and 0.89, every seed above 0.28 and 0.54). This seed reached 1.00 and 0.92 there, and 0.98
-// on both after stage 2.
+// on both after stage 2; on a -DCAC_MARCH=x86-64-v3 build (Eigen's product, scalar libm)
+// 1.00 and 0.98.
 #include <gtest/gtest.h>
 
 #include "cac/cac.h"
