@@ -60,6 +60,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
             c.layout.init(c.params[k].data(), rng_);
             c.target[k] = c.params[k];
             c.grad[k].resize(c.params[k].size());
+            c.transposed[k].resize(c.params[k].size());
             c.adam[k] = Adam(c.params[k].size(), AdamConfig{config_.lr_critic});
             c.ws[k] = MlpWorkspace(c.layout, B);
             c.q[k].resize(B);
@@ -274,6 +275,14 @@ void Agent::critic_targets(int family, int twin) {
     std::memcpy(c.q[twin].data(), c.ws[twin].output(), sizeof(float) * B);
 }
 
+const float *TwinCritic::fresh_transposed(int twin) {
+    if (!transposed_fresh[twin]) {
+        mlp_transpose_weights(layout, params[twin].data(), transposed[twin].data());
+        transposed_fresh[twin] = true;
+    }
+    return transposed[twin].data();
+}
+
 void Agent::critic_update(int family, int twin) {
     TwinCritic &c = critic_[family];
     const int B = config_.batch;
@@ -289,7 +298,7 @@ void Agent::critic_update(int family, int twin) {
     }
     c.mse[twin] = loss / B;
     mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], B, dq, c.grad[twin].data(), false,
-                 false);
+                 false, 0, c.fresh_transposed(twin));
     // The optimizer step belongs to the same task, so it runs in parallel with the twin's,
     // and so does the target's Polyak step: nothing reads the target again in this gradient
     // step, and the critic's parameters do not change after this, so averaging them now
@@ -301,6 +310,7 @@ void Agent::critic_update(int family, int twin) {
     else
         c.adam[twin].step_and_average(c.params[twin].data(), c.grad[twin].data(),
                                       c.target[twin].data(), tau);
+    c.transposed_fresh[twin] = c.transposed_fresh[twin] && c.refused[twin];
 }
 
 void Agent::actor_critic_grad(int family, int twin) {
@@ -477,7 +487,8 @@ void Agent::critic_action_grad(int family, int twin) {
     if (n == 0) return;
     mlp_keep_columns(c.layout, c.ws[twin], idx, n);
     // Only dQ/da: the input gradient's action rows.
-    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], n, dq_kept, nullptr, false, true, O);
+    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], n, dq_kept, nullptr, false, true, O,
+                 c.fresh_transposed(twin));
     const float *gin = c.ws[twin].input_grad();
     for (int k = 0; k < n; ++k)
         for (int a = 0; a < A; ++a) dl_da[size_t(idx[k]) * A + a] = gin[size_t(k) * A + a];

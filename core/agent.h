@@ -23,6 +23,11 @@ namespace cac {
 struct TwinCritic {
     MlpLayout layout;
     std::vector<float> params[2], target[2], grad[2];
+    // params transposed for the backward passes (mlp_transpose_weights), valid while
+    // transposed_fresh: every change of params clears it.
+    std::vector<float> transposed[2];
+    bool transposed_fresh[2] = {false, false};
+    const float *fresh_transposed(int twin);
     Adam adam[2];
     MlpWorkspace ws[2];                // training batch
     std::vector<float> q[2];           // per-sample outputs kept between phases

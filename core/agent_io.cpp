@@ -104,6 +104,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
         for (int k = 0; k < 2; ++k) {
             TwinCritic &c = g.critic_[f];
             r.vec_into(c.params[k], c.params[k].size(), "critic");
+            c.transposed_fresh[k] = false;
             r.vec_into(c.target[k], c.target[k].size(), "target critic");
             read_adam(r, c.adam[k], "critic optimizer");
         }

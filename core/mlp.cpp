@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "core/copy.h"
+#include "core/gemm_tiles.h"
 
 namespace cac {
 
@@ -109,7 +110,7 @@ void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws,
 
 void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch,
                   const float *dout, float *grad, bool accumulate, bool want_input_grad,
-                  int input_grad_first) {
+                  int input_grad_first, const float *params_t) {
     assert(input_grad_first >= 0 && input_grad_first <= layout.inputs());
     const int L = layout.layers();
     // The output layer is linear: its pre-activation delta is dout itself.
@@ -140,13 +141,31 @@ void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws
             GemmEpilogue ep;
             ep.gate = ws.act(l);
             ep.ldg = size_t(cols);
-            ws.gemm().tn(cols, batch, rows, w, rows, dz, rows, dx, cols, false, ep);
+            if (params_t)  // the product tn would run on its own transpose: the same bits
+                ws.gemm().nn(cols, batch, rows, params_t + layout.weight_offset(l), cols, dz, rows,
+                             dx, cols, false, ep);
+            else
+                ws.gemm().tn(cols, batch, rows, w, rows, dz, rows, dx, cols, false, ep);
             continue;
         }
         gemv_t(rows, cols, w, rows, dz, dx, false);
         GemmEpilogue ep;
         ep.gate = ws.act(l);
         apply_epilogue(cols, 1, dx, cols, ep);
+    }
+}
+
+void mlp_transpose_weights(const MlpLayout &layout, const float *params, float *params_t) {
+    for (int l = 1; l < layout.layers(); ++l) {
+        const int rows = layout.size(l + 1), cols = layout.size(l);
+        const float *w = params + layout.weight_offset(l);
+        float *t = params_t + layout.weight_offset(l);
+        if (tiles::available()) {
+            tiles::transpose(rows, cols, w, size_t(rows), t, size_t(cols));
+            continue;
+        }
+        for (int i = 0; i < rows; ++i)
+            for (int j = 0; j < cols; ++j) t[j + size_t(i) * cols] = w[i + size_t(j) * rows];
     }
 }
 

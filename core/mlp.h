@@ -79,9 +79,17 @@ void mlp_forward(const MlpLayout &layout, const float *params, MlpWorkspace &ws,
 // (`accumulate`); grad may be NULL to skip it. With want_input_grad, ws.input_grad() holds
 // dLoss/dInput afterwards: its rows input_grad_first .. inputs-1 only, packed as
 // (inputs - input_grad_first) x batch (the critics' action gradient needs the action rows).
+// params_t, if not NULL, holds the weights transposed (mlp_transpose_weights) and serves the
+// input gradients of layers 1 .. L-1 instead of transposing their weights in every pass.
 void mlp_backward(const MlpLayout &layout, const float *params, MlpWorkspace &ws, int batch,
                   const float *dout, float *grad, bool accumulate, bool want_input_grad,
-                  int input_grad_first = 0);
+                  int input_grad_first = 0, const float *params_t = nullptr);
+
+// params_t (num_params values) receives W_l^T (cols x rows, column-major) at weight_offset(l)
+// for l = 1 .. L-1; the rest is left as it is. For a network whose backward passes outnumber
+// its weight changes (a critic, passed back through once for its own update and once for
+// the actor's), so that its weights are transposed once per change.
+void mlp_transpose_weights(const MlpLayout &layout, const float *params, float *params_t);
 
 // Keeps only the samples (columns) idx[0] < idx[1] < ... < idx[n-1] of every activation,
 // moved to the front in that order, so that a backward pass over a subset of a forward

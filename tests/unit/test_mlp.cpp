@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "core/gemm_tiles.h"
 #include "core/mlp.h"
 
 namespace cac {
@@ -103,6 +104,49 @@ TEST(MlpGradient, AccumulateAddsToExistingGradient) {
     mlp_backward(layout, params.data(), ws, 3, dout.data(), g1.data(), false, false);
     mlp_backward(layout, params.data(), ws, 3, dout.data(), g2.data(), true, false);
     for (size_t i = 0; i < g1.size(); ++i) EXPECT_FLOAT_EQ(g2[i], g1[i] + 1.0f);
+}
+
+// Transposed weights handed to the backward pass serve its input gradients as the pass's own
+// transposes do: the same gradients (the same bits with the tiled kernel, whose tn product
+// multiplies the same transpose), for batches of one and many and an input-row subset.
+TEST(MlpGradient, TransposedWeightsGiveTheSameBackwardPass) {
+    MlpLayout layout({5, 24, 40, 17, 2});
+    Rng rng(9);
+    std::vector<float> params(layout.num_params()), params_t(layout.num_params(), 0.0f);
+    layout.init(params.data(), rng);
+    mlp_transpose_weights(layout, params.data(), params_t.data());
+    for (int l = 1; l < layout.layers(); ++l) {  // W_l^T where mlp_backward will look
+        const int rows = layout.size(l + 1), cols = layout.size(l);
+        for (int i = 0; i < rows; ++i)
+            for (int j = 0; j < cols; ++j)
+                ASSERT_EQ(params_t[layout.weight_offset(l) + j + size_t(i) * cols],
+                          params[layout.weight_offset(l) + i + size_t(j) * rows]);
+    }
+    for (int B : {1, 9, 64}) {
+        MlpWorkspace a(layout, B), b(layout, B);
+        for (int i = 0; i < 5 * B; ++i) a.input()[i] = b.input()[i] = float(rng.uniform(-1, 1));
+        std::vector<float> dout(size_t(2) * B);
+        for (auto &v : dout) v = float(rng.uniform(-1, 1));
+        mlp_forward(layout, params.data(), a, B);
+        mlp_forward(layout, params.data(), b, B);
+        std::vector<float> ga(layout.num_params()), gb(layout.num_params());
+        mlp_backward(layout, params.data(), a, B, dout.data(), ga.data(), false, true, 3);
+        mlp_backward(layout, params.data(), b, B, dout.data(), gb.data(), false, true, 3,
+                     params_t.data());
+        const bool same_bits = tiles::available();
+        for (size_t i = 0; i < ga.size(); ++i) {
+            if (same_bits) {
+                ASSERT_EQ(ga[i], gb[i]) << "B " << B << " parameter " << i;
+            }
+            ASSERT_NEAR(ga[i], gb[i], 1e-5 * (1 + std::fabs(ga[i]))) << "B " << B << " " << i;
+        }
+        for (int i = 0; i < 2 * B; ++i) {
+            if (same_bits) {
+                ASSERT_EQ(a.input_grad()[i], b.input_grad()[i]) << "B " << B << " " << i;
+            }
+            ASSERT_NEAR(a.input_grad()[i], b.input_grad()[i], 1e-5) << "B " << B << " " << i;
+        }
+    }
 }
 
 // A backward pass on kept columns gives each kept sample the input gradient that the full
