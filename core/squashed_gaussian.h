@@ -30,18 +30,29 @@ struct SquashedSample {
     bool clamped;    // log_std was outside [kLogStdMin, kLogStdMax]
 };
 
-inline SquashedSample squashed_sample(float mu, float log_std_raw, float eps) {
+inline float clamp_log_std(float raw) {
+    return raw < kLogStdMin ? kLogStdMin : (raw > kLogStdMax ? kLogStdMax : raw);
+}
+
+// The sample from its parts: ls = clamp_log_std(raw), st = exp(ls), u = mu + st eps,
+// action = tanh(u), sp = softplus(-2 u), however they were computed.
+inline SquashedSample assemble_sample(float raw, float ls, float st, float u, float action,
+                                      float sp, float eps) {
     SquashedSample s;
-    s.clamped = log_std_raw < kLogStdMin || log_std_raw > kLogStdMax;
-    const float ls = log_std_raw < kLogStdMin
-                         ? kLogStdMin
-                         : (log_std_raw > kLogStdMax ? kLogStdMax : log_std_raw);
-    s.std = std::exp(ls);
-    s.u = mu + s.std * eps;
-    s.action = std::tanh(s.u);
-    const float log_det = 2.0f * (0.69314718f - s.u - softplus(-2.0f * s.u));
+    s.clamped = raw < kLogStdMin || raw > kLogStdMax;
+    s.std = st;
+    s.u = u;
+    s.action = action;
+    const float log_det = 2.0f * (0.69314718f - u - sp);
     s.log_prob = float(-0.5 * double(eps) * eps - ls - kHalfLog2Pi) - log_det;
     return s;
+}
+
+inline SquashedSample squashed_sample(float mu, float log_std_raw, float eps) {
+    const float ls = clamp_log_std(log_std_raw);
+    const float st = std::exp(ls);
+    const float u = mu + st * eps;
+    return assemble_sample(log_std_raw, ls, st, u, std::tanh(u), softplus(-2.0f * u), eps);
 }
 
 // squashed_sample for every component of a batch: out holds the actor's outputs (column j:
@@ -53,32 +64,22 @@ inline void squashed_sample_n(const float *out, int A, int B, const float *eps,
     constexpr size_t kChunk = 64;
     const size_t n = size_t(A) * size_t(B);
     float ls[kChunk], st[kChunk], u[kChunk], act[kChunk], t[kChunk], sp[kChunk];
+    // Component i = j A + k: mu at out[j 2A + k], the raw log_std A rows further.
+    const auto mu_at = [&](size_t i) { return out[(i / A) * 2 * A + i % A]; };
+    const auto raw_at = [&](size_t i) { return out[(i / A) * 2 * A + A + i % A]; };
     for (size_t i0 = 0; i0 < n; i0 += kChunk) {
         const size_t m = std::min(kChunk, n - i0);
-        for (size_t q = 0; q < m; ++q) {
-            const size_t i = i0 + q, j = i / size_t(A), k = i % size_t(A);
-            const float raw = out[j * 2 * A + A + k];
-            ls[q] = raw < kLogStdMin ? kLogStdMin : (raw > kLogStdMax ? kLogStdMax : raw);
-        }
+        for (size_t q = 0; q < m; ++q) ls[q] = clamp_log_std(raw_at(i0 + q));
         exp_n(ls, st, m);
         for (size_t q = 0; q < m; ++q) {
-            const size_t i = i0 + q, j = i / size_t(A), k = i % size_t(A);
-            u[q] = out[j * 2 * A + k] + st[q] * eps[i];
+            u[q] = mu_at(i0 + q) + st[q] * eps[i0 + q];
             t[q] = -2.0f * u[q];
         }
         tanh_n(u, act, m);
         softplus_n(t, sp, m);
-        for (size_t q = 0; q < m; ++q) {
-            const size_t i = i0 + q, j = i / size_t(A), k = i % size_t(A);
-            SquashedSample &s = samples[i];
-            const float raw = out[j * 2 * A + A + k];
-            s.clamped = raw < kLogStdMin || raw > kLogStdMax;
-            s.std = st[q];
-            s.u = u[q];
-            s.action = act[q];
-            const float log_det = 2.0f * (0.69314718f - u[q] - sp[q]);
-            s.log_prob = float(-0.5 * double(eps[i]) * eps[i] - ls[q] - kHalfLog2Pi) - log_det;
-        }
+        for (size_t q = 0; q < m; ++q)
+            samples[i0 + q] =
+                assemble_sample(raw_at(i0 + q), ls[q], st[q], u[q], act[q], sp[q], eps[i0 + q]);
     }
     for (int j = 0; j < B; ++j) {
         float lp = 0;
