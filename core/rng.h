@@ -54,10 +54,15 @@ class Rng {
     }
     // Standard normal by Box-Muller; no cached second value so the state is just s_.
     double normal() {
-        double u1 = uniform();
-        while (u1 <= 0.0) u1 = uniform();
-        const double u2 = uniform();
+        double u1, u2;
+        box_muller_uniforms(u1, u2);
         return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+    }
+    // The two uniforms of one Box-Muller draw: u1 in (0, 1), u2 in [0, 1).
+    void box_muller_uniforms(double &u1, double &u2) {
+        u1 = uniform();
+        while (u1 <= 0.0) u1 = uniform();
+        u2 = uniform();
     }
 
     // n draws of normal(), from the same uniforms in the same order; the logarithms and
@@ -68,11 +73,7 @@ class Rng {
         double u1[kChunk], u2[kChunk], y[kChunk];
         for (size_t i0 = 0; i0 < n; i0 += kChunk) {
             const size_t m = std::min(kChunk, n - i0);
-            for (size_t q = 0; q < m; ++q) {
-                u1[q] = uniform();
-                while (u1[q] <= 0.0) u1[q] = uniform();
-                u2[q] = uniform();
-            }
+            for (size_t q = 0; q < m; ++q) box_muller_uniforms(u1[q], u2[q]);
             box_muller_n(u1, u2, y, m);
             for (size_t q = 0; q < m; ++q) out[i0 + q] = float(y[q]);
         }
