@@ -174,10 +174,10 @@ void Agent::observe(const Transition &t) {
 void Agent::store_rewards(size_t first, size_t last) {
     const int families = config_.tradeoff ? 1 : 2;
     for (size_t i = first; i < last; ++i)
-        for (int f = 0; f < families; ++f) reward_[f][i] = batch_reward(f, i);
+        for (int f = 0; f < families; ++f) reward_[f][i] = transition_reward(f, i);
 }
 
-float Agent::batch_reward(int family, size_t i) const {
+float Agent::transition_reward(int family, size_t i) const {
     // Only the reward the family needs: store_rewards asks once per family and transition.
     const auto r2 = [&] {
         return navigation_reward(float(config_.navigation_lyapunov(buffer_.lyapunov(i))),
@@ -548,7 +548,7 @@ void Agent::query_safety(size_t n, const float *obs, const float *actions, Safet
         // The twins' weights (four 256 x 256 matrices at the AUV shapes, just over 1 MB) do
         // not quite fit in L2, and read in the same order every time each pass would evict
         // what the next one reads first. Alternating which twin goes first makes a query start
-        // on what the previous one read last: a third faster at batch 1. The order changes no
+        // on what the previous one read last: 10-25% faster at batch 1. The order changes no
         // bit of the result.
         static thread_local unsigned calls = 0;
         const int first = int(calls++ & 1u);

@@ -120,7 +120,7 @@ class Agent {
     // Policy sample on b_obs_ with noise eps_, the critics' action gradients and the actor
     // gradients g1_ (and g2_ with two families); actor_loss_[f] = J_f.
     void actor_gradients(int families, float alpha);
-    float batch_reward(int family, size_t index) const;
+    float transition_reward(int family, size_t index) const;
     // Fills reward_ for buffer slots [first, last) from the stored values.
     void store_rewards(size_t first, size_t last);
     float terminal_value(int family, size_t index) const;
