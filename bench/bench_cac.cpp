@@ -65,6 +65,8 @@ struct QueryShape {
 
 const QueryShape kQueryShapes[] = {
     {"c3x256_obs17", 17, 1, "critic_hidden=256,256,256;actor_hidden=256,256"},
+    {"c3x256_obs17_half", 17, 1,
+     "critic_hidden=256,256,256;actor_hidden=256,256;query_precision=half"},
     {"c2x64_obs4", 4, 1, "critic_hidden=64,64;actor_hidden=64,64"},
 };
 

@@ -8,6 +8,7 @@
 #include "core/copy.h"
 #include "core/error.h"
 #include "core/finite.h"
+#include "core/half.h"
 #include "core/rewards.h"
 
 namespace cac {
@@ -61,6 +62,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
             c.target[k] = c.params[k];
             c.grad[k].resize(c.params[k].size());
             c.transposed[k].resize(c.params[k].size());
+            if (f == 0) c.half[k].resize(c.params[k].size());
             c.adam[k] = Adam(c.params[k].size(), AdamConfig{config_.lr_critic});
             c.ws[k] = MlpWorkspace(c.layout, B);
             c.q[k].resize(B);
@@ -89,6 +91,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     eps_.resize(size_t(act_dim) * B);
     samples_.resize(size_t(act_dim) * B);
     dout_actor_.resize(size_t(2 * act_dim) * B);
+    refresh_query_weights();
 }
 
 double Agent::alpha() const {
@@ -97,6 +100,14 @@ double Agent::alpha() const {
 
 void Agent::set_options(const char *overrides) {
     config_ = changed_agent_config(config_, overrides, obs_dim_, act_dim_);
+    refresh_query_weights();
+}
+
+void Agent::refresh_query_weights() {
+    if (!config_.query_half) return;
+    TwinCritic &c = critic_[0];
+    for (int k = 0; k < 2; ++k)
+        floats_to_half(c.params[k].data(), c.params[k].size(), c.half[k].data());
 }
 
 void Agent::set_stage(int stage) {
@@ -311,6 +322,8 @@ void Agent::critic_update(int family, int twin) {
         c.adam[twin].step_and_average(c.params[twin].data(), c.grad[twin].data(),
                                       c.target[twin].data(), tau);
     c.transposed_fresh[twin] = c.transposed_fresh[twin] && c.refused[twin];
+    if (family == 0 && config_.query_half && !c.refused[twin])
+        floats_to_half(c.params[twin].data(), c.params[twin].size(), c.half[twin].data());
 }
 
 void Agent::actor_critic_grad(int family, int twin) {
@@ -554,7 +567,8 @@ void Agent::query_safety(size_t n, const float *obs, const float *actions, Safet
         const int first = int(calls++ & 1u);
         float *q[2] = {q0, q1};
         for (int k : {first, 1 - first})
-            mlp_forward_scratch(c.layout, c.params[k].data(), input, m, scratch_a, scratch_b, q[k]);
+            mlp_forward_scratch(c.layout, c.params[k].data(), input, m, scratch_a, scratch_b, q[k],
+                                config_.query_half ? c.half[k].data() : nullptr);
         for (int j = 0; j < m; ++j) out[start + j] = make_safety(std::min(q0[j], q1[j]));
     }
 }

@@ -28,6 +28,9 @@ struct TwinCritic {
     std::vector<float> transposed[2];
     bool transposed_fresh[2] = {false, false};
     const float *fresh_transposed(int twin);
+    // params as half for the safety queries with query_precision=half (safety critic only),
+    // kept current by every change of params while that option is on.
+    std::vector<uint16_t> half[2];
     Adam adam[2];
     MlpWorkspace ws[2];                // training batch
     std::vector<float> q[2];           // per-sample outputs kept between phases
@@ -127,6 +130,8 @@ class Agent {
     bool bootstraps(int family, size_t index) const;
     void run_twins(int families, void (Agent::*fn)(int, int));
     Safety make_safety(float value) const;
+    // The safety critic's half weights from its float ones, if query_precision=half.
+    void refresh_query_weights();
     // Copies rows observations (row-major) into out, scaled by obs_scale.
     void scale_obs(const float *in, float *out, size_t rows) const;
 

@@ -119,6 +119,11 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
              "options: key 'reward': '" + reward + "' is not cac or tradeoff:X");
     }
     c.epsilon = o.get_double("epsilon", c.epsilon, 0.0, 1.0);
+    const std::string precision = o.get_string("query_precision", "float");
+    if (precision != "float" && precision != "half")
+        fail(CAC_ERR_INVALID_ARG,
+             "options: key 'query_precision': '" + precision + "' is not float or half");
+    c.query_half = precision == "half";
     c.backup_entropy = o.get_bool("backup_entropy", c.backup_entropy);
     c.timelimit_terminal = o.get_bool("timelimit_terminal", c.timelimit_terminal);
     c.max_steps = o.get_int("max_steps", c.max_steps, 1, int64_t(1) << 40);
@@ -141,6 +146,7 @@ AgentConfig changed_agent_config(const AgentConfig &current, const char *overrid
                                               "unsafe_terminal_value",
                                               "unsafe_terminal_lyapunov",
                                               "epsilon",
+                                              "query_precision",
                                               "updates_per_step",
                                               "progress_every",
                                               "safe_termination_bootstraps"};

@@ -73,6 +73,9 @@ struct AgentConfig {
     bool tradeoff = false;            // reward=tradeoff:X
     double tradeoff_x = 0.5;
     double epsilon = 0.05;
+    // Safety queries read the safety critic's inner weights stored as half
+    // (query_precision=half, core/half.h) instead of float.
+    bool query_half = false;
     bool backup_entropy = false;
     bool timelimit_terminal = false;
     int64_t max_steps = 500;

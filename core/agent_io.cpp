@@ -127,6 +127,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
             fail(CAC_ERR_FORMAT, "checkpoint: bad episode ending in the replay buffer");
     b.restore_position(size_t(n), size_t(next));
     g.store_rewards(0, size_t(n));
+    g.refresh_query_weights();
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");
     return agent;
 }

@@ -7,6 +7,7 @@
 
 #include "core/copy.h"
 #include "core/gemm_tiles.h"
+#include "core/half.h"
 
 namespace cac {
 
@@ -180,13 +181,18 @@ void mlp_keep_columns(const MlpLayout &layout, MlpWorkspace &ws, const int *idx,
 }
 
 void mlp_forward_scratch(const MlpLayout &layout, const float *params, const float *in, int batch,
-                         float *scratch_a, float *scratch_b, float *out) {
+                         float *scratch_a, float *scratch_b, float *out, const uint16_t *half) {
     const int L = layout.layers();
     const float *x = in;
     for (int l = 0; l < L; ++l) {
         float *y = (l + 1 == L) ? out : ((l % 2 == 0) ? scratch_a : scratch_b);
-        dense_forward(nullptr, params + layout.weight_offset(l), params + layout.bias_offset(l),
-                      layout.size(l + 1), layout.size(l), x, batch, y, l + 1 < L);
+        const int rows = layout.size(l + 1), cols = layout.size(l);
+        const float *bias = params + layout.bias_offset(l);
+        if (half && l > 0 && l + 1 < L)
+            dense_forward_half(half + layout.weight_offset(l), bias, rows, cols, x, batch, y, true);
+        else
+            dense_forward(nullptr, params + layout.weight_offset(l), bias, rows, cols, x, batch, y,
+                          l + 1 < L);
         x = y;
     }
 }

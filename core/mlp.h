@@ -10,6 +10,7 @@
 #define CAC_CORE_MLP_H
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "core/gemm.h"
@@ -99,9 +100,13 @@ void mlp_keep_columns(const MlpLayout &layout, MlpWorkspace &ws, const int *idx,
 
 // Forward pass of a few samples using caller-provided scratch (two buffers of
 // layout.max_width() * batch floats), for the const, reentrant safety queries. `in` is
-// inputs x batch, `out` outputs x batch, both column-major.
+// inputs x batch, `out` outputs x batch, both column-major. half, if not NULL, holds the
+// parameters as half (floats_to_half of all of params, same offsets): the inner layers
+// 1 .. L-2, which hold nearly all the weights of a deep critic, then read their weights from
+// it (core/half.h); the input and output layers and every bias stay float.
 void mlp_forward_scratch(const MlpLayout &layout, const float *params, const float *in, int batch,
-                         float *scratch_a, float *scratch_b, float *out);
+                         float *scratch_a, float *scratch_b, float *out,
+                         const uint16_t *half = nullptr);
 
 }  // namespace cac
 

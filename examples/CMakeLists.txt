@@ -1,4 +1,5 @@
-foreach(name train_cartpole safety_monitor record_auv table2 certificate_check auv_reactive)
+foreach(name train_cartpole safety_monitor record_auv table2 certificate_check auv_reactive
+             query_precision)
   add_executable(${name} ${name}.c)
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic)

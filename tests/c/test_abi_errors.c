@@ -633,6 +633,8 @@ static void test_agent_create_errors(void) {
         {"restrict=foo", "restrict"},
         {"restrict=zero:1", "restrict"},
         {"restrict=", "restrict"},
+        {"query_precision=double", "query_precision"},
+        {"query_precision=", "query_precision"},
         {"reward=tradeoff:7", "reward"},
         {"reward=tradeoff:-0.1", "reward"},
         {"reward=tradeoff:", "reward"},
@@ -1577,10 +1579,15 @@ static void test_set_options(void) {
     cac_agent *a = small_agent(21), *b = NULL;
     char before[128], after[128], again[128];
     const char *bad[][2] = {
-        {"actor_hidden=8", "actor_hidden"}, {"batch=4", "batch"},
-        {"restrict=sideways", "restrict"},  {"bogus=1", "bogus"},
-        {"epsilon=2", "epsilon"},           {"restrict=none;lr_actor=1", "lr_actor"},
-        {"restrict", "restrict"},           {"lr_actor_stage2_decay=-1", "lr_actor_stage2_decay"},
+        {"actor_hidden=8", "actor_hidden"},
+        {"batch=4", "batch"},
+        {"restrict=sideways", "restrict"},
+        {"bogus=1", "bogus"},
+        {"epsilon=2", "epsilon"},
+        {"restrict=none;lr_actor=1", "lr_actor"},
+        {"restrict", "restrict"},
+        {"lr_actor_stage2_decay=-1", "lr_actor_stage2_decay"},
+        {"query_precision=double", "query_precision"},
     };
     size_t i;
     if (!a) return;

@@ -3,6 +3,7 @@
 // independence, refusal of non-finite steps and the safety-query algebra.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -433,6 +434,70 @@ TEST(AgentQuery, RepeatedQueriesAnswerTheSameBits) {
     }
 }
 
+// query_precision=half: inner layers of odd widths (masked tails), three of them so that two
+// read half weights.
+const char *kHalfShapes = "actor_hidden=8,8;critic_hidden=24,40,21;batch=6;buffer=500;warmup=0";
+
+std::vector<Safety> query_rows(const Agent &a, const std::vector<float> &obs, const float *acts) {
+    std::vector<Safety> out(obs.size() / kObs);
+    a.query_safety(out.size(), obs.data(), acts, out.data());
+    return out;
+}
+
+std::vector<float> random_rows(int n, int width, uint64_t seed) {
+    Rng rng(seed);
+    std::vector<float> v(size_t(n) * width);
+    for (auto &x : v) x = float(rng.uniform(-1, 1));
+    return v;
+}
+
+// Half weights answer close to the float ones, for a row alone as in a batch (to rounding:
+// the float end layers sum in another order at batch 1, as the float queries do).
+TEST(AgentQueryHalf, CloseToFloat) {
+    const std::string opts = std::string(kHalfShapes) + ";query_precision=half";
+    auto a = make_agent(opts.c_str(), 9);
+    fill(*a, 40, 3);
+    for (int i = 0; i < 20; ++i) a->gradient_step();
+    const auto obs = random_rows(9, kObs, 4), acts = random_rows(9, kAct, 5);
+    for (const float *action : {acts.data(), static_cast<const float *>(nullptr)}) {
+        const auto half = query_rows(*a, obs, action);
+        a->set_options("query_precision=float");
+        const auto full = query_rows(*a, obs, action);
+        a->set_options("query_precision=half");
+        double worst = 0;
+        for (size_t j = 0; j < half.size(); ++j) {
+            worst = std::max(worst, double(std::fabs(half[j].value - full[j].value)));
+            Safety one;
+            a->query_safety(1, &obs[j * kObs], action ? action + j * kAct : nullptr, &one);
+            EXPECT_NEAR(one.value, half[j].value, 1e-5) << "row " << j;
+        }
+        // Weights of a few tenths, rounded to 2^-11 relative: a few 1e-4 on values near 1.
+        EXPECT_LT(worst, 2e-3);
+        EXPECT_GT(worst, 0.0) << "the half path answered exactly as the float one";
+    }
+}
+
+// The half copy follows every critic update: the trained agent answers as a freshly loaded
+// one (which converts its loaded weights) does, bit for bit, and turning the option on for a
+// trained agent converts its current weights.
+TEST(AgentQueryHalf, FollowsTrainingCheckpointsAndTheOption) {
+    const std::string opts = std::string(kHalfShapes) + ";query_precision=half";
+    auto a = make_agent(opts.c_str(), 10);
+    auto b = make_agent(kHalfShapes, 10);
+    fill(*a, 40, 3);
+    fill(*b, 40, 3);
+    for (int i = 0; i < 15; ++i) a->gradient_step(), b->gradient_step();
+    b->set_options("query_precision=half");
+    auto loaded = round_trip(*a);
+    const auto obs = random_rows(7, kObs, 6), acts = random_rows(7, kAct, 7);
+    const auto qa = query_rows(*a, obs, acts.data()), ql = query_rows(*loaded, obs, acts.data()),
+               qb = query_rows(*b, obs, acts.data());
+    for (size_t j = 0; j < qa.size(); ++j) {
+        EXPECT_EQ(qa[j].value, ql[j].value) << "row " << j;
+        EXPECT_EQ(qa[j].value, qb[j].value) << "row " << j;
+    }
+}
+
 // obs_scale multiplies observations before the networks: an agent with it answers on raw
 // observations exactly as the same agent without it answers on scaled ones, and the scale
 // survives a checkpoint.
@@ -469,6 +534,7 @@ TEST(AgentConfigTest, BadOptionsNameTheKey) {
                             {"batch=0", "batch"},
                             {"restrict=cos:2", "restrict"},
                             {"restrict=sideways", "restrict"},
+                            {"query_precision=bf16", "query_precision"},
                             {"reward=tradeoff:7", "reward"},
                             {"critic_hidden=64,,64", "critic_hidden"},
                             {"gamma", "gamma"},

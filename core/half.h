@@ -1,0 +1,31 @@
+// IEEE binary16 ("half") storage of weights, for the optional half-precision safety queries
+// (query_precision=half). A batch-1 query of the twin 3x256 safety critic reads four
+// 256 x 256 float matrices, 1 MB, which does not stay in a 1 MB L2 beside everything else:
+// the query then runs at the speed of L3. Stored as half, the same matrices take 512 KB and
+// stay in L2, and the query takes about half the time. Only storage is half: every product
+// converts the weights to float exactly and accumulates in float.
+#ifndef CAC_CORE_HALF_H
+#define CAC_CORE_HALF_H
+
+#include <cstddef>
+#include <cstdint>
+
+namespace cac {
+
+// Round to nearest even, as the F16C instructions do; overflow gives infinity, NaN stays NaN.
+uint16_t float_to_half(float x);
+// Exact (every half is a float).
+float half_to_float(uint16_t h);
+// out[i] = float_to_half(in[i]), vectorized where the build has F16C or AVX-512.
+void floats_to_half(const float *in, size_t n, uint16_t *out);
+
+// out (rows x batch) = W (rows x cols, column-major, half) * in (cols x batch) + b, then
+// ReLU if relu. Each output sums b, then w_ij * in_j for j = 0, 1, ... in that order with
+// one rounding per term (fused where the build has FMA), whatever the batch: a column's
+// answer does not depend on which columns share its call.
+void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, const float *in,
+                        int batch, float *out, bool relu);
+
+}  // namespace cac
+
+#endif

@@ -1,0 +1,150 @@
+// Half storage (core/half.h): the conversion against a brute-force search for the nearest
+// half, every half through a round trip, the vector conversion against the scalar one, and
+// the half-weight dense layer against a double-precision sum over the same weights.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include "core/half.h"
+#include "core/rng.h"
+
+namespace cac {
+namespace {
+
+bool is_nan_half(uint16_t h) {
+    return (h & 0x7c00u) == 0x7c00u && (h & 0x3ffu) != 0;
+}
+
+TEST(HalfConversion, KnownValues) {
+    EXPECT_EQ(float_to_half(0.0f), 0x0000);
+    EXPECT_EQ(float_to_half(-0.0f), 0x8000);
+    EXPECT_EQ(float_to_half(1.0f), 0x3c00);
+    EXPECT_EQ(float_to_half(-2.0f), 0xc000);
+    EXPECT_EQ(float_to_half(65504.0f), 0x7bff);                      // largest half
+    EXPECT_EQ(float_to_half(65519.996f), 0x7bff);                    // just below the tie
+    EXPECT_EQ(float_to_half(65520.0f), 0x7c00);                      // tie, rounds to infinity
+    EXPECT_EQ(float_to_half(std::ldexp(1.0f, -14)), 0x0400);         // smallest normal
+    EXPECT_EQ(float_to_half(std::ldexp(1.0f, -24)), 0x0001);         // smallest subnormal
+    EXPECT_EQ(float_to_half(std::ldexp(1.0f, -25)), 0x0000);         // tie to even: zero
+    EXPECT_EQ(float_to_half(std::ldexp(3.0f, -26)), 0x0001);         // 0.75 units: one
+    EXPECT_EQ(float_to_half(std::ldexp(3.0f, -25)), 0x0002);         // 1.5 units, tie: two
+    EXPECT_EQ(float_to_half(1.0f + std::ldexp(1.0f, -11)), 0x3c00);  // tie, even below
+    EXPECT_EQ(float_to_half(1.0f + std::ldexp(3.0f, -11)), 0x3c02);  // tie, even above
+    EXPECT_EQ(float_to_half(INFINITY), 0x7c00);
+    EXPECT_EQ(float_to_half(-INFINITY), 0xfc00);
+    EXPECT_TRUE(is_nan_half(float_to_half(NAN)));
+    EXPECT_EQ(half_to_float(0x3555), 0.333251953125f);
+    EXPECT_EQ(half_to_float(0x0001), std::ldexp(1.0f, -24));
+    EXPECT_EQ(half_to_float(0xfbff), -65504.0f);
+    EXPECT_TRUE(std::isnan(half_to_float(0x7e00)));
+}
+
+TEST(HalfConversion, EveryHalfRoundTrips) {
+    for (uint32_t h = 0; h < 0x10000u; ++h) {
+        if (is_nan_half(uint16_t(h))) continue;
+        ASSERT_EQ(float_to_half(half_to_float(uint16_t(h))), h) << std::hex << h;
+    }
+}
+
+// The nearest finite half of x's sign by search, ties to the even encoding.
+uint16_t nearest_half_by_search(float x) {
+    const uint32_t sign = std::signbit(x) ? 0x8000u : 0u;
+    uint16_t best = 0;
+    double best_d = INFINITY;
+    for (uint32_t m = 0; m <= 0x7bffu; ++m) {
+        const double d = std::fabs(double(x) - double(half_to_float(uint16_t(sign | m))));
+        if (d < best_d || (d == best_d && (m & 1u) == 0)) best = uint16_t(sign | m), best_d = d;
+    }
+    return best;
+}
+
+float random_float_of_any_scale(Rng &rng) {
+    // Magnitudes from 2^-28 (below the subnormals) to 2^16 (past the largest half).
+    const float mag = float(std::ldexp(rng.uniform(1.0, 2.0), int(rng.uniform(-28, 16))));
+    return rng.uniform() < 0.5 ? -mag : mag;
+}
+
+TEST(HalfConversion, RoundsToTheNearestHalfFoundBySearch) {
+    Rng rng(3);
+    for (int i = 0; i < 300; ++i) {
+        const float x = random_float_of_any_scale(rng);
+        if (std::fabs(x) >= 65520.0f) {
+            EXPECT_EQ(float_to_half(x), x > 0 ? 0x7c00 : 0xfc00) << x;
+            continue;
+        }
+        EXPECT_EQ(float_to_half(x), nearest_half_by_search(x)) << x;
+    }
+}
+
+TEST(HalfConversion, VectorConversionMatchesScalar) {
+    Rng rng(4);
+    std::vector<float> x(1003);  // not a multiple of 8 or 16: the tail too
+    for (auto &v : x) v = random_float_of_any_scale(rng);
+    x[5] = INFINITY, x[6] = -0.0f, x[7] = 65520.0f;
+    std::vector<uint16_t> h(x.size());
+    floats_to_half(x.data(), x.size(), h.data());
+    for (size_t i = 0; i < x.size(); ++i) ASSERT_EQ(h[i], float_to_half(x[i])) << i << " " << x[i];
+}
+
+struct Layer {
+    int rows, cols;
+    std::vector<uint16_t> w;
+    std::vector<float> b;
+};
+
+Layer random_layer(int rows, int cols, Rng &rng) {
+    Layer l{rows, cols, {}, {}};
+    std::vector<float> w(size_t(rows) * cols);
+    for (auto &v : w) v = float(rng.uniform(-0.3, 0.3));
+    l.w.resize(w.size());
+    floats_to_half(w.data(), w.size(), l.w.data());
+    for (int i = 0; i < rows; ++i) l.b.push_back(float(rng.uniform(-0.5, 0.5)));
+    return l;
+}
+
+TEST(DenseForwardHalf, MatchesADoubleSumOverTheSameWeights) {
+    Rng rng(5);
+    for (int rows : {1, 16, 37, 256})
+        for (int cols : {1, 18, 256})
+            for (int batch : {1, 3, 4, 9}) {
+                const Layer l = random_layer(rows, cols, rng);
+                std::vector<float> in(size_t(cols) * batch), out(size_t(rows) * batch, NAN);
+                for (auto &v : in) v = float(rng.uniform(-2, 2));
+                for (bool relu : {false, true}) {
+                    dense_forward_half(l.w.data(), l.b.data(), rows, cols, in.data(), batch,
+                                       out.data(), relu);
+                    for (int c = 0; c < batch; ++c)
+                        for (int i = 0; i < rows; ++i) {
+                            double sum = l.b[i], scale = std::fabs(l.b[i]);
+                            for (int j = 0; j < cols; ++j) {
+                                const double t = double(half_to_float(l.w[size_t(j) * rows + i])) *
+                                                 in[size_t(c) * cols + j];
+                                sum += t, scale += std::fabs(t);
+                            }
+                            if (relu) sum = std::max(sum, 0.0);
+                            ASSERT_NEAR(out[size_t(c) * rows + i], sum, 1e-6 * (1 + scale))
+                                << rows << "x" << cols << " batch " << batch << " row " << i;
+                        }
+                }
+            }
+}
+
+TEST(DenseForwardHalf, ARowsAnswerDoesNotDependOnTheBatch) {
+    Rng rng(6);
+    const int rows = 200, cols = 70, batch = 11;
+    const Layer l = random_layer(rows, cols, rng);
+    std::vector<float> in(size_t(cols) * batch), out(size_t(rows) * batch), one(rows);
+    for (auto &v : in) v = float(rng.uniform(-2, 2));
+    dense_forward_half(l.w.data(), l.b.data(), rows, cols, in.data(), batch, out.data(), true);
+    for (int c = 0; c < batch; ++c) {
+        dense_forward_half(l.w.data(), l.b.data(), rows, cols, &in[size_t(c) * cols], 1, one.data(),
+                           true);
+        ASSERT_EQ(0, std::memcmp(one.data(), &out[size_t(c) * rows], sizeof(float) * rows)) << c;
+    }
+}
+
+}  // namespace
+}  // namespace cac
