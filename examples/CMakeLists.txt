@@ -31,7 +31,8 @@ if(CAC_BUILD_TESTS)
   add_test(NAME test_train_cartpole
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_train_cartpole.sh
                    $<TARGET_FILE:train_cartpole> $<TARGET_FILE:safety_monitor>
-                   $<TARGET_FILE:certificate_check> ${CMAKE_CURRENT_BINARY_DIR}/test_train_cartpole)
+                   $<TARGET_FILE:certificate_check> $<TARGET_FILE:query_precision>
+                   ${CMAKE_CURRENT_BINARY_DIR}/test_train_cartpole)
   set_tests_properties(test_train_cartpole PROPERTIES TIMEOUT 120)
   find_package(Python3 COMPONENTS Interpreter QUIET)
   if(TARGET draw_auv AND Python3_FOUND)

@@ -85,11 +85,12 @@
  *                              weights (every layer but the first and the last) stored as
  *                              IEEE half, converted exactly and summed in float: about half
  *                              the time of a batch-1 query at 3x256, whose float weights do
- *                              not stay in a 1 MB L2, for a relative error of about 1e-3 on
- *                              the value (measured in the README). The answers are then not
- *                              bit-equal to the float critic that training uses; they are
- *                              the same after a save and a load. While it is on, every
- *                              critic update also refreshes the half copy
+ *                              not stay in a 1 MB L2. Measured on trained agents (README,
+ *                              examples/query_precision): values within 0.02 of the float
+ *                              ones (V_max = 100), certificates within 2e-4. The answers
+ *                              are then not bit-equal to the float critic that training
+ *                              uses; they are the same after a save and a load. While it
+ *                              is on, every critic update also refreshes the half copy
  *   backup_entropy=0           1: the safety critic's target keeps SAC's entropy term
  *   timelimit_terminal=0       1: treat truncation (cac_step_info.truncated, or a pushed
  *                              transition's `truncated`) as terminal (no bootstrap); V_max becomes

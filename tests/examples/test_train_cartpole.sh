@@ -1,16 +1,19 @@
 #!/usr/bin/env bash
 # The main job at tiny budgets: stage-2 snapshots are validated, the delivered agent is the
 # snapshot the rule picks (safest on validation, then closest to the target, the later one
-# on ties), no snapshot file is left behind, the delivered agent serves the safety monitor and
-# the certificate check, and --select-every 0 keeps the last policy.
+# on ties), no snapshot file is left behind, the delivered agent serves the safety monitor,
+# the certificate check and the half-precision comparison, and --select-every 0 keeps the
+# last policy.
 #
-# usage: test_train_cartpole.sh TRAIN_CARTPOLE SAFETY_MONITOR CERTIFICATE_CHECK WORK_DIR
+# usage: test_train_cartpole.sh TRAIN_CARTPOLE SAFETY_MONITOR CERTIFICATE_CHECK
+#                               QUERY_PRECISION WORK_DIR
 set -euo pipefail
 
 train=$1
 monitor=$2
 check=$3
-work=$4
+precision=$4
+work=$5
 
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 enter_fresh_dir "$work"
@@ -57,6 +60,14 @@ awk '/^calibration/ { ok = ($NF >= 0 && $NF <= 1) } END { exit !ok }' check.out 
 [ "$(grep -c '/ ' check.out)" -ge 6 ] || fail "no grid"
 if "$check" agent.cac --episodes 1 2> check.err; then fail "--episodes 1 accepted"; fi
 grep -q 'episodes >= 2' check.err || fail "no message for --episodes 1"
+
+# Half-precision queries answer within 1e-3 of the float certificate on visited states.
+"$precision" agent.cac cartpole --episodes 3 --seed 7 > precision.out || fail "query_precision failed"
+cat precision.out
+awk '/queries \(V and Q\)/ { for (i = 1; i < NF; ++i) if ($i == "|certificate|") c = $(i + 2);
+                              ok = (c != "" && c + 0 < 1e-3) } END { exit !ok }' precision.out ||
+    fail "half and float certificates differ by 1e-3 or more"
+if "$precision" agent.cac cartpole --episodes x 2> precision.err; then fail "--episodes x accepted"; fi
 
 # Without selection the job delivers the last policy.
 "$train" --seed 5 --stage1 2000 --stage2 2000 --select-every 0 --episodes 2 --quiet \
