@@ -556,6 +556,26 @@ class PushAndQueryTest(unittest.TestCase):
         self.assertEqual(LIB.cac_query_safety(self.agent, None, 4, None, 0, out_v), NULL_ARG)
         self.assertIn("obs", last_error())
 
+    def test_half_precision_queries(self):
+        # Two hidden layers: the inner one (16 x 16) is the one stored as half.
+        LIB.cac_agent_destroy(self.agent)
+        self.agent = make_agent(4, 1, SMALL.replace(b"critic_hidden=16", b"critic_hidden=16,16"),
+                                seed=3)
+        self.push(40)
+        self.assertEqual(LIB.cac_agent_update(self.agent, 10), OK)
+        n = 30
+        obs, acts = self.random_rows(n)
+        full, half = (Safety * n)(), (Safety * n)()
+        self.assertEqual(LIB.cac_query_safety_batch(self.agent, n, obs, 4, acts, 1, full), OK)
+        self.assertEqual(LIB.cac_agent_set_options(self.agent, b"query_precision=half"), OK)
+        self.assertEqual(LIB.cac_query_safety_batch(self.agent, n, obs, 4, acts, 1, half), OK)
+        self.assertEqual(LIB.cac_agent_set_options(self.agent, b"query_precision=single"),
+                         INVALID_ARG)
+        self.assertIn("query_precision", last_error())
+        diffs = [abs(full[i].value - half[i].value) for i in range(n)]
+        self.assertLess(max(diffs), 1e-3 * (1 + max(abs(full[i].value) for i in range(n))))
+        self.assertGreater(max(diffs), 0.0)  # the half weights are in use
+
     def test_save_load_roundtrip(self):
         self.push(30)
         self.assertEqual(LIB.cac_agent_update(self.agent, 5), OK)
