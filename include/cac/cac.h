@@ -90,7 +90,10 @@
  *                              ones (V_max = 100), certificates within 2e-4. The answers
  *                              are then not bit-equal to the float critic that training
  *                              uses; they are the same after a save and a load. While it
- *                              is on, every critic update also refreshes the half copy
+ *                              is on, every critic update also refreshes the half copy. A
+ *                              weight beyond +-65504 (the largest half) would read as
+ *                              infinite: use float for such a network. May change on a
+ *                              live agent (cac_agent_set_options).
  *   backup_entropy=0           1: the safety critic's target keeps SAC's entropy term
  *   timelimit_terminal=0       1: treat truncation (cac_step_info.truncated, or a pushed
  *                              transition's `truncated`) as terminal (no bootstrap); V_max becomes
@@ -283,8 +286,8 @@ CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage);
  * once can be continued with restrict=zero and with restrict=none). Only these keys may
  * change: restrict, lr_actor_stage2, lr_actor_stage2_decay, restrict_space,
  * stage2_critic_warmup, stage2_fixed_alpha, safety_gradient, unsafe_terminal_value,
- * unsafe_terminal_lyapunov, safe_termination_bootstraps, epsilon, updates_per_step,
- * progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
+ * unsafe_terminal_lyapunov, safe_termination_bootstraps, epsilon, query_precision,
+ * updates_per_step, progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
  * nothing; the new values are saved with the agent. Not while another thread queries it. */
 CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options);
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage);

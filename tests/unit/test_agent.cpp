@@ -12,6 +12,7 @@
 
 #include "core/agent.h"
 #include "core/error.h"
+#include "core/half.h"
 #include "core/serialize.h"
 
 namespace cac {
@@ -495,6 +496,15 @@ TEST(AgentQueryHalf, FollowsTrainingCheckpointsAndTheOption) {
     for (size_t j = 0; j < qa.size(); ++j) {
         EXPECT_EQ(qa[j].value, ql[j].value) << "row " << j;
         EXPECT_EQ(qa[j].value, qb[j].value) << "row " << j;
+    }
+    // Each twin's copy, not only the one that answers the minimum on these rows.
+    for (const Agent *agent : {a.get(), b.get(), loaded.get()}) {
+        const TwinCritic &c = agent->safety_critic();
+        for (int k = 0; k < 2; ++k) {
+            std::vector<uint16_t> want(c.params[k].size());
+            floats_to_half(c.params[k].data(), want.size(), want.data());
+            EXPECT_EQ(c.half[k], want) << "twin " << k;
+        }
     }
 }
 
