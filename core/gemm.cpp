@@ -231,6 +231,20 @@ void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, boo
     Vec(y + i, m - i).noalias() += a * ConstVec(x, k);
 }
 
+void dot_accumulate(int k, const float *a, const float *x, float *y) {
+    const auto load = [](const float *p) { return *reinterpret_cast<const Vec16 *>(p); };
+    Vec16 acc[4] = {};
+    int p = 0;
+    for (; p + 64 <= k; p += 64)
+        for (int u = 0; u < 4; ++u) acc[u] += load(a + p + 16 * u) * load(x + p + 16 * u);
+    for (; p + 16 <= k; p += 16) acc[0] += load(a + p) * load(x + p);
+    const Vec16 lanes = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    float sum = 0.0f;
+    for (int i = 0; i < 16; ++i) sum += lanes[i];
+    for (; p < k; ++p) sum += a[p] * x[p];
+    *y += sum;
+}
+
 void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate) {
     ConstMat a(A, m, k, Eigen::OuterStride<>(lda));
     Vec out(y, k);

@@ -60,7 +60,9 @@ void dense_forward(GemmContext *gemm, const float *w, const float *b, int rows, 
         float *col = out + size_t(j) * rows;
         for (int i = 0; i < rows; ++i) col[i] = b[i];
     }
-    if (batch == 1)
+    if (!gemm && rows == 1)  // a query's one-row output layer: one vector dot per sample
+        for (int j = 0; j < batch; ++j) dot_accumulate(cols, w, in + size_t(j) * cols, out + j);
+    else if (batch == 1)
         gemv_n(rows, cols, w, rows, in, out, true);
     else
         gemm_few(rows, batch, cols, w, rows, in, cols, out, rows);
