@@ -210,21 +210,29 @@ TEST(MlpGradient, KeptColumnsMatchTheFullPassWithZeroedSamples) {
 }
 
 TEST(MlpForward, ScratchPathMatchesWorkspacePath) {
-    MlpLayout layout({5, 16, 16, 3});
-    Rng rng(3);
-    std::vector<float> params(layout.num_params());
-    layout.init(params.data(), rng);
-    for (int batch : {1, 7, 13}) {  // 13 = 8 + 4 + 1 columns in the unpacked kernel
-        MlpWorkspace ws(layout, batch);
-        std::vector<float> x(size_t(5) * batch);
-        for (auto &v : x) v = float(rng.uniform(-2, 2));
-        std::copy(x.begin(), x.end(), ws.input());
-        mlp_forward(layout, params.data(), ws, batch);
-        std::vector<float> a(16 * batch), b(16 * batch), out(3 * batch);
-        mlp_forward_scratch(layout, params.data(), x.data(), batch, a.data(), b.data(), out.data());
-        // Matrix-vector and matrix-matrix kernels sum in different orders.
-        for (int i = 0; i < 3 * batch; ++i)
-            EXPECT_NEAR(out[i], ws.output()[i], 1e-5f * (1.0f + std::fabs(out[i])));
+    // One output (a critic: the queries' dot kernel, its tails at 70 and 83 inputs) and three.
+    for (const std::vector<int> &sizes :
+         {std::vector<int>{5, 16, 16, 3}, {5, 70, 1}, {18, 256, 83, 1}}) {
+        MlpLayout layout(sizes);
+        Rng rng(3);
+        std::vector<float> params(layout.num_params());
+        layout.init(params.data(), rng);
+        const int in = layout.inputs(), out_dim = layout.outputs(), width = layout.max_width();
+        for (int batch : {1, 7, 13}) {  // 13 = 8 + 4 + 1 columns in the unpacked kernel
+            MlpWorkspace ws(layout, batch);
+            std::vector<float> x(size_t(in) * batch);
+            for (auto &v : x) v = float(rng.uniform(-2, 2));
+            std::copy(x.begin(), x.end(), ws.input());
+            mlp_forward(layout, params.data(), ws, batch);
+            std::vector<float> a(size_t(width) * batch), b(size_t(width) * batch),
+                out(size_t(out_dim) * batch);
+            mlp_forward_scratch(layout, params.data(), x.data(), batch, a.data(), b.data(),
+                                out.data());
+            // Matrix-vector and matrix-matrix kernels sum in different orders.
+            for (int i = 0; i < out_dim * batch; ++i)
+                EXPECT_NEAR(out[i], ws.output()[i], 1e-5f * (1.0f + std::fabs(out[i])))
+                    << sizes.size() << " layers, batch " << batch;
+        }
     }
 }
 
@@ -382,6 +390,20 @@ TEST(Gemm, EdgesLeadingDimensionsAndEpiloguesMatchNaiveProduct) {
 
 // Every row-block path of the matrix-vector kernels (256, 128, 64, 32 and 16 rows, the last rows),
 // with a leading dimension larger than the rows, overwriting and accumulating.
+TEST(Gemm, DotMatchesNaiveSum) {
+    Rng rng(12);
+    for (int k : {0, 1, 15, 16, 17, 63, 64, 65, 80, 256, 300}) {
+        std::vector<float> a(k), x(k);
+        for (auto &v : a) v = float(rng.uniform(-1, 1));
+        for (auto &v : x) v = float(rng.uniform(-1, 1));
+        float y = 0.75f;
+        dot_accumulate(k, a.data(), x.data(), &y);
+        double ref = 0.75;
+        for (int p = 0; p < k; ++p) ref += double(a[p]) * x[p];
+        EXPECT_NEAR(y, ref, 1e-5) << "k " << k;
+    }
+}
+
 TEST(Gemm, MatrixVectorMatchesNaiveProduct) {
     Rng rng(11);
     for (int m : {1, 5, 16, 17, 32, 64, 130, 256, 300, 529}) {
