@@ -105,9 +105,7 @@ void Agent::set_options(const char *overrides) {
 
 void Agent::refresh_query_weights() {
     if (!config_.query_half) return;
-    TwinCritic &c = critic_[0];
-    for (int k = 0; k < 2; ++k)
-        floats_to_half(c.params[k].data(), c.params[k].size(), c.half[k].data());
+    for (int k = 0; k < 2; ++k) critic_[0].convert_to_half(k);
 }
 
 void Agent::set_stage(int stage) {
@@ -286,6 +284,10 @@ void Agent::critic_targets(int family, int twin) {
     std::memcpy(c.q[twin].data(), c.ws[twin].output(), sizeof(float) * B);
 }
 
+void TwinCritic::convert_to_half(int twin) {
+    floats_to_half(params[twin].data(), params[twin].size(), half[twin].data());
+}
+
 const float *TwinCritic::fresh_transposed(int twin) {
     if (!transposed_fresh[twin]) {
         mlp_transpose_weights(layout, params[twin].data(), transposed[twin].data());
@@ -322,8 +324,7 @@ void Agent::critic_update(int family, int twin) {
         c.adam[twin].step_and_average(c.params[twin].data(), c.grad[twin].data(),
                                       c.target[twin].data(), tau);
     c.transposed_fresh[twin] = c.transposed_fresh[twin] && c.refused[twin];
-    if (family == 0 && config_.query_half && !c.refused[twin])
-        floats_to_half(c.params[twin].data(), c.params[twin].size(), c.half[twin].data());
+    if (family == 0 && config_.query_half && !c.refused[twin]) c.convert_to_half(twin);
 }
 
 void Agent::actor_critic_grad(int family, int twin) {

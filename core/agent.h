@@ -31,6 +31,7 @@ struct TwinCritic {
     // params as half for the safety queries with query_precision=half (safety critic only),
     // kept current by every change of params while that option is on.
     std::vector<uint16_t> half[2];
+    void convert_to_half(int twin);  // half[twin] from params[twin]
     Adam adam[2];
     MlpWorkspace ws[2];                // training batch
     std::vector<float> q[2];           // per-sample outputs kept between phases
