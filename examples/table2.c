@@ -5,6 +5,7 @@
  *   table2 --dir DIR --variant V [--steps N] [--seed S] [--eval-seed E] [--episodes K]
  *          [--checkpoint-every C] [--threads T] [--options "key=value;..."]
  *          [--env-options "key=value;..."] [--stage2-options "key=value;..."]
+ *          [--validation-episodes K] [--validation-seed S]
  *   table2 --dir DIR --report
  *
  * Variants: stage1 (CAC stage 1: pi_safe, reported as "stage 1 only"), cac (stage 2 with the
@@ -19,6 +20,15 @@
  * --options apply when an agent is created (stage1, to0.5, to0.25); --stage2-options are set
  * on stage 1's agent after the variant's own (cac, unrestricted), from the keys that
  * cac_agent_set_options accepts, e.g. "safety_gradient=critic".
+ *
+ * Snapshot selection: after every checkpoint the agent is also evaluated on K episodes
+ * (default 100; 0 turns selection off) of validation layouts (seed S, default 2001, apart from
+ * the evaluation seed), and kept in DIR/V.best.cac when it does better there than every
+ * earlier snapshot: stage 1 (safety alone) by fewer collisions, the others by more successes,
+ * then fewer collisions; a tie goes to the later one. The result line then also has the
+ * selected snapshot's step and its evaluation, on the same evaluation layouts as the final
+ * agent. The evaluation layouts never take part in the choice. A resumed run re-validates
+ * DIR/V.best.cac to know the score to beat.
  *
  * examples/table2.sh runs all five, two at a time, then the report.
  */
@@ -37,21 +47,22 @@ typedef struct variant {
     int stage;                  /* 1 or 2 */
     const char *options;        /* added at creation (stage 1, trade-off) */
     const char *stage2_options; /* set on the loaded stage-1 agent */
+    int safety_only;            /* trained for safety alone: snapshots chosen by collisions */
 } variant;
 
 static const variant kVariants[] = {
-    {"to0.5", "T-O(0.5)", 1, "reward=tradeoff:0.5", NULL},
-    {"to0.25", "T-O(0.25)", 1, "reward=tradeoff:0.25", NULL},
-    {"stage1", "stage 1 only", 1, "", NULL},
-    {"unrestricted", "unrestricted", 2, NULL, "restrict=none"},
-    {"cac", "CAC", 2, NULL, "restrict=zero"},
+    {"to0.5", "T-O(0.5)", 1, "reward=tradeoff:0.5", NULL, 0},
+    {"to0.25", "T-O(0.25)", 1, "reward=tradeoff:0.25", NULL, 0},
+    {"stage1", "stage 1 only", 1, "", NULL, 1},
+    {"unrestricted", "unrestricted", 2, NULL, "restrict=none", 0},
+    {"cac", "CAC", 2, NULL, "restrict=zero", 0},
 };
 enum { kNumVariants = sizeof kVariants / sizeof kVariants[0] };
 
 typedef struct run_config {
     const char *dir, *variant, *options, *env_options, *stage2_options;
-    unsigned long long steps, seed, eval_seed, checkpoint_every;
-    unsigned episodes, threads;
+    unsigned long long steps, seed, eval_seed, checkpoint_every, validation_seed;
+    unsigned episodes, threads, validation_episodes;
     int report;
 } run_config;
 
@@ -147,12 +158,93 @@ static int start_agent(const run_config *c, const variant *v, cac_agent **agent,
     return check(cac_agent_create(17, 1, options, c->seed, agent), "cac_agent_create");
 }
 
+/* ---- snapshot selection (see the top) ---- */
+
+typedef struct selection {
+    int have;
+    cac_eval_result best; /* on the validation layouts */
+} selection;
+
+static int validate(const run_config *c, cac_agent *agent, cac_eval_result *out) {
+    cac_env *env = NULL;
+    const int rc =
+        check(cac_env_create("auv_pool", c->env_options, c->validation_seed, &env),
+              "cac_env_create (validation)") ||
+        check(cac_evaluate(agent, env, c->validation_episodes, out), "cac_evaluate (validation)");
+    cac_env_destroy(env);
+    return rc;
+}
+
+/* Whether r, a later snapshot, is to replace best: a tie goes to the later one. The rates
+ * are counts over the same number of episodes, so equal means equal. */
+static int replaces(const variant *v, const cac_eval_result *r, const cac_eval_result *best) {
+    if (!v->safety_only && r->goal_rate != best->goal_rate) return r->goal_rate > best->goal_rate;
+    return r->collision_rate <= best->collision_rate;
+}
+
+/* A resumed run scores the snapshot it kept again, so the next ones know what to beat. */
+static int resume_selection(const run_config *c, const char *best_path, selection *s) {
+    s->have = 0;
+    if (!c->validation_episodes || !file_exists(best_path)) return 0;
+    cac_agent *best = NULL;
+    const int rc = check(cac_agent_load(best_path, &best), "loading the best snapshot") ||
+                   validate(c, best, &s->best);
+    cac_agent_destroy(best);
+    s->have = !rc;
+    return rc;
+}
+
+/* Validates the agent after a checkpoint and keeps it in best_path if it does better. */
+static int select_snapshot(const run_config *c, const variant *v, cac_agent *agent,
+                           unsigned long long step, const char *best_path, selection *s) {
+    if (!c->validation_episodes) return 0;
+    cac_eval_result r;
+    if (validate(c, agent, &r)) return 1;
+    const int keep = !s->have || replaces(v, &r, &s->best);
+    printf("[%s] validation at %llu steps: success %.0f%%  collision %.0f%%%s\n", v->name, step,
+           100 * r.goal_rate, 100 * r.collision_rate, keep ? "  (kept)" : "");
+    fflush(stdout);
+    if (!keep) return 0;
+    if (check(cac_agent_save(agent, best_path), "saving the best snapshot")) return 1;
+    s->have = 1;
+    s->best = r;
+    return 0;
+}
+
+/* The kept snapshot on the evaluation layouts, appended to the result line as
+ * ",validation_seed,validation_episodes,selected_step,success,collision,safe,
+ * mean_success_length". */
+static int evaluate_selected(const run_config *c, const char *best_path, unsigned long long offset,
+                             char *line, size_t cap) {
+    cac_agent *best = NULL;
+    cac_env *env = NULL;
+    cac_train_stats st;
+    cac_eval_result r;
+    const int rc =
+        check(cac_agent_load(best_path, &best), "loading the best snapshot") ||
+        check(cac_agent_stats(best, &st), "cac_agent_stats") ||
+        check(cac_env_create("auv_pool", c->env_options, c->eval_seed, &env), "cac_env_create") ||
+        check(cac_evaluate(best, env, c->episodes, &r), "cac_evaluate (selected)");
+    if (!rc) {
+        const size_t n = strlen(line);
+        snprintf(line + n, cap - n, ",%llu,%u,%llu,%.4f,%.4f,%.4f,%.1f", c->validation_seed,
+                 c->validation_episodes, (unsigned long long)(st.env_steps - offset), r.goal_rate,
+                 r.collision_rate, r.safe_rate, r.mean_success_length);
+        printf("[%s] selected snapshot (step %llu): success %.0f%%  collision %.0f%%\n", best_path,
+               (unsigned long long)(st.env_steps - offset), 100 * r.goal_rate,
+               100 * r.collision_rate);
+    }
+    cac_env_destroy(env);
+    cac_agent_destroy(best);
+    return rc;
+}
+
 static int run_variant(const run_config *c, const variant *v) {
-    char ckpt[1024], final_path[1024], result_path[1024], env_options[1024], line[1024];
+    char ckpt[1024], final_path[1024], result_path[1024], best_path[1024], line[1024];
     path_of(ckpt, sizeof ckpt, c->dir, v->name, ".ckpt.cac");
     path_of(final_path, sizeof final_path, c->dir, v->name, ".final.cac");
     path_of(result_path, sizeof result_path, c->dir, v->name, ".result");
-    snprintf(env_options, sizeof env_options, "%s", c->env_options);
+    path_of(best_path, sizeof best_path, c->dir, v->name, ".best.cac");
     if (file_exists(result_path)) {
         printf("[%s] already done (%s)\n", v->name, result_path);
         return 0;
@@ -161,7 +253,8 @@ static int run_variant(const run_config *c, const variant *v) {
     cac_env *env = NULL, *eval_env = NULL;
     unsigned long long offset = 0;
     int rc = 1;
-    if (start_agent(c, v, &agent, &offset)) goto done;
+    selection sel;
+    if (start_agent(c, v, &agent, &offset) || resume_selection(c, best_path, &sel)) goto done;
     /* Each run (or resumed run) gets its own episode seeds, so a resume does not replay the
      * layouts it already trained on. */
     cac_train_stats st;
@@ -169,7 +262,7 @@ static int run_variant(const run_config *c, const variant *v) {
     if (st.env_steps > offset)
         printf("[%s] resuming from %s at %llu steps\n", v->name, ckpt,
                (unsigned long long)(st.env_steps - offset));
-    if (check(cac_env_create("auv_pool", env_options, c->seed * 1000003ULL + st.env_steps, &env),
+    if (check(cac_env_create("auv_pool", c->env_options, c->seed * 1000003ULL + st.env_steps, &env),
               "cac_env_create"))
         goto done;
     progress_state p = {v->name, offset, now_seconds()};
@@ -180,21 +273,25 @@ static int run_variant(const run_config *c, const variant *v) {
         unsigned long long chunk = c->steps - done_steps;
         if (chunk > c->checkpoint_every) chunk = c->checkpoint_every;
         if (check(cac_train(agent, env, v->stage, chunk, on_progress, &p), "cac_train") ||
-            check(cac_agent_save(agent, ckpt), "saving the checkpoint"))
+            check(cac_agent_save(agent, ckpt), "saving the checkpoint") ||
+            select_snapshot(c, v, agent, done_steps + chunk, best_path, &sel))
             goto done;
     }
     const double train_seconds = now_seconds() - p.started;
     cac_eval_result r;
-    if (check(cac_env_create("auv_pool", env_options, c->eval_seed, &eval_env), "cac_env_create") ||
+    if (check(cac_env_create("auv_pool", c->env_options, c->eval_seed, &eval_env),
+              "cac_env_create") ||
         check(cac_evaluate(agent, eval_env, c->episodes, &r), "cac_evaluate") ||
         check(cac_agent_save(agent, final_path), "saving the final agent"))
         goto done;
     /* name,label,steps,seed,eval_seed,episodes,success,collision,safe,mean_success_length,
-     * mean_length,initial_certificate,train_seconds_this_run */
-    snprintf(line, sizeof line, "%s,%s,%llu,%llu,%llu,%u,%.4f,%.4f,%.4f,%.1f,%.1f,%.4f,%.0f\n",
+     * mean_length,initial_certificate,train_seconds_this_run[,the selected snapshot] */
+    snprintf(line, sizeof line, "%s,%s,%llu,%llu,%llu,%u,%.4f,%.4f,%.4f,%.1f,%.1f,%.4f,%.0f",
              v->name, v->label, c->steps, c->seed, c->eval_seed, r.episodes, r.goal_rate,
              r.collision_rate, r.safe_rate, r.mean_success_length, r.mean_length,
              r.mean_initial_certificate, train_seconds);
+    if (sel.have && evaluate_selected(c, best_path, offset, line, sizeof line)) goto done;
+    strncat(line, "\n", sizeof line - strlen(line) - 1);
     if (write_atomic(result_path, line)) goto done;
     printf("[%s] done: success %.0f%%  collision %.0f%%  mean successful length %.0f  (%.0f s)\n",
            v->name, 100 * r.goal_rate, 100 * r.collision_rate, r.mean_success_length,
@@ -207,45 +304,72 @@ done:
     return rc;
 }
 
-/* Reads DIR/V.result for every variant present and writes table2.csv and table2.md. */
+/* Reads DIR/V.result for every variant present and writes table2.csv and table2.md. A result
+ * line without the selected snapshot (selection off, or a file from before it) gets empty
+ * fields in the CSV and "-" in the Markdown. */
 static int report(const run_config *c) {
-    char md[8192], csv[8192], path[1024];
+    char md[16384], csv[16384], path[1024];
     size_t nm = 0, nc = 0;
     nc += (size_t)snprintf(csv + nc, sizeof csv - nc,
                            "variant,label,steps,seed,eval_seed,episodes,success,collision,safe,"
-                           "mean_success_length,mean_length,initial_certificate,train_seconds\n");
-    nm += (size_t)snprintf(
-        md + nm, sizeof md - nm,
-        "| variant | success | collision | length | steps per stage | "
-        "train seed | eval seed | episodes |\n|---|---|---|---|---|---|---|---|\n");
+                           "mean_success_length,mean_length,initial_certificate,train_seconds,"
+                           "validation_seed,validation_episodes,selected_step,selected_success,"
+                           "selected_collision,selected_safe,selected_mean_success_length\n");
+    nm += (size_t)snprintf(md + nm, sizeof md - nm,
+                           "| variant | success | collision | length | selected at step | "
+                           "success | collision | length | steps per stage | train seed | "
+                           "eval seed | validation seed | episodes |\n"
+                           "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     int found = 0;
     for (int i = 0; i < kNumVariants; ++i) {
         path_of(path, sizeof path, c->dir, kVariants[i].name, ".result");
         FILE *f = fopen(path, "rb");
         if (!f) continue;
         char line[1024], name[64], label[64];
-        unsigned long long steps, seed, eval_seed;
-        unsigned episodes;
+        unsigned long long steps, seed, eval_seed, vseed = 0, sel_step = 0;
+        unsigned episodes, vepisodes = 0;
         double success, collision, safe, slen, mlen, cert, secs;
-        const int ok = fgets(line, sizeof line, f) != NULL &&
-                       sscanf(line, "%63[^,],%63[^,],%llu,%llu,%llu,%u,%lf,%lf,%lf,%lf,%lf,%lf,%lf",
-                              name, label, &steps, &seed, &eval_seed, &episodes, &success,
-                              &collision, &safe, &slen, &mlen, &cert, &secs) == 13;
+        double sel_success = 0, sel_collision = 0, sel_safe = 0, sel_slen = 0;
+        int used = 0;
+        const int ok =
+            fgets(line, sizeof line, f) != NULL &&
+            sscanf(line, "%63[^,],%63[^,],%llu,%llu,%llu,%u,%lf,%lf,%lf,%lf,%lf,%lf,%lf%n", name,
+                   label, &steps, &seed, &eval_seed, &episodes, &success, &collision, &safe, &slen,
+                   &mlen, &cert, &secs, &used) == 13;
         fclose(f);
         if (!ok) {
             fprintf(stderr, "table2: %s is not a result line\n", path);
             return 1;
         }
+        const int selected =
+            sscanf(line + used, ",%llu,%u,%llu,%lf,%lf,%lf,%lf", &vseed, &vepisodes, &sel_step,
+                   &sel_success, &sel_collision, &sel_safe, &sel_slen) == 7;
         ++found;
-        nc += (size_t)snprintf(csv + nc, sizeof csv - nc, "%s", line);
-        char length[32];
+        line[strcspn(line, "\r\n")] = 0;
+        nc +=
+            (size_t)snprintf(csv + nc, sizeof csv - nc, "%s%s\n", line, selected ? "" : ",,,,,,,");
+        char length[32], sel[160], vs[32];
         if (success > 0)
             snprintf(length, sizeof length, "%.0f", slen);
         else
             snprintf(length, sizeof length, "n/a");
+        if (selected) {
+            char sel_length[32];
+            if (sel_success > 0)
+                snprintf(sel_length, sizeof sel_length, "%.0f", sel_slen);
+            else
+                snprintf(sel_length, sizeof sel_length, "n/a");
+            snprintf(sel, sizeof sel, "%llu | %.0f%% | %.0f%% | %s", sel_step, 100 * sel_success,
+                     100 * sel_collision, sel_length);
+            snprintf(vs, sizeof vs, "%llu (%u episodes)", vseed, vepisodes);
+        } else {
+            snprintf(sel, sizeof sel, "- | - | - | -");
+            snprintf(vs, sizeof vs, "-");
+        }
         nm += (size_t)snprintf(
-            md + nm, sizeof md - nm, "| %s | %.0f%% | %.0f%% | %s | %llu | %llu | %llu | %u |\n",
-            label, 100 * success, 100 * collision, length, steps, seed, eval_seed, episodes);
+            md + nm, sizeof md - nm,
+            "| %s | %.0f%% | %.0f%% | %s | %s | %llu | %llu | %llu | %s | %u |\n", label,
+            100 * success, 100 * collision, length, sel, steps, seed, eval_seed, vs, episodes);
     }
     if (!found) {
         fprintf(stderr, "table2: no results in %s\n", c->dir);
@@ -272,13 +396,24 @@ static int usage(void) {
             "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25 [--steps N]\n"
             "              [--seed S] [--eval-seed E] [--episodes K] [--checkpoint-every C]\n"
             "              [--threads T] [--options \"k=v;...\"] [--env-options \"k=v;...\"]\n"
-            "              [--stage2-options \"k=v;...\"]\n"
+            "              [--stage2-options \"k=v;...\"] [--validation-episodes K]\n"
+            "              [--validation-seed S]\n"
             "       table2 --dir DIR --report\n");
     return 2;
 }
 
 int main(int argc, char **argv) {
-    run_config c = {NULL, NULL, "", "", "", 100000, 1, 1001, 20000, 100, 1, 0};
+    run_config c = {.options = "",
+                    .env_options = "",
+                    .stage2_options = "",
+                    .steps = 100000,
+                    .seed = 1,
+                    .eval_seed = 1001,
+                    .checkpoint_every = 20000,
+                    .validation_seed = 2001,
+                    .episodes = 100,
+                    .threads = 1,
+                    .validation_episodes = 100};
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i], *next = i + 1 < argc ? argv[i + 1] : NULL;
         unsigned long long v = 0;
@@ -308,6 +443,10 @@ int main(int argc, char **argv) {
             c.eval_seed = v;
         else if (!strcmp(a, "--episodes") && v > 0 && v < 1000000)
             c.episodes = (unsigned)v;
+        else if (!strcmp(a, "--validation-seed"))
+            c.validation_seed = v;
+        else if (!strcmp(a, "--validation-episodes") && v < 1000000)
+            c.validation_episodes = (unsigned)v;
         else if (!strcmp(a, "--checkpoint-every") && v > 0)
             c.checkpoint_every = v;
         else if (!strcmp(a, "--threads") && v > 0 && v <= 64)

@@ -9,14 +9,29 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 enter_fresh_dir "$dir"
 fast="warmup=100;batch=16;buffer=2000"
 
-run() { "$bin" --dir "$dir" --episodes 3 --checkpoint-every 150 --options "$fast" "$@"; }
+run() {
+    "$bin" --dir "$dir" --episodes 3 --validation-episodes 2 --checkpoint-every 150 \
+        --options "$fast" "$@"
+}
 run --variant stage1 --steps 300 >"$dir/stage1.out"
 run --variant cac --steps 300 >"$dir/cac.out"
 run --variant to0.5 --steps 300 >"$dir/to.out"
 for v in stage1 cac to0.5; do
     [[ -f "$dir/$v.result" && -f "$dir/$v.final.cac" && -f "$dir/$v.ckpt.cac" ]] ||
         fail "$v left no result, final agent or checkpoint"
+    # Snapshot selection: validated at each checkpoint (150 and 300), one kept, and the result
+    # line carries it: validation seed 2001, 2 episodes, a checkpoint's step, its evaluation.
+    out="$dir/${v/to0.5/to}.out"
+    [[ $(grep -c "^\[$v\] validation at \(150\|300\) steps" "$out") -eq 2 ]] ||
+        fail "$v was not validated at both checkpoints"
+    [[ -f "$dir/$v.best.cac" ]] || fail "$v kept no snapshot"
+    awk -F, 'NF != 20 || $14 != 2001 || $15 != 2 || ($16 != 150 && $16 != 300) { exit 1 }' \
+        "$dir/$v.result" || fail "$v's result has no selected snapshot: $(cat "$dir/$v.result")"
 done
+# The first validation is always kept; the result names the last snapshot printed as kept.
+grep -q "validation at 150 steps: .*(kept)" "$dir/cac.out" || fail "the first snapshot not kept"
+kept=$(grep "(kept)" "$dir/cac.out" | tail -1 | sed 's/.*validation at \([0-9]*\) steps.*/\1/')
+[[ $(cut -d, -f16 "$dir/cac.result") == "$kept" ]] || fail "the result names another snapshot"
 grep -q "restrict" "$dir/cac.out" || fail "cac printed no progress"
 # A finished variant is not trained again.
 run --variant cac --steps 300 | grep -q "already done" || fail "a finished variant ran again"
@@ -27,6 +42,8 @@ run --variant cac --steps 300 | grep -q "already done" || fail "a finished varia
 grep -q "^| CAC | " "$dir/table2.md" || fail "no CAC row in table2.md"
 grep -q "^| stage 1 only | " "$dir/table2.md" || fail "no stage-1 row in table2.md"
 grep -q "^| T-O(0.5) | " "$dir/table2.md" || fail "no T-O(0.5) row in table2.md"
+grep -q "selected at step" "$dir/table2.md" || fail "no selected-snapshot columns in table2.md"
+awk -F, 'NF != 20 { exit 1 }' "$dir/table2.csv" || fail "table2.csv rows are not 20 fields"
 ls "$dir"/*.tmp 2>/dev/null && fail "temporary files left behind"
 
 # Resume: drop the result, ask for more steps; training continues from the checkpoint.
@@ -34,6 +51,20 @@ rm "$dir/cac.result" "$dir/cac.final.cac"
 run --variant cac --steps 450 >"$dir/cac2.out"
 grep -q "resuming from .*cac.ckpt.cac at 300 steps" "$dir/cac2.out" || fail "no resume at 300"
 grep -q "^cac,CAC,450," "$dir/cac.result" || fail "the resumed result is not for 450 steps"
+grep -q "validation at 450 steps" "$dir/cac2.out" || fail "the resumed run did not validate"
+
+# Validation does not disturb training: without it, the same run saves the same agent; and a
+# result without a selected snapshot still makes a table (empty fields, "-").
+mkdir -p "$dir/novalid"
+"$bin" --dir "$dir/novalid" --episodes 3 --validation-episodes 0 --checkpoint-every 150 \
+    --options "$fast" --variant stage1 --steps 300 >"$dir/novalid.out"
+cmp -s "$dir/novalid/stage1.final.cac" "$dir/stage1.final.cac" ||
+    fail "validating changed what stage 1 trained"
+[[ ! -f "$dir/novalid/stage1.best.cac" ]] || fail "a snapshot kept with selection off"
+awk -F, 'NF != 13 { exit 1 }' "$dir/novalid/stage1.result" || fail "selection off: 13 fields"
+"$bin" --dir "$dir/novalid" --report >/dev/null
+grep -q "^| stage 1 only | .* | - | - | - | - | " "$dir/novalid/table2.md" ||
+    fail "a result without selection is not shown as -"
 
 # --stage2-options reach the stage-2 agent (its checkpoint keeps them); a key that cannot
 # change on a live agent is refused, naming it.
