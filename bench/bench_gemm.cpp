@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "core/aligned.h"
 #include "core/gemm.h"
 
 namespace {
@@ -31,7 +32,7 @@ using Blocking = ei::gemm_blocking_space<Eigen::ColMajor, float, float, Eigen::D
 enum class Op { nn, nt, tn };
 
 struct Operands {
-    std::vector<float> a, b, c;
+    cac::Floats a, b, c;  // aligned as the library's arrays are
     Operands(int m, int n, int k) : a(size_t(m) * k), b(size_t(k) * n), c(size_t(m) * n) {
         for (size_t i = 0; i < a.size(); ++i) a[i] = float(int(i % 17) - 8) / 16.0f;
         for (size_t i = 0; i < b.size(); ++i) b[i] = float(int(i % 13) - 6) / 16.0f;

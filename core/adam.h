@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/aligned.h"
+
 namespace cac {
 
 struct AdamConfig {
@@ -37,10 +39,10 @@ class Adam {
     uint64_t steps() const { return t_; }
     const AdamConfig &config() const { return config_; }
     // State, for checkpoints.
-    std::vector<float> &m() { return m_; }
-    std::vector<float> &v() { return v_; }
-    const std::vector<float> &m() const { return m_; }
-    const std::vector<float> &v() const { return v_; }
+    Floats &m() { return m_; }
+    Floats &v() { return v_; }
+    const Floats &m() const { return m_; }
+    const Floats &v() const { return v_; }
     void set_steps(uint64_t t) { t_ = t; }
 
   private:
@@ -48,7 +50,7 @@ class Adam {
     void update(const float *grad, Use &&use);
 
     AdamConfig config_;
-    std::vector<float> m_, v_;
+    Floats m_, v_;
     uint64_t t_ = 0;
 };
 

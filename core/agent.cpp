@@ -508,8 +508,7 @@ void Agent::critic_action_grad(int family, int twin) {
         for (int a = 0; a < A; ++a) dl_da[size_t(idx[k]) * A + a] = gin[size_t(k) * A + a];
 }
 
-double Agent::actor_objective(const float *obs, const float *eps, int family,
-                              std::vector<float> *grad) {
+double Agent::actor_objective(const float *obs, const float *eps, int family, Floats *grad) {
     const int B = config_.batch;
     std::memcpy(b_obs_.data(), obs, sizeof(float) * obs_dim_ * B);
     std::memcpy(eps_.data(), eps, sizeof(float) * act_dim_ * B);

@@ -11,6 +11,7 @@
 
 #include "core/adam.h"
 #include "core/agent_config.h"
+#include "core/aligned.h"
 #include "core/mlp.h"
 #include "core/replay_buffer.h"
 #include "core/rng.h"
@@ -22,19 +23,19 @@ namespace cac {
 // A twin critic (two Q networks), their targets, gradients and optimizers.
 struct TwinCritic {
     MlpLayout layout;
-    std::vector<float> params[2], target[2], grad[2];
+    Floats params[2], target[2], grad[2];
     // params transposed for the backward passes (mlp_transpose_weights), valid while
     // transposed_fresh: every change of params clears it.
-    std::vector<float> transposed[2];
+    Floats transposed[2];
     bool transposed_fresh[2] = {false, false};
     const float *fresh_transposed(int twin);
     // params as half for the safety queries with query_precision=half (safety critic only),
     // kept current by every change of params while that option is on.
-    std::vector<uint16_t> half[2];
+    Halves half[2];
     void convert_to_half(int twin);  // half[twin] from params[twin]
     Adam adam[2];
     MlpWorkspace ws[2];                // training batch
-    std::vector<float> q[2];           // per-sample outputs kept between phases
+    Floats q[2];                       // per-sample outputs kept between phases
     double mse[2] = {0, 0};            // last regression loss of each twin
     bool refused[2] = {false, false};  // last update refused (non-finite gradient)
     double loss = 0;                   // their mean
@@ -75,7 +76,7 @@ class Agent {
     const TwinCritic &navigation_critic() const { return critic_[1]; }
     const ReplayBuffer &buffer() const { return buffer_; }
     const MlpLayout &actor_layout() const { return actor_layout_; }
-    const std::vector<float> &actor_params() const { return actor_params_; }
+    const Floats &actor_params() const { return actor_params_; }
 
     // 1 or 2; 2 -> 1 and 2 on a trade-off agent throw BAD_STATE.
     void set_stage(int stage);
@@ -108,11 +109,10 @@ class Agent {
     // For tests: J_family = mean(alpha log pi - min Q_family) on a batch (batch x obs_dim
     // row-major) with given reparameterisation noise (batch x act_dim), through the same
     // code as gradient_step; grad (if not NULL) receives its actor gradient.
-    double actor_objective(const float *obs, const float *eps, int family,
-                           std::vector<float> *grad);
-    std::vector<float> &actor_params_for_test() { return actor_params_; }
+    double actor_objective(const float *obs, const float *eps, int family, Floats *grad);
+    Floats &actor_params_for_test() { return actor_params_; }
     // The safety gradient g1 of the last gradient step.
-    const std::vector<float> &last_safety_gradient() const { return g1_; }
+    const Floats &last_safety_gradient() const { return g1_; }
 
   private:
     void sample_batch();
@@ -143,11 +143,11 @@ class Agent {
     ThreadPool pool_;
 
     MlpLayout actor_layout_;
-    std::vector<float> actor_params_, g1_, g2_, e_;
+    Floats actor_params_, g1_, g2_, e_;
     Adam actor_adam_;   // stage 1
     Adam actor_adam2_;  // stage 2 (rate lr_actor_stage2): moments of g2 (restrict_space=step)
                         // or of e* (restrict_space=gradient)
-    std::vector<float> d2_;
+    Floats d2_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch
     MlpWorkspace actor_ws_one_;  // act()
@@ -158,19 +158,19 @@ class Agent {
     // Each stored transition's reward for each critic family, computed once when it arrives
     // (alpha0, beta0, lyapunov_power and the reward kind are fixed at creation) and after a
     // checkpoint is read, not for every sample of every batch. Derived: not saved.
-    std::vector<float> reward_[2];
+    Floats reward_[2];
     AgentCounters counters_;
 
     // Minibatch (column-major, one column per sample) and per-step scratch.
-    std::vector<float> b_obs_, b_next_obs_, b_act_, b_reward_[2], b_terminal_[2], b_notdone_[2];
+    Floats b_obs_, b_next_obs_, b_act_, b_reward_[2], b_terminal_[2], b_notdone_[2];
     std::vector<size_t> b_index_;  // the batch's buffer slots
-    std::vector<float> next_act_, next_act_mean_, next_logp_, y_[2], pi_act_, logp_, eps_;
+    Floats next_act_, next_act_mean_, next_logp_, y_[2], pi_act_, logp_, eps_;
     std::vector<SquashedSample> samples_;
-    std::vector<float> dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)
-    std::vector<float> dq_[2][2], dout_actor_;
+    Floats dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)
+    Floats dq_[2][2], dout_actor_;
     // critic_action_grad: the samples where each twin is the minimum, and their dJ/dQ.
     std::vector<int> min_cols_[2][2];
-    std::vector<float> dq_kept_[2][2];
+    Floats dq_kept_[2][2];
     double actor_loss_[2] = {0, 0};
 };
 

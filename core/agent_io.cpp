@@ -59,7 +59,7 @@ void Agent::save(std::vector<uint8_t> &out) const {
                            1,
                            1};
     int a = 0;
-    b.for_each_array([&](std::vector<float> &v) {
+    b.for_each_array([&](Floats &v) {
         w.u64(n * rows[a]);
         w.raw(v.data(), n * rows[a] * sizeof(float));
         ++a;
@@ -117,7 +117,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
     const size_t rows[] = {
         size_t(obs_dim), size_t(act_dim), size_t(obs_dim), size_t(nb), size_t(nb), 1, 1};
     int a = 0;
-    b.for_each_array([&](std::vector<float> &v) {
+    b.for_each_array([&](Floats &v) {
         r.prefix_into(v, size_t(n) * rows[a], "replay buffer");
         ++a;
     });

@@ -1,5 +1,6 @@
 #include "core/gemm.h"
 
+#include "core/aligned.h"
 #include "core/gemm_tiles.h"
 
 // GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics as Eigen
@@ -22,7 +23,7 @@ struct GemmContext::Impl {
         if (tiles::available()) transposed.resize(size_t(m) * size_t(k));
     }
     Blocking blocking;
-    std::vector<float> transposed;  // op(A) of a tn product, for the tiled kernel
+    Floats transposed;  // op(A) of a tn product, for the tiled kernel
 };
 
 GemmContext::GemmContext() = default;
@@ -60,9 +61,8 @@ void epilogue_column(int m, int j, float *c, const GemmEpilogue &ep) {
 // the build has it, else Eigen's sequential kernel on the context's packing buffers (so it
 // never allocates).
 template <int LhsOrder, int RhsOrder>
-void run(Blocking &blocking, std::vector<float> &transposed, int m, int n, int k, const float *A,
-         int lda, const float *B, int ldb, float *C, int ldc, bool accumulate,
-         const GemmEpilogue &ep) {
+void run(Blocking &blocking, Floats &transposed, int m, int n, int k, const float *A, int lda,
+         const float *B, int ldb, float *C, int ldc, bool accumulate, const GemmEpilogue &ep) {
     if (m == 0 || n == 0) return;
     // Element (i, p) of op(A) and (p, j) of op(B), for either storage order.
     const size_t as = LhsOrder == Eigen::ColMajor ? 1 : size_t(lda);  // step in i

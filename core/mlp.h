@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/aligned.h"
 #include "core/gemm.h"
 #include "core/rng.h"
 
@@ -68,8 +69,8 @@ class MlpWorkspace {
   private:
     int max_batch_ = 0;
     GemmContext gemm_;
-    std::vector<std::vector<float>> acts_;    // acts_[0] input ... acts_[L] output
-    std::vector<std::vector<float>> deltas_;  // deltas_[i]: dLoss/d(pre-activation) at i
+    std::vector<Floats> acts_;    // acts_[0] input ... acts_[L] output
+    std::vector<Floats> deltas_;  // deltas_[i]: dLoss/d(pre-activation) at i
 };
 
 // Forward pass of `batch` samples (columns) from ws.input() to ws.output().

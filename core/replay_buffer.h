@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/aligned.h"
+
 namespace cac {
 
 class ReplayBuffer {
@@ -64,7 +66,7 @@ class ReplayBuffer {
   private:
     size_t capacity_ = 0, size_ = 0, next_ = 0;
     int obs_dim_ = 0, act_dim_ = 0, n_barriers_ = 0;
-    std::vector<float> obs_, act_, next_obs_, h_, h_next_, l_, l_next_;
+    Floats obs_, act_, next_obs_, h_, h_next_, l_, l_next_;
     std::vector<uint8_t> done_;
 };
 

@@ -32,8 +32,8 @@ class ByteWriter {
         u64(s.size());
         raw(s.data(), s.size());
     }
-    template <class T>
-    void vec(const std::vector<T> &v) {
+    template <class T, class Alloc>
+    void vec(const std::vector<T, Alloc> &v) {
         u64(v.size());
         raw(v.data(), v.size() * sizeof(T));
     }
@@ -68,8 +68,8 @@ class ByteReader {
     }
     // Reads a vector that must have exactly `expected` elements (its size is known from
     // the layout), into existing storage.
-    template <class T>
-    void vec_into(std::vector<T> &v, size_t expected, const char *what) {
+    template <class T, class Alloc>
+    void vec_into(std::vector<T, Alloc> &v, size_t expected, const char *what) {
         const uint64_t n = u64();
         if (n != expected)
             fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " has the wrong size");
@@ -77,8 +77,8 @@ class ByteReader {
         raw(v.data(), expected * sizeof(T));
     }
     // Reads `count` elements into the first `count` of v (v is at least that long).
-    template <class T>
-    void prefix_into(std::vector<T> &v, size_t count, const char *what) {
+    template <class T, class Alloc>
+    void prefix_into(std::vector<T, Alloc> &v, size_t count, const char *what) {
         const uint64_t n = u64();
         if (n != count || count > v.size())
             fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " has the wrong size");

@@ -61,9 +61,9 @@ TEST(AgentGradient, ActorGradientMatchesFiniteDifferences) {
         std::vector<float> obs(6 * kObs), eps(6 * kAct);
         for (auto &v : obs) v = float(rng.uniform(-1, 1));
         for (auto &v : eps) v = float(rng.normal());
-        std::vector<float> grad;
+        Floats grad;
         a->actor_objective(obs.data(), eps.data(), family, &grad);
-        std::vector<float> &p = a->actor_params_for_test();
+        Floats &p = a->actor_params_for_test();
         const float h = 1e-3f;
         int close = 0;
         double worst = 0;
@@ -197,9 +197,9 @@ TEST(AgentRestrict, StageTwoStepRespectsTheSafetyGradient) {
         fill(*a, 80, 6);
         a->set_stage(2);
         for (int i = 0; i < 30; ++i) {
-            const std::vector<float> before = a->actor_params();
+            const Floats before = a->actor_params();
             a->gradient_step();
-            const std::vector<float> &g1 = a->last_safety_gradient();
+            const Floats &g1 = a->last_safety_gradient();
             double dot = 0, nd = 0, ng = 0;
             for (size_t k = 0; k < g1.size(); ++k) {
                 const double d = double(a->actor_params()[k]) - before[k];
@@ -233,7 +233,7 @@ TEST(AgentSchedule, StageTwoActorRateDecaysToZero) {
         fill(*a, 80, 2);
         a->set_stage(2);
         for (int i = 0; i < 6; ++i) {
-            const std::vector<float> before = a->actor_params();
+            const Floats before = a->actor_params();
             a->gradient_step();
             double moved = 0;
             for (size_t k = 0; k < before.size(); ++k)
@@ -253,7 +253,7 @@ TEST(AgentSchedule, StageTwoRateChangesOnALiveAgent) {
         auto a = make_agent(opts.c_str(), 8);
         fill(*a, 80, 3);
         a->set_stage(2);
-        std::vector<float> before = a->actor_params();
+        Floats before = a->actor_params();
         a->gradient_step();
         EXPECT_EQ(a->actor_params(), before) << space << ": moved at rate 0";
         a->set_options("lr_actor_stage2=1e-3");
@@ -501,7 +501,7 @@ TEST(AgentQueryHalf, FollowsTrainingCheckpointsAndTheOption) {
     for (const Agent *agent : {a.get(), b.get(), loaded.get()}) {
         const TwinCritic &c = agent->safety_critic();
         for (int k = 0; k < 2; ++k) {
-            std::vector<uint16_t> want(c.params[k].size());
+            Halves want(c.params[k].size());
             floats_to_half(c.params[k].data(), want.size(), want.data());
             EXPECT_EQ(c.half[k], want) << "twin " << k;
         }
