@@ -29,15 +29,20 @@ struct StepShape {
     benchmark::TimeUnit unit;
 };
 
-// AUV: the paper's networks (SPEC 5). cartpole_b256: the networks and batch of
-// examples/train_cartpole.c; cartpole: the same at batch 128. cartpole_c3x64_b256: the exact shape
-// of shared/bench/torch_cac_update.py at H=64 (its critics always have 3 hidden layers).
+// AUV: the paper's networks (SPEC 5); auv_half: with query_precision=half. cartpole_b256: the
+// networks and batch of examples/train_cartpole.c; cartpole: the same at batch 128.
+// cartpole_c3x64_b256: the exact shape of shared/bench/torch_cac_update.py at H=64 (its critics
+// always have 3 hidden layers).
 const StepShape kStepShapes[] = {
     {"auv", 17, 1, "critic_hidden=256,256,256;actor_hidden=256,256;batch=256", 2, 1,
      benchmark::kMillisecond},
     {"auv", 17, 1, "critic_hidden=256,256,256;actor_hidden=256,256;batch=256", 2, 2,
      benchmark::kMillisecond},
     {"auv", 17, 1, "critic_hidden=256,256,256;actor_hidden=256,256;batch=256", 1, 1,
+     benchmark::kMillisecond},
+    // The same with the safety critic's half copy refreshed at every update: its cost.
+    {"auv_half", 17, 1,
+     "critic_hidden=256,256,256;actor_hidden=256,256;batch=256;query_precision=half", 2, 1,
      benchmark::kMillisecond},
     {"cartpole", 4, 1, "critic_hidden=64,64;actor_hidden=64,64;batch=128", 1, 1,
      benchmark::kMicrosecond},

@@ -165,6 +165,8 @@ rows = [
      "same shape; target: faster than 1 thread"),
     ("AUV stage-1 step, 1 thread", "BM_GradientStep/auv/1/1", 1, "ms", torch_step.get((1, 17, 256, 1)), None,
      "same shape both sides"),
+    ("AUV stage-2 step, 1 thread, query_precision=half", "BM_GradientStep/auv_half/2/1", 1, "ms", None, None,
+     "the half copy refreshed at every safety-critic update"),
     ("cart-pole stage-1 step (example defaults: c2x64 a2x64 b256)", "BM_GradientStep/cartpole_b256/1/1", 1, "us",
      torch_step.get((1, 4, 64, 1)), 500, "PyTorch critics 3x64, cac 2x64"),
     ("cart-pole stage-2 step (example defaults: c2x64 a2x64 b256)", "BM_GradientStep/cartpole_b256/2/1", 1, "us",
