@@ -1,11 +1,18 @@
 #include "core/half.h"
 
+#include <cmath>
 #include <cstring>
 #if defined(__F16C__) || defined(__AVX512F__)
 #include <immintrin.h>
 #endif
 
-namespace cac {
+// The unit tests compile this file once more for each instruction set with a path below, in
+// a namespace of its own, so that one test binary checks every path (tests/CMakeLists.txt).
+#ifndef CAC_HALF_NAMESPACE
+#define CAC_HALF_NAMESPACE cac
+#endif
+
+namespace CAC_HALF_NAMESPACE {
 
 uint16_t float_to_half(float x) {
     uint32_t f;
@@ -146,6 +153,83 @@ void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, c
         half_columns<4, 1>(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, relu);
 }
 
+#elif defined(__AVX2__) && defined(__F16C__) && defined(__FMA__)
+
+namespace {
+
+__m256 load_half8(const uint16_t *p) {
+    return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i *>(p)));
+}
+
+// Rows [r0, r0 + 8 V) of C columns with eight-row vectors, as the AVX-512 tile above (x86-64-v3
+// builds, e.g. CAC_MARCH=x86-64-v3 for binaries that must run on other CPUs).
+template <int V, int C>
+void half_tile(const uint16_t *w, const float *b, int rows, int cols, const float *in, float *out,
+               int r0, bool relu) {
+    __m256 acc[C * V];
+#pragma GCC unroll 16
+    for (int v = 0; v < V; ++v) {
+        const __m256 bias = _mm256_loadu_ps(b + r0 + 8 * v);
+#pragma GCC unroll 16
+        for (int c = 0; c < C; ++c) acc[c * V + v] = bias;
+    }
+    for (int j = 0; j < cols; ++j) {
+        const uint16_t *col = w + size_t(j) * rows + r0;
+        __m256 wv[V];
+#pragma GCC unroll 16
+        for (int v = 0; v < V; ++v) wv[v] = load_half8(col + 8 * v);
+#pragma GCC unroll 16
+        for (int c = 0; c < C; ++c) {
+            const __m256 x = _mm256_set1_ps(in[size_t(c) * cols + j]);
+#pragma GCC unroll 16
+            for (int v = 0; v < V; ++v) acc[c * V + v] = _mm256_fmadd_ps(wv[v], x, acc[c * V + v]);
+        }
+    }
+    const __m256 zero = _mm256_setzero_ps();
+#pragma GCC unroll 16
+    for (int c = 0; c < C; ++c)
+#pragma GCC unroll 16
+        for (int v = 0; v < V; ++v)
+            _mm256_storeu_ps(out + size_t(c) * rows + r0 + 8 * v,
+                             relu ? _mm256_max_ps(acc[c * V + v], zero) : acc[c * V + v]);
+}
+
+// Rows [r0, rows), fewer than eight, one at a time with the same fused steps and order.
+void half_rows(const uint16_t *w, const float *b, int rows, int cols, const float *in, float *out,
+               int r0, bool relu) {
+    for (int i = r0; i < rows; ++i) {
+        float s = b[i];
+        for (int j = 0; j < cols; ++j)
+            s = std::fma(half_to_float(w[size_t(j) * rows + i]), in[j], s);
+        out[i] = relu ? (s > 0.0f ? s : 0.0f) : s;
+    }
+}
+
+template <int V, int C>
+void half_columns(const uint16_t *w, const float *b, int rows, int cols, const float *in,
+                  float *out, bool relu) {
+    int r0 = 0;
+    for (; r0 + 8 * V <= rows; r0 += 8 * V) half_tile<V, C>(w, b, rows, cols, in, out, r0, relu);
+    for (; r0 + 8 <= rows; r0 += 8) half_tile<1, C>(w, b, rows, cols, in, out, r0, relu);
+    if (r0 < rows)
+        for (int c = 0; c < C; ++c)
+            half_rows(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, r0, relu);
+}
+
+}  // namespace
+
+void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, const float *in,
+                        int batch, float *out, bool relu) {
+    // Sixteen ymm registers: 4 accumulators and 4 weight vectors at batch 1; 2 x 4 columns
+    // and 2 weight vectors for batches.
+    if (batch == 1) return half_columns<4, 1>(w, b, rows, cols, in, out, relu);
+    int c = 0;
+    for (; c + 4 <= batch; c += 4)
+        half_columns<2, 4>(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, relu);
+    for (; c < batch; ++c)
+        half_columns<4, 1>(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, relu);
+}
+
 #else
 
 void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, const float *in,
@@ -165,4 +249,4 @@ void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, c
 
 #endif
 
-}  // namespace cac
+}  // namespace CAC_HALF_NAMESPACE

@@ -11,8 +11,35 @@
 #include "core/half.h"
 #include "core/rng.h"
 
+// The same source compiled for x86-64-v3 (AVX2, F16C, FMA) and for the x86-64 baseline (no
+// F16C: the scalar code), each in a namespace of its own (tests/CMakeLists.txt), so that every
+// path is checked here whatever this build's own -march.
+#define CAC_HALF_DECLARE(ns)                                                       \
+    namespace ns {                                                                 \
+    void floats_to_half(const float *in, size_t n, uint16_t *out);                 \
+    void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, \
+                            const float *in, int batch, float *out, bool relu);    \
+    }
+CAC_HALF_DECLARE(cac_half_v3)
+CAC_HALF_DECLARE(cac_half_base)
+
 namespace cac {
 namespace {
+
+struct HalfPath {
+    const char *name;
+    void (*convert)(const float *, size_t, uint16_t *);
+    void (*dense)(const uint16_t *, const float *, int, int, const float *, int, float *, bool);
+    bool runs_here;
+};
+
+const HalfPath kPaths[] = {
+    {"this build", floats_to_half, dense_forward_half, true},
+    {"x86-64-v3", cac_half_v3::floats_to_half, cac_half_v3::dense_forward_half,
+     __builtin_cpu_supports("avx2") && __builtin_cpu_supports("f16c") &&
+         __builtin_cpu_supports("fma")},
+    {"x86-64 (scalar)", cac_half_base::floats_to_half, cac_half_base::dense_forward_half, true},
+};
 
 bool is_nan_half(uint16_t h) {
     return (h & 0x7c00u) == 0x7c00u && (h & 0x3ffu) != 0;
@@ -84,9 +111,13 @@ TEST(HalfConversion, VectorConversionMatchesScalar) {
     std::vector<float> x(1003);  // not a multiple of 8 or 16: the tail too
     for (auto &v : x) v = random_float_of_any_scale(rng);
     x[5] = INFINITY, x[6] = -0.0f, x[7] = 65520.0f;
-    std::vector<uint16_t> h(x.size());
-    floats_to_half(x.data(), x.size(), h.data());
-    for (size_t i = 0; i < x.size(); ++i) ASSERT_EQ(h[i], float_to_half(x[i])) << i << " " << x[i];
+    for (const HalfPath &p : kPaths) {
+        if (!p.runs_here) continue;
+        std::vector<uint16_t> h(x.size());
+        p.convert(x.data(), x.size(), h.data());
+        for (size_t i = 0; i < x.size(); ++i)
+            ASSERT_EQ(h[i], float_to_half(x[i])) << p.name << ": " << i << " " << x[i];
+    }
 }
 
 struct Layer {
@@ -105,17 +136,16 @@ Layer random_layer(int rows, int cols, Rng &rng) {
     return l;
 }
 
-TEST(DenseForwardHalf, MatchesADoubleSumOverTheSameWeights) {
+void matches_a_double_sum(const HalfPath &p) {
     Rng rng(5);
-    for (int rows : {1, 16, 37, 256})
+    for (int rows : {1, 7, 16, 37, 256})
         for (int cols : {1, 18, 256})
             for (int batch : {1, 3, 4, 9}) {
                 const Layer l = random_layer(rows, cols, rng);
                 std::vector<float> in(size_t(cols) * batch), out(size_t(rows) * batch, NAN);
                 for (auto &v : in) v = float(rng.uniform(-2, 2));
                 for (bool relu : {false, true}) {
-                    dense_forward_half(l.w.data(), l.b.data(), rows, cols, in.data(), batch,
-                                       out.data(), relu);
+                    p.dense(l.w.data(), l.b.data(), rows, cols, in.data(), batch, out.data(), relu);
                     for (int c = 0; c < batch; ++c)
                         for (int i = 0; i < rows; ++i) {
                             double sum = l.b[i], scale = std::fabs(l.b[i]);
@@ -126,24 +156,55 @@ TEST(DenseForwardHalf, MatchesADoubleSumOverTheSameWeights) {
                             }
                             if (relu) sum = std::max(sum, 0.0);
                             ASSERT_NEAR(out[size_t(c) * rows + i], sum, 1e-6 * (1 + scale))
-                                << rows << "x" << cols << " batch " << batch << " row " << i;
+                                << p.name << ": " << rows << "x" << cols << " batch " << batch
+                                << " row " << i;
                         }
                 }
             }
 }
 
+TEST(DenseForwardHalf, MatchesADoubleSumOverTheSameWeights) {
+    for (const HalfPath &p : kPaths) {
+        if (p.runs_here) matches_a_double_sum(p);
+    }
+}
+
 TEST(DenseForwardHalf, ARowsAnswerDoesNotDependOnTheBatch) {
     Rng rng(6);
-    const int rows = 200, cols = 70, batch = 11;
+    const int rows = 203, cols = 70, batch = 11;  // 203: the v3 path's row tail too
     const Layer l = random_layer(rows, cols, rng);
     std::vector<float> in(size_t(cols) * batch), out(size_t(rows) * batch), one(rows);
     for (auto &v : in) v = float(rng.uniform(-2, 2));
-    dense_forward_half(l.w.data(), l.b.data(), rows, cols, in.data(), batch, out.data(), true);
-    for (int c = 0; c < batch; ++c) {
-        dense_forward_half(l.w.data(), l.b.data(), rows, cols, &in[size_t(c) * cols], 1, one.data(),
-                           true);
-        ASSERT_EQ(0, std::memcmp(one.data(), &out[size_t(c) * rows], sizeof(float) * rows)) << c;
+    for (const HalfPath &p : kPaths) {
+        if (!p.runs_here) continue;
+        p.dense(l.w.data(), l.b.data(), rows, cols, in.data(), batch, out.data(), true);
+        for (int c = 0; c < batch; ++c) {
+            p.dense(l.w.data(), l.b.data(), rows, cols, &in[size_t(c) * cols], 1, one.data(), true);
+            ASSERT_EQ(0, std::memcmp(one.data(), &out[size_t(c) * rows], sizeof(float) * rows))
+                << p.name << ": column " << c;
+        }
     }
+}
+
+// The vector paths make the same fused steps in the same order, so where this build has one
+// (AVX-512 or x86-64-v3) its answers are the v3 path's to the bit.
+TEST(DenseForwardHalf, VectorPathsAgreeToTheBit) {
+#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__F16C__) && defined(__FMA__))
+    if (!kPaths[1].runs_here) GTEST_SKIP() << "no AVX2/F16C/FMA here";
+    Rng rng(7);
+    for (int batch : {1, 4, 6}) {
+        const int rows = 259, cols = 256;
+        const Layer l = random_layer(rows, cols, rng);
+        std::vector<float> in(size_t(cols) * batch), a(size_t(rows) * batch), b(a.size());
+        for (auto &v : in) v = float(rng.uniform(-2, 2));
+        dense_forward_half(l.w.data(), l.b.data(), rows, cols, in.data(), batch, a.data(), true);
+        cac_half_v3::dense_forward_half(l.w.data(), l.b.data(), rows, cols, in.data(), batch,
+                                        b.data(), true);
+        ASSERT_EQ(0, std::memcmp(a.data(), b.data(), sizeof(float) * a.size())) << batch;
+    }
+#else
+    GTEST_SKIP() << "this build has the scalar path only";
+#endif
 }
 
 }  // namespace
