@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# The test suite under AddressSanitizer and UndefinedBehaviorSanitizer (any report fails the
+# test that made it), in ${CAC_SANITIZE_DIR:-build-sanitize}. Not part of scripts/test.sh: the
+# instrumented build and its slower tests take about 15 minutes on 2 cores.
+#
+# Left out: test_no_alloc (it replaces malloc, as ASan does), install_consumers (it links
+# uninstrumented programs against the instrumented library) and test_train_cartpole (the
+# main job's training, too slow instrumented). The ctypes tests run with the sanitizer
+# runtimes preloaded into Python, leak checking off (the interpreter keeps memory at exit).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/deps.sh
+build=${CAC_SANITIZE_DIR:-build-sanitize}
+flags="-fsanitize=address,undefined -fno-omit-frame-pointer"
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAC_BUILD_BENCH=OFF \
+    -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+    -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+cmake --build "$build" -j"$(nproc)"
+cd "$build"
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j"$(nproc)" --timeout 900 \
+    -E "^(test_no_alloc|install_consumers|test_train_cartpole|py_.*)$"
+preload="$(gcc -print-file-name=libasan.so):$(gcc -print-file-name=libubsan.so)"
+LD_PRELOAD=$preload ASAN_OPTIONS=detect_leaks=0 ctest --output-on-failure --timeout 900 -R "^py_"
