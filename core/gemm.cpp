@@ -232,12 +232,14 @@ void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, boo
 }
 
 void dot_accumulate(int k, const float *a, const float *x, float *y) {
-    const auto load = [](const float *p) { return *reinterpret_cast<const Vec16 *>(p); };
+    // Loads written out rather than through a helper returning a Vec16: on a build without
+    // AVX-512 such a return changes the calling convention and GCC warns (-Wpsabi).
+    const Vec16 *va = reinterpret_cast<const Vec16 *>(a), *vx = reinterpret_cast<const Vec16 *>(x);
     Vec16 acc[4] = {};
     int p = 0;
     for (; p + 64 <= k; p += 64)
-        for (int u = 0; u < 4; ++u) acc[u] += load(a + p + 16 * u) * load(x + p + 16 * u);
-    for (; p + 16 <= k; p += 16) acc[0] += load(a + p) * load(x + p);
+        for (int u = 0; u < 4; ++u) acc[u] += va[p / 16 + u] * vx[p / 16 + u];
+    for (; p + 16 <= k; p += 16) acc[0] += va[p / 16] * vx[p / 16];
     const Vec16 lanes = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     float sum = 0.0f;
     for (int i = 0; i < 16; ++i) sum += lanes[i];
