@@ -177,53 +177,89 @@ using Vec = Eigen::Map<Eigen::VectorXf>;
 
 namespace {
 
-// Sixteen floats; aligned(4) lets a vector load or store any float address and may_alias
-// lets it read float arrays. GCC lowers the arithmetic to whatever the target has (one
-// AVX-512 register, two AVX ones, ...).
-typedef float Vec16 __attribute__((vector_size(64), aligned(4), may_alias));
+// One vector register's floats. (Sixteen on every build made GCC lower the arithmetic of an
+// x86-64-v3 build through memory: a batch-1 3x256 query took 84 us there instead of 13.)
+// aligned(4) lets a vector load or store any float address and may_alias lets it read float
+// arrays; always cast to const VecN * in place, since a helper deducing that pointer type
+// drops the aligned(4) and GCC then emits aligned loads.
+#if defined(__AVX512F__)
+constexpr int kLanes = 16;
+#else
+constexpr int kLanes = 8;  // one AVX register, two SSE ones
+#endif
+typedef float VecN __attribute__((vector_size(4 * kLanes), aligned(4), may_alias));
 
-// y[0 .. 16 NV) += A x for NV vectors of rows. Each column of A is read once, in order, and
-// the accumulators form at least eight independent chains of fused multiply-adds, enough to
-// hide their latency: NV vectors times KU interleaved partial sums over the columns (a narrow
-// block splits the columns among KU sets, summed at the end). The product is then bound by
-// the rate at which A streams from cache.
-template <int NV>
+// How many accumulator vectors one pass may keep in registers: 32 AVX-512 registers, 16 AVX
+// ones (an SSE build's vector is two registers).
+#if defined(__AVX512F__)
+constexpr int kMaxAccumulators = 16;
+#elif defined(__AVX__)
+constexpr int kMaxAccumulators = 8;
+#else
+constexpr int kMaxAccumulators = 4;
+#endif
+
+// y[0 .. kLanes NV) += A x for NV vectors of rows, each row summed as KU interleaved partial
+// sums over the columns (column p into sum p mod KU), added in order at the end. Each column
+// of A is read once, in order, and the NV x KU accumulators are independent chains of fused
+// multiply-adds, enough to hide their latency: the product is bound by the rate at which A
+// streams from cache.
+template <int NV, int KU>
 void gemv_rows(int k, const float *A, size_t lda, const float *x, float *y) {
-    constexpr int KU = NV >= 8 ? 1 : 8 / NV;
-    Vec16 acc[KU][NV];
+    VecN acc[KU][NV];
     for (int u = 0; u < KU; ++u)
         for (int v = 0; v < NV; ++v)
-            acc[u][v] = u == 0 ? *reinterpret_cast<const Vec16 *>(y + 16 * v) : Vec16{};
+            acc[u][v] = u == 0 ? *reinterpret_cast<const VecN *>(y + kLanes * v) : VecN{};
     int p = 0;
     for (; p + KU <= k; p += KU)
         for (int u = 0; u < KU; ++u) {
             const float *col = A + size_t(p + u) * lda;
             const float xp = x[p + u];
             for (int v = 0; v < NV; ++v)
-                acc[u][v] += *reinterpret_cast<const Vec16 *>(col + 16 * v) * xp;
+                acc[u][v] += *reinterpret_cast<const VecN *>(col + kLanes * v) * xp;
         }
     for (; p < k; ++p) {
         const float *col = A + size_t(p) * lda;
         for (int v = 0; v < NV; ++v)
-            acc[0][v] += *reinterpret_cast<const Vec16 *>(col + 16 * v) * x[p];
+            acc[0][v] += *reinterpret_cast<const VecN *>(col + kLanes * v) * x[p];
     }
     for (int v = 0; v < NV; ++v) {
-        Vec16 sum = acc[0][v];
+        VecN sum = acc[0][v];
         for (int u = 1; u < KU; ++u) sum += acc[u][v];
-        *reinterpret_cast<Vec16 *>(y + 16 * v) = sum;
+        *reinterpret_cast<VecN *>(y + kLanes * v) = sum;
     }
+}
+
+// Rows [r, rows) of a span in passes of NV vectors while they fit, then of fewer.
+template <int NV, int KU>
+void gemv_pieces(int &r, int rows, int k, const float *A, size_t lda, const float *x, float *y) {
+    for (; r + kLanes * NV <= rows; r += kLanes * NV) gemv_rows<NV, KU>(k, A + r, lda, x, y + r);
+    if constexpr (NV > 1) gemv_pieces<NV / 2, KU>(r, rows, k, A, lda, x, y);
+}
+
+// A span of rows (a multiple of 16) whose every row is summed with KU partial sums. A row's
+// answer depends only on KU, not on how many rows share its pass, so every build (whatever
+// its vector width and register count) sums a layer the same way and gives the same bits.
+template <int KU>
+void gemv_span(int rows, int k, const float *A, size_t lda, const float *x, float *y) {
+    constexpr int most = kMaxAccumulators / KU > 0 ? kMaxAccumulators / KU : 1;
+    int r = 0;
+    gemv_pieces<most, KU>(r, rows, k, A, lda, x, y);
 }
 
 }  // namespace
 
 void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate) {
     if (!accumulate) std::fill(y, y + m, 0.0f);
+    // Spans of 256 and 128 rows keep one sum per row; narrower ones split it so that at least
+    // eight sixteen-row chains run at once.
+    const size_t ld = size_t(lda);
     int i = 0;
-    for (; i + 256 <= m; i += 256) gemv_rows<16>(k, A + i, size_t(lda), x, y + i);
-    for (; i + 128 <= m; i += 128) gemv_rows<8>(k, A + i, size_t(lda), x, y + i);
-    for (; i + 64 <= m; i += 64) gemv_rows<4>(k, A + i, size_t(lda), x, y + i);
-    for (; i + 32 <= m; i += 32) gemv_rows<2>(k, A + i, size_t(lda), x, y + i);
-    for (; i + 16 <= m; i += 16) gemv_rows<1>(k, A + i, size_t(lda), x, y + i);
+    for (; i + 256 <= m; i += 256) gemv_span<1>(256, k, A + i, ld, x, y + i);
+    for (; i + 128 <= m; i += 128) gemv_span<1>(128, k, A + i, ld, x, y + i);
+    for (; i + 64 <= m; i += 64) gemv_span<2>(64, k, A + i, ld, x, y + i);
+    for (; i + 32 <= m; i += 32) gemv_span<4>(32, k, A + i, ld, x, y + i);
+    for (; i + 16 <= m; i += 16) gemv_span<8>(16, k, A + i, ld, x, y + i);
     if (i == m) return;
     // The last rows (fewer than 16, or a one-row output layer): Eigen's kernel, which for a
     // short column vectorizes along k instead.
@@ -232,17 +268,17 @@ void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, boo
 }
 
 void dot_accumulate(int k, const float *a, const float *x, float *y) {
-    // Loads written out rather than through a helper returning a Vec16: on a build without
-    // AVX-512 such a return changes the calling convention and GCC warns (-Wpsabi).
-    const Vec16 *va = reinterpret_cast<const Vec16 *>(a), *vx = reinterpret_cast<const Vec16 *>(x);
-    Vec16 acc[4] = {};
+    // Pointers to vectors rather than a helper returning one: on a build without AVX-512 a
+    // function returning a 64-byte vector changes the calling convention (GCC's -Wpsabi).
+    const VecN *va = reinterpret_cast<const VecN *>(a), *vx = reinterpret_cast<const VecN *>(x);
+    VecN acc[4] = {};
     int p = 0;
-    for (; p + 64 <= k; p += 64)
-        for (int u = 0; u < 4; ++u) acc[u] += va[p / 16 + u] * vx[p / 16 + u];
-    for (; p + 16 <= k; p += 16) acc[0] += va[p / 16] * vx[p / 16];
-    const Vec16 lanes = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (; p + 4 * kLanes <= k; p += 4 * kLanes)
+        for (int u = 0; u < 4; ++u) acc[u] += va[p / kLanes + u] * vx[p / kLanes + u];
+    for (; p + kLanes <= k; p += kLanes) acc[0] += va[p / kLanes] * vx[p / kLanes];
+    const VecN lanes = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     float sum = 0.0f;
-    for (int i = 0; i < 16; ++i) sum += lanes[i];
+    for (int l = 0; l < kLanes; ++l) sum += lanes[l];
     for (; p < k; ++p) sum += a[p] * x[p];
     *y += sum;
 }

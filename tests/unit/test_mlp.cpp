@@ -432,5 +432,41 @@ TEST(Gemm, MatrixVectorMatchesNaiveProduct) {
     }
 }
 
+// gemv_n sums each row in the order core/gemm.cpp documents, whatever the build's vector
+// width: rows in spans of 256 or 128 keep one fused sum over the columns, spans of 64, 32 and
+// 16 split it into 2, 4 and 8 interleaved sums added in order. Reproduced here in scalar
+// std::fma, to the bit (the rows past the last multiple of 16 go through Eigen: not checked).
+TEST(Gemm, MatrixVectorSumsEachRowInTheDocumentedOrder) {
+    Rng rng(13);
+    for (int m : {16, 48, 64, 112, 128, 256, 400, 529}) {
+        for (int k : {1, 3, 7, 18, 256}) {
+            const int lda = m + 5;
+            std::vector<float> a(size_t(lda) * k), x(k), y(m);
+            for (auto &v : a) v = float(rng.uniform(-1, 1));
+            for (auto &v : x) v = float(rng.uniform(-1, 1));
+            for (auto &v : y) v = float(rng.uniform(-1, 1));
+            std::vector<float> got = y;
+            gemv_n(m, k, a.data(), lda, x.data(), got.data(), true);
+            int i = 0;
+            for (int span : {256, 128, 64, 32, 16}) {
+                const int ku = span >= 128 ? 1 : 128 / span;
+                for (; i + span <= m; i += span)
+                    for (int r = i; r < i + span; ++r) {
+                        float sums[8] = {y[r]};
+                        int p = 0;
+                        for (; p + ku <= k; p += ku)
+                            for (int u = 0; u < ku; ++u)
+                                sums[u] = std::fma(a[r + size_t(p + u) * lda], x[p + u], sums[u]);
+                        for (; p < k; ++p)
+                            sums[0] = std::fma(a[r + size_t(p) * lda], x[p], sums[0]);
+                        float want = sums[0];
+                        for (int u = 1; u < ku; ++u) want += sums[u];
+                        ASSERT_EQ(got[r], want) << m << "x" << k << " row " << r;
+                    }
+            }
+        }
+    }
+}
+
 }  // namespace
 }  // namespace cac
