@@ -139,19 +139,11 @@ void half_columns(const uint16_t *w, const float *b, int rows, int cols, const f
     if (r0 < rows) half_tile<V, C, false>(w, b, rows, cols, in, out, r0, relu);
 }
 
-}  // namespace
+// One column: 128 rows a pass (8 accumulators and 8 weight vectors). Several: 64 rows times 4
+// columns, so each weight vector converted serves four samples.
+constexpr int kVectorsAlone = 8, kVectorsInFours = 4;
 
-void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, const float *in,
-                        int batch, float *out, bool relu) {
-    // One column: 128 rows a pass (8 accumulators and 8 weight vectors). Several: 64 rows
-    // times 4 columns, so each weight vector converted serves four samples.
-    if (batch == 1) return half_columns<8, 1>(w, b, rows, cols, in, out, relu);
-    int c = 0;
-    for (; c + 4 <= batch; c += 4)
-        half_columns<4, 4>(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, relu);
-    for (; c < batch; ++c)
-        half_columns<4, 1>(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, relu);
-}
+}  // namespace
 
 #elif defined(__AVX2__) && defined(__F16C__) && defined(__FMA__)
 
@@ -216,18 +208,28 @@ void half_columns(const uint16_t *w, const float *b, int rows, int cols, const f
             half_rows(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, r0, relu);
 }
 
+// Sixteen ymm registers: 4 accumulators and 4 weight vectors at batch 1; 2 x 4 columns and 2
+// weight vectors for batches.
+constexpr int kVectorsAlone = 4, kVectorsInFours = 2;
+
 }  // namespace
 
+#endif
+
+#if (defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)) || \
+    (defined(__AVX2__) && defined(__F16C__) && defined(__FMA__))
+
+// The vector paths: columns four at a time while they last, then one at a time.
 void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, const float *in,
                         int batch, float *out, bool relu) {
-    // Sixteen ymm registers: 4 accumulators and 4 weight vectors at batch 1; 2 x 4 columns
-    // and 2 weight vectors for batches.
-    if (batch == 1) return half_columns<4, 1>(w, b, rows, cols, in, out, relu);
+    if (batch == 1) return half_columns<kVectorsAlone, 1>(w, b, rows, cols, in, out, relu);
     int c = 0;
     for (; c + 4 <= batch; c += 4)
-        half_columns<2, 4>(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, relu);
+        half_columns<kVectorsInFours, 4>(w, b, rows, cols, in + size_t(c) * cols,
+                                         out + size_t(c) * rows, relu);
     for (; c < batch; ++c)
-        half_columns<4, 1>(w, b, rows, cols, in + size_t(c) * cols, out + size_t(c) * rows, relu);
+        half_columns<kVectorsInFours, 1>(w, b, rows, cols, in + size_t(c) * cols,
+                                         out + size_t(c) * rows, relu);
 }
 
 #else
