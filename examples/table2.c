@@ -28,7 +28,9 @@
  * then fewer collisions; a tie goes to the later one. The result line then also has the
  * selected snapshot's step and its evaluation, on the same evaluation layouts as the final
  * agent. The evaluation layouts never take part in the choice. A resumed run re-validates
- * DIR/V.best.cac to know the score to beat.
+ * DIR/V.best.cac to know the score to beat, and the checkpoint it resumes from; a run that
+ * starts over ignores a DIR/V.best.cac left by an earlier one. Selection covers the
+ * checkpoints validated while it was on.
  *
  * examples/table2.sh runs all five, two at a time, then the report.
  */
@@ -165,14 +167,19 @@ typedef struct selection {
     cac_eval_result best; /* on the validation layouts */
 } selection;
 
-static int validate(const run_config *c, cac_agent *agent, cac_eval_result *out) {
+/* The agent over `episodes` episodes on the layouts of `seed`, deterministic actions. */
+static int evaluate_on(const run_config *c, cac_agent *agent, unsigned long long seed,
+                       unsigned episodes, cac_eval_result *out) {
     cac_env *env = NULL;
-    const int rc =
-        check(cac_env_create("auv_pool", c->env_options, c->validation_seed, &env),
-              "cac_env_create (validation)") ||
-        check(cac_evaluate(agent, env, c->validation_episodes, out), "cac_evaluate (validation)");
+    const int rc = check(cac_env_create("auv_pool", c->env_options, seed, &env),
+                         "cac_env_create (evaluation)") ||
+                   check(cac_evaluate(agent, env, episodes, out), "cac_evaluate");
     cac_env_destroy(env);
     return rc;
+}
+
+static int validate(const run_config *c, cac_agent *agent, cac_eval_result *out) {
+    return evaluate_on(c, agent, c->validation_seed, c->validation_episodes, out);
 }
 
 /* Whether r, a later snapshot, is to replace best: a tie goes to the later one. The rates
@@ -182,15 +189,21 @@ static int replaces(const variant *v, const cac_eval_result *r, const cac_eval_r
     return r->collision_rate <= best->collision_rate;
 }
 
-/* A resumed run scores the snapshot it kept again, so the next ones know what to beat. */
-static int resume_selection(const run_config *c, const char *best_path, selection *s) {
+/* A resumed run scores the snapshot it kept again, so the next ones know what to beat. A run
+ * that starts from the beginning ignores a snapshot left by an earlier run: its first
+ * validation replaces it. */
+static int resume_selection(const run_config *c, const variant *v, int resumed,
+                            const char *best_path, selection *s) {
     s->have = 0;
-    if (!c->validation_episodes || !file_exists(best_path)) return 0;
+    if (!c->validation_episodes || !resumed || !file_exists(best_path)) return 0;
     cac_agent *best = NULL;
     const int rc = check(cac_agent_load(best_path, &best), "loading the best snapshot") ||
                    validate(c, best, &s->best);
     cac_agent_destroy(best);
     s->have = !rc;
+    if (s->have)
+        printf("[%s] best snapshot so far: validation success %.0f%%  collision %.0f%%\n", v->name,
+               100 * s->best.goal_rate, 100 * s->best.collision_rate);
     return rc;
 }
 
@@ -214,27 +227,23 @@ static int select_snapshot(const run_config *c, const variant *v, cac_agent *age
 /* The kept snapshot on the evaluation layouts, appended to the result line as
  * ",validation_seed,validation_episodes,selected_step,success,collision,safe,
  * mean_success_length". */
-static int evaluate_selected(const run_config *c, const char *best_path, unsigned long long offset,
-                             char *line, size_t cap) {
+static int evaluate_selected(const run_config *c, const variant *v, const char *best_path,
+                             unsigned long long offset, char *line, size_t cap) {
     cac_agent *best = NULL;
-    cac_env *env = NULL;
     cac_train_stats st;
     cac_eval_result r;
-    const int rc =
-        check(cac_agent_load(best_path, &best), "loading the best snapshot") ||
-        check(cac_agent_stats(best, &st), "cac_agent_stats") ||
-        check(cac_env_create("auv_pool", c->env_options, c->eval_seed, &env), "cac_env_create") ||
-        check(cac_evaluate(best, env, c->episodes, &r), "cac_evaluate (selected)");
+    const int rc = check(cac_agent_load(best_path, &best), "loading the best snapshot") ||
+                   check(cac_agent_stats(best, &st), "cac_agent_stats") ||
+                   evaluate_on(c, best, c->eval_seed, c->episodes, &r);
     if (!rc) {
+        const unsigned long long step = st.env_steps - offset;
         const size_t n = strlen(line);
         snprintf(line + n, cap - n, ",%llu,%u,%llu,%.4f,%.4f,%.4f,%.1f", c->validation_seed,
-                 c->validation_episodes, (unsigned long long)(st.env_steps - offset), r.goal_rate,
-                 r.collision_rate, r.safe_rate, r.mean_success_length);
-        printf("[%s] selected snapshot (step %llu): success %.0f%%  collision %.0f%%\n", best_path,
-               (unsigned long long)(st.env_steps - offset), 100 * r.goal_rate,
-               100 * r.collision_rate);
+                 c->validation_episodes, step, r.goal_rate, r.collision_rate, r.safe_rate,
+                 r.mean_success_length);
+        printf("[%s] selected snapshot (step %llu, %s): success %.0f%%  collision %.0f%%\n",
+               v->name, step, best_path, 100 * r.goal_rate, 100 * r.collision_rate);
     }
-    cac_env_destroy(env);
     cac_agent_destroy(best);
     return rc;
 }
@@ -250,18 +259,24 @@ static int run_variant(const run_config *c, const variant *v) {
         return 0;
     }
     cac_agent *agent = NULL;
-    cac_env *env = NULL, *eval_env = NULL;
+    cac_env *env = NULL;
     unsigned long long offset = 0;
     int rc = 1;
-    selection sel;
-    if (start_agent(c, v, &agent, &offset) || resume_selection(c, best_path, &sel)) goto done;
-    /* Each run (or resumed run) gets its own episode seeds, so a resume does not replay the
-     * layouts it already trained on. */
+    selection sel = {0};
     cac_train_stats st;
-    if (check(cac_agent_stats(agent, &st), "cac_agent_stats")) goto done;
-    if (st.env_steps > offset)
+    if (start_agent(c, v, &agent, &offset) || check(cac_agent_stats(agent, &st), "cac_agent_stats"))
+        goto done;
+    const int resumed = st.env_steps > offset;
+    if (resumed)
         printf("[%s] resuming from %s at %llu steps\n", v->name, ckpt,
                (unsigned long long)(st.env_steps - offset));
+    /* The checkpoint too is a candidate: a run stopped between saving it and validating it
+     * would otherwise never score it (one scored before ties with itself). */
+    if (resume_selection(c, v, resumed, best_path, &sel) ||
+        (resumed && select_snapshot(c, v, agent, st.env_steps - offset, best_path, &sel)))
+        goto done;
+    /* Each run (or resumed run) gets its own episode seeds, so a resume does not replay the
+     * layouts it already trained on. */
     if (check(cac_env_create("auv_pool", c->env_options, c->seed * 1000003ULL + st.env_steps, &env),
               "cac_env_create"))
         goto done;
@@ -279,9 +294,7 @@ static int run_variant(const run_config *c, const variant *v) {
     }
     const double train_seconds = now_seconds() - p.started;
     cac_eval_result r;
-    if (check(cac_env_create("auv_pool", c->env_options, c->eval_seed, &eval_env),
-              "cac_env_create") ||
-        check(cac_evaluate(agent, eval_env, c->episodes, &r), "cac_evaluate") ||
+    if (evaluate_on(c, agent, c->eval_seed, c->episodes, &r) ||
         check(cac_agent_save(agent, final_path), "saving the final agent"))
         goto done;
     /* name,label,steps,seed,eval_seed,episodes,success,collision,safe,mean_success_length,
@@ -290,7 +303,7 @@ static int run_variant(const run_config *c, const variant *v) {
              v->name, v->label, c->steps, c->seed, c->eval_seed, r.episodes, r.goal_rate,
              r.collision_rate, r.safe_rate, r.mean_success_length, r.mean_length,
              r.mean_initial_certificate, train_seconds);
-    if (sel.have && evaluate_selected(c, best_path, offset, line, sizeof line)) goto done;
+    if (sel.have && evaluate_selected(c, v, best_path, offset, line, sizeof line)) goto done;
     strncat(line, "\n", sizeof line - strlen(line) - 1);
     if (write_atomic(result_path, line)) goto done;
     printf("[%s] done: success %.0f%%  collision %.0f%%  mean successful length %.0f  (%.0f s)\n",
@@ -298,7 +311,6 @@ static int run_variant(const run_config *c, const variant *v) {
            train_seconds);
     rc = 0;
 done:
-    cac_env_destroy(eval_env);
     cac_env_destroy(env);
     cac_agent_destroy(agent);
     return rc;

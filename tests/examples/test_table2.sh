@@ -51,6 +51,10 @@ rm "$dir/cac.result" "$dir/cac.final.cac"
 run --variant cac --steps 450 >"$dir/cac2.out"
 grep -q "resuming from .*cac.ckpt.cac at 300 steps" "$dir/cac2.out" || fail "no resume at 300"
 grep -q "^cac,CAC,450," "$dir/cac.result" || fail "the resumed result is not for 450 steps"
+# The resumed run scores its kept snapshot again, validates the checkpoint it resumed from,
+# then goes on.
+grep -q "^\[cac\] best snapshot so far: validation" "$dir/cac2.out" || fail "kept snapshot not rescored"
+grep -q "validation at 300 steps" "$dir/cac2.out" || fail "the resumed checkpoint not validated"
 grep -q "validation at 450 steps" "$dir/cac2.out" || fail "the resumed run did not validate"
 
 # Validation does not disturb training: without it, the same run saves the same agent; and a
@@ -79,6 +83,15 @@ if run --variant unrestricted --steps 150 --stage2-options "gamma=0.5" >/dev/nul
     fail "a key fixed at creation was accepted as a stage-2 option"
 fi
 grep -q "gamma" "$dir/err3.txt" || fail "the message does not name the key"
+
+# A run that starts over ignores a snapshot an earlier run left: its first is kept.
+mkdir -p "$dir/stale"
+cp "$dir/stage1.best.cac" "$dir/stale/"
+"$bin" --dir "$dir/stale" --episodes 3 --validation-episodes 2 --checkpoint-every 150 \
+    --options "$fast" --variant stage1 --steps 150 >"$dir/stale.out"
+grep -q "best snapshot so far" "$dir/stale.out" && fail "a fresh run used an old snapshot"
+grep -q "validation at 150 steps: .*(kept)" "$dir/stale.out" || fail "the first was not kept"
+[[ $(cut -d, -f16 "$dir/stale/stage1.result") == 150 ]] || fail "the fresh run names another step"
 
 # Bad use is refused with a message.
 if "$bin" --dir "$dir" --variant bogus 2>"$dir/err.txt"; then fail "unknown variant accepted"; fi
