@@ -238,8 +238,9 @@ void gemv_pieces(int &r, int rows, int k, const float *A, size_t lda, const floa
 }
 
 // A span of rows (a multiple of 16) whose every row is summed with KU partial sums. A row's
-// answer depends only on KU, not on how many rows share its pass, so every build (whatever
-// its vector width and register count) sums a layer the same way and gives the same bits.
+// answer depends only on KU, not on how many rows share its pass, so every build with FMA
+// (whatever its vector width and register count) gives the same bits; a build without it
+// rounds each product before adding it.
 template <int KU>
 void gemv_span(int rows, int k, const float *A, size_t lda, const float *x, float *y) {
     constexpr int most = kMaxAccumulators / KU > 0 ? kMaxAccumulators / KU : 1;

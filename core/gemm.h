@@ -60,8 +60,9 @@ class GemmContext {
 void gemv_n(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
 void gemv_t(int m, int k, const float *A, int lda, const float *x, float *y, bool accumulate);
 
-// *y += a . x over k contiguous floats, in sixteen lanes and four chains (a one-row output
-// layer in the safety queries: gemv_n's Eigen fallback sums such a row in one chain).
+// *y += a . x over k contiguous floats, in four chains of the build's vector width (sixteen
+// lanes with AVX-512, eight otherwise, so the bits differ between such builds): a one-row
+// output layer in the safety queries, which gemv_n's Eigen fallback sums in one chain.
 void dot_accumulate(int k, const float *a, const float *x, float *y);
 
 // Y (m x n) += A (m x k) X (k x n) for a few columns, without packing (stateless, reentrant,

@@ -186,10 +186,10 @@ TEST(DenseForwardHalf, ARowsAnswerDoesNotDependOnTheBatch) {
     }
 }
 
-// The vector paths make the same fused steps in the same order, so where this build has one
-// (AVX-512 or x86-64-v3) its answers are the v3 path's to the bit.
+// The vector paths make the same fused steps in the same order, so an AVX-512 build's answers
+// are the v3 path's to the bit. (On a v3 build both sides would be the same code.)
 TEST(DenseForwardHalf, VectorPathsAgreeToTheBit) {
-#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__F16C__) && defined(__FMA__))
+#if defined(__AVX512F__)
     if (!kPaths[1].runs_here) GTEST_SKIP() << "no AVX2/F16C/FMA here";
     Rng rng(7);
     for (int batch : {1, 4, 6}) {
@@ -203,7 +203,7 @@ TEST(DenseForwardHalf, VectorPathsAgreeToTheBit) {
         ASSERT_EQ(0, std::memcmp(a.data(), b.data(), sizeof(float) * a.size())) << batch;
     }
 #else
-    GTEST_SKIP() << "this build has the scalar path only";
+    GTEST_SKIP() << "this build has no AVX-512 path to compare";
 #endif
 }
 

@@ -433,9 +433,18 @@ TEST(Gemm, MatrixVectorMatchesNaiveProduct) {
 }
 
 // gemv_n sums each row in the order core/gemm.cpp documents, whatever the build's vector
-// width: rows in spans of 256 or 128 keep one fused sum over the columns, spans of 64, 32 and
-// 16 split it into 2, 4 and 8 interleaved sums added in order. Reproduced here in scalar
-// std::fma, to the bit (the rows past the last multiple of 16 go through Eigen: not checked).
+// width: rows in spans of 256 or 128 keep one sum over the columns, spans of 64, 32 and 16
+// split it into 2, 4 and 8 interleaved sums added in order. Reproduced here in scalar code to
+// the bit: fused steps on builds with FMA, a product then a sum without (the rows past the
+// last multiple of 16 go through Eigen: not checked).
+float multiply_add(float a, float x, float s) {
+#if defined(__FMA__)
+    return std::fma(a, x, s);
+#else
+    return s + a * x;  // no FMA instruction to contract this into
+#endif
+}
+
 TEST(Gemm, MatrixVectorSumsEachRowInTheDocumentedOrder) {
     Rng rng(13);
     for (int m : {16, 48, 64, 112, 128, 256, 400, 529}) {
@@ -456,9 +465,10 @@ TEST(Gemm, MatrixVectorSumsEachRowInTheDocumentedOrder) {
                         int p = 0;
                         for (; p + ku <= k; p += ku)
                             for (int u = 0; u < ku; ++u)
-                                sums[u] = std::fma(a[r + size_t(p + u) * lda], x[p + u], sums[u]);
+                                sums[u] =
+                                    multiply_add(a[r + size_t(p + u) * lda], x[p + u], sums[u]);
                         for (; p < k; ++p)
-                            sums[0] = std::fma(a[r + size_t(p) * lda], x[p], sums[0]);
+                            sums[0] = multiply_add(a[r + size_t(p) * lda], x[p], sums[0]);
                         float want = sums[0];
                         for (int u = 1; u < ku; ++u) want += sums[u];
                         ASSERT_EQ(got[r], want) << m << "x" << k << " row " << r;
