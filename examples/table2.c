@@ -316,6 +316,14 @@ done:
     return rc;
 }
 
+/* The mean length of the successful episodes, or n/a when there were none. */
+static void format_length(char *out, size_t cap, double success, double length) {
+    if (success > 0)
+        snprintf(out, cap, "%.0f", length);
+    else
+        snprintf(out, cap, "n/a");
+}
+
 /* Reads DIR/V.result for every variant present and writes table2.csv and table2.md. A result
  * line without the selected snapshot (selection off, or a file from before it) gets empty
  * fields in the CSV and "-" in the Markdown. */
@@ -361,16 +369,10 @@ static int report(const run_config *c) {
         nc +=
             (size_t)snprintf(csv + nc, sizeof csv - nc, "%s%s\n", line, selected ? "" : ",,,,,,,");
         char length[32], sel[160], vs[32];
-        if (success > 0)
-            snprintf(length, sizeof length, "%.0f", slen);
-        else
-            snprintf(length, sizeof length, "n/a");
+        format_length(length, sizeof length, success, slen);
         if (selected) {
             char sel_length[32];
-            if (sel_success > 0)
-                snprintf(sel_length, sizeof sel_length, "%.0f", sel_slen);
-            else
-                snprintf(sel_length, sizeof sel_length, "n/a");
+            format_length(sel_length, sizeof sel_length, sel_success, sel_slen);
             snprintf(sel, sizeof sel, "%llu | %.0f%% | %.0f%% | %s", sel_step, 100 * sel_success,
                      100 * sel_collision, sel_length);
             snprintf(vs, sizeof vs, "%llu (%u episodes)", vseed, vepisodes);

@@ -9,10 +9,14 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 enter_fresh_dir "$dir"
 fast="warmup=100;batch=16;buffer=2000"
 
-run() {
-    "$bin" --dir "$dir" --episodes 3 --validation-episodes 2 --checkpoint-every 150 \
+# run_in DIR ARGS...: the runner at the tiny budget in DIR (a later flag overrides these).
+run_in() {
+    local d=$1
+    shift
+    "$bin" --dir "$d" --episodes 3 --validation-episodes 2 --checkpoint-every 150 \
         --options "$fast" "$@"
 }
+run() { run_in "$dir" "$@"; }
 run --variant stage1 --steps 300 >"$dir/stage1.out"
 run --variant cac --steps 300 >"$dir/cac.out"
 run --variant to0.5 --steps 300 >"$dir/to.out"
@@ -60,8 +64,7 @@ grep -q "validation at 450 steps" "$dir/cac2.out" || fail "the resumed run did n
 # Validation does not disturb training: without it, the same run saves the same agent; and a
 # result without a selected snapshot still makes a table (empty fields, "-").
 mkdir -p "$dir/novalid"
-"$bin" --dir "$dir/novalid" --episodes 3 --validation-episodes 0 --checkpoint-every 150 \
-    --options "$fast" --variant stage1 --steps 300 >"$dir/novalid.out"
+run_in "$dir/novalid" --validation-episodes 0 --variant stage1 --steps 300 >"$dir/novalid.out"
 cmp -s "$dir/novalid/stage1.final.cac" "$dir/stage1.final.cac" ||
     fail "validating changed what stage 1 trained"
 [[ ! -f "$dir/novalid/stage1.best.cac" ]] || fail "a snapshot kept with selection off"
@@ -87,8 +90,7 @@ grep -q "gamma" "$dir/err3.txt" || fail "the message does not name the key"
 # A run that starts over ignores a snapshot an earlier run left: its first is kept.
 mkdir -p "$dir/stale"
 cp "$dir/stage1.best.cac" "$dir/stale/"
-"$bin" --dir "$dir/stale" --episodes 3 --validation-episodes 2 --checkpoint-every 150 \
-    --options "$fast" --variant stage1 --steps 150 >"$dir/stale.out"
+run_in "$dir/stale" --variant stage1 --steps 150 >"$dir/stale.out"
 grep -q "best snapshot so far" "$dir/stale.out" && fail "a fresh run used an old snapshot"
 grep -q "validation at 150 steps: .*(kept)" "$dir/stale.out" || fail "the first was not kept"
 [[ $(cut -d, -f16 "$dir/stale/stage1.result") == 150 ]] || fail "the fresh run names another step"
