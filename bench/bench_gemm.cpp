@@ -22,6 +22,7 @@
 
 #include "core/aligned.h"
 #include "core/gemm.h"
+#include "core/half.h"
 
 namespace {
 
@@ -91,13 +92,18 @@ void BM_EigenProduct(benchmark::State &state, Op op, int m, int n, int k) {
 // unset, or it uses the kernels that variable names.
 using Sgemm = void (*)(int, int, int, int, int, int, float, const float *, int, const float *, int,
                        float, float *, int);
+using Sgemv = void (*)(int, int, int, int, float, const float *, int, const float *, int, float,
+                       float *, int);
+void *openblas_symbol(const char *name) {
+    static void *lib =
+        dlopen("/usr/lib/x86_64-linux-gnu/openblas-serial/libopenblas.so.0", RTLD_NOW | RTLD_LOCAL);
+    return lib ? dlsym(lib, name) : nullptr;
+}
 Sgemm openblas_sgemm() {
-    static Sgemm fn = [] {
-        void *lib = dlopen("/usr/lib/x86_64-linux-gnu/openblas-serial/libopenblas.so.0",
-                           RTLD_NOW | RTLD_LOCAL);
-        return lib ? reinterpret_cast<Sgemm>(dlsym(lib, "cblas_sgemm")) : nullptr;
-    }();
-    return fn;
+    return reinterpret_cast<Sgemm>(openblas_symbol("cblas_sgemm"));
+}
+Sgemv openblas_sgemv() {
+    return reinterpret_cast<Sgemv>(openblas_symbol("cblas_sgemv"));
 }
 
 void BM_OpenBlas(benchmark::State &state, Op op, int m, int n, int k) {
@@ -121,6 +127,81 @@ void BM_OpenBlas(benchmark::State &state, Op op, int m, int n, int k) {
         benchmark::ClobberMemory();
     }
     set_rate(state, m, n, k);
+}
+
+// ---- batch-1 matrix-vector products: the floor of a safety query ----------------------
+//
+// A batch-1 query of the twin 3x256 critic is four 256 x 256 matrix-vector products, each
+// on the previous one's output, and little else. These run `count` such products in turn,
+// each on its own matrix (1: one matrix, 256 KB, hot in L2; 2: one critic's two hidden
+// layers; 4: the twin's four, 1 MB), so the time per pass is what the query cannot go
+// under, at the bandwidth the cache gives for that working set.
+constexpr int kWidth = 256;
+
+struct MatrixChain {
+    std::vector<cac::Floats> w;
+    std::vector<cac::Halves> h;
+    cac::Floats x, y, bias;
+    explicit MatrixChain(int count) : w(count), h(count), x(kWidth), y(kWidth), bias(kWidth) {
+        for (int c = 0; c < count; ++c) {
+            w[c].resize(size_t(kWidth) * kWidth);
+            for (size_t i = 0; i < w[c].size(); ++i)
+                w[c][i] = float(int((i + c) % 17) - 8) / 512.0f;
+            h[c].resize(w[c].size());
+            cac::floats_to_half(w[c].data(), w[c].size(), h[c].data());
+        }
+        for (int i = 0; i < kWidth; ++i) x[i] = float(i % 7) / 7.0f;
+    }
+};
+
+void set_bytes(benchmark::State &state, int count, size_t element) {
+    state.counters["bytes/s"] = benchmark::Counter(double(count) * kWidth * kWidth * element,
+                                                   benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_GemvChain(benchmark::State &state, int count) {
+    MatrixChain m(count);
+    for (auto _ : state) {
+        for (int c = 0; c < count; ++c) {
+            cac::gemv_n(kWidth, kWidth, m.w[c].data(), kWidth, c % 2 ? m.y.data() : m.x.data(),
+                        c % 2 ? m.x.data() : m.y.data(), false);
+        }
+        benchmark::ClobberMemory();
+    }
+    set_bytes(state, count, sizeof(float));
+}
+
+// The same through the half weights of query_precision=half (half the bytes).
+void BM_GemvChainHalf(benchmark::State &state, int count) {
+    MatrixChain m(count);
+    for (auto _ : state) {
+        for (int c = 0; c < count; ++c) {
+            cac::dense_forward_half(m.h[c].data(), m.bias.data(), kWidth, kWidth,
+                                    c % 2 ? m.y.data() : m.x.data(), 1,
+                                    c % 2 ? m.x.data() : m.y.data(), false);
+        }
+        benchmark::ClobberMemory();
+    }
+    set_bytes(state, count, sizeof(uint16_t));
+}
+
+// OpenBLAS's sgemv on the same matrices, for scale.
+void BM_GemvChainOpenBlas(benchmark::State &state, int count) {
+    const Sgemv sgemv = openblas_sgemv();
+    if (!sgemv) {
+        state.SkipWithError("no openblas-serial/libopenblas.so.0");
+        return;
+    }
+    constexpr int kColMajor = 102, kNoTrans = 111;
+    MatrixChain m(count);
+    for (auto _ : state) {
+        for (int c = 0; c < count; ++c) {
+            sgemv(kColMajor, kNoTrans, kWidth, kWidth, 1.0f, m.w[c].data(), kWidth,
+                  c % 2 ? m.y.data() : m.x.data(), 1, 0.0f, c % 2 ? m.x.data() : m.y.data(), 1);
+        }
+        benchmark::ClobberMemory();
+    }
+    set_bytes(state, count, sizeof(float));
 }
 
 #if defined(__AVX512F__)
@@ -179,6 +260,16 @@ int main(int argc, char **argv) {
             ->Unit(benchmark::kMicrosecond);
         benchmark::RegisterBenchmark(("BM_OpenBlas/" + shape).c_str(), BM_OpenBlas, s.op, s.m, s.n,
                                      s.k)
+            ->Unit(benchmark::kMicrosecond);
+    }
+    for (int count : {1, 2, 4}) {
+        const std::string n = "/256x256x" + std::to_string(count);
+        benchmark::RegisterBenchmark(("BM_GemvChain" + n).c_str(), BM_GemvChain, count)
+            ->Unit(benchmark::kMicrosecond);
+        benchmark::RegisterBenchmark(("BM_GemvChainHalf" + n).c_str(), BM_GemvChainHalf, count)
+            ->Unit(benchmark::kMicrosecond);
+        benchmark::RegisterBenchmark(("BM_GemvChainOpenBlas" + n).c_str(), BM_GemvChainOpenBlas,
+                                     count)
             ->Unit(benchmark::kMicrosecond);
     }
     benchmark::Initialize(&argc, argv);

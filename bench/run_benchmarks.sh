@@ -276,9 +276,15 @@ echo "== cac_bench_gemm (clean env: OpenBLAS picks its kernels from the CPU)"
 import json, sys, pathlib
 res = pathlib.Path(sys.argv[1])
 rate = {}
+chain = {}  # batch-1 matrix-vector chains: (microseconds per pass, GB/s)
 for b in json.loads((res / "cac_gemm.json").read_text())["benchmarks"]:
-    if b.get("aggregate_name", "median") == "median":
-        rate[b.get("run_name", b["name"])] = b["FLOP/s"] / 1e9
+    if b.get("aggregate_name", "median") != "median":
+        continue
+    name = b.get("run_name", b["name"])
+    if "FLOP/s" in b:
+        rate[name] = b["FLOP/s"] / 1e9
+    elif "bytes/s" in b:
+        chain[name] = (b["real_time"], b["bytes/s"] / 1e9)
 print("\n## matrix products (GFLOP/s of CPU time, median)\n")
 peak = rate.get("BM_FmaPeak")
 if peak:
@@ -293,5 +299,16 @@ for name, g in rate.items():
     e, o = rate.get("BM_EigenProduct/" + shape), rate.get("BM_OpenBlas/" + shape)
     vs = lambda x: f"{g / x:.2f}x" if x else "—"
     print(f"| {shape} | {g:.0f} | {cell(e)} | {cell(o)} | {vs(e)} | {vs(o)} |")
+print("\n## batch-1 chains of 256 x 256 matrix-vector products (the floor of a query)\n")
+print("One matrix (256 KB), one critic's two hidden layers, the twin's four (1 MB), each")
+print("product on its own matrix: microseconds per pass (GB/s of weights read), median.\n")
+print("| products | gemv_n, float | half weights | OpenBLAS sgemv, float |")
+print("|---|---|---|---|")
+for count in (1, 2, 4):
+    row = []
+    for kind in ("BM_GemvChain", "BM_GemvChainHalf", "BM_GemvChainOpenBlas"):
+        t = chain.get(f"{kind}/256x256x{count}")
+        row.append(f"{t[0]:.2f} ({t[1]:.0f})" if t else "—")
+    print(f"| {count} | " + " | ".join(row) + " |")
 EOF
 echo "== summary written to $RESULTS/summary.md"
