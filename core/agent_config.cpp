@@ -69,6 +69,7 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
         fail(CAC_ERR_INVALID_ARG, "options: key 'buffer' must be at least 'batch'");
     c.warmup = o.get_int("warmup", c.warmup, 0, int64_t(1) << 40);
     c.updates_per_step = int(o.get_int("updates_per_step", c.updates_per_step, 0, 1000));
+    c.steps_per_update = int(o.get_int("steps_per_update", c.steps_per_update, 1, 1000));
     c.lr_actor = o.get_double("lr_actor", c.lr_actor, 0.0, 1.0);
     c.lr_actor_stage2 = o.get_double("lr_actor_stage2", c.lr_actor, 0.0, 1.0);
     c.lr_actor_stage2_decay =
@@ -148,6 +149,7 @@ AgentConfig changed_agent_config(const AgentConfig &current, const char *overrid
                                               "epsilon",
                                               "query_precision",
                                               "updates_per_step",
+                                              "steps_per_update",
                                               "progress_every",
                                               "safe_termination_bootstraps"};
     std::string list;

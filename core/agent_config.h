@@ -23,6 +23,8 @@ struct AgentConfig {
     int64_t buffer = 1000000;
     int64_t warmup = 1000;
     int updates_per_step = 1;
+    // cac_train's gradient steps come after every steps_per_update-th environment step.
+    int steps_per_update = 1;
     double lr_actor = 3e-4, lr_critic = 3e-4, lr_alpha = 3e-4;
     double lr_actor_stage2 = 3e-4;  // the actor's rate in stage 2 (default: lr_actor)
     // If > 0, that rate falls linearly to 0 over this many stage-2 gradient steps (those of

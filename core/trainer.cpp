@@ -101,7 +101,8 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
         } else {
             obs.swap(next_obs);
         }
-        if (c.env_steps >= uint64_t(cfg.warmup) && agent.can_update())
+        if (c.env_steps >= uint64_t(cfg.warmup) && agent.can_update() &&
+            c.env_steps % uint64_t(cfg.steps_per_update) == 0)
             for (int u = 0; u < cfg.updates_per_step; ++u) agent.gradient_step();
         const bool last = t + 1 == env_steps;
         if (progress && (last || (t + 1) % uint64_t(cfg.progress_every) == 0)) {

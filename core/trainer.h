@@ -8,8 +8,9 @@
 
 namespace cac {
 
-// Runs `stage` for env_steps environment steps, one gradient step per environment step
-// (updates_per_step) once the warm-up is over. The environment is reset first.
+// Runs `stage` for env_steps environment steps, with updates_per_step gradient steps after
+// every steps_per_update-th environment step once the warm-up is over. The environment is
+// reset first.
 void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_progress_fn progress,
            void *user);
 

@@ -32,6 +32,10 @@
  *   warmup=1000                uniform-random actions before the policy acts (cac_train) and
  *                              transitions stored before gradient steps start
  *   updates_per_step=1         gradient steps per environment step in cac_train
+ *   steps_per_update=1         cac_train takes its updates_per_step gradient steps after every
+ *                              this many environment steps (counted over the agent's life),
+ *                              1..1000: with K > 1 a run sees K times the environment steps
+ *                              for the same compute, where simulating is cheap
  *   lr_actor=3e-4, lr_critic=3e-4, lr_alpha=3e-4   Adam learning rates
  *   lr_actor_stage2=lr_actor   the actor's rate in stage 2 (its own Adam moments)
  *   lr_actor_stage2_decay=0    if > 0, that rate falls linearly to 0 over this many stage-2
@@ -287,7 +291,7 @@ CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage);
  * change: restrict, lr_actor_stage2, lr_actor_stage2_decay, restrict_space,
  * stage2_critic_warmup, stage2_fixed_alpha, safety_gradient, unsafe_terminal_value,
  * unsafe_terminal_lyapunov, safe_termination_bootstraps, epsilon, query_precision,
- * updates_per_step, progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
+ * updates_per_step, steps_per_update, progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
  * nothing; the new values are saved with the agent. Not while another thread queries it. */
 CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options);
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage);
