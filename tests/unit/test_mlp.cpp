@@ -388,6 +388,57 @@ TEST(Gemm, EdgesLeadingDimensionsAndEpiloguesMatchNaiveProduct) {
         }
 }
 
+// The tiled kernel (AVX-512 builds) sums each element of C in one chain of fused
+// multiply-adds over p, from C (accumulating), the bias or zero, as core/gemm.cpp's narrow
+// product relies on: checked here against that chain in scalar code for every product order.
+// (Shapes with one row or k = 1 take other paths of core/gemm.cpp: not here.)
+TEST(Gemm, TiledProductSumsEachElementInOneFusedChain) {
+    if (!tiles::available()) GTEST_SKIP() << "this build uses Eigen's product";
+    Rng rng(17);
+    GemmContext ctx(300, 300, 300);
+    const int shapes[][3] = {{64, 256, 64}, {130, 17, 33},   {256, 7, 18}, {5, 11, 64},
+                             {3, 64, 256},  {300, 300, 300}, {57, 8, 64},  {16, 9, 2}};
+    for (const auto &sh : shapes) {
+        const int m = sh[0], n = sh[1], k = sh[2];
+        for (int variant = 0; variant < 3; ++variant) {  // nn, nt, tn
+            std::vector<float> a(size_t(m) * k), b(size_t(k) * n), bias(m);
+            for (auto &v : a) v = float(rng.uniform(-1, 1));
+            for (auto &v : b) v = float(rng.uniform(-1, 1));
+            for (auto &v : bias) v = float(rng.uniform(-1, 1));
+            for (bool accumulate : {false, true}) {
+                GemmEpilogue ep;
+                if (!accumulate) {
+                    ep.bias = bias.data();
+                    ep.relu = true;
+                }
+                std::vector<float> c(size_t(m) * n), want(size_t(m) * n);
+                for (auto &v : c) v = float(rng.uniform(-1, 1));
+                for (int i = 0; i < m; ++i)
+                    for (int j = 0; j < n; ++j) {
+                        float acc = accumulate ? c[i + size_t(j) * m] : bias[i];
+                        for (int p = 0; p < k; ++p) {
+                            const float av =
+                                variant == 2 ? a[p + size_t(i) * k] : a[i + size_t(p) * m];
+                            const float bv =
+                                variant == 1 ? b[j + size_t(p) * n] : b[p + size_t(j) * k];
+                            acc = std::fma(av, bv, acc);
+                        }
+                        want[i + size_t(j) * m] = ep.relu && !(acc > 0) ? 0.0f : acc;
+                    }
+                if (variant == 0)
+                    ctx.nn(m, n, k, a.data(), m, b.data(), k, c.data(), m, accumulate, ep);
+                if (variant == 1)
+                    ctx.nt(m, n, k, a.data(), m, b.data(), n, c.data(), m, accumulate, ep);
+                if (variant == 2)
+                    ctx.tn(m, n, k, a.data(), k, b.data(), k, c.data(), m, accumulate, ep);
+                for (size_t i = 0; i < c.size(); ++i)
+                    ASSERT_EQ(c[i], want[i]) << m << "x" << n << "x" << k << " variant " << variant
+                                             << " accumulate " << accumulate << " at " << i;
+            }
+        }
+    }
+}
+
 // Every row-block path of the matrix-vector kernels (256, 128, 64, 32 and 16 rows, the last rows),
 // with a leading dimension larger than the rows, overwriting and accumulating.
 TEST(Gemm, DotMatchesNaiveSum) {
