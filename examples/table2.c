@@ -5,7 +5,7 @@
  *   table2 --dir DIR --variant V [--steps N] [--seed S] [--eval-seed E] [--episodes K]
  *          [--checkpoint-every C] [--threads T] [--options "key=value;..."]
  *          [--env-options "key=value;..."] [--stage2-options "key=value;..."]
- *          [--validation-episodes K] [--validation-seed S]
+ *          [--validation-episodes K] [--validation-seed S] [--steps-per-update K]
  *   table2 --dir DIR --report
  *
  * Variants: stage1 (CAC stage 1: pi_safe, reported as "stage 1 only"), cac (stage 2 with the
@@ -17,6 +17,11 @@
  * a rerun resumes from it (with a fresh episode: the environment's state is not in the
  * checkpoint). The result goes to DIR/V.result (one CSV line), the agent to DIR/V.final.cac.
  * --report writes DIR/table2.md and DIR/table2.csv from the results present.
+ * Gradient steps: the agent takes one after every K-th environment step (steps_per_update=K,
+ * --steps-per-update, default 4, set when stage 1 or a trade-off agent is created; the stage-2
+ * variants keep stage 1's). Simulating auv_pool costs microseconds and a gradient step at
+ * these shapes about 10 ms, so the budget is compute: at the same compute, four times the
+ * environment steps made every variant safer here (README). N counts environment steps.
  * --options apply when an agent is created (stage1, to0.5, to0.25); --stage2-options are set
  * on stage 1's agent after the variant's own (cac, unrestricted), from the keys that
  * cac_agent_set_options accepts, e.g. "safety_gradient=critic".
@@ -64,7 +69,7 @@ enum { kNumVariants = sizeof kVariants / sizeof kVariants[0] };
 typedef struct run_config {
     const char *dir, *variant, *options, *env_options, *stage2_options;
     unsigned long long steps, seed, eval_seed, checkpoint_every, validation_seed;
-    unsigned episodes, threads, validation_episodes;
+    unsigned episodes, threads, validation_episodes, steps_per_update;
     int report;
 } run_config;
 
@@ -155,8 +160,8 @@ static int start_agent(const run_config *c, const variant *v, cac_agent **agent,
                check(cac_agent_set_options(s1, c->stage2_options), "--stage2-options");
     }
     if (file_exists(ckpt)) return check(cac_agent_load(ckpt, agent), "loading the checkpoint");
-    snprintf(options, sizeof options, "%s;%s;threads=%u;%s", kNetworks, v->options, c->threads,
-             c->options);
+    snprintf(options, sizeof options, "%s;%s;threads=%u;steps_per_update=%u;%s", kNetworks,
+             v->options, c->threads, c->steps_per_update, c->options);
     return check(cac_agent_create(17, 1, options, c->seed, agent), "cac_agent_create");
 }
 
@@ -411,7 +416,7 @@ static int usage(void) {
             "              [--seed S] [--eval-seed E] [--episodes K] [--checkpoint-every C]\n"
             "              [--threads T] [--options \"k=v;...\"] [--env-options \"k=v;...\"]\n"
             "              [--stage2-options \"k=v;...\"] [--validation-episodes K]\n"
-            "              [--validation-seed S]\n"
+            "              [--validation-seed S] [--steps-per-update K]\n"
             "       table2 --dir DIR --report\n");
     return 2;
 }
@@ -427,7 +432,8 @@ int main(int argc, char **argv) {
                     .validation_seed = 2001,
                     .episodes = 100,
                     .threads = 1,
-                    .validation_episodes = 100};
+                    .validation_episodes = 100,
+                    .steps_per_update = 4};
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i], *next = i + 1 < argc ? argv[i + 1] : NULL;
         unsigned long long v = 0;
@@ -465,6 +471,8 @@ int main(int argc, char **argv) {
             c.checkpoint_every = v;
         else if (!strcmp(a, "--threads") && v > 0 && v <= 64)
             c.threads = (unsigned)v;
+        else if (!strcmp(a, "--steps-per-update") && v > 0 && v <= 1000)
+            c.steps_per_update = (unsigned)v;
         else
             return usage();
     }
@@ -475,9 +483,11 @@ int main(int argc, char **argv) {
         if (!strcmp(c.variant, kVariants[i].name)) {
             printf(
                 "table2 %s: variant %s, %llu steps, seed %llu, eval seed %llu, %u episodes, "
-                "threads %u, networks %s, options '%s', env options '%s', stage-2 options '%s'\n",
+                "threads %u, steps per update %u (at creation), networks %s, options '%s', env "
+                "options '%s', stage-2 options '%s'\n",
                 cac_version_string(), c.variant, c.steps, c.seed, c.eval_seed, c.episodes,
-                c.threads, kNetworks, c.options, c.env_options, c.stage2_options);
+                c.threads, c.steps_per_update, kNetworks, c.options, c.env_options,
+                c.stage2_options);
             return run_variant(&c, &kVariants[i]);
         }
     fprintf(stderr, "table2: unknown variant '%s'\n", c.variant);

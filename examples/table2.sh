@@ -5,7 +5,8 @@
 #
 #   examples/table2.sh [BUILD_DIR] [DIR] [STEPS] [SEED]
 #
-#   BUILD_DIR  default build;  DIR default table2-results;  STEPS per stage, default 100000;
+#   BUILD_DIR  default build;  DIR default table2-results;  STEPS environment steps per stage,
+#   default 100000 (the runner takes a gradient step after every 4th: table2 --steps-per-update);
 #   SEED training seed, default 1 (evaluation: 100 episodes on layouts of seed 1001).
 # Extra agent options: TABLE2_OPTIONS="key=value;...". Logs: DIR/<variant>.log.
 #

@@ -32,6 +32,15 @@ for v in stage1 cac to0.5; do
     awk -F, 'NF != 20 || $14 != 2001 || $15 != 2 || ($16 != 150 && $16 != 300) { exit 1 }' \
         "$dir/$v.result" || fail "$v's result has no selected snapshot: $(cat "$dir/$v.result")"
 done
+# Agents made by the runner take a gradient step after every 4th environment step unless told
+# otherwise; the stage-2 variants keep stage 1's setting.
+grep -q "steps per update 4 (at creation)" "$dir/stage1.out" || fail "no steps per update printed"
+for v in stage1 cac to0.5; do
+    grep -aq "steps_per_update=4;" "$dir/$v.final.cac" || fail "$v does not update every 4th step"
+done
+mkdir -p "$dir/spu"
+run_in "$dir/spu" --variant to0.25 --steps 150 --steps-per-update 1 >/dev/null
+grep -aq "steps_per_update=1;" "$dir/spu/to0.25.final.cac" || fail "--steps-per-update 1 ignored"
 # The first validation is always kept; the result names the last snapshot printed as kept.
 grep -q "validation at 150 steps: .*(kept)" "$dir/cac.out" || fail "the first snapshot not kept"
 kept=$(grep "(kept)" "$dir/cac.out" | tail -1 | sed 's/.*validation at \([0-9]*\) steps.*/\1/')
