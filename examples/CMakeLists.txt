@@ -1,5 +1,5 @@
 foreach(name train_cartpole safety_monitor record_auv table2 certificate_check auv_reactive
-             query_precision)
+             query_precision auv_certificate_check)
   add_executable(${name} ${name}.c)
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic)
@@ -24,6 +24,11 @@ if(CAC_BUILD_TESTS)
   add_test(NAME test_auv_reactive COMMAND auv_reactive --episodes 100 --seed 1001)
   set_tests_properties(test_auv_reactive PROPERTIES PASS_REGULAR_EXPRESSION
                        "success (7[5-9]|8[0-9]|9[0-9]|100)%  collision (1?[0-9]|2[0-5])%")
+  # The summary line's counts on a fresh agent: every episode and every state accounted for.
+  add_test(NAME test_auv_certificate_check
+           COMMAND auv_certificate_check --untrained --episodes 5 --seed 7)
+  set_tests_properties(test_auv_certificate_check PROPERTIES PASS_REGULAR_EXPRESSION
+                       "H 120: [0-9]+ doomed states.*\nepisodes 5  collisions [0-5]  states [1-9][0-9]*\n")
   add_test(NAME test_table2
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_table2.sh
                    $<TARGET_FILE:table2> ${CMAKE_CURRENT_BINARY_DIR}/test_table2)

@@ -8,7 +8,7 @@
 
 /* Average ranks (1-based; tied values share the mean of their ranks) of v[0..n) into r.
  * Returns 0, or -1 when out of memory. */
-static int ranks(const double *v, size_t n, double *r) {
+static inline int ranks(const double *v, size_t n, double *r) {
     size_t i, j, k;
     size_t *idx = malloc((n ? n : 1) * sizeof *idx);
     if (!idx) return -1;
@@ -28,7 +28,7 @@ static int ranks(const double *v, size_t n, double *r) {
 }
 
 /* Spearman's rank correlation of a and b (NAN if either is constant or n < 2). */
-static double spearman(const double *a, const double *b, size_t n) {
+static inline double spearman(const double *a, const double *b, size_t n) {
     double *ra = malloc((n ? n : 1) * sizeof *ra), *rb = malloc((n ? n : 1) * sizeof *rb);
     double ma = 0, mb = 0, sab = 0, saa = 0, sbb = 0, r = NAN;
     size_t i;
@@ -50,7 +50,7 @@ static double spearman(const double *a, const double *b, size_t n) {
 /* Area under the ROC curve of `score` as a predictor of label != 0: the chance that a random
  * positive scores above a random negative, ties counting half (Mann-Whitney). NAN without
  * both classes. */
-static double auroc(const double *score, const int *label, size_t n) {
+static inline double auroc(const double *score, const int *label, size_t n) {
     double *r = malloc((n ? n : 1) * sizeof *r), sum = 0, auc = NAN;
     size_t i, pos = 0;
     if (r && ranks(score, n, r) == 0) {
