@@ -154,35 +154,33 @@ struct MatrixChain {
     }
 };
 
-void set_bytes(benchmark::State &state, int count, size_t element) {
+// Runs product(c, in, out) for c = 0 .. count-1 per iteration, each product's output the next
+// one's input, and reports the weight bytes read per second (`element` bytes a weight).
+template <class Product>
+void run_chain(benchmark::State &state, MatrixChain &m, size_t element, Product product) {
+    const int count = int(m.w.size());
+    for (auto _ : state) {
+        for (int c = 0; c < count; ++c)
+            product(c, c % 2 ? m.y.data() : m.x.data(), c % 2 ? m.x.data() : m.y.data());
+        benchmark::ClobberMemory();
+    }
     state.counters["bytes/s"] = benchmark::Counter(double(count) * kWidth * kWidth * element,
                                                    benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_GemvChain(benchmark::State &state, int count) {
     MatrixChain m(count);
-    for (auto _ : state) {
-        for (int c = 0; c < count; ++c) {
-            cac::gemv_n(kWidth, kWidth, m.w[c].data(), kWidth, c % 2 ? m.y.data() : m.x.data(),
-                        c % 2 ? m.x.data() : m.y.data(), false);
-        }
-        benchmark::ClobberMemory();
-    }
-    set_bytes(state, count, sizeof(float));
+    run_chain(state, m, sizeof(float), [&](int c, const float *in, float *out) {
+        cac::gemv_n(kWidth, kWidth, m.w[c].data(), kWidth, in, out, false);
+    });
 }
 
 // The same through the half weights of query_precision=half (half the bytes).
 void BM_GemvChainHalf(benchmark::State &state, int count) {
     MatrixChain m(count);
-    for (auto _ : state) {
-        for (int c = 0; c < count; ++c) {
-            cac::dense_forward_half(m.h[c].data(), m.bias.data(), kWidth, kWidth,
-                                    c % 2 ? m.y.data() : m.x.data(), 1,
-                                    c % 2 ? m.x.data() : m.y.data(), false);
-        }
-        benchmark::ClobberMemory();
-    }
-    set_bytes(state, count, sizeof(uint16_t));
+    run_chain(state, m, sizeof(uint16_t), [&](int c, const float *in, float *out) {
+        cac::dense_forward_half(m.h[c].data(), m.bias.data(), kWidth, kWidth, in, 1, out, false);
+    });
 }
 
 // OpenBLAS's sgemv on the same matrices, for scale.
@@ -194,14 +192,10 @@ void BM_GemvChainOpenBlas(benchmark::State &state, int count) {
     }
     constexpr int kColMajor = 102, kNoTrans = 111;
     MatrixChain m(count);
-    for (auto _ : state) {
-        for (int c = 0; c < count; ++c) {
-            sgemv(kColMajor, kNoTrans, kWidth, kWidth, 1.0f, m.w[c].data(), kWidth,
-                  c % 2 ? m.y.data() : m.x.data(), 1, 0.0f, c % 2 ? m.x.data() : m.y.data(), 1);
-        }
-        benchmark::ClobberMemory();
-    }
-    set_bytes(state, count, sizeof(float));
+    run_chain(state, m, sizeof(float), [&](int c, const float *in, float *out) {
+        sgemv(kColMajor, kNoTrans, kWidth, kWidth, 1.0f, m.w[c].data(), kWidth, in, 1, 0.0f, out,
+              1);
+    });
 }
 
 #if defined(__AVX512F__)
