@@ -85,8 +85,8 @@ static int episode(cac_agent *agent, cac_env *env, states *st, double *cert0) {
 int main(int argc, char **argv) {
     const char *agent_path = NULL, *env_options = "";
     unsigned long episodes = 100, seed = 1001;
-    int untrained = 0;
-    for (int i = 1; i < argc; ++i) {
+    int untrained = 0, bad = 0;
+    for (int i = 1; i < argc && !bad; ++i) {
         if (!strcmp(argv[i], "--untrained"))
             untrained = 1;
         else if (!strcmp(argv[i], "--episodes") && i + 1 < argc)
@@ -98,9 +98,9 @@ int main(int argc, char **argv) {
         else if (argv[i][0] != '-' && !agent_path)
             agent_path = argv[i];
         else
-            agent_path = NULL, untrained = 0, i = argc;
+            bad = 1;
     }
-    if ((!agent_path && !untrained) || episodes == 0 || episodes > 100000) {
+    if (bad || (!agent_path && !untrained) || episodes == 0 || episodes > 100000) {
         fprintf(stderr,
                 "usage: auv_certificate_check (AGENT.cac | --untrained) [--episodes N] "
                 "[--seed S] [--env-options \"k=v;...\"]\n");
@@ -121,7 +121,10 @@ int main(int argc, char **argv) {
     double *cert0 = malloc(episodes * sizeof *cert0);
     int *clean = malloc(episodes * sizeof *clean), *label = NULL, status = 1;
     unsigned long collisions = 0;
-    if (!cert0 || !clean) goto done;
+    if (!cert0 || !clean) {
+        fprintf(stderr, "auv_certificate_check: out of memory\n");
+        goto done;
+    }
     for (unsigned long e = 0; e < episodes; ++e) {
         const int r = episode(agent, env, &st, &cert0[e]);
         if (r < 0) goto done;
@@ -129,7 +132,10 @@ int main(int argc, char **argv) {
         clean[e] = !r;
     }
     label = malloc((st.n ? st.n : 1) * sizeof *label);
-    if (!label) goto done;
+    if (!label) {
+        fprintf(stderr, "auv_certificate_check: out of memory\n");
+        goto done;
+    }
     static const int horizons[] = {10, 30, 60, 120};
     for (size_t h = 0; h < sizeof horizons / sizeof horizons[0]; ++h) {
         double sum_doomed = 0, sum_other = 0;
@@ -153,7 +159,6 @@ int main(int argc, char **argv) {
     printf("episodes %lu  collisions %lu  states %zu\n", episodes, collisions, st.n);
     status = 0;
 done:
-    if (status && !cert0) fprintf(stderr, "auv_certificate_check: out of memory\n");
     free(st.cert);
     free(st.steps_left);
     free(st.doom);
