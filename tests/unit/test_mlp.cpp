@@ -279,6 +279,15 @@ namespace cac {
 namespace {
 
 // Every storage order and the one-wide shapes (k = 1, m = 1) against a plain triple loop.
+// C = [C +] op(A) op(B) through GemmContext's nn (op 0), nt (1) or tn (2).
+void run_product(GemmContext &ctx, int op, int m, int n, int k, const float *a, int lda,
+                 const float *b, int ldb, float *c, int ldc, bool accumulate,
+                 const GemmEpilogue &ep) {
+    if (op == 0) ctx.nn(m, n, k, a, lda, b, ldb, c, ldc, accumulate, ep);
+    if (op == 1) ctx.nt(m, n, k, a, lda, b, ldb, c, ldc, accumulate, ep);
+    if (op == 2) ctx.tn(m, n, k, a, lda, b, ldb, c, ldc, accumulate, ep);
+}
+
 TEST(Gemm, MatchesNaiveProductForAllOrdersAndShapes) {
     Rng rng(9);
     GemmContext ctx(40, 40, 40);
@@ -302,9 +311,8 @@ TEST(Gemm, MatchesNaiveProductForAllOrdersAndShapes) {
                     }
                     ref[i + size_t(j) * m] += float(acc);
                 }
-            if (variant == 0) ctx.nn(m, n, k, a.data(), m, b.data(), k, c.data(), m, true);
-            if (variant == 1) ctx.nt(m, n, k, a.data(), m, b.data(), n, c.data(), m, true);
-            if (variant == 2) ctx.tn(m, n, k, a.data(), k, b.data(), k, c.data(), m, true);
+            run_product(ctx, variant, m, n, k, a.data(), variant == 2 ? k : m, b.data(),
+                        variant == 1 ? n : k, c.data(), m, true, GemmEpilogue{});
             for (size_t i = 0; i < c.size(); ++i)
                 ASSERT_NEAR(c[i], ref[i], 1e-4)
                     << m << "x" << n << "x" << k << " variant " << variant;
@@ -368,16 +376,8 @@ TEST(Gemm, EdgesLeadingDimensionsAndEpiloguesMatchNaiveProduct) {
                             if (ep.gate && !(gate[i + size_t(j) * ldg] > 0)) acc = 0;
                             ref[i + size_t(j) * ldc] = float(acc);
                         }
-                    GemmContext &ctx = variant == 3 ? small : big;
-                    if (variant == 0)
-                        ctx.nn(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate,
-                               ep);
-                    if (variant == 1)
-                        ctx.nt(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate,
-                               ep);
-                    if (tn)
-                        ctx.tn(m, n, k, a.data(), a_ld, b.data(), b_ld, c.data(), ldc, accumulate,
-                               ep);
+                    run_product(variant == 3 ? small : big, tn ? 2 : variant, m, n, k, a.data(),
+                                a_ld, b.data(), b_ld, c.data(), ldc, accumulate, ep);
                     // Rows below m of each column (the padding up to ldc) must be untouched.
                     for (size_t i = 0; i < c.size(); ++i)
                         ASSERT_NEAR(c[i], ref[i], 2e-4)
@@ -425,12 +425,8 @@ TEST(Gemm, TiledProductSumsEachElementInOneFusedChain) {
                         }
                         want[i + size_t(j) * m] = ep.relu && !(acc > 0) ? 0.0f : acc;
                     }
-                if (variant == 0)
-                    ctx.nn(m, n, k, a.data(), m, b.data(), k, c.data(), m, accumulate, ep);
-                if (variant == 1)
-                    ctx.nt(m, n, k, a.data(), m, b.data(), n, c.data(), m, accumulate, ep);
-                if (variant == 2)
-                    ctx.tn(m, n, k, a.data(), k, b.data(), k, c.data(), m, accumulate, ep);
+                run_product(ctx, variant, m, n, k, a.data(), variant == 2 ? k : m, b.data(),
+                            variant == 1 ? n : k, c.data(), m, accumulate, ep);
                 for (size_t i = 0; i < c.size(); ++i)
                     ASSERT_EQ(c[i], want[i]) << m << "x" << n << "x" << k << " variant " << variant
                                              << " accumulate " << accumulate << " at " << i;
