@@ -387,7 +387,8 @@ void Agent::gradient_step() {
     // Actor: a ~ pi(.|s) by reparameterisation, then g_f = grad J_f for each family.
     rng_.normal_n(eps_.data(), eps_.size());
     actor_gradients(families, alpha);
-    if (families == 2 && stage2_steps_ < uint64_t(config_.stage2_critic_warmup)) {
+    const bool actor_held = families == 2 && stage2_steps_ < uint64_t(config_.stage2_critic_warmup);
+    if (actor_held) {
         // The navigation critic starts from scratch: let it learn before it steers.
     } else if (families == 2) {
         RestrictBranch branch;
@@ -433,8 +434,10 @@ void Agent::gradient_step() {
     for (int j = 0; j < B; ++j) mean_logp += logp_[j];
     mean_logp /= B;
     const float alpha_grad = float(-(mean_logp + config_.target_entropy));
-    if (families == 2 && config_.stage2_fixed_alpha) {
-        // the temperature stays where stage 1 left it
+    if (families == 2 && (config_.stage2_fixed_alpha || actor_held)) {
+        // The temperature stays where stage 1 left it. While the critic warm-up holds the
+        // actor, the policy's entropy cannot answer the temperature, which would only drift
+        // (tenfold over a 20k-step warm-up on auv_pool) and then hit the actor at once.
     } else if (std::isfinite(alpha_grad)) {
         alpha_adam_.step(&log_alpha_, &alpha_grad);
     } else {

@@ -48,7 +48,7 @@ struct AgentConfig {
     // (true, default), so the first-order guarantee e.g1 >= c holds for the step actually
     // taken, or on the raw gradients with e* fed to Adam (false).
     bool restrict_step = true;
-    int64_t stage2_critic_warmup = 0;
+    int64_t stage2_critic_warmup = 0;  // first stage-2 steps: critics only, actor and alpha hold
     // At a termination in an unsafe state, the navigation target adds the return of staying
     // there forever, gamma * (-beta0 l(s') / (1 - gamma)), instead of nothing: otherwise
     // non-positive navigation rewards make ending the episode early look best.

@@ -64,6 +64,7 @@
  *                              e.g1 >= c holds for the step actually taken; gradient: e* is
  *                              computed from the raw gradients g1, g2 and fed to Adam
  *   stage2_critic_warmup=0     first stage-2 gradient steps that train only the critics
+ *                              (the actor and the entropy temperature hold)
  *   unsafe_terminal_value=1    at a termination in an unsafe state the navigation target
  *                              adds gamma * (-beta0 L / (1 - gamma)) with
  *                              L = l(s')^lyapunov_power, the return of staying there

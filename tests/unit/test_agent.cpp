@@ -263,6 +263,28 @@ TEST(AgentSchedule, StageTwoRateChangesOnALiveAgent) {
     }
 }
 
+// stage2_critic_warmup: its first stage-2 steps train the critics while the actor and the
+// entropy temperature hold; the step after it moves both.
+TEST(AgentSchedule, CriticWarmupHoldsTheActorAndTheTemperature) {
+    const std::string opts = std::string(kSmall) + ";stage2_critic_warmup=3";
+    auto a = make_agent(opts.c_str(), 5);
+    fill(*a, 80, 4);
+    for (int i = 0; i < 4; ++i) a->gradient_step();  // stage 1 moves the temperature
+    a->set_stage(2);
+    const Floats actor = a->actor_params();
+    const double alpha = a->alpha();
+    for (int i = 0; i < 3; ++i) {
+        const Floats critic = a->navigation_critic().params[0];
+        a->gradient_step();
+        EXPECT_EQ(a->actor_params(), actor) << "warm-up step " << i;
+        EXPECT_EQ(a->alpha(), alpha) << "warm-up step " << i;
+        EXPECT_NE(a->navigation_critic().params[0], critic) << "warm-up step " << i;
+    }
+    a->gradient_step();
+    EXPECT_NE(a->actor_params(), actor);
+    EXPECT_NE(a->alpha(), alpha);
+}
+
 // The first twin's output at (obs, act), for networks of width <= 16.
 float first_twin_output(const TwinCritic &c, const float *obs, const float *act) {
     std::vector<float> in(obs, obs + kObs);
