@@ -29,7 +29,8 @@ struct StepShape {
     benchmark::TimeUnit unit;
 };
 
-// AUV: the paper's networks (SPEC 5); auv_half: with query_precision=half. cartpole_b256: the
+// AUV: the paper's networks (SPEC 5), whose query_precision=auto is half (the half copy
+// refreshed at every update); auv_float: query_precision=float, without it. cartpole_b256: the
 // networks and batch of examples/train_cartpole.c; cartpole: the same at batch 128.
 // cartpole_c3x64_b256: the exact shape of shared/bench/torch_cac_update.py at H=64 (its critics
 // always have 3 hidden layers).
@@ -40,9 +41,9 @@ const StepShape kStepShapes[] = {
      benchmark::kMillisecond},
     {"auv", 17, 1, "critic_hidden=256,256,256;actor_hidden=256,256;batch=256", 1, 1,
      benchmark::kMillisecond},
-    // The same with the safety critic's half copy refreshed at every update: its cost.
-    {"auv_half", 17, 1,
-     "critic_hidden=256,256,256;actor_hidden=256,256;batch=256;query_precision=half", 2, 1,
+    // The same without the safety critic's half copy: what refreshing it costs.
+    {"auv_float", 17, 1,
+     "critic_hidden=256,256,256;actor_hidden=256,256;batch=256;query_precision=float", 2, 1,
      benchmark::kMillisecond},
     {"cartpole", 4, 1, "critic_hidden=64,64;actor_hidden=64,64;batch=128", 1, 1,
      benchmark::kMicrosecond},
@@ -68,10 +69,14 @@ struct QueryShape {
     const char *options;
 };
 
+// Defaults (query_precision=auto: half for 3x256, float below) beside the other precision,
+// at 3x256 and at 2x256, the largest twin that auto keeps in float.
 const QueryShape kQueryShapes[] = {
     {"c3x256_obs17", 17, 1, "critic_hidden=256,256,256;actor_hidden=256,256"},
-    {"c3x256_obs17_half", 17, 1,
-     "critic_hidden=256,256,256;actor_hidden=256,256;query_precision=half"},
+    {"c3x256_obs17_float", 17, 1,
+     "critic_hidden=256,256,256;actor_hidden=256,256;query_precision=float"},
+    {"c2x256_obs17", 17, 1, "critic_hidden=256,256;actor_hidden=256,256"},
+    {"c2x256_obs17_half", 17, 1, "critic_hidden=256,256;actor_hidden=256,256;query_precision=half"},
     {"c2x64_obs4", 4, 1, "critic_hidden=64,64;actor_hidden=64,64"},
 };
 

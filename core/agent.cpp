@@ -285,7 +285,8 @@ void Agent::critic_targets(int family, int twin) {
 }
 
 void TwinCritic::convert_to_half(int twin) {
-    floats_to_half(params[twin].data(), params[twin].size(), half[twin].data());
+    half_ok[twin] = fits_half(params[twin].data(), params[twin].size());
+    if (half_ok[twin]) floats_to_half(params[twin].data(), params[twin].size(), half[twin].data());
 }
 
 const float *TwinCritic::fresh_transposed(int twin) {
@@ -571,7 +572,7 @@ void Agent::query_safety(size_t n, const float *obs, const float *actions, Safet
         float *q[2] = {q0, q1};
         for (int k : {first, 1 - first})
             mlp_forward_scratch(c.layout, c.params[k].data(), input, m, scratch_a, scratch_b, q[k],
-                                config_.query_half ? c.half[k].data() : nullptr);
+                                c.query_half(k, config_.query_half));
         for (int j = 0; j < m; ++j) out[start + j] = make_safety(std::min(q0[j], q1[j]));
     }
 }

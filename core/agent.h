@@ -29,10 +29,15 @@ struct TwinCritic {
     Floats transposed[2];
     bool transposed_fresh[2] = {false, false};
     const float *fresh_transposed(int twin);
-    // params as half for the safety queries with query_precision=half (safety critic only),
-    // kept current by every change of params while that option is on.
+    // params as half for the safety queries when query_precision resolves to half (safety
+    // critic only), kept current by every change of params while it does. half_ok: every
+    // parameter is within the half range; a twin without it is queried in float.
     Halves half[2];
-    void convert_to_half(int twin);  // half[twin] from params[twin]
+    bool half_ok[2] = {false, false};
+    void convert_to_half(int twin);  // half[twin] and half_ok[twin] from params[twin]
+    const uint16_t *query_half(int twin, bool wanted) const {
+        return wanted && half_ok[twin] ? half[twin].data() : nullptr;
+    }
     Adam adam[2];
     MlpWorkspace ws[2];                // training batch
     Floats q[2];                       // per-sample outputs kept between phases

@@ -34,6 +34,19 @@ RestrictConfig parse_restrict(const std::string &text) {
                                   "(0 <= DELTA < 1)");
 }
 
+// query_precision=auto: a batch-1 query reads every inner weight of both twins, and once
+// those pass kAutoHalfBytes in float they no longer stay in a core's L2 (1 MB here) beside
+// everything else, so each query streams them from L3. Half of them fit. Below it the float
+// weights stay cached and half would only add the conversion.
+constexpr int64_t kAutoHalfBytes = int64_t(512) * 1024;
+
+bool half_pays(const std::vector<int> &critic_hidden) {
+    int64_t inner = 0;  // weights of the hidden-to-hidden layers of one network
+    for (size_t i = 1; i < critic_hidden.size(); ++i)
+        inner += int64_t(critic_hidden[i - 1]) * critic_hidden[i];
+    return 2 * inner * int64_t(sizeof(float)) > kAutoHalfBytes;
+}
+
 }  // namespace
 
 double AgentConfig::v_max() const {
@@ -120,11 +133,11 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
              "options: key 'reward': '" + reward + "' is not cac or tradeoff:X");
     }
     c.epsilon = o.get_double("epsilon", c.epsilon, 0.0, 1.0);
-    const std::string precision = o.get_string("query_precision", "float");
-    if (precision != "float" && precision != "half")
+    const std::string precision = o.get_string("query_precision", "auto");
+    if (precision != "float" && precision != "half" && precision != "auto")
         fail(CAC_ERR_INVALID_ARG,
-             "options: key 'query_precision': '" + precision + "' is not float or half");
-    c.query_half = precision == "half";
+             "options: key 'query_precision': '" + precision + "' is not float, half or auto");
+    c.query_half = precision == "half" || (precision == "auto" && half_pays(c.critic_hidden));
     c.backup_entropy = o.get_bool("backup_entropy", c.backup_entropy);
     c.timelimit_terminal = o.get_bool("timelimit_terminal", c.timelimit_terminal);
     c.max_steps = o.get_int("max_steps", c.max_steps, 1, int64_t(1) << 40);
@@ -137,21 +150,12 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
 
 AgentConfig changed_agent_config(const AgentConfig &current, const char *overrides, int obs_dim,
                                  int act_dim) {
-    static const char *const kChangeable[] = {"restrict",
-                                              "lr_actor_stage2",
-                                              "lr_actor_stage2_decay",
-                                              "restrict_space",
-                                              "stage2_critic_warmup",
-                                              "stage2_fixed_alpha",
-                                              "safety_gradient",
-                                              "unsafe_terminal_value",
-                                              "unsafe_terminal_lyapunov",
-                                              "epsilon",
-                                              "query_precision",
-                                              "updates_per_step",
-                                              "steps_per_update",
-                                              "progress_every",
-                                              "safe_termination_bootstraps"};
+    static const char *const kChangeable[] = {
+        "restrict",         "lr_actor_stage2",       "lr_actor_stage2_decay",
+        "restrict_space",   "stage2_critic_warmup",  "stage2_fixed_alpha",
+        "safety_gradient",  "unsafe_terminal_value", "unsafe_terminal_lyapunov",
+        "epsilon",          "query_precision",       "updates_per_step",
+        "steps_per_update", "progress_every",        "safe_termination_bootstraps"};
     std::string list;
     for (const char *k : kChangeable) list += std::string(list.empty() ? "" : ", ") + k;
     for (const std::string &key : Options(overrides).keys()) {

@@ -54,6 +54,12 @@ float half_to_float(uint16_t h) {
     return out;
 }
 
+bool fits_half(const float *in, size_t n) {
+    bool ok = true;
+    for (size_t i = 0; i < n; ++i) ok &= std::fabs(in[i]) <= 65504.0f;  // false for NaN too
+    return ok;
+}
+
 void floats_to_half(const float *in, size_t n, uint16_t *out) {
     size_t i = 0;
     // The rounding is in the immediate, so the host's MXCSR rounding mode does not matter.

@@ -16,6 +16,9 @@ namespace cac {
 uint16_t float_to_half(float x);
 // Exact (every half is a float).
 float half_to_float(uint16_t h);
+// Whether every in[i] is finite and within the half range (|x| <= 65504), so that
+// float_to_half gives no infinity.
+bool fits_half(const float *in, size_t n);
 // out[i] = float_to_half(in[i]), vectorized where the build has F16C or AVX-512.
 void floats_to_half(const float *in, size_t n, uint16_t *out);
 

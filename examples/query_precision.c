@@ -1,7 +1,8 @@
 /* How far the half-precision safety queries (option query_precision=half) answer from the
  * float ones, on the states a trained agent actually visits.
  *
- * Loads AGENT twice, turns query_precision=half on in the second copy, runs the first
+ * Loads AGENT twice, sets query_precision=float on the first copy and half on the second
+ * (an agent's own setting may be either: auto is half for 3x256 critics), runs the first
  * copy's deterministic policy in ENV and, at every state, asks both for V1(s) and for
  * Q1(s, a) of the action taken. Prints the number of queries, the largest and mean absolute
  * difference of the value, the largest difference of the certificate, and how many
@@ -80,7 +81,8 @@ int main(int argc, char **argv) {
         rc = fail(s, "cac_agent_load");
         goto done;
     }
-    if ((s = cac_agent_set_options(half, "query_precision=half")) != CAC_OK) {
+    if ((s = cac_agent_set_options(full, "query_precision=float")) != CAC_OK ||
+        (s = cac_agent_set_options(half, "query_precision=half")) != CAC_OK) {
         rc = fail(s, "cac_agent_set_options");
         goto done;
     }

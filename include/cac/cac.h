@@ -86,18 +86,22 @@
  *   reward=cac                 cac (two critics), or tradeoff:X with X in [0, 1]: one critic
  *                              trained on X r1 + (1 - X) r2 (the trade-off baseline)
  *   epsilon=0.05               certified = certificate >= 1 - epsilon, epsilon in [0, 1]
- *   query_precision=float      half: the safety queries read the safety critic's inner
- *                              weights (every layer but the first and the last) stored as
- *                              IEEE half, converted exactly and summed in float: about half
- *                              the time of a batch-1 query at 3x256, whose float weights do
- *                              not stay in a 1 MB L2. Measured on trained agents (README,
+ *   query_precision=auto       how the safety queries read the safety critic's inner
+ *                              weights (every layer but the first and the last): float;
+ *                              half, stored as IEEE half, converted exactly and summed in
+ *                              float; or auto, half when those weights of both twins pass
+ *                              512 KB in float (3x256 critics: 1 MB; 2x256 and smaller stay
+ *                              float). A batch-1 query reads them all, and 1 MB of them does
+ *                              not stay in a 1 MB L2: half takes about 0.6 of the float time
+ *                              there. Measured on trained agents (README,
  *                              examples/query_precision): values within 0.02 of the float
- *                              ones (V_max = 100), certificates within 2e-4. The answers
- *                              are then not bit-equal to the float critic that training
- *                              uses; they are the same after a save and a load. While it
- *                              is on, every critic update also refreshes the half copy. A
- *                              weight beyond +-65504 (the largest half) would read as
- *                              infinite: use float for such a network. May change on a
+ *                              ones (V_max = 100), certificates within 2e-4, no `certified`
+ *                              changed. Half answers are not bit-equal to the float critic
+ *                              that training uses; they are the same after a save and a
+ *                              load. While half is on, every critic update also refreshes
+ *                              the half copy. A twin with a parameter beyond +-65504 (the
+ *                              largest half) is queried in float. Agents saved before auto
+ *                              existed keep the float they were made with. May change on a
  *                              live agent (cac_agent_set_options).
  *   backup_entropy=0           1: the safety critic's target keeps SAC's entropy term
  *   timelimit_terminal=0       1: treat truncation (cac_step_info.truncated, or a pushed

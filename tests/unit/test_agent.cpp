@@ -582,6 +582,52 @@ TEST(AgentConfigTest, BadOptionsNameTheKey) {
     }
 }
 
+// query_precision=auto is half exactly when the twins' inner float weights pass 512 KB:
+// 3x256 (2 x 2 x 65536 weights, 1 MB) yes; 2x256 (512 KB), 64-wide and one layer no.
+TEST(AgentConfigTest, QueryPrecisionAutoIsHalfOnlyForLargeTwins) {
+    const struct {
+        const char *options;
+        bool half;
+    } cases[] = {{"critic_hidden=256,256,256", true},
+                 {"critic_hidden=256,256", false},
+                 {"critic_hidden=257,256", true},
+                 {"critic_hidden=64,64,64", false},
+                 {"critic_hidden=4096", false},
+                 {"", false},
+                 {"critic_hidden=256,256,256;query_precision=float", false},
+                 {"critic_hidden=64,64;query_precision=half", true}};
+    for (const auto &c : cases) {
+        const AgentConfig config = parse_agent_config(c.options, 17, 1);
+        EXPECT_EQ(config.query_half, c.half) << c.options;
+        EXPECT_EQ(parse_agent_config(config.canonical.c_str(), 17, 1).query_half, c.half)
+            << config.canonical;
+    }
+    EXPECT_NE(parse_agent_config("", 17, 1).canonical.find("query_precision=auto"),
+              std::string::npos);
+}
+
+// A twin with a parameter beyond the half range (or NaN) keeps no half copy: its queries
+// read float, so half storage never turns a large weight into an infinite answer.
+TEST(AgentQueryHalf, ATwinOutsideTheHalfRangeIsQueriedInFloat) {
+    TwinCritic c;
+    for (int k = 0; k < 2; ++k) {
+        c.params[k] = Floats(40, 0.5f);
+        c.half[k].resize(40);
+    }
+    c.params[1][17] = 70000.0f;
+    for (int k = 0; k < 2; ++k) c.convert_to_half(k);
+    EXPECT_NE(c.query_half(0, true), nullptr);
+    EXPECT_EQ(c.query_half(0, false), nullptr);
+    EXPECT_EQ(c.query_half(1, true), nullptr);
+    c.params[1][17] = -65504.0f;
+    c.convert_to_half(1);
+    EXPECT_NE(c.query_half(1, true), nullptr);
+    EXPECT_EQ(half_to_float(c.half[1][17]), -65504.0f);
+    c.params[1][3] = std::nanf("");
+    c.convert_to_half(1);
+    EXPECT_EQ(c.query_half(1, true), nullptr);
+}
+
 TEST(AgentConfigTest, CanonicalTextParsesBackToTheSameConfig) {
     const AgentConfig c =
         parse_agent_config("critic_hidden=32,16;gamma=0.95;restrict=dot:0.25", 3, 2);

@@ -106,6 +106,25 @@ TEST(HalfConversion, RoundsToTheNearestHalfFoundBySearch) {
     }
 }
 
+// fits_half accepts exactly the finite values up to the largest half, each of which
+// converts to a finite half; one value outside the range fails a whole array.
+TEST(HalfConversion, FitsHalfIsTheFiniteRange) {
+    Rng rng(9);
+    for (int i = 0; i < 100000; ++i) {
+        const float x = random_float_of_any_scale(rng);
+        const bool fits = std::fabs(x) <= 65504.0f;
+        ASSERT_EQ(fits_half(&x, 1), fits) << x;
+        if (fits) ASSERT_NE(float_to_half(x) & 0x7c00, 0x7c00) << x;
+    }
+    std::vector<float> x(37, 65504.0f);
+    EXPECT_TRUE(fits_half(x.data(), x.size()));
+    for (float bad : {65504.01f, -1e6f, INFINITY, -INFINITY, NAN}) {
+        x[30] = bad;
+        EXPECT_FALSE(fits_half(x.data(), x.size())) << bad;
+        EXPECT_TRUE(fits_half(x.data(), 30));
+    }
+}
+
 TEST(HalfConversion, VectorConversionMatchesScalar) {
     Rng rng(4);
     std::vector<float> x(1003);  // not a multiple of 8 or 16: the tail too
