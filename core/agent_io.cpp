@@ -79,6 +79,10 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
     // safety target at every termination: they resume with it, as they ran.
     if (options.find("safe_termination_bootstraps=") == std::string::npos)
         options += std::string(options.empty() ? "" : ";") + "safe_termination_bootstraps=0";
+    // Those from before query_precision existed answered queries in float: they still do,
+    // whatever auto would choose for their shapes.
+    if (options.find("query_precision=") == std::string::npos)
+        options += std::string(options.empty() ? "" : ";") + "query_precision=float";
     AgentConfig config;
     try {
         config = parse_agent_config(options.c_str(), int(obs_dim), int(act_dim));

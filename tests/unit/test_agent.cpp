@@ -375,35 +375,48 @@ TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
     }
 }
 
-// A checkpoint from before safe_termination_bootstraps existed (its options text lacks the
-// key) resumes with the terminal target it trained with; a new one keeps its own setting.
-TEST(AgentTerminal, CheckpointsWithoutTheKeyLoadWithoutTheBootstrap) {
-    auto a = make_agent(kSmall, 5);
-    fill(*a, 20, 4);
+// The payload of a's checkpoint with the options text's `;KEY=...` pair removed, as a file
+// from before KEY existed would hold it. The payload: obs_dim, act_dim (u64 each), then the
+// options as a u64 length and bytes.
+std::vector<uint8_t> payload_without_key(const Agent &a, const std::string &key) {
     std::vector<uint8_t> file;
-    a->save(file);
+    a.save(file);
     const uint8_t *payload;
     size_t size;
     unwrap_file(kFileKindAgent, file, &payload, &size);
-    EXPECT_TRUE(Agent::load(payload, size)->config().safe_termination_bootstraps);
-    // The payload: obs_dim, act_dim (u64 each), then the options as a u64 length and bytes.
-    std::vector<uint8_t> old(payload, payload + size);
+    const std::vector<uint8_t> old(payload, payload + size);
     uint64_t len;
     std::memcpy(&len, old.data() + 16, sizeof len);
     std::string options(reinterpret_cast<const char *>(old.data() + 24), size_t(len));
-    const std::string key = ";safe_termination_bootstraps=1";
-    const size_t at = options.find(key);
-    ASSERT_NE(at, std::string::npos) << options;
-    options.erase(at, key.size());
+    const size_t at = options.find(";" + key + "=");
+    EXPECT_NE(at, std::string::npos) << options;
+    if (at == std::string::npos) return old;
+    options.erase(at, options.find(';', at + 1) - at);  // npos: to the end
     const uint64_t new_len = options.size();
     std::vector<uint8_t> rebuilt(old.begin(), old.begin() + 16);
     rebuilt.insert(rebuilt.end(), reinterpret_cast<const uint8_t *>(&new_len),
                    reinterpret_cast<const uint8_t *>(&new_len) + sizeof new_len);
     rebuilt.insert(rebuilt.end(), options.begin(), options.end());
     rebuilt.insert(rebuilt.end(), old.begin() + 24 + long(len), old.end());
+    return rebuilt;
+}
+
+// A checkpoint from before safe_termination_bootstraps existed (its options text lacks the
+// key) resumes with the terminal target it trained with; a new one keeps its own setting.
+TEST(AgentTerminal, CheckpointsWithoutTheKeyLoadWithoutTheBootstrap) {
+    auto a = make_agent(kSmall, 5);
+    fill(*a, 20, 4);
+    EXPECT_TRUE(round_trip(*a)->config().safe_termination_bootstraps);
+    const std::vector<uint8_t> rebuilt = payload_without_key(*a, "safe_termination_bootstraps");
     auto b = Agent::load(rebuilt.data(), rebuilt.size());
     EXPECT_FALSE(b->config().safe_termination_bootstraps);
     EXPECT_NE(b->config().canonical.find("safe_termination_bootstraps=0"), std::string::npos);
+    std::vector<uint8_t> file;
+    a->save(file);
+    const uint8_t *payload;
+    size_t size;
+    unwrap_file(kFileKindAgent, file, &payload, &size);
+    std::vector<uint8_t> old(payload, payload + size);
     // The payload ends with the replay buffer's episode endings, one byte each: 0, 1 or 2.
     old.back() = 7;
     try {
@@ -604,6 +617,19 @@ TEST(AgentConfigTest, QueryPrecisionAutoIsHalfOnlyForLargeTwins) {
     }
     EXPECT_NE(parse_agent_config("", 17, 1).canonical.find("query_precision=auto"),
               std::string::npos);
+}
+
+// A checkpoint from before query_precision existed queries in float, as it did, even at
+// the sizes where auto would choose half; one saved with auto keeps auto.
+TEST(AgentQueryHalf, CheckpointsWithoutTheKeyQueryInFloat) {
+    const char *opts = "actor_hidden=8;critic_hidden=300,300,300;batch=6;buffer=50;warmup=0";
+    auto a = make_agent(opts, 6);
+    EXPECT_TRUE(a->config().query_half);
+    EXPECT_TRUE(round_trip(*a)->config().query_half);
+    const std::vector<uint8_t> old = payload_without_key(*a, "query_precision");
+    auto b = Agent::load(old.data(), old.size());
+    EXPECT_FALSE(b->config().query_half);
+    EXPECT_NE(b->config().canonical.find("query_precision=float"), std::string::npos);
 }
 
 // A twin with a parameter beyond the half range (or NaN) keeps no half copy: its queries
