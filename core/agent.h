@@ -116,6 +116,8 @@ class Agent {
     // code as gradient_step; grad (if not NULL) receives its actor gradient.
     double actor_objective(const float *obs, const float *eps, int family, Floats *grad);
     Floats &actor_params_for_test() { return actor_params_; }
+    // After changing its parameters, set_options refreshes the half copies.
+    TwinCritic &safety_critic_for_test() { return critic_[0]; }
     // The safety gradient g1 of the last gradient step.
     const Floats &last_safety_gradient() const { return g1_; }
 

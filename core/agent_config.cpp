@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/half.h"
 #include "core/options.h"
 
 namespace cac {
@@ -37,10 +38,12 @@ RestrictConfig parse_restrict(const std::string &text) {
 // query_precision=auto: a batch-1 query reads every inner weight of both twins, and once
 // those pass kAutoHalfBytes in float they no longer stay in a core's L2 (1 MB here) beside
 // everything else, so each query streams them from L3. Half of them fit. Below it the float
-// weights stay cached and half would only add the conversion.
+// weights stay cached and half would only add the conversion (2x256 critics: 3.35 us in
+// float, 3.39 in half at batch 1). A build without the vector half paths stays float.
 constexpr int64_t kAutoHalfBytes = int64_t(512) * 1024;
 
 bool half_pays(const std::vector<int> &critic_hidden) {
+    if (!half_products_vectorized()) return false;
     int64_t inner = 0;  // weights of the hidden-to-hidden layers of one network
     for (size_t i = 1; i < critic_hidden.size(); ++i)
         inner += int64_t(critic_hidden[i - 1]) * critic_hidden[i];

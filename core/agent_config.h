@@ -71,12 +71,12 @@ struct AgentConfig {
     // certificate V1(s) = Q1(s, pi_det(s)) reports.
     bool safety_target_mean = true;
     // Keep the entropy temperature that stage 1 ended with through stage 2.
-    bool stage2_fixed_alpha = false;  // stage-2 gradient steps that train only the critics
-    bool tradeoff = false;            // reward=tradeoff:X
+    bool stage2_fixed_alpha = false;
+    bool tradeoff = false;  // reward=tradeoff:X
     double tradeoff_x = 0.5;
     double epsilon = 0.05;
-    // Safety queries read the safety critic's inner weights stored as half
-    // (query_precision=half, core/half.h) instead of float.
+    // Safety queries read the safety critic's inner weights stored as half (core/half.h)
+    // instead of float: query_precision=half, or auto where that pays (agent_config.cpp).
     bool query_half = false;
     bool backup_entropy = false;
     bool timelimit_terminal = false;

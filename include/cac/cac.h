@@ -91,9 +91,11 @@
  *                              half, stored as IEEE half, converted exactly and summed in
  *                              float; or auto, half when those weights of both twins pass
  *                              512 KB in float (3x256 critics: 1 MB; 2x256 and smaller stay
- *                              float). A batch-1 query reads them all, and 1 MB of them does
- *                              not stay in a 1 MB L2: half takes about 0.6 of the float time
- *                              there. Measured on trained agents (README,
+ *                              float; so does a build without AVX2+F16C+FMA or AVX-512,
+ *                              whose half products are scalar). A batch-1 query reads them
+ *                              all, and 1 MB of them does not stay in a 1 MB L2: half takes
+ *                              about 0.5-0.7 of the float time there. Measured on trained
+ *                              agents (README,
  *                              examples/query_precision): values within 0.02 of the float
  *                              ones (V_max = 100), certificates within 2e-4, no `certified`
  *                              changed. Half answers are not bit-equal to the float critic

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -13,10 +14,14 @@ namespace {
 #define NTHREADS 4
 #endif
 
-TEST(Concurrency, ParallelQueriesMatchSerialOnes) {
+// The AUV networks in both query precisions (auto is half at 3x256 in vector builds).
+class Concurrency : public ::testing::TestWithParam<const char *> {};
+
+TEST_P(Concurrency, ParallelQueriesMatchSerialOnes) {
     cac_agent *agent = nullptr;
-    ASSERT_EQ(cac_agent_create(17, 1, "critic_hidden=256,256,256;actor_hidden=256,256", 3, &agent),
-              CAC_OK);
+    const std::string options =
+        std::string("critic_hidden=256,256,256;actor_hidden=256,256;query_precision=") + GetParam();
+    ASSERT_EQ(cac_agent_create(17, 1, options.c_str(), 3, &agent), CAC_OK);
     const int rows = 200;
     std::vector<float> obs(rows * 17), act(rows);
     for (int i = 0; i < rows * 17; ++i) obs[i] = std::sin(0.37f * i);
@@ -31,7 +36,7 @@ TEST(Concurrency, ParallelQueriesMatchSerialOnes) {
     ASSERT_EQ(cac_query_safety_batch(agent, rows, obs.data(), 17, act.data(), 1, ref_batch.data()),
               CAC_OK);
     for (int i = 0; i < rows; ++i) EXPECT_NEAR(ref_batch[i].value, ref_q[i].value, 1e-4);
-    // Threads mixing single and batched queries (sgemv and sgemm in the BLAS at once).
+    // Threads mixing single and batched queries (matrix-vector and matrix-matrix products).
     std::vector<int> mismatches(4, 0);
     std::vector<std::thread> threads;
     for (int t = 0; t < NTHREADS; ++t)
@@ -56,5 +61,7 @@ TEST(Concurrency, ParallelQueriesMatchSerialOnes) {
     for (int t = 0; t < 4; ++t) EXPECT_EQ(mismatches[t], 0) << "thread " << t;
     cac_agent_destroy(agent);
 }
+
+INSTANTIATE_TEST_SUITE_P(Precision, Concurrency, ::testing::Values("float", "half"));
 
 }  // namespace

@@ -86,6 +86,9 @@ int main() {
     } shapes[] = {
         {"auv 3x256", 17,
          "critic_hidden=256,256,256;actor_hidden=256,256;batch=64;buffer=512;warmup=0"},
+        {"auv 3x256 float", 17,
+         "critic_hidden=256,256,256;actor_hidden=256,256;batch=64;buffer=512;warmup=0;"
+         "query_precision=float"},
         {"cartpole 2x64", 4,
          "critic_hidden=64,64;actor_hidden=64,64;batch=32;buffer=512;warmup=0;obs_scale=1,1,10,1"},
         {"two threads", 5,

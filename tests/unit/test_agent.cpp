@@ -375,16 +375,21 @@ TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
     }
 }
 
-// The payload of a's checkpoint with the options text's `;KEY=...` pair removed, as a file
-// from before KEY existed would hold it. The payload: obs_dim, act_dim (u64 each), then the
-// options as a u64 length and bytes.
-std::vector<uint8_t> payload_without_key(const Agent &a, const std::string &key) {
+// The payload of a's checkpoint file (what Agent::load reads).
+std::vector<uint8_t> payload_of(const Agent &a) {
     std::vector<uint8_t> file;
     a.save(file);
     const uint8_t *payload;
     size_t size;
     unwrap_file(kFileKindAgent, file, &payload, &size);
-    const std::vector<uint8_t> old(payload, payload + size);
+    return std::vector<uint8_t>(payload, payload + size);
+}
+
+// The payload of a's checkpoint with the options text's `;KEY=...` pair removed, as a file
+// from before KEY existed would hold it. The payload: obs_dim, act_dim (u64 each), then the
+// options as a u64 length and bytes.
+std::vector<uint8_t> payload_without_key(const Agent &a, const std::string &key) {
+    const std::vector<uint8_t> old = payload_of(a);
     uint64_t len;
     std::memcpy(&len, old.data() + 16, sizeof len);
     std::string options(reinterpret_cast<const char *>(old.data() + 24), size_t(len));
@@ -411,12 +416,7 @@ TEST(AgentTerminal, CheckpointsWithoutTheKeyLoadWithoutTheBootstrap) {
     auto b = Agent::load(rebuilt.data(), rebuilt.size());
     EXPECT_FALSE(b->config().safe_termination_bootstraps);
     EXPECT_NE(b->config().canonical.find("safe_termination_bootstraps=0"), std::string::npos);
-    std::vector<uint8_t> file;
-    a->save(file);
-    const uint8_t *payload;
-    size_t size;
-    unwrap_file(kFileKindAgent, file, &payload, &size);
-    std::vector<uint8_t> old(payload, payload + size);
+    std::vector<uint8_t> old = payload_of(*a);
     // The payload ends with the replay buffer's episode endings, one byte each: 0, 1 or 2.
     old.back() = 7;
     try {
@@ -610,9 +610,12 @@ TEST(AgentConfigTest, QueryPrecisionAutoIsHalfOnlyForLargeTwins) {
                  {"critic_hidden=256,256,256;query_precision=float", false},
                  {"critic_hidden=64,64;query_precision=half", true}};
     for (const auto &c : cases) {
+        // auto stays float in a build whose half products are scalar
+        const bool half = c.half && (half_products_vectorized() ||
+                                     std::strstr(c.options, "query_precision=half") != nullptr);
         const AgentConfig config = parse_agent_config(c.options, 17, 1);
-        EXPECT_EQ(config.query_half, c.half) << c.options;
-        EXPECT_EQ(parse_agent_config(config.canonical.c_str(), 17, 1).query_half, c.half)
+        EXPECT_EQ(config.query_half, half) << c.options;
+        EXPECT_EQ(parse_agent_config(config.canonical.c_str(), 17, 1).query_half, half)
             << config.canonical;
     }
     EXPECT_NE(parse_agent_config("", 17, 1).canonical.find("query_precision=auto"),
@@ -624,12 +627,40 @@ TEST(AgentConfigTest, QueryPrecisionAutoIsHalfOnlyForLargeTwins) {
 TEST(AgentQueryHalf, CheckpointsWithoutTheKeyQueryInFloat) {
     const char *opts = "actor_hidden=8;critic_hidden=300,300,300;batch=6;buffer=50;warmup=0";
     auto a = make_agent(opts, 6);
-    EXPECT_TRUE(a->config().query_half);
-    EXPECT_TRUE(round_trip(*a)->config().query_half);
+    EXPECT_EQ(a->config().query_half, half_products_vectorized());
+    EXPECT_EQ(round_trip(*a)->config().query_half, half_products_vectorized());
     const std::vector<uint8_t> old = payload_without_key(*a, "query_precision");
     auto b = Agent::load(old.data(), old.size());
     EXPECT_FALSE(b->config().query_half);
     EXPECT_NE(b->config().canonical.find("query_precision=float"), std::string::npos);
+}
+
+// Through the agent: with an inner weight of each twin beyond the half range, a
+// half-precision agent answers in float, finite and equal to a float agent's answers.
+TEST(AgentQueryHalf, WeightsBeyondTheHalfRangeAreAnsweredInFloat) {
+    const std::string opts = std::string(kHalfShapes) + ";query_precision=half";
+    auto half = make_agent(opts.c_str(), 12);
+    fill(*half, 60, 5);
+    for (int i = 0; i < 3; ++i) half->gradient_step();
+    TwinCritic &c = half->safety_critic_for_test();
+    for (int k = 0; k < 2; ++k) c.params[k][c.layout.weight_offset(1) + 5] = 7.0e4f;
+    half->set_options("query_precision=half");  // refreshes the half copies
+    ASSERT_EQ(c.query_half(0, true), nullptr);
+    ASSERT_EQ(c.query_half(1, true), nullptr);
+    const std::vector<uint8_t> payload = payload_of(*half);
+    auto full = Agent::load(payload.data(), payload.size());
+    full->set_options("query_precision=float");
+    Rng rng(13);
+    for (int i = 0; i < 100; ++i) {
+        float o[kObs], act[kAct];
+        for (auto &v : o) v = float(rng.uniform(-1, 1));
+        for (auto &v : act) v = float(rng.uniform(-1, 1));
+        Safety h, f;
+        half->query_safety(1, o, act, &h);
+        full->query_safety(1, o, act, &f);
+        ASSERT_TRUE(std::isfinite(h.value)) << i;
+        ASSERT_EQ(h.value, f.value) << i;
+    }
 }
 
 // A twin with a parameter beyond the half range (or NaN) keeps no half copy: its queries
