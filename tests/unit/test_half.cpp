@@ -114,7 +114,9 @@ TEST(HalfConversion, FitsHalfIsTheFiniteRange) {
         const float x = random_float_of_any_scale(rng);
         const bool fits = std::fabs(x) <= 65504.0f;
         ASSERT_EQ(fits_half(&x, 1), fits) << x;
-        if (fits) ASSERT_NE(float_to_half(x) & 0x7c00, 0x7c00) << x;
+        if (fits) {
+            ASSERT_NE(float_to_half(x) & 0x7c00, 0x7c00) << x;
+        }
     }
     std::vector<float> x(37, 65504.0f);
     EXPECT_TRUE(fits_half(x.data(), x.size()));
