@@ -222,8 +222,7 @@ constexpr int kVectorsAlone = 4, kVectorsInFours = 2;
 
 #endif
 
-#if (defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)) || \
-    (defined(__AVX2__) && defined(__F16C__) && defined(__FMA__))
+#if CAC_HALF_VECTOR_PRODUCTS
 
 // The vector paths: columns four at a time while they last, then one at a time.
 void dense_forward_half(const uint16_t *w, const float *b, int rows, int cols, const float *in,

@@ -21,13 +21,14 @@ float half_to_float(uint16_t h);
 bool fits_half(const float *in, size_t n);
 // Whether this build's dense_forward_half runs on vectors (AVX-512, or AVX2 with F16C and
 // FMA); without them it converts one weight at a time and is slower than float.
-constexpr bool half_products_vectorized() {
 #if (defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)) || \
     (defined(__AVX2__) && defined(__F16C__) && defined(__FMA__))
-    return true;
+#define CAC_HALF_VECTOR_PRODUCTS 1
 #else
-    return false;
+#define CAC_HALF_VECTOR_PRODUCTS 0
 #endif
+constexpr bool half_products_vectorized() {
+    return CAC_HALF_VECTOR_PRODUCTS;
 }
 // out[i] = float_to_half(in[i]), vectorized where the build has F16C or AVX-512.
 void floats_to_half(const float *in, size_t n, uint16_t *out);
