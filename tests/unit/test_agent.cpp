@@ -39,14 +39,20 @@ void fill(Agent &a, int n, uint64_t seed) {
     }
 }
 
-// Saves an agent to the checkpoint format and loads it back, as a file would.
-std::unique_ptr<Agent> round_trip(const Agent &a) {
+// The payload of a's checkpoint file (what Agent::load reads).
+std::vector<uint8_t> payload_of(const Agent &a) {
     std::vector<uint8_t> file;
     a.save(file);
     const uint8_t *payload;
     size_t size;
     unwrap_file(kFileKindAgent, file, &payload, &size);
-    return Agent::load(payload, size);
+    return std::vector<uint8_t>(payload, payload + size);
+}
+
+// Saves an agent to the checkpoint format and loads it back, as a file would.
+std::unique_ptr<Agent> round_trip(const Agent &a) {
+    const std::vector<uint8_t> payload = payload_of(a);
+    return Agent::load(payload.data(), payload.size());
 }
 
 const char *kSmall = "actor_hidden=8,8;critic_hidden=8,8;batch=6;buffer=500;warmup=0";
@@ -375,16 +381,6 @@ TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
     }
 }
 
-// The payload of a's checkpoint file (what Agent::load reads).
-std::vector<uint8_t> payload_of(const Agent &a) {
-    std::vector<uint8_t> file;
-    a.save(file);
-    const uint8_t *payload;
-    size_t size;
-    unwrap_file(kFileKindAgent, file, &payload, &size);
-    return std::vector<uint8_t>(payload, payload + size);
-}
-
 // The payload of a's checkpoint with the options text's `;KEY=...` pair removed, as a file
 // from before KEY existed would hold it. The payload: obs_dim, act_dim (u64 each), then the
 // options as a u64 length and bytes.
@@ -647,8 +643,7 @@ TEST(AgentQueryHalf, WeightsBeyondTheHalfRangeAreAnsweredInFloat) {
     half->set_options("query_precision=half");  // refreshes the half copies
     ASSERT_EQ(c.query_half(0, true), nullptr);
     ASSERT_EQ(c.query_half(1, true), nullptr);
-    const std::vector<uint8_t> payload = payload_of(*half);
-    auto full = Agent::load(payload.data(), payload.size());
+    auto full = round_trip(*half);
     full->set_options("query_precision=float");
     Rng rng(13);
     for (int i = 0; i < 100; ++i) {
