@@ -22,6 +22,13 @@ void read_adam(ByteReader &r, Adam &a, const char *what) {
     r.vec_into(a.v(), a.size(), what);
 }
 
+// Adds KEY=VALUE to stored options that lack KEY: the setting a checkpoint from before KEY
+// existed ran with, when the key's default has since changed.
+void add_missing_key(std::string &options, const std::string &key, const char *value) {
+    if (options.find(key + "=") == std::string::npos)
+        options += (options.empty() ? "" : ";") + key + "=" + value;
+}
+
 }  // namespace
 
 void Agent::save(std::vector<uint8_t> &out) const {
@@ -77,12 +84,10 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
     std::string options = r.str(1 << 16);
     // Checkpoints from before safe_termination_bootstraps existed trained with a terminal
     // safety target at every termination: they resume with it, as they ran.
-    if (options.find("safe_termination_bootstraps=") == std::string::npos)
-        options += std::string(options.empty() ? "" : ";") + "safe_termination_bootstraps=0";
+    add_missing_key(options, "safe_termination_bootstraps", "0");
     // Those from before query_precision existed answered queries in float: they still do,
     // whatever auto would choose for their shapes.
-    if (options.find("query_precision=") == std::string::npos)
-        options += std::string(options.empty() ? "" : ";") + "query_precision=float";
+    add_missing_key(options, "query_precision", "float");
     AgentConfig config;
     try {
         config = parse_agent_config(options.c_str(), int(obs_dim), int(act_dim));
