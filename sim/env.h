@@ -33,6 +33,17 @@ class Env {
                              float *lyapunov) = 0;
     // JSON object describing the layout and current pose.
     virtual std::string describe() const = 0;
+
+    // The environment's own state as doubles (pose, velocities, layout, goal, whatever its
+    // step depends on): state_size() values, 0 when it has none (a host environment without
+    // state callbacks). The episode bookkeeping (step count, episode RNG) is Episode's.
+    virtual size_t state_size() const { return 0; }
+    // Fills state_size() values. Only called when state_size() > 0.
+    virtual void get_state(double *state) const;
+    // Validates state (state_size() values, already finite) and restores it, filling obs,
+    // barrier and lyapunov as reset does. Throws cac::Error(CAC_ERR_INVALID_ARG) naming the
+    // entry for a state outside the world, changing nothing.
+    virtual void set_state(const double *state, float *obs, float *barrier, float *lyapunov);
 };
 
 }  // namespace sim

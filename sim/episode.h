@@ -36,6 +36,18 @@ class Episode {
     // Needs a running episode (else BAD_STATE); action must be finite.
     StepInfo step(const float *action, float *next_obs);
 
+    // The whole state: a header (environment kind, running flag, step count, episode RNG)
+    // then the environment's own state. 0 when the environment has no state.
+    size_t state_size() const;
+    void get_state(double *state) const;  // state_size() values; BAD_STATE without state
+    // Validates (SIZE_MISMATCH, NONFINITE, INVALID_ARG naming the entry; nothing changes on
+    // failure) and restores a state from get_state of an environment of the same kind and
+    // options; fills obs. The episode then goes on from there, bit for bit.
+    void set_state(const double *state, size_t len, float *obs);
+    // Lets a running episode go on past the time limit: the step count restarts at 0. For
+    // certification and calibration rollouts, whose horizon is their own.
+    void restart_clock() { steps_ = 0; }
+
     bool running() const { return running_; }
     uint32_t steps() const { return steps_; }
     // Barrier and Lyapunov values of the state before the last step and of the current one.

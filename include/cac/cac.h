@@ -286,6 +286,35 @@ CAC_API cac_status cac_env_describe(const cac_env *env, char *buffer, size_t cap
                                     size_t *written);
 CAC_API void cac_env_destroy(cac_env *env);
 
+/* ---- environment state ------------------------------------------------------------- */
+/* The environment's whole state (pose, velocities, layout, goal, step count, episode RNG)
+ * as doubles, so a rollout can branch from any state. BUFFER_TOO_SMALL with *written = the
+ * size needed (state may be NULL to ask for it). A host environment has a state only after
+ * cac_env_set_state_callbacks (else BAD_STATE). */
+CAC_API cac_status cac_env_get_state(const cac_env *env, double *state, size_t capacity,
+                                     size_t *written);
+/* Restores a state taken from an environment of the same name and options and writes its
+ * observation; the episode goes on from there, and stepping gives the same bits as the
+ * original trajectory. A state that fails validation changes nothing: wrong size is
+ * SIZE_MISMATCH, NaN or Inf NONFINITE, outside the world (cart-pole: beyond the thresholds;
+ * auv_pool: outside the pool or in contact) or of another environment INVALID_ARG. */
+CAC_API cac_status cac_env_set_state(cac_env *env, const double *state, size_t len, float *obs,
+                                     size_t obs_len);
+
+/* Optional state callbacks of a host environment (copied). get fills state_size values;
+ * set restores them and fills the observation, barriers and Lyapunov value, returning
+ * nonzero (and changing nothing) for a state it rejects: cac_env_set_state then fails with
+ * INVALID_ARG. */
+typedef struct cac_env_state_callbacks {
+    size_t state_size; /* 1..CAC_MAX_ENV_STATE */
+    int (*get_state)(void *user, double *state);
+    int (*set_state)(void *user, const double *state, float *obs, float *barrier,
+                     float *lyapunov);
+} cac_env_state_callbacks;
+#define CAC_MAX_ENV_STATE 1000000
+CAC_API cac_status cac_env_set_state_callbacks(cac_env *env,
+                                               const cac_env_state_callbacks *callbacks);
+
 /* ---- agents ------------------------------------------------------------------------ */
 CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *options,
                                     uint64_t seed, cac_agent **out);
@@ -331,6 +360,91 @@ CAC_API cac_status cac_query_safety(const cac_agent *agent, const float *obs, si
 CAC_API cac_status cac_query_safety_batch(const cac_agent *agent, size_t n, const float *obs,
                                           size_t obs_len, const float *actions, size_t act_len,
                                           cac_safety *out);
+
+/* ---- the safety runtime: certification, calibration, shield, export -------------------
+ * A trained safety critic is an off-policy estimate of a policy that kept changing. The
+ * runtime fits it to the delivered deterministic policy (cac_certify), measures what its
+ * certificate means on Monte Carlo outcomes (cac_calibrate), filters a host's actions with
+ * it (cac_shield) and writes what a controller needs to a small file (cac_agent_export).
+ *
+ * What `certified` promises after cac_calibrate: for states drawn like the calibration
+ * states (the resets of the environment given to cac_calibrate and the states the
+ * deterministic policy visits from them), the probability that the policy leaves the safe
+ * set within `horizon` steps from a certified state is at most epsilon, with confidence
+ * `confidence` over the draw of the calibration states. It says nothing about other
+ * states, other policies, or longer horizons; states unlike the calibration ones (a wider
+ * region, other velocities) need a calibration environment that draws them. */
+
+/* Fits the safety critic to the agent's deterministic policy on env for env_steps
+ * environment steps of fresh rollouts (the actor, the navigation critic and the temperature
+ * do not change). Targets are discounted r1 returns of the policy itself (no minimum over
+ * twins), bootstrapped only after `horizon` steps. The env's resets should cover the states
+ * the certificate will be asked about. options (NULL: defaults):
+ *   horizon=0          steps of each return before it bootstraps (0: where gamma^h < 0.01)
+ *   starts=64          states kept per rollout from its start (0..horizon)
+ *   branch=0.25        probability that a kept state also gets a branch: a uniform random
+ *                      action, then the policy for `horizon` steps, a target for Q1(s, a)
+ *                      (needs cac_env_get_state; 0 without it)
+ *   gradient_steps=0   regression steps on the collected targets (0: 2 per kept sample / batch x 8)
+ *   lr=1e-3            Adam rate of the regression (its own moments)
+ * The progress callback sees env_steps (rollout steps so far), gradient_steps and
+ * critic_loss_safety; a nonzero return stops after the current phase. BAD_STATE on an
+ * exported agent. */
+CAC_API cac_status cac_certify(cac_agent *agent, cac_env *env, uint64_t env_steps,
+                               const char *options, cac_progress_fn progress, void *user);
+
+typedef struct cac_calibration {
+    uint32_t states;           /* states scored by Monte Carlo */
+    uint32_t horizon;          /* steps of each rollout */
+    uint32_t unsafe;           /* of them, those the policy led out of the safe set */
+    double confidence;         /* of the bound below, e.g. 0.95 */
+    double threshold;          /* certificate from which a state is certified (>1: none) */
+    uint32_t certified;        /* states at or above the threshold */
+    uint32_t certified_unsafe; /* of them, unsafe */
+    double risk_bound;         /* upper confidence bound of P(unsafe | certified) */
+    double auroc;              /* of the certificate for "stays safe" */
+    double epsilon;            /* the risk level the threshold was chosen for */
+} cac_calibration;
+
+/* Draws `states` states on env (half its resets, half states the deterministic policy
+ * visits within `horizon` steps of a reset), runs the policy `horizon` steps from each and
+ * sets the agent's threshold: the lowest certificate, tested from the highest down
+ * (fixed-sequence testing, starting where the bound could pass), at which the one-sided
+ * Clopper-Pearson bound at `confidence` on the unsafe fraction among certified states is
+ * at most the agent's epsilon. Saved with the agent and exported; afterwards `certified` in
+ * every answer means certificate >= threshold. states 100..CAC_MAX_CALIBRATION_STATES,
+ * horizon >= 1, confidence in (0, 1). Allowed on exported agents. */
+#define CAC_MAX_CALIBRATION_STATES 1000000
+CAC_API cac_status cac_calibrate(cac_agent *agent, cac_env *env, uint32_t states,
+                                 uint32_t horizon, double confidence, cac_calibration *out);
+/* The last calibration (BAD_STATE if the agent has none). */
+CAC_API cac_status cac_agent_calibration(const cac_agent *agent, cac_calibration *out);
+
+typedef struct cac_shield_info {
+    int intervened;            /* 1: the action returned is not the nominal one */
+    float nominal_certificate; /* Q1(s, nominal) / V_max, clamped */
+    float applied_certificate; /* Q1(s, action) / V_max of the action returned */
+} cac_shield_info;
+
+/* The action to apply at obs: the host's nominal action when Q1(s, nominal) is certified;
+ * else the point nearest the nominal action on the segment from the policy's deterministic
+ * action to it whose Q1 is certified (bisection, CAC_SHIELD_BISECTIONS queries); else the
+ * policy's action (the action the certificate speaks for). The nominal action is clipped to
+ * [-1, 1] first. Const, allocation-free and thread-safe like the queries. info may be NULL. */
+#define CAC_SHIELD_BISECTIONS 10
+CAC_API cac_status cac_shield(const cac_agent *agent, const float *obs, size_t obs_len,
+                              const float *nominal, size_t act_len, float *action,
+                              cac_shield_info *info);
+
+/* Writes the policy, the safety critic and the calibration only (no replay buffer, no
+ * optimizer state, no navigation critic): what a host needs to act, query and shield.
+ * cac_agent_load reads it; the loaded agent answers cac_agent_act, the queries and
+ * cac_shield bit-identically to this one and refuses training calls (cac_train,
+ * cac_agent_update, cac_agent_observe, cac_agent_set_stage, cac_certify, cac_agent_save)
+ * with BAD_STATE. Same file rules as checkpoints. */
+CAC_API cac_status cac_agent_export(const cac_agent *agent, const char *path);
+/* 1 if the agent came from an exported certificate file (serving only), else 0. */
+CAC_API cac_status cac_agent_is_exported(const cac_agent *agent, int *exported);
 
 #ifdef __cplusplus
 }
