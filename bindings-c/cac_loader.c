@@ -42,6 +42,11 @@ static const cac_loader_entry cac_loader_entries[] = {
     CAC_LOADER_ENTRY(agent_dims),      CAC_LOADER_ENTRY(agent_destroy),
     CAC_LOADER_ENTRY(query_safety),    CAC_LOADER_ENTRY(query_safety_batch),
     CAC_LOADER_ENTRY(agent_set_options),
+    CAC_LOADER_ENTRY(env_get_state),   CAC_LOADER_ENTRY(env_set_state),
+    CAC_LOADER_ENTRY(env_set_state_callbacks),
+    CAC_LOADER_ENTRY(certify),         CAC_LOADER_ENTRY(calibrate),
+    CAC_LOADER_ENTRY(agent_calibration), CAC_LOADER_ENTRY(shield),
+    CAC_LOADER_ENTRY(agent_export),    CAC_LOADER_ENTRY(agent_is_exported),
 };
 
 #define CAC_LOADER_N_ENTRIES (sizeof cac_loader_entries / sizeof cac_loader_entries[0])

@@ -7,23 +7,15 @@
 #include "core/trainer.h"
 
 using cac::require_finite;
+using cac::capi::agent_of;
 using cac::capi::guarded;
 using cac::capi::require;
 using cac::capi::require_len;
 
 namespace {
 
-constexpr size_t kMaxObs = 4000, kMaxAct = 64, kMaxQueryRows = 4096;
-
-cac::Agent &agent_of(cac_agent *a) {
-    require(a, "agent");
-    return *a->agent;
-}
-
-const cac::Agent &agent_of(const cac_agent *a) {
-    require(a, "agent");
-    return *a->agent;
-}
+constexpr size_t kMaxObs = CAC_MAX_OBS_DIM, kMaxAct = CAC_MAX_ACT_DIM,
+                 kMaxQueryRows = CAC_MAX_QUERY_ROWS;
 
 cac_safety to_c(const cac::Safety &s) {
     cac_safety r;
@@ -156,11 +148,8 @@ CAC_API cac_status cac_agent_load(const char *path, cac_agent **out) {
         require(path, "path");
         require(out, "out");
         const std::vector<uint8_t> file = cac::read_file(path);
-        const uint8_t *payload;
-        size_t size;
-        cac::unwrap_file(cac::kFileKindAgent, file, &payload, &size);
         auto handle = std::make_unique<cac_agent>();
-        handle->agent = cac::Agent::load(payload, size);
+        handle->agent = cac::Agent::load_file(file);
         *out = handle.release();
     });
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/agent.h"
+#include "core/error.h"
 #include "sim/episode.h"
 
 struct cac_env {
@@ -16,5 +17,21 @@ struct cac_env {
 struct cac_agent {
     std::unique_ptr<cac::Agent> agent;
 };
+
+namespace cac {
+namespace capi {
+
+inline Agent &agent_of(cac_agent *a) {
+    if (!a) fail(CAC_ERR_NULL_ARG, "agent is NULL");
+    return *a->agent;
+}
+
+inline const Agent &agent_of(const cac_agent *a) {
+    if (!a) fail(CAC_ERR_NULL_ARG, "agent is NULL");
+    return *a->agent;
+}
+
+}  // namespace capi
+}  // namespace cac
 
 #endif

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/copy.h"
+#include "core/critic_input.h"
 #include "core/error.h"
 #include "core/finite.h"
 #include "core/half.h"
@@ -31,17 +32,35 @@ constexpr int kQueryChunk = 256;     // rows per pass
 
 }  // namespace
 
-Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
+Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed, bool serving)
     : obs_dim_(obs_dim),
       act_dim_(act_dim),
       config_(config),
+      serving_(serving),
       rng_(seed),
-      pool_(config.threads),
+      pool_(serving ? 1 : config.threads),
       log_alpha_(float(std::log(config.alpha_init))) {
     const int B = config_.batch;
     actor_layout_ = MlpLayout(with_ends(obs_dim, config_.actor_hidden, 2 * act_dim));
     actor_params_.resize(actor_layout_.num_params());
     actor_layout_.init(actor_params_.data(), rng_);
+    actor_ws_one_ = MlpWorkspace(actor_layout_, 1);
+    // A serving agent acts and queries: the actor and the safety critic's twins, nothing that
+    // only training reads (it would be most of the memory: the replay buffer, the moments).
+    const int families = serving ? 1 : (config_.tradeoff ? 1 : 2);
+    for (int f = 0; f < families; ++f) {
+        TwinCritic &c = critic_[f];
+        c.layout = MlpLayout(with_ends(obs_dim + act_dim, config_.critic_hidden, 1));
+        for (int k = 0; k < 2; ++k) {
+            c.params[k].resize(c.layout.num_params());
+            c.layout.init(c.params[k].data(), rng_);
+            if (f == 0) c.half[k].resize(c.params[k].size());
+        }
+    }
+    if (serving) {
+        refresh_query_weights();
+        return;
+    }
     g1_.resize(actor_params_.size());
     g2_.resize(actor_params_.size());
     e_.resize(actor_params_.size());
@@ -49,20 +68,13 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     actor_adam2_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor_stage2});
     d2_.resize(actor_params_.size());
     actor_ws_ = MlpWorkspace(actor_layout_, B);
-    actor_ws_one_ = MlpWorkspace(actor_layout_, 1);
     alpha_adam_ = Adam(1, AdamConfig{config_.lr_alpha});
-
-    const int families = config_.tradeoff ? 1 : 2;
     for (int f = 0; f < families; ++f) {
         TwinCritic &c = critic_[f];
-        c.layout = MlpLayout(with_ends(obs_dim + act_dim, config_.critic_hidden, 1));
         for (int k = 0; k < 2; ++k) {
-            c.params[k].resize(c.layout.num_params());
-            c.layout.init(c.params[k].data(), rng_);
             c.target[k] = c.params[k];
             c.grad[k].resize(c.params[k].size());
             c.transposed[k].resize(c.params[k].size());
-            if (f == 0) c.half[k].resize(c.params[k].size());
             c.adam[k] = Adam(c.params[k].size(), AdamConfig{config_.lr_critic});
             c.ws[k] = MlpWorkspace(c.layout, B);
             c.q[k].resize(B);
@@ -94,6 +106,13 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed)
     refresh_query_weights();
 }
 
+void Agent::require_trainable(const char *call) const {
+    if (serving_)
+        fail(CAC_ERR_BAD_STATE, std::string(call) +
+                                    ": the agent was loaded from an exported certificate file, "
+                                    "which serves queries only (load the full checkpoint to train)");
+}
+
 double Agent::alpha() const {
     return std::exp(double(log_alpha_));
 }
@@ -109,6 +128,7 @@ void Agent::refresh_query_weights() {
 }
 
 void Agent::set_stage(int stage) {
+    require_trainable("stage");
     if (stage != 1 && stage != 2)
         fail(CAC_ERR_INVALID_ARG, "stage: " + std::to_string(stage) + " is not 1 or 2");
     if (config_.tradeoff && stage == 2)
@@ -149,6 +169,7 @@ void Agent::scale_obs(const float *in, float *out, size_t rows) const {
 // ---- replay ----------------------------------------------------------------------------
 
 void Agent::observe(const Transition &t) {
+    require_trainable("cac_agent_observe");
     if (!t.obs) fail(CAC_ERR_NULL_ARG, "transition->obs is NULL");
     if (!t.action) fail(CAC_ERR_NULL_ARG, "transition->action is NULL");
     if (!t.next_obs) fail(CAC_ERR_NULL_ARG, "transition->next_obs is NULL");
@@ -261,19 +282,6 @@ void Agent::run_twins(int families, void (Agent::*fn)(int, int)) {
     pool_.run(2 * families, task);
 }
 
-namespace {
-
-// Writes [obs_j; act_j] into column j of a critic input (O + A rows).
-void fill_critic_input(float *in, const float *obs, const float *act, int O, int A, int B) {
-    for (int j = 0; j < B; ++j) {
-        float *col = in + size_t(j) * (O + A);
-        copy_floats(col, obs + size_t(j) * O, size_t(O));
-        copy_floats(col + O, act + size_t(j) * A, size_t(A));
-    }
-}
-
-}  // namespace
-
 void Agent::critic_targets(int family, int twin) {
     TwinCritic &c = critic_[family];
     const int B = config_.batch;
@@ -339,6 +347,7 @@ void Agent::actor_critic_grad(int family, int twin) {
 }
 
 void Agent::gradient_step() {
+    require_trainable("cac_agent_update");
     if (!can_update())
         fail(CAC_ERR_BAD_STATE,
              "agent: the replay buffer holds " + std::to_string(buffer_.size()) +
@@ -528,11 +537,32 @@ Safety Agent::make_safety(float value) const {
     s.value = value;
     const double c = double(value) / config_.v_max();
     s.certificate = float(c < 0.0 ? 0.0 : (c > 1.0 ? 1.0 : c));
-    s.certified = s.certificate >= float(1.0 - config_.epsilon);
+    s.certified = is_certified(s.certificate);
     return s;
 }
 
 void Agent::query_safety(size_t n, const float *obs, const float *actions, Safety *out) const {
+    // kQueryChunk rows at a time, so the twins' outputs fit on this call's stack.
+    float q0[kQueryChunk], q1[kQueryChunk];
+    for (size_t start = 0; start < n; start += kQueryChunk) {
+        const size_t m = std::min(size_t(kQueryChunk), n - start);
+        safety_twins(m, obs + start * obs_dim_, actions ? actions + start * act_dim_ : nullptr, q0,
+                     q1);
+        for (size_t j = 0; j < m; ++j) out[start + j] = make_safety(std::min(q0[j], q1[j]));
+    }
+}
+
+void Agent::policy_values(size_t n, const float *obs, float *out) const {
+    float q0[kQueryChunk], q1[kQueryChunk];
+    for (size_t start = 0; start < n; start += kQueryChunk) {
+        const size_t m = std::min(size_t(kQueryChunk), n - start);
+        safety_twins(m, obs + start * obs_dim_, nullptr, q0, q1);
+        for (size_t j = 0; j < m; ++j) out[start + j] = 0.5f * (q0[j] + q1[j]);
+    }
+}
+
+void Agent::safety_twins(size_t n, const float *obs, const float *actions, float *q0,
+                         float *q1) const {
     // Everything lives on this call's stack (about 70 KB), so any number of threads may query
     // at once and nothing is allocated. Rows go through in chunks that fit the scratch.
     const TwinCritic &c = critic_[0];
@@ -541,7 +571,6 @@ void Agent::query_safety(size_t n, const float *obs, const float *actions, Safet
     const int chunk = std::min(kQueryChunk, std::max(1, kQueryScratch / width));
     float scratch_a[kQueryScratch], scratch_b[kQueryScratch], input[kQueryScratch];
     float scaled[kQueryScratch];
-    float q0[kQueryChunk], q1[kQueryChunk];
     for (size_t start = 0; start < n; start += size_t(chunk)) {
         const int m = int(std::min(size_t(chunk), n - start));
         // Row-major n x O is column-major O x n: the rows are the network input as they are.
@@ -565,15 +594,13 @@ void Agent::query_safety(size_t n, const float *obs, const float *actions, Safet
         // The twins' weights (four 256 x 256 matrices at the AUV shapes, just over 1 MB) do
         // not quite fit in L2, and read in the same order every time each pass would evict
         // what the next one reads first. Alternating which twin goes first makes a query start
-        // on what the previous one read last: 10-25% faster at batch 1. The order changes no
-        // bit of the result.
+        // on what the previous one read last. The order changes no bit of the result.
         static thread_local unsigned calls = 0;
         const int first = int(calls++ & 1u);
-        float *q[2] = {q0, q1};
+        float *q[2] = {q0 + start, q1 + start};
         for (int k : {first, 1 - first})
             mlp_forward_scratch(c.layout, c.params[k].data(), input, m, scratch_a, scratch_b, q[k],
                                 c.query_half(k, config_.query_half));
-        for (int j = 0; j < m; ++j) out[start + j] = make_safety(std::min(q0[j], q1[j]));
     }
 }
 

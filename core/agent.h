@@ -59,6 +59,19 @@ struct Safety {
     bool certified;
 };
 
+// What cac_calibrate measured and chose (include/cac/cac.h, cac_calibration); saved with
+// the agent. Until `present`, certified means certificate >= 1 - epsilon.
+struct Calibration {
+    bool present = false;
+    uint32_t states = 0, horizon = 0, unsafe = 0, certified = 0, certified_unsafe = 0;
+    double confidence = 0, threshold = 0, risk_bound = 0, auroc = 0, epsilon = 0;
+};
+
+struct ShieldResult {
+    bool intervened = false;
+    float nominal_certificate = 0, applied_certificate = 0;
+};
+
 struct AgentCounters {
     uint64_t env_steps = 0, gradient_steps = 0, episodes = 0;
     uint64_t restrict_unconstrained = 0, restrict_projected = 0, restrict_fallback = 0;
@@ -68,7 +81,10 @@ struct AgentCounters {
 
 class Agent {
   public:
-    Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed);
+    // serving: only the actor and the safety critic, for an agent read from an exported
+    // certificate file; the training calls then throw BAD_STATE.
+    Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
+          bool serving = false);
 
     int obs_dim() const { return obs_dim_; }
     int act_dim() const { return act_dim_; }
@@ -92,6 +108,9 @@ class Agent {
     void act(const float *obs, bool deterministic, float *action);
     // A uniform random action in [-1, 1]^act_dim (warm-up), from the agent's RNG.
     void random_action(float *action);
+    // Draws of the agent's RNG for the loops that drive it (certification, calibration).
+    double uniform01() { return rng_.uniform(); }
+    uint64_t below(uint64_t n) { return rng_.below(n); }
 
     // Validates (sizes, finiteness; throws and stores nothing on failure) and stores.
     void observe(const Transition &t);
@@ -103,9 +122,39 @@ class Agent {
     // deterministic policy; else Q1(s, a). obs is n x obs_dim row-major.
     void query_safety(size_t n, const float *obs, const float *actions, Safety *out) const;
 
-    // Serialization of the whole state (see core/checkpoint.h).
+    // Serialization of the whole state (core/agent_io.cpp).
     void save(std::vector<uint8_t> &out) const;
-    static std::unique_ptr<Agent> load(const uint8_t *data, size_t size);
+    // version: the file's format version (core/serialize.h), for what older files lack.
+    static std::unique_ptr<Agent> load(const uint8_t *data, size_t size, uint32_t version = 2);
+    // The certificate file: actor, safety critic, calibration, RNG (core/agent_io.cpp).
+    void export_to(std::vector<uint8_t> &out) const;
+    static std::unique_ptr<Agent> load_export(const uint8_t *data, size_t size);
+    // Either kind of cac file, by the kind in its header.
+    static std::unique_ptr<Agent> load_file(const std::vector<uint8_t> &file);
+
+    bool serving() const { return serving_; }
+    // Throws BAD_STATE naming `call` on a serving agent.
+    void require_trainable(const char *call) const;
+
+    // ---- the safety runtime (core/agent_safety.cpp) ----
+    const Calibration &calibration() const { return calibration_; }
+    void set_calibration(const Calibration &c) { calibration_ = c; }
+    // Whether a certificate counts as certified: the calibrated threshold, else 1 - epsilon.
+    bool is_certified(float certificate) const;
+    // pi_det(obs) on this call's stack (const, reentrant, allocation-free).
+    void deterministic_action(const float *obs, float *action) const;
+    // The action to apply instead of a host's nominal one (cac_shield; const, reentrant).
+    void shield(const float *obs, const float *nominal, float *action, ShieldResult *out) const;
+    // Mean over the twin safety critics of Q1(s, pi_det(s)) for n rows of obs: the value
+    // of the policy that certification bootstraps from (no minimum: it evaluates).
+    void policy_values(size_t n, const float *obs, float *out) const;
+    // One Adam step of each safety twin on 0.5 mean (Q_k(s, a) - y)^2 over `batch` rows
+    // (obs batch x obs_dim, act batch x act_dim, row-major); returns the mean loss.
+    double fit_safety_critic(const float *obs, const float *act, const float *y, Adam adam[2]);
+    // After fitting: targets equal the fitted twins, derived copies refreshed.
+    void finish_safety_fit();
+    // r1 of a transition from barrier values, with the agent's alpha0.
+    float safety_reward_of(const float *h, const float *h_next, size_t n_barriers) const;
 
     // Bitwise equality of every learned and sampled state (weights, optimizer moments,
     // RNG, buffer, counters): what a checkpoint must preserve.
@@ -138,6 +187,11 @@ class Agent {
     bool bootstraps(int family, size_t index) const;
     void run_twins(int families, void (Agent::*fn)(int, int));
     Safety make_safety(float value) const;
+    // Runs the safety twins on n rows (actions NULL: the deterministic policy's); q0 and q1
+    // receive each twin's outputs. Stack scratch only.
+    void safety_twins(size_t n, const float *obs, const float *actions, float *q0,
+                      float *q1) const;
+    void fit_twin(int family, int twin);
     // The safety critic's half weights from its float ones, if query_precision=half.
     void refresh_query_weights();
     // Copies rows observations (row-major) into out, scaled by obs_scale.
@@ -145,6 +199,11 @@ class Agent {
 
     int obs_dim_, act_dim_;
     AgentConfig config_;
+    bool serving_ = false;
+    Calibration calibration_;
+    // fit_safety_critic's arguments for its twin tasks.
+    const float *fit_y_ = nullptr;
+    Adam *fit_adam_ = nullptr;
     int stage_ = 1;
     Rng rng_;
     ThreadPool pool_;

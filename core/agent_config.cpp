@@ -74,8 +74,8 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     Options o(text);
     AgentConfig c;
     c.obs_scale = o.get_double_list("obs_scale", {}, obs_dim, obs_dim, -1e6, 1e6);
-    c.actor_hidden = o.get_int_list("actor_hidden", c.actor_hidden, 1, 8, 1, 4096);
-    c.critic_hidden = o.get_int_list("critic_hidden", c.critic_hidden, 1, 8, 1, 4096);
+    c.actor_hidden = o.get_int_list("actor_hidden", c.actor_hidden, 1, 8, 1, CAC_MAX_HIDDEN_WIDTH);
+    c.critic_hidden = o.get_int_list("critic_hidden", c.critic_hidden, 1, 8, 1, CAC_MAX_HIDDEN_WIDTH);
     c.gamma = o.get_double("gamma", c.gamma, 1e-6, 0.999999);
     if (!(c.gamma < 1.0)) fail(CAC_ERR_INVALID_ARG, "options: key 'gamma' must be below 1");
     c.tau = o.get_double("tau", c.tau, 1e-9, 1.0);

@@ -1,6 +1,7 @@
 // Serialization of the whole agent: options, stage, RNG, every network with its target and
 // Adam moments, the temperature, counters and the filled part of the replay buffer, so a
 // loaded agent answers queries exactly as the saved one and resumes training bit-exactly.
+#include <cmath>
 #include <cstring>
 
 #include "core/agent.h"
@@ -29,9 +30,52 @@ void add_missing_key(std::string &options, const std::string &key, const char *v
         options += (options.empty() ? "" : ";") + key + "=" + value;
 }
 
+void write_calibration(ByteWriter &w, const Calibration &c) {
+    w.pod(uint8_t(c.present ? 1 : 0));
+    for (uint32_t v : {c.states, c.horizon, c.unsafe, c.certified, c.certified_unsafe}) w.pod(v);
+    for (double v : {c.confidence, c.threshold, c.risk_bound, c.auroc, c.epsilon}) w.pod(v);
+}
+
+Calibration read_calibration(ByteReader &r) {
+    Calibration c;
+    const uint8_t present = r.pod<uint8_t>();
+    if (present > 1) fail(CAC_ERR_FORMAT, "checkpoint: bad calibration flag");
+    c.present = present == 1;
+    for (uint32_t *v : {&c.states, &c.horizon, &c.unsafe, &c.certified, &c.certified_unsafe})
+        *v = r.pod<uint32_t>();
+    for (double *v : {&c.confidence, &c.threshold, &c.risk_bound, &c.auroc, &c.epsilon})
+        *v = r.pod<double>();
+    // A threshold decides what `certified` means: it must be a number a certificate can be
+    // compared with, never NaN (which would certify nothing while looking calibrated).
+    const bool sane = std::isfinite(c.threshold) && c.threshold >= 0.0 && c.threshold <= 2.0 &&
+                      std::isfinite(c.confidence) && std::isfinite(c.risk_bound) &&
+                      std::isfinite(c.auroc) && std::isfinite(c.epsilon) &&
+                      c.certified <= c.states && c.certified_unsafe <= c.certified &&
+                      c.unsafe <= c.states;
+    if (c.present && !sane) fail(CAC_ERR_FORMAT, "checkpoint: bad calibration values");
+    return c;
+}
+
+// Reads stored options into a config, as the file's options (FORMAT if they do not parse).
+AgentConfig stored_config(std::string options, uint64_t obs_dim, uint64_t act_dim) {
+    try {
+        return parse_agent_config(options.c_str(), int(obs_dim), int(act_dim));
+    } catch (const Error &e) {
+        fail(CAC_ERR_FORMAT, std::string("checkpoint: stored options are invalid: ") + e.what());
+    }
+}
+
+void check_dims_read(uint64_t obs_dim, uint64_t act_dim) {
+    if (obs_dim == 0 || obs_dim > CAC_MAX_OBS_DIM || act_dim == 0 || act_dim > CAC_MAX_ACT_DIM)
+        fail(CAC_ERR_FORMAT, "checkpoint: bad dimensions");
+}
+
 }  // namespace
 
 void Agent::save(std::vector<uint8_t> &out) const {
+    if (serving_)
+        fail(CAC_ERR_BAD_STATE, "agent: loaded from an exported certificate file, it has no "
+                                "training state to save (cac_agent_export writes it again)");
     std::vector<uint8_t> payload;
     ByteWriter w(payload);
     w.u64(uint64_t(obs_dim_));
@@ -73,14 +117,14 @@ void Agent::save(std::vector<uint8_t> &out) const {
     });
     w.u64(n);
     w.raw(b.done_flags().data(), n);
+    write_calibration(w, calibration_);
     wrap_file(kFileKindAgent, payload, out);
 }
 
-std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
+std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t version) {
     ByteReader r(data, size);
     const uint64_t obs_dim = r.u64(), act_dim = r.u64();
-    if (obs_dim == 0 || obs_dim > 4000 || act_dim == 0 || act_dim > 64)
-        fail(CAC_ERR_FORMAT, "checkpoint: bad dimensions");
+    check_dims_read(obs_dim, act_dim);
     std::string options = r.str(1 << 16);
     // Checkpoints from before safe_termination_bootstraps existed trained with a terminal
     // safety target at every termination: they resume with it, as they ran.
@@ -88,12 +132,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
     // Those from before query_precision existed answered queries in float: they still do,
     // whatever auto would choose for their shapes.
     add_missing_key(options, "query_precision", "float");
-    AgentConfig config;
-    try {
-        config = parse_agent_config(options.c_str(), int(obs_dim), int(act_dim));
-    } catch (const Error &e) {
-        fail(CAC_ERR_FORMAT, std::string("checkpoint: stored options are invalid: ") + e.what());
-    }
+    const AgentConfig config = stored_config(options, obs_dim, act_dim);
     auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0);
     Agent &g = *agent;
     const uint64_t stage = r.u64();
@@ -136,9 +175,56 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size) {
             fail(CAC_ERR_FORMAT, "checkpoint: bad episode ending in the replay buffer");
     b.restore_position(size_t(n), size_t(next));
     g.store_rewards(0, size_t(n));
+    if (version >= 2) g.calibration_ = read_calibration(r);
     g.refresh_query_weights();
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");
     return agent;
+}
+
+void Agent::export_to(std::vector<uint8_t> &out) const {
+    std::vector<uint8_t> payload;
+    ByteWriter w(payload);
+    w.u64(uint64_t(obs_dim_));
+    w.u64(uint64_t(act_dim_));
+    w.str(config_.canonical);
+    w.u64(uint64_t(stage_));
+    w.raw(rng_.state(), 4 * sizeof(uint64_t));
+    w.vec(actor_params_);
+    for (int k = 0; k < 2; ++k) w.vec(critic_[0].params[k]);
+    write_calibration(w, calibration_);
+    wrap_file(kFileKindCertificate, payload, out);
+}
+
+std::unique_ptr<Agent> Agent::load_export(const uint8_t *data, size_t size) {
+    ByteReader r(data, size);
+    const uint64_t obs_dim = r.u64(), act_dim = r.u64();
+    check_dims_read(obs_dim, act_dim);
+    const AgentConfig config = stored_config(r.str(1 << 16), obs_dim, act_dim);
+    auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0, true);
+    Agent &g = *agent;
+    const uint64_t stage = r.u64();
+    if (stage != 1 && stage != 2) fail(CAC_ERR_FORMAT, "certificate file: bad stage");
+    g.stage_ = int(stage);
+    uint64_t s[4];
+    r.raw(s, sizeof s);
+    g.rng_.set_state(s);
+    r.vec_into(g.actor_params_, g.actor_params_.size(), "actor");
+    for (int k = 0; k < 2; ++k)
+        r.vec_into(g.critic_[0].params[k], g.critic_[0].params[k].size(), "safety critic");
+    g.calibration_ = read_calibration(r);
+    if (!r.at_end()) fail(CAC_ERR_FORMAT, "certificate file: trailing data");
+    g.refresh_query_weights();
+    return agent;
+}
+
+std::unique_ptr<Agent> Agent::load_file(const std::vector<uint8_t> &file) {
+    uint32_t kind, version;
+    const uint8_t *payload;
+    size_t size;
+    unwrap_any_file(file, &kind, &version, &payload, &size);
+    if (kind == kFileKindAgent) return load(payload, size, version);
+    if (kind == kFileKindCertificate) return load_export(payload, size);
+    fail(CAC_ERR_FORMAT, "path: the cac file holds another kind of object");
 }
 
 bool Agent::same_state(const Agent &o) const {

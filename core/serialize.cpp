@@ -46,28 +46,37 @@ void wrap_file(uint32_t kind, const std::vector<uint8_t> &payload, std::vector<u
     w.pod(crc32(file.data(), file.size()));
 }
 
-void unwrap_file(uint32_t kind, const std::vector<uint8_t> &file, const uint8_t **payload,
-                 size_t *payload_size) {
+void unwrap_any_file(const std::vector<uint8_t> &file, uint32_t *kind, uint32_t *version,
+                     const uint8_t **payload, size_t *payload_size) {
     const size_t header = sizeof kMagic + 4 + 4 + 8;
     if (file.size() < header + 4 || std::memcmp(file.data(), kMagic, sizeof kMagic) != 0)
         fail(CAC_ERR_FORMAT, "path: not a cac file (bad magic or too short)");
     ByteReader r(file.data() + sizeof kMagic, header - sizeof kMagic);
-    const uint32_t version = r.pod<uint32_t>();
+    const uint32_t file_version = r.pod<uint32_t>();
     const uint32_t file_kind = r.pod<uint32_t>();
     const uint64_t size = r.u64();
-    if (version != kFormatVersion)
-        fail(CAC_ERR_FORMAT, "path: cac file format version " + std::to_string(version) +
+    if (file_version < kOldestFormatVersion || file_version > kFormatVersion)
+        fail(CAC_ERR_FORMAT, "path: cac file format version " + std::to_string(file_version) +
                                  " is not supported (this library reads " +
+                                 std::to_string(kOldestFormatVersion) + " to " +
                                  std::to_string(kFormatVersion) + ")");
-    if (file_kind != kind) fail(CAC_ERR_FORMAT, "path: the cac file holds another kind of object");
     if (size != file.size() - header - 4)
         fail(CAC_ERR_FORMAT, "path: cac file is truncated or has trailing data");
     uint32_t stored;
     std::memcpy(&stored, file.data() + file.size() - 4, 4);
     if (stored != crc32(file.data(), file.size() - 4))
         fail(CAC_ERR_FORMAT, "path: cac file checksum mismatch (corrupted)");
+    *kind = file_kind;
+    *version = file_version;
     *payload = file.data() + header;
     *payload_size = size_t(size);
+}
+
+void unwrap_file(uint32_t kind, const std::vector<uint8_t> &file, const uint8_t **payload,
+                 size_t *payload_size) {
+    uint32_t file_kind, version;
+    unwrap_any_file(file, &file_kind, &version, payload, payload_size);
+    if (file_kind != kind) fail(CAC_ERR_FORMAT, "path: the cac file holds another kind of object");
 }
 
 void write_file_atomic(const std::string &path, const std::vector<uint8_t> &bytes) {

@@ -97,13 +97,20 @@ void wrap_file(uint32_t kind, const std::vector<uint8_t> &payload, std::vector<u
 // Checks magic, version, kind, size and checksum; returns the payload's span in `file`.
 void unwrap_file(uint32_t kind, const std::vector<uint8_t> &file, const uint8_t **payload,
                  size_t *payload_size);
+// The same for any kind: *kind and *version receive the file's (a version this library
+// reads: kOldestFormatVersion .. kFormatVersion).
+void unwrap_any_file(const std::vector<uint8_t> &file, uint32_t *kind, uint32_t *version,
+                     const uint8_t **payload, size_t *payload_size);
 
 // Writes to `path.tmp.<pid>` then renames over `path`, so a crash never leaves a torn file.
 void write_file_atomic(const std::string &path, const std::vector<uint8_t> &bytes);
 std::vector<uint8_t> read_file(const std::string &path);
 
-constexpr uint32_t kFileKindAgent = 1;
-constexpr uint32_t kFormatVersion = 1;
+constexpr uint32_t kFileKindAgent = 1;        // a checkpoint: everything training needs
+constexpr uint32_t kFileKindCertificate = 2;  // cac_agent_export: what serving needs
+// Version 2 added the calibration to checkpoints; version 1 files load without one.
+constexpr uint32_t kFormatVersion = 2;
+constexpr uint32_t kOldestFormatVersion = 1;
 
 }  // namespace cac
 

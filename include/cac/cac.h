@@ -187,6 +187,12 @@ typedef enum cac_status {
     CAC_ERR_INTERNAL = 10         /* a bug in cac or a failing host callback */
 } cac_status;
 
+/* Limits of what the library accepts (larger values are CAC_ERR_INVALID_ARG). */
+#define CAC_MAX_OBS_DIM 4000      /* observation length of an agent */
+#define CAC_MAX_ACT_DIM 64        /* action length of an agent */
+#define CAC_MAX_HIDDEN_WIDTH 4096 /* width of a hidden layer */
+#define CAC_MAX_QUERY_ROWS 4096   /* rows of one cac_query_safety_batch call */
+
 typedef struct cac_env cac_env;     /* opaque */
 typedef struct cac_agent cac_agent; /* opaque */
 

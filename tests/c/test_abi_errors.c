@@ -1447,15 +1447,20 @@ static void test_checkpoints(void) {
         CHECK(ok_all);
         /* header fields behind a valid checksum */
         memcpy(copy, bytes, size);
-        copy[8] = 2; /* version 2 */
+        copy[8] = 3; /* version 3, newer than this library */
         fix_crc(copy, size);
         CHECK(write_bytes(bad, copy, size));
-        EXPECT_LOAD_FAILS(bad, CAC_ERR_FORMAT, "format version 2");
+        EXPECT_LOAD_FAILS(bad, CAC_ERR_FORMAT, "format version 3");
         memcpy(copy, bytes, size);
-        copy[12] = 2; /* another kind */
+        copy[12] = 9; /* another kind */
         fix_crc(copy, size);
         CHECK(write_bytes(bad, copy, size));
-        EXPECT_LOAD_FAILS(bad, CAC_ERR_FORMAT, "kind 2");
+        EXPECT_LOAD_FAILS(bad, CAC_ERR_FORMAT, "kind 9");
+        memcpy(copy, bytes, size);
+        copy[12] = 2; /* a checkpoint's payload under the certificate file's kind */
+        fix_crc(copy, size);
+        CHECK(write_bytes(bad, copy, size));
+        EXPECT_LOAD_FAILS(bad, CAC_ERR_FORMAT, "kind 2 with a checkpoint's payload");
         memcpy(copy, bytes, size);
         copy[16] ^= 0x01; /* payload size */
         fix_crc(copy, size);

@@ -413,8 +413,10 @@ TEST(AgentTerminal, CheckpointsWithoutTheKeyLoadWithoutTheBootstrap) {
     EXPECT_FALSE(b->config().safe_termination_bootstraps);
     EXPECT_NE(b->config().canonical.find("safe_termination_bootstraps=0"), std::string::npos);
     std::vector<uint8_t> old = payload_of(*a);
-    // The payload ends with the replay buffer's episode endings, one byte each: 0, 1 or 2.
-    old.back() = 7;
+    // The payload ends with the replay buffer's episode endings, one byte each (0, 1 or 2),
+    // then the calibration record (a flag, five u32 and five doubles).
+    constexpr size_t kCalibrationBytes = 1 + 5 * 4 + 5 * 8;
+    old[old.size() - 1 - kCalibrationBytes] = 7;
     try {
         Agent::load(old.data(), old.size());
         ADD_FAILURE() << "an ending of 7 was accepted";

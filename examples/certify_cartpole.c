@@ -1,0 +1,280 @@
+/* The safety runtime on a trained cart-pole, as a host would use it: certify the safety
+ * critic for the delivered policy, calibrate what `certified` means, export the certificate
+ * file, then check both on held-out Monte Carlo states over the whole track.
+ *
+ * Certification and calibration draw states over the whole track (|x| <= 2.4, |theta| <= 12
+ * degrees, velocities up to +-0.5) and along the policy's trajectories from them. The
+ * held-out check draws fresh states over the whole track twice, with velocities up to +-0.05
+ * and up to +-0.5, runs the exported agent's deterministic policy 1000 steps from each, and
+ * compares the certificate with what happened: unsafe within the calibration horizon, and the
+ * discounted safety return G / V_max that the certificate estimates.
+ */
+#define _GNU_SOURCE
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "cac/cac.h"
+#include "rank_stats.h"
+
+#define HORIZON 500 /* the calibration horizon: one cart-pole episode */
+
+typedef struct settings {
+    const char *agent_path, *certificate_path;
+    unsigned long long certify_steps, seed;
+    unsigned calibration_states, heldout_states;
+    double epsilon, confidence, gamma;
+} settings;
+
+static double now_seconds(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int check(cac_status s, const char *what) {
+    if (s != CAC_OK) {
+        fprintf(stderr, "%s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
+        return 1;
+    }
+    return 0;
+}
+
+static int on_progress(void *user, const cac_train_stats *s) {
+    const double *start = (const double *)user;
+    if (s->gradient_steps == 0)
+        printf("  certify: %llu rollout steps, %llu rollouts, %.1f s\n",
+               (unsigned long long)s->env_steps, (unsigned long long)s->episodes,
+               now_seconds() - *start);
+    else if (s->gradient_steps % 5000 == 0)
+        printf("  certify: fit step %llu, loss %.4f, %.1f s\n",
+               (unsigned long long)s->gradient_steps, s->critic_loss_safety,
+               now_seconds() - *start);
+    fflush(stdout);
+    return 0;
+}
+
+/* P(X <= k), X ~ Binomial(n, p), and the one-sided upper Clopper-Pearson bound, for the
+ * interval of the held-out false-certified rate. */
+static double binomial_cdf(unsigned k, unsigned n, double p) {
+    double sum = 0;
+    unsigned i;
+    if (k >= n) return 1;
+    for (i = 0; i <= k; ++i)
+        sum += exp(lgamma(n + 1.0) - lgamma(i + 1.0) - lgamma(n - i + 1.0) + i * log(p) +
+                   (n - i) * log1p(-p));
+    return sum;
+}
+
+static double upper_bound(unsigned k, unsigned n, double confidence) {
+    double lo = n ? (double)k / n : 0, hi = 1;
+    int i;
+    if (n == 0 || k >= n) return 1;
+    for (i = 0; i < 60; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        if (binomial_cdf(k, n, mid) > 1 - confidence)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return hi;
+}
+
+/* Held-out states: reset, certificate (from the exported agent, compared with the full one
+ * bit for bit), then 1000 steps of the policy. */
+static int heldout(const settings *st, cac_agent *full, cac_agent *exported, double velocity,
+                   unsigned long long seed) {
+    char options[128];
+    const unsigned n = st->heldout_states;
+    const double v_max = 1.0 / (1.0 - st->gamma), x_train = 0.8 * 2.4,
+                 theta_train = 0.8 * 12 * 3.14159265358979323846 / 180;
+    double *cert = calloc(n, sizeof *cert), bias = 0;
+    int *stays = calloc(n, sizeof *stays), status = 1;
+    unsigned i, certified = 0, certified_unsafe = 0, safe = 0, safe_certified = 0, in_range = 0,
+                mismatches = 0;
+    cac_env *env = NULL;
+    snprintf(options, sizeof options, "reset_scale=1;reset_velocity=%g;max_steps=1000", velocity);
+    if (!cert || !stays) goto done;
+    if (check(cac_env_create("cartpole", options, seed, &env), "cac_env_create")) goto done;
+    for (i = 0; i < n; ++i) {
+        float obs[4], act;
+        cac_safety s, s_full;
+        cac_step_info info;
+        double g = 0, discount = 1;
+        int t, unsafe = 0;
+        if (check(cac_env_reset(env, obs, 4), "cac_env_reset")) goto done;
+        if (check(cac_query_safety(exported, obs, 4, NULL, 0, &s), "cac_query_safety")) goto done;
+        if (check(cac_query_safety(full, obs, 4, NULL, 0, &s_full), "cac_query_safety")) goto done;
+        if (memcmp(&s, &s_full, sizeof s) != 0) ++mismatches;
+        const int in_training_range = fabs(obs[0]) <= x_train && fabs(obs[2]) <= theta_train;
+        for (t = 1; t <= 1000; ++t) {
+            if (check(cac_agent_act(exported, obs, 4, 1, &act, 1), "cac_agent_act")) goto done;
+            if (check(cac_env_step(env, &act, 1, obs, 4, &info), "cac_env_step")) goto done;
+            g += discount * info.r1;
+            discount *= st->gamma;
+            if (info.unsafe && t <= HORIZON) unsafe = 1;
+            if (info.terminated || info.truncated) break;
+        }
+        cert[i] = s.certificate;
+        stays[i] = !unsafe;
+        safe += (unsigned)stays[i];
+        if (s.certified) {
+            ++certified;
+            certified_unsafe += (unsigned)unsafe;
+            safe_certified += (unsigned)!unsafe;
+        }
+        if (in_training_range) {
+            ++in_range;
+            bias += s.certificate - g / v_max;
+        }
+    }
+    printf("held-out, velocities up to +-%g (%u states, seed %llu):\n", velocity, n, seed);
+    printf("  %u stay safe for %d steps; %u certified, %u of them unsafe: false-certified rate "
+           "%.2f%% (95%% upper bound %.2f%%)\n",
+           safe, HORIZON, certified, certified_unsafe,
+           certified ? 100.0 * certified_unsafe / certified : 0.0,
+           100.0 * upper_bound(certified_unsafe, certified, 0.95));
+    printf("  certified share of the states that stay safe %.1f%%; AUROC %.3f; "
+           "mean certificate - G/V_max in the training range %+.4f (%u states)\n",
+           safe ? 100.0 * safe_certified / safe : 0.0, auroc(cert, stays, n),
+           in_range ? bias / in_range : 0.0, in_range);
+    printf("  exported and full agent answered alike on %u of %u states\n", n - mismatches, n);
+    status = mismatches != 0;
+done:
+    cac_env_destroy(env);
+    free(cert);
+    free(stays);
+    return status;
+}
+
+static void usage(FILE *f, const char *argv0) {
+    fprintf(f,
+            "usage: %s [options] AGENT_FILE\n"
+            "  --certificate PATH       exported certificate file (default cartpole_certificate.cac)\n"
+            "  --certify-steps N        rollout steps of cac_certify (default 2000000)\n"
+            "  --calibration-states N   states of cac_calibrate (default 6000)\n"
+            "  --heldout N              held-out states per velocity range (default 3000)\n"
+            "  --epsilon E              risk level of `certified` (default 0.01)\n"
+            "  --confidence C           confidence of the bound (default 0.95)\n"
+            "  --seed N                 base seed of the environments (default 7)\n"
+            "  --gamma G                the agent's discount (default 0.99)\n"
+            "  --help\n"
+            "AGENT_FILE is certified, calibrated and saved again in place.\n",
+            argv0);
+}
+
+static int parse_number(const char *text, double lo, double hi, const char *name, double *out) {
+    char *end;
+    const double v = strtod(text, &end);
+    if (end == text || *end || !(v >= lo && v <= hi)) {
+        fprintf(stderr, "--%s: '%s' is not a number in [%g, %g]\n", name, text, lo, hi);
+        return 1;
+    }
+    *out = v;
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    static const struct option longopts[] = {{"certificate", required_argument, 0, 'o'},
+                                             {"certify-steps", required_argument, 0, 's'},
+                                             {"calibration-states", required_argument, 0, 'c'},
+                                             {"heldout", required_argument, 0, 'H'},
+                                             {"epsilon", required_argument, 0, 'e'},
+                                             {"confidence", required_argument, 0, 'C'},
+                                             {"seed", required_argument, 0, 'S'},
+                                             {"gamma", required_argument, 0, 'g'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
+    settings st = {NULL, "cartpole_certificate.cac", 2000000, 7, 6000, 3000, 0.01, 0.95, 0.99};
+    cac_agent *agent = NULL, *exported = NULL;
+    cac_env *env = NULL;
+    cac_calibration cal;
+    char eps_option[64];
+    double start = now_seconds(), v;
+    int opt, status = 1;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        switch (opt) {
+            case 'o': st.certificate_path = optarg; break;
+            case 's':
+                if (parse_number(optarg, 1000, 1e12, "certify-steps", &v)) return 2;
+                st.certify_steps = (unsigned long long)v;
+                break;
+            case 'c':
+                if (parse_number(optarg, 100, 1e6, "calibration-states", &v)) return 2;
+                st.calibration_states = (unsigned)v;
+                break;
+            case 'H':
+                if (parse_number(optarg, 10, 1e7, "heldout", &v)) return 2;
+                st.heldout_states = (unsigned)v;
+                break;
+            case 'e':
+                if (parse_number(optarg, 0, 1, "epsilon", &st.epsilon)) return 2;
+                break;
+            case 'C':
+                if (parse_number(optarg, 0.5, 0.9999, "confidence", &st.confidence)) return 2;
+                break;
+            case 'S':
+                if (parse_number(optarg, 0, 1e15, "seed", &v)) return 2;
+                st.seed = (unsigned long long)v;
+                break;
+            case 'g':
+                if (parse_number(optarg, 0.5, 0.9999, "gamma", &st.gamma)) return 2;
+                break;
+            case 'h': usage(stdout, argv[0]); return 0;
+            default: usage(stderr, argv[0]); return 2;
+        }
+    }
+    if (optind + 1 != argc) {
+        usage(stderr, argv[0]);
+        return 2;
+    }
+    st.agent_path = argv[optind];
+    if (check(cac_agent_load(st.agent_path, &agent), "cac_agent_load")) return 1;
+
+    /* Certification and calibration see the whole track, and velocities up to +-0.5. */
+    if (check(cac_env_create("cartpole", "reset_scale=1;reset_velocity=0.5", st.seed, &env),
+              "cac_env_create"))
+        goto done;
+    printf("certifying %s: %llu rollout steps over the whole track\n", st.agent_path,
+           st.certify_steps);
+    if (check(cac_certify(agent, env, st.certify_steps, NULL, on_progress, &start), "cac_certify"))
+        goto done;
+    snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", st.epsilon);
+    if (check(cac_agent_set_options(agent, eps_option), "cac_agent_set_options")) goto done;
+    cac_env_destroy(env);
+    env = NULL;
+    if (check(cac_env_create("cartpole", "reset_scale=1;reset_velocity=0.5", st.seed + 1, &env),
+              "cac_env_create"))
+        goto done;
+    if (check(cac_calibrate(agent, env, st.calibration_states, HORIZON, st.confidence, &cal),
+              "cac_calibrate"))
+        goto done;
+    printf("calibrated on %u states (%u unsafe within %u steps): threshold %.6f certifies %u, "
+           "%u of them unsafe; P(unsafe | certified) <= %.4f at %.0f%% confidence (epsilon "
+           "%g); AUROC %.3f (%.1f s)\n",
+           cal.states, cal.unsafe, cal.horizon, cal.threshold, cal.certified,
+           cal.certified_unsafe, cal.risk_bound, 100 * cal.confidence, cal.epsilon, cal.auroc,
+           now_seconds() - start);
+    if (check(cac_agent_save(agent, st.agent_path), "cac_agent_save")) goto done;
+    if (check(cac_agent_export(agent, st.certificate_path), "cac_agent_export")) goto done;
+    if (check(cac_agent_load(st.certificate_path, &exported), "cac_agent_load (certificate)"))
+        goto done;
+    printf("saved %s and exported %s\n", st.agent_path, st.certificate_path);
+    printf("what `certified` promises: from states drawn like the calibration states, the "
+           "policy leaves the track within %u steps with probability at most %g (confidence "
+           "%g)\n",
+           cal.horizon, cal.epsilon, cal.confidence);
+    if (heldout(&st, agent, exported, 0.05, st.seed + 100)) goto done;
+    if (heldout(&st, agent, exported, 0.5, st.seed + 200)) goto done;
+    printf("certification, calibration and the held-out check took %.1f s\n",
+           now_seconds() - start);
+    status = 0;
+done:
+    cac_env_destroy(env);
+    cac_agent_destroy(agent);
+    cac_agent_destroy(exported);
+    return status;
+}
