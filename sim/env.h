@@ -12,6 +12,11 @@
 namespace cac {
 namespace sim {
 
+// The first entry of Episode's state: a fixed number per kind of environment, so that a
+// state is never restored into an environment of another kind.
+enum class EnvKind : uint32_t { cartpole = 1, auv_pool = 2, custom = 3 };
+const char *env_kind_name(EnvKind kind);
+
 struct StepOutcome {
     bool terminated = false;    // the episode ends here (no bootstrap)
     bool collided = false;      // physical contact
@@ -33,6 +38,8 @@ class Env {
                              float *lyapunov) = 0;
     // JSON object describing the layout and current pose.
     virtual std::string describe() const = 0;
+    // Environments outside the built-ins are host environments, whatever their class.
+    virtual EnvKind kind() const { return EnvKind::custom; }
 
     // The environment's own state as doubles (pose, velocities, layout, goal, whatever its
     // step depends on): state_size() values, 0 when it has none (a host environment without
@@ -45,6 +52,15 @@ class Env {
     // entry for a state outside the world, changing nothing.
     virtual void set_state(const double *state, float *obs, float *barrier, float *lyapunov);
 };
+
+// Checks of restored state entries, for every environment's set_state. `name` names the
+// entry in the message of the cac::Error(CAC_ERR_INVALID_ARG) thrown when the check fails.
+// |value| <= bound.
+void require_within(double value, double bound, const char *name, const char *what);
+// An integer in [0, max]; returns it.
+uint64_t require_count(double value, double max, const char *name);
+// A value the observation can carry: finite once rounded to float.
+void require_float_range(double value, const char *name);
 
 }  // namespace sim
 }  // namespace cac

@@ -36,8 +36,11 @@ class Episode {
     // Needs a running episode (else BAD_STATE); action must be finite.
     StepInfo step(const float *action, float *next_obs);
 
-    // The whole state: a header (environment kind, running flag, step count, episode RNG)
-    // then the environment's own state. 0 when the environment has no state.
+    // The whole state: a header of kStateHeader values (environment kind, layout version,
+    // running flag, step count, then the episode RNG's four words, each as its low and high
+    // 32 bits) then the environment's own state. 0 when the environment has no state.
+    static constexpr size_t kStateHeader = 12;
+    static constexpr uint32_t kStateVersion = 1;
     size_t state_size() const;
     void get_state(double *state) const;  // state_size() values; BAD_STATE without state
     // Validates (SIZE_MISMATCH, NONFINITE, INVALID_ARG naming the entry; nothing changes on
@@ -57,10 +60,14 @@ class Episode {
     float lyapunov() const { return l_; }
 
   private:
+    // Throws unless the header can be restored into this episode; returns the RNG words.
+    void check_header(const double *state, uint64_t words[4]) const;
+
     std::unique_ptr<Env> env_;
     Rng rng_;
     double alpha0_, beta0_;
     std::vector<float> h_, prev_h_;
+    std::vector<float> restored_h_;  // set_state's barrier until the state is accepted
     float l_ = 0, prev_l_ = 0;
     uint32_t steps_ = 0;
     bool running_ = false;
