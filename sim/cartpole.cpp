@@ -47,6 +47,19 @@ void CartPole::set_state(const double s[4]) {
     std::copy(s, s + 4, s_);
 }
 
+void CartPole::get_state(double *state) const {
+    std::copy(s_, s_ + 4, state);
+}
+
+void CartPole::set_state(const double *state, float *obs, float *barrier, float *lyapunov) {
+    const char *names[4] = {"x", "v", "theta", "omega"};
+    for (int i = 0; i < 4; ++i) require_float_range(state[i], names[i]);
+    require_within(state[0], params_.x_threshold, "x", "x_threshold");
+    require_within(state[2], theta_threshold_, "theta", "the theta threshold");
+    set_state(state);
+    observe(obs, barrier, lyapunov);
+}
+
 void CartPole::observe(float *obs, float *barrier, float *lyapunov) const {
     for (int i = 0; i < 4; ++i) obs[i] = float(s_[i]);
     const double xt2 = params_.x_threshold * params_.x_threshold;

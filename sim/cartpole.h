@@ -41,6 +41,13 @@ class CartPole : public Env {
     StepOutcome step(const float *action, float *next_obs, float *barrier,
                      float *lyapunov) override;
     std::string describe() const override;
+    EnvKind kind() const override { return EnvKind::cartpole; }
+
+    // The restorable state is (x, v, theta, omega); a state beyond the thresholds (one that
+    // terminates) is outside the world.
+    size_t state_size() const override { return 4; }
+    void get_state(double *state) const override;
+    void set_state(const double *state, float *obs, float *barrier, float *lyapunov) override;
 
     // For tests and hosts that start from a chosen state: s = (x, v, theta, omega).
     void set_state(const double s[4]);
