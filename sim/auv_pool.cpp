@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "sim/json.h"
@@ -22,6 +25,25 @@ double wrap_angle(double a) {
 void corner_signs(int k, double *sx, double *sy) {
     *sx = (k == 1 || k == 2) ? 1.0 : -1.0;
     *sy = (k >= 2) ? 1.0 : -1.0;
+}
+
+AuvState auv_state_of(const double *v) {
+    AuvState s;
+    s.x = v[0];
+    s.y = v[1];
+    s.yaw = v[2];
+    s.speed = v[3];
+    s.yaw_rate = v[4];
+    s.speed_error = v[5];
+    s.yaw_rate_error = v[6];
+    return s;
+}
+
+// Obstacle i's entries start at v[5 i]: x, y, length, width, yaw.
+std::vector<Box2> obstacles_of(const double *v, size_t n) {
+    std::vector<Box2> boxes(n);
+    for (size_t i = 0; i < n; ++i, v += 5) boxes[i] = Box2{v[0], v[1], v[2], v[3], v[4]};
+    return boxes;
 }
 
 }  // namespace
@@ -153,6 +175,95 @@ void AuvPool::set_state(const AuvState &state) {
     world_.set_hull(s_.x, s_.y, s_.yaw);
     collided_ = world_.hull_collides();
     scan();
+}
+
+void AuvPool::get_state(double *state) const {
+    const double head[kStateHead] = {s_.x,
+                                     s_.y,
+                                     s_.yaw,
+                                     s_.speed,
+                                     s_.yaw_rate,
+                                     s_.speed_error,
+                                     s_.yaw_rate_error,
+                                     double(steps_),
+                                     collided_ ? 1.0 : 0.0,
+                                     start_x_,
+                                     start_y_,
+                                     goal_x_,
+                                     goal_y_,
+                                     double(world_.n_obstacles())};
+    std::copy(head, head + kStateHead, state);
+    double *v = state + kStateHead;
+    for (const Box2 &b : world_.obstacles()) {
+        const double box[5] = {b.x, b.y, b.length, b.width, b.yaw};
+        v = std::copy(box, box + 5, v);
+    }
+}
+
+void AuvPool::check_state_values(const double *v) const {
+    const double h = params_.half_size;
+    require_within(v[0], h, "x", "the pool's half size");
+    require_within(v[1], h, "y", "the pool's half size");
+    require_within(v[2], kPi, "yaw", "pi");
+    // The step's PD terms and the observation's velocities must stay finite.
+    const char *rates[4] = {"speed", "yaw_rate", "speed_error", "yaw_rate_error"};
+    for (int i = 0; i < 4; ++i) require_float_range(v[3 + i], rates[i]);
+    require_float_range(v[3] * std::cos(v[2]) / params_.speed_ref, "speed");
+    require_float_range(v[3] * std::sin(v[2]) / params_.speed_ref, "speed");
+    require_count(v[7], double(UINT32_MAX), "env_steps");
+    if (require_count(v[8], 1, "collided") != 0)
+        fail(CAC_ERR_INVALID_ARG,
+             "state collided: 1, a collision ends the episode and cannot be restored");
+    require_within(v[9], h, "start_x", "the pool's half size");
+    require_within(v[10], h, "start_y", "the pool's half size");
+    require_within(v[11], h, "goal_x", "the pool's half size");
+    require_within(v[12], h, "goal_y", "the pool's half size");
+    if (v[13] != double(params_.obstacles))
+        fail(CAC_ERR_INVALID_ARG, "state obstacles: " + json_number(v[13]) +
+                                      " is not this environment's obstacle count (" +
+                                      std::to_string(params_.obstacles) + ")");
+    check_obstacles(v + kStateHead);
+}
+
+void AuvPool::check_obstacles(const double *v) const {
+    for (size_t i = 0; i < params_.obstacles; ++i, v += 5) {
+        const std::string name = "obstacle[" + std::to_string(i) + "].";
+        require_within(v[0], params_.half_size, (name + "x").c_str(), "the pool's half size");
+        require_within(v[1], params_.half_size, (name + "y").c_str(), "the pool's half size");
+        for (int k : {2, 3})
+            if (!(v[k] > 0))
+                fail(CAC_ERR_INVALID_ARG, "state " + name + (k == 2 ? "length: " : "width: ") +
+                                              json_number(v[k]) + " is not positive");
+    }
+}
+
+bool AuvPool::place_without_contact(const double *state) {
+    // Contact is FCL's, so the world itself answers it; on contact the previous obstacles
+    // and vehicle go back, which gives the same geometry, ranges and flag as before.
+    const std::vector<Box2> old_obstacles = world_.obstacles();
+    const AuvState old_state = s_;
+    const bool old_collided = collided_;
+    world_.set_obstacles(obstacles_of(state + kStateHead, world_.n_obstacles()));
+    set_state(auv_state_of(state));
+    if (!collided_) return true;
+    world_.set_obstacles(old_obstacles);
+    set_state(old_state);
+    collided_ = old_collided;
+    return false;
+}
+
+void AuvPool::set_state(const double *state, float *obs, float *barrier, float *lyapunov) {
+    check_state_values(state);
+    if (!place_without_contact(state))
+        fail(CAC_ERR_INVALID_ARG,
+             "state x, y, yaw: the hull is in contact with an obstacle or a wall (a collision "
+             "ends the episode and cannot be restored)");
+    steps_ = uint32_t(state[7]);
+    start_x_ = state[9];
+    start_y_ = state[10];
+    goal_x_ = state[11];
+    goal_y_ = state[12];
+    observe(obs, barrier, lyapunov);
 }
 
 void AuvPool::scan() {

@@ -66,6 +66,15 @@ class AuvPool : public Env {
     StepOutcome step(const float *action, float *next_obs, float *barrier,
                      float *lyapunov) override;
     std::string describe() const override;
+    EnvKind kind() const override { return EnvKind::auv_pool; }
+
+    // The restorable state: the AuvState fields in their order, the step count, the
+    // collided flag, start (x, y), goal (x, y), the obstacle count, then each obstacle's
+    // x, y, length, width, yaw. Outside the world: a position outside the pool, a hull in
+    // contact, a wrong obstacle count or an obstacle of no size.
+    size_t state_size() const override { return kStateHead + 5 * size_t(params_.obstacles); }
+    void get_state(double *state) const override;
+    void set_state(const double *state, float *obs, float *barrier, float *lyapunov) override;
 
     // For tests and hosts that build a layout by hand: the obstacles (params().obstacles of
     // them), the goal and the vehicle state; then observe() gives what reset would.
@@ -84,7 +93,14 @@ class AuvPool : public Env {
     const double *ranges() const { return ranges_.data(); }
 
   private:
+    static constexpr size_t kStateHead = 14;  // the entries before the obstacles
+
     void scan();
+    void check_state_values(const double *state) const;
+    void check_obstacles(const double *state) const;
+    // Moves the world to the obstacles and vehicle of `state`; false (and the world back
+    // where it was) when the hull would be in contact.
+    bool place_without_contact(const double *state);
     void sample_layout(Rng &rng);
 
     AuvPoolParams params_;
