@@ -1,5 +1,6 @@
 // cac_env_*: built-in and host-defined environments.
 #include <cstring>
+#include <string>
 
 #include "capi/guard.h"
 #include "capi/handles.h"
@@ -105,6 +106,48 @@ CAC_API cac_status cac_env_describe(const cac_env *env, char *buffer, size_t cap
         }
         std::memcpy(buffer, json.c_str(), json.size() + 1);
         if (written) *written = json.size();
+    });
+}
+
+CAC_API cac_status cac_env_get_state(const cac_env *env, double *state, size_t capacity,
+                                     size_t *written) {
+    return guarded([&] {
+        require(env, "env");
+        const cac::sim::Episode &ep = *env->episode;
+        const size_t n = ep.state_size();
+        if (n == 0) ep.get_state(state);  // BAD_STATE, with the message saying why
+        if (!state || capacity < n) {
+            if (written) *written = n;
+            cac::fail(CAC_ERR_BUFFER_TOO_SMALL,
+                      (state ? "capacity: " + std::to_string(capacity) + " values is too small, "
+                             : std::string("state is NULL: ")) +
+                          std::to_string(n) + " needed");
+        }
+        ep.get_state(state);
+        if (written) *written = n;
+    });
+}
+
+CAC_API cac_status cac_env_set_state(cac_env *env, const double *state, size_t len, float *obs,
+                                     size_t obs_len) {
+    return guarded([&] {
+        require(env, "env");
+        require(state, "state");
+        require(obs, "obs");
+        cac::sim::Episode &ep = *env->episode;
+        require_len(obs_len, ep.obs_dim(), "obs_len");
+        // Into the staging vector, so a rejected state leaves the caller's obs alone.
+        ep.set_state(state, len, env->obs.data());
+        std::memcpy(obs, env->obs.data(), sizeof(float) * obs_len);
+    });
+}
+
+CAC_API cac_status cac_env_set_state_callbacks(cac_env *env,
+                                               const cac_env_state_callbacks *callbacks) {
+    return guarded([&] {
+        require(env, "env");
+        require(callbacks, "callbacks");
+        cac::sim::set_state_callbacks(env->episode->env(), *callbacks);
     });
 }
 

@@ -1,6 +1,9 @@
 #include "sim/custom_env.h"
 
+#include <algorithm>
+#include <cmath>
 #include <string>
+#include <vector>
 
 #include "core/error.h"
 
@@ -35,6 +38,41 @@ class CustomEnv : public Env {
         return o;
     }
 
+    // Without state callbacks the size is 0 and Env's defaults refuse get and set.
+    size_t state_size() const override { return state_cb_.state_size; }
+
+    void get_state(double *state) const override {
+        if (!state_cb_.get_state) return Env::get_state(state);
+        // Into a copy first, so that a failing callback leaves the caller's buffer alone.
+        const int rc = state_cb_.get_state(user_, scratch_.data());
+        if (rc != 0)
+            fail(CAC_ERR_INTERNAL, "state_callbacks->get_state returned " + std::to_string(rc));
+        for (size_t i = 0; i < scratch_.size(); ++i)
+            if (!std::isfinite(scratch_[i]))
+                fail(CAC_ERR_INTERNAL,
+                     "state_callbacks->get_state wrote a NaN or infinite "
+                     "state[" +
+                         std::to_string(i) + "]");
+        std::copy(scratch_.begin(), scratch_.end(), state);
+    }
+
+    void set_state(const double *state, float *obs, float *barrier, float *lyapunov) override {
+        if (!state_cb_.set_state) return Env::set_state(state, obs, barrier, lyapunov);
+        if (state_cb_.set_state(user_, state, obs, barrier, lyapunov) != 0)
+            fail(CAC_ERR_INVALID_ARG, "state: the host's set_state callback rejected the state");
+    }
+
+    void install_state_callbacks(const cac_env_state_callbacks &cb) {
+        if (!cb.get_state) fail(CAC_ERR_NULL_ARG, "callbacks->get_state is NULL");
+        if (!cb.set_state) fail(CAC_ERR_NULL_ARG, "callbacks->set_state is NULL");
+        if (cb.state_size == 0 || cb.state_size > CAC_MAX_ENV_STATE)
+            fail(CAC_ERR_INVALID_ARG, "callbacks->state_size: " + std::to_string(cb.state_size) +
+                                          " is not in [1, " + std::to_string(CAC_MAX_ENV_STATE) +
+                                          "]");
+        scratch_.assign(cb.state_size, 0.0);
+        state_cb_ = cb;
+    }
+
     std::string describe() const override {
         return "{\"env\":\"custom\",\"obs_dim\":" + std::to_string(cb_.obs_dim) +
                ",\"act_dim\":" + std::to_string(cb_.act_dim) +
@@ -45,9 +83,20 @@ class CustomEnv : public Env {
   private:
     cac_env_callbacks cb_;
     void *user_;
+    cac_env_state_callbacks state_cb_{};   // all zero until installed
+    mutable std::vector<double> scratch_;  // get_state's copy, sized once at installation
 };
 
 }  // namespace
+
+void set_state_callbacks(Env &env, const cac_env_state_callbacks &callbacks) {
+    auto *custom = dynamic_cast<CustomEnv *>(&env);
+    if (!custom)
+        fail(CAC_ERR_BAD_STATE,
+             "env: state callbacks are for host environments (cac_env_create_custom); a "
+             "built-in environment has its own state");
+    custom->install_state_callbacks(callbacks);
+}
 
 std::unique_ptr<Env> make_custom_env(const cac_env_callbacks &cb, void *user) {
     if (!cb.reset) fail(CAC_ERR_NULL_ARG, "callbacks->reset is NULL");

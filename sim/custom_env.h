@@ -14,6 +14,11 @@ namespace sim {
 // callback runs when the returned Env is destroyed.
 std::unique_ptr<Env> make_custom_env(const cac_env_callbacks &callbacks, void *user);
 
+// Installs (copies) a host environment's state callbacks, replacing earlier ones. Throws
+// Error: NULL_ARG or INVALID_ARG naming the field, BAD_STATE when env is not a host
+// environment made by make_custom_env.
+void set_state_callbacks(Env &env, const cac_env_state_callbacks &callbacks);
+
 }  // namespace sim
 }  // namespace cac
 
