@@ -296,7 +296,15 @@ CAC_API void cac_env_destroy(cac_env *env);
 /* The environment's whole state (pose, velocities, layout, goal, step count, episode RNG)
  * as doubles, so a rollout can branch from any state. BUFFER_TOO_SMALL with *written = the
  * size needed (state may be NULL to ask for it). A host environment has a state only after
- * cac_env_set_state_callbacks (else BAD_STATE). */
+ * cac_env_set_state_callbacks (else BAD_STATE). Layout, in this order:
+ *   every env, 12 values: kind tag (1 cartpole, 2 auv_pool, 3 host), layout version (1),
+ *             running (0/1), steps of the episode, the episode RNG's four 64-bit words as
+ *             (low 32 bits, high 32 bits) pairs; then the environment's own values:
+ *   cartpole: x, v, theta, omega (4)
+ *   auv_pool: x, y, yaw, speed, yaw_rate, speed_error, yaw_rate_error, its step count,
+ *             collided (0/1), start x, y, goal x, y, obstacle count n, then per obstacle
+ *             x, y, length, width, yaw (14 + 5 n)
+ *   host:     the state_size values of its get_state callback */
 CAC_API cac_status cac_env_get_state(const cac_env *env, double *state, size_t capacity,
                                      size_t *written);
 /* Restores a state taken from an environment of the same name and options and writes its
