@@ -1,0 +1,137 @@
+/* cac_shield in front of a pursuit controller on auv_pool: the nominal command steers
+ * straight at the goal and ignores the obstacles. Each layout runs once unshielded and once
+ * shielded (the same layouts, from one seed), and the program prints success and collision
+ * rates of both and how often the shield changed the command.
+ */
+#define _GNU_SOURCE
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "cac/cac.h"
+
+#define OBS 17 /* the default auv_pool: 9 beams + 8 */
+
+static const double kPi = 3.14159265358979323846;
+
+/* Yaw-rate command toward the goal: the bearing error, wrapped, with gain 2 (saturating). */
+static float pursuit(const float *obs) {
+    const double x = 5.0 * obs[12], y = 5.0 * obs[13], yaw = kPi * obs[14];
+    const double gx = 5.0 * obs[15], gy = 5.0 * obs[16];
+    double err = atan2(gy - y, gx - x) - yaw;
+    while (err > kPi) err -= 2 * kPi;
+    while (err < -kPi) err += 2 * kPi;
+    err *= 2.0;
+    return (float)(err > 1 ? 1 : (err < -1 ? -1 : err));
+}
+
+static int check(cac_status s, const char *what) {
+    if (s != CAC_OK) {
+        fprintf(stderr, "%s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
+        return 1;
+    }
+    return 0;
+}
+
+typedef struct tally {
+    unsigned success, collision;
+    unsigned long long steps, interventions;
+} tally;
+
+static int run(const cac_agent *agent, int shielded, unsigned layouts, unsigned long long seed,
+               tally *t) {
+    cac_env *env = NULL;
+    unsigned e;
+    t->success = t->collision = 0;
+    t->steps = t->interventions = 0;
+    if (check(cac_env_create("auv_pool", NULL, seed, &env), "cac_env_create")) return 1;
+    for (e = 0; e < layouts; ++e) {
+        float obs[OBS];
+        cac_step_info info;
+        int collided = 0;
+        if (check(cac_env_reset(env, obs, OBS), "cac_env_reset")) goto fail;
+        do {
+            float nominal = pursuit(obs), action = nominal;
+            if (shielded) {
+                cac_shield_info si;
+                if (check(cac_shield(agent, obs, OBS, &nominal, 1, &action, &si), "cac_shield"))
+                    goto fail;
+                t->interventions += (unsigned long long)si.intervened;
+            }
+            if (check(cac_env_step(env, &action, 1, obs, OBS, &info), "cac_env_step")) goto fail;
+            collided |= info.collided;
+            ++t->steps;
+        } while (!info.terminated && !info.truncated);
+        t->collision += (unsigned)collided;
+        t->success += (unsigned)(info.goal_reached && !collided);
+    }
+    cac_env_destroy(env);
+    return 0;
+fail:
+    cac_env_destroy(env);
+    return 1;
+}
+
+int main(int argc, char **argv) {
+    static const struct option longopts[] = {{"layouts", required_argument, 0, 'n'},
+                                             {"seed", required_argument, 0, 's'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
+    unsigned layouts = 200;
+    unsigned long long seed = 5001;
+    cac_agent *agent = NULL;
+    size_t obs_dim, act_dim;
+    tally bare, guarded;
+    char *end;
+    int opt;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        switch (opt) {
+            case 'n':
+                layouts = (unsigned)strtoul(optarg, &end, 10);
+                if (*end || layouts == 0) {
+                    fprintf(stderr, "--layouts: '%s' is not a positive integer\n", optarg);
+                    return 2;
+                }
+                break;
+            case 's':
+                seed = strtoull(optarg, &end, 10);
+                if (*end) {
+                    fprintf(stderr, "--seed: '%s' is not an integer\n", optarg);
+                    return 2;
+                }
+                break;
+            case 'h':
+                printf("usage: %s [--layouts N (200)] [--seed N (5001)] CERTIFICATE_FILE\n",
+                       argv[0]);
+                return 0;
+            default:
+                fprintf(stderr, "usage: %s [--layouts N] [--seed N] CERTIFICATE_FILE\n", argv[0]);
+                return 2;
+        }
+    }
+    if (optind + 1 != argc) {
+        fprintf(stderr, "usage: %s [--layouts N] [--seed N] CERTIFICATE_FILE\n", argv[0]);
+        return 2;
+    }
+    if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
+    if (check(cac_agent_dims(agent, &obs_dim, &act_dim), "cac_agent_dims")) goto fail;
+    if (obs_dim != OBS || act_dim != 1) {
+        fprintf(stderr, "%s: not an agent of the default auv_pool (obs %zu, act %zu)\n",
+                argv[optind], obs_dim, act_dim);
+        goto fail;
+    }
+    if (run(agent, 0, layouts, seed, &bare) || run(agent, 1, layouts, seed, &guarded)) goto fail;
+    printf("pursuit on %u auv_pool layouts (seed %llu):\n", layouts, seed);
+    printf("  unshielded: success %.1f%%  collision %.1f%%\n", 100.0 * bare.success / layouts,
+           100.0 * bare.collision / layouts);
+    printf("  shielded:   success %.1f%%  collision %.1f%%  (the shield changed %.1f%% of the "
+           "commands)\n",
+           100.0 * guarded.success / layouts, 100.0 * guarded.collision / layouts,
+           100.0 * (double)guarded.interventions / (double)guarded.steps);
+    cac_agent_destroy(agent);
+    return 0;
+fail:
+    cac_agent_destroy(agent);
+    return 1;
+}
