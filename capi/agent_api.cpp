@@ -101,6 +101,7 @@ CAC_API cac_status cac_agent_update(cac_agent *agent, uint32_t gradient_steps) {
         cac::Agent &a = agent_of(agent);
         // gradient_step refuses (BAD_STATE, nothing changed) while the buffer is short.
         for (uint32_t i = 0; i < gradient_steps; ++i) a.gradient_step();
+        a.publish_now();
     });
 }
 

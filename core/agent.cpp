@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <thread>
 
 #include "core/copy.h"
 #include "core/critic_input.h"
@@ -57,6 +58,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
             if (f == 0) c.half[k].resize(c.params[k].size());
         }
     }
+    board_.resize(actor_params_.size(), critic_[0].params[0].size(), !critic_[0].half[0].empty());
     if (serving) {
         refresh_query_weights();
         return;
@@ -123,8 +125,21 @@ void Agent::set_options(const char *overrides) {
 }
 
 void Agent::refresh_query_weights() {
-    if (!config_.query_half) return;
-    for (int k = 0; k < 2; ++k) critic_[0].convert_to_half(k);
+    if (config_.query_half)
+        for (int k = 0; k < 2; ++k) critic_[0].convert_to_half(k);
+    publish_now();
+}
+
+void Agent::publish_now() {
+    const TwinCritic &c = critic_[0];
+    while (!board_.publish(actor_params_, c.params, c.half, c.half_ok)) std::this_thread::yield();
+    steps_since_publish_ = 0;
+}
+
+void Agent::publish_after_step() {
+    if (++steps_since_publish_ < config_.publish_every) return;
+    const TwinCritic &c = critic_[0];
+    if (board_.publish(actor_params_, c.params, c.half, c.half_ok)) steps_since_publish_ = 0;
 }
 
 void Agent::set_stage(int stage) {
@@ -455,6 +470,7 @@ void Agent::gradient_step() {
     }
 
     ++counters_.gradient_steps;
+    publish_after_step();
 }
 
 void Agent::actor_gradients(int families, float alpha) {
@@ -542,27 +558,35 @@ Safety Agent::make_safety(float value) const {
 }
 
 void Agent::query_safety(size_t n, const float *obs, const float *actions, Safety *out) const {
+    // One snapshot answers the whole call.
+    const WeightBoard::Hold hold(board_);
+    query_with(hold.weights(), n, obs, actions, out);
+}
+
+void Agent::query_with(const QueryWeights &w, size_t n, const float *obs, const float *actions,
+                       Safety *out) const {
     // kQueryChunk rows at a time, so the twins' outputs fit on this call's stack.
     float q0[kQueryChunk], q1[kQueryChunk];
     for (size_t start = 0; start < n; start += kQueryChunk) {
         const size_t m = std::min(size_t(kQueryChunk), n - start);
-        safety_twins(m, obs + start * obs_dim_, actions ? actions + start * act_dim_ : nullptr, q0,
-                     q1);
+        safety_twins(w, m, obs + start * obs_dim_, actions ? actions + start * act_dim_ : nullptr,
+                     q0, q1);
         for (size_t j = 0; j < m; ++j) out[start + j] = make_safety(std::min(q0[j], q1[j]));
     }
 }
 
 void Agent::policy_values(size_t n, const float *obs, float *out) const {
+    const WeightBoard::Hold hold(board_);
     float q0[kQueryChunk], q1[kQueryChunk];
     for (size_t start = 0; start < n; start += kQueryChunk) {
         const size_t m = std::min(size_t(kQueryChunk), n - start);
-        safety_twins(m, obs + start * obs_dim_, nullptr, q0, q1);
+        safety_twins(hold.weights(), m, obs + start * obs_dim_, nullptr, q0, q1);
         for (size_t j = 0; j < m; ++j) out[start + j] = 0.5f * (q0[j] + q1[j]);
     }
 }
 
-void Agent::safety_twins(size_t n, const float *obs, const float *actions, float *q0,
-                         float *q1) const {
+void Agent::safety_twins(const QueryWeights &w, size_t n, const float *obs, const float *actions,
+                         float *q0, float *q1) const {
     // Everything lives on this call's stack (about 70 KB), so any number of threads may query
     // at once and nothing is allocated. Rows go through in chunks that fit the scratch.
     const TwinCritic &c = critic_[0];
@@ -584,8 +608,8 @@ void Agent::safety_twins(size_t n, const float *obs, const float *actions, float
         if (actions) {
             act_rows = actions + start * A;
         } else {
-            mlp_forward_scratch(actor_layout_, actor_params_.data(), obs_rows, m, scratch_a,
-                                scratch_b, input);
+            mlp_forward_scratch(actor_layout_, w.actor.data(), obs_rows, m, scratch_a, scratch_b,
+                                input);
             for (int j = 0; j < m; ++j)
                 for (int k = 0; k < A; ++k) act_buf[j * A + k] = std::tanh(input[j * 2 * A + k]);
             act_rows = act_buf;
@@ -599,8 +623,8 @@ void Agent::safety_twins(size_t n, const float *obs, const float *actions, float
         const int first = int(calls++ & 1u);
         float *q[2] = {q0 + start, q1 + start};
         for (int k : {first, 1 - first})
-            mlp_forward_scratch(c.layout, c.params[k].data(), input, m, scratch_a, scratch_b, q[k],
-                                c.query_half(k, config_.query_half));
+            mlp_forward_scratch(c.layout, w.critic[k].data(), input, m, scratch_a, scratch_b, q[k],
+                                w.query_half(k, config_.query_half));
     }
 }
 

@@ -17,6 +17,7 @@
 #include "core/rng.h"
 #include "core/squashed_gaussian.h"
 #include "core/thread_pool.h"
+#include "core/weight_board.h"
 
 namespace cac {
 
@@ -132,6 +133,11 @@ class Agent {
     // Either kind of cac file, by the kind in its header.
     static std::unique_ptr<Agent> load_file(const std::vector<uint8_t> &file);
 
+    // Makes the current actor and safety critic what the queries read (core/weight_board.h);
+    // waits for a free slot (readers hold one for a single query).
+    void publish_now();
+    uint64_t skipped_publications() const { return board_.skipped(); }
+
     bool serving() const { return serving_; }
     // Throws BAD_STATE naming `call` on a serving agent.
     void require_trainable(const char *call) const;
@@ -189,8 +195,13 @@ class Agent {
     Safety make_safety(float value) const;
     // Runs the safety twins on n rows (actions NULL: the deterministic policy's); q0 and q1
     // receive each twin's outputs. Stack scratch only.
-    void safety_twins(size_t n, const float *obs, const float *actions, float *q0,
-                      float *q1) const;
+    void safety_twins(const QueryWeights &w, size_t n, const float *obs, const float *actions,
+                      float *q0, float *q1) const;
+    void query_with(const QueryWeights &w, size_t n, const float *obs, const float *actions,
+                    Safety *out) const;
+    void policy_action(const QueryWeights &w, const float *obs, float *action) const;
+    // After a gradient step: publishes every publish_every-th (skipped if no slot is free).
+    void publish_after_step();
     void fit_twin(int family, int twin);
     // The safety critic's half weights from its float ones, if query_precision=half.
     void refresh_query_weights();
@@ -201,6 +212,8 @@ class Agent {
     AgentConfig config_;
     bool serving_ = false;
     Calibration calibration_;
+    WeightBoard board_;
+    int64_t steps_since_publish_ = 0;
     // fit_safety_critic's arguments for its twin tasks.
     const float *fit_y_ = nullptr;
     Adam *fit_adam_ = nullptr;

@@ -146,6 +146,7 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.max_steps = o.get_int("max_steps", c.max_steps, 1, int64_t(1) << 40);
     c.threads = int(o.get_int("threads", c.threads, 1, 64));
     c.progress_every = o.get_int("progress_every", c.progress_every, 1, int64_t(1) << 40);
+    c.publish_every = o.get_int("publish_every", c.publish_every, 1, int64_t(1) << 40);
     o.finish();
     c.canonical = o.canonical();
     return c;
@@ -158,7 +159,8 @@ AgentConfig changed_agent_config(const AgentConfig &current, const char *overrid
         "restrict_space",   "stage2_critic_warmup",  "stage2_fixed_alpha",
         "safety_gradient",  "unsafe_terminal_value", "unsafe_terminal_lyapunov",
         "epsilon",          "query_precision",       "updates_per_step",
-        "steps_per_update", "progress_every",        "safe_termination_bootstraps"};
+        "steps_per_update", "progress_every",        "safe_termination_bootstraps",
+        "publish_every"};
     std::string list;
     for (const char *k : kChangeable) list += std::string(list.empty() ? "" : ", ") + k;
     for (const std::string &key : Options(overrides).keys()) {

@@ -83,6 +83,8 @@ struct AgentConfig {
     int64_t max_steps = 500;
     int threads = 1;
     int64_t progress_every = 1000;
+    // Gradient steps between publications of the weights the queries read (core/weight_board.h).
+    int64_t publish_every = 1;
     // Options text with every key at its effective value; parsing it gives this config.
     std::string canonical;
 

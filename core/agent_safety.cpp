@@ -19,6 +19,11 @@ bool Agent::is_certified(float certificate) const {
 }
 
 void Agent::deterministic_action(const float *obs, float *action) const {
+    const WeightBoard::Hold hold(board_);
+    policy_action(hold.weights(), obs, action);
+}
+
+void Agent::policy_action(const QueryWeights &w, const float *obs, float *action) const {
     // Every layer width and obs_dim is within the header's limits (agent_config.cpp).
     const int A = act_dim_;
     float scratch_a[CAC_MAX_HIDDEN_WIDTH], scratch_b[CAC_MAX_HIDDEN_WIDTH];
@@ -28,16 +33,19 @@ void Agent::deterministic_action(const float *obs, float *action) const {
         scale_obs(obs, scaled, 1);
         in = scaled;
     }
-    mlp_forward_scratch(actor_layout_, actor_params_.data(), in, 1, scratch_a, scratch_b, out);
+    mlp_forward_scratch(actor_layout_, w.actor.data(), in, 1, scratch_a, scratch_b, out);
     for (int k = 0; k < A; ++k) action[k] = std::tanh(out[k]);
 }
 
 void Agent::shield(const float *obs, const float *nominal, float *action, ShieldResult *r) const {
+    // One snapshot for every query of the call, so the answer is that of one policy.
+    const WeightBoard::Hold hold(board_);
+    const QueryWeights &w = hold.weights();
     const int A = act_dim_;
     float nom[CAC_MAX_ACT_DIM], pi[CAC_MAX_ACT_DIM], trial[CAC_MAX_ACT_DIM];
     for (int k = 0; k < A; ++k) nom[k] = std::clamp(nominal[k], -1.0f, 1.0f);
     Safety s;
-    query_safety(1, obs, nom, &s);
+    query_with(w, 1, obs, nom, &s);
     r->nominal_certificate = s.certificate;
     if (s.certified) {
         copy_floats(action, nom, size_t(A));
@@ -47,9 +55,9 @@ void Agent::shield(const float *obs, const float *nominal, float *action, Shield
     }
     // The policy's action is the one the certificate speaks for: if even it is not
     // certified, nothing on the segment is known to be better.
-    deterministic_action(obs, pi);
+    policy_action(w, obs, pi);
     Safety best;
-    query_safety(1, obs, pi, &best);
+    query_with(w, 1, obs, pi, &best);
     double lo = 0.0;  // the largest step toward the nominal action known to be certified
     if (best.certified) {
         double hi = 1.0;
@@ -57,7 +65,7 @@ void Agent::shield(const float *obs, const float *nominal, float *action, Shield
             const double mid = 0.5 * (lo + hi);
             for (int k = 0; k < A; ++k) trial[k] = float(pi[k] + mid * (double(nom[k]) - pi[k]));
             Safety t;
-            query_safety(1, obs, trial, &t);
+            query_with(w, 1, obs, trial, &t);
             if (t.certified) {
                 lo = mid;
                 best = t;
@@ -87,6 +95,7 @@ double Agent::fit_safety_critic(const float *obs, const float *act, const float 
     fit_adam_ = nullptr;
     const TwinCritic &c = critic_[0];
     counters_.refused_steps += uint64_t(c.refused[0]) + uint64_t(c.refused[1]);
+    publish_after_step();
     return 0.5 * (c.mse[0] + c.mse[1]);
 }
 
@@ -110,6 +119,7 @@ void Agent::fit_twin(int, int twin) {
     if (c.refused[twin]) return;
     fit_adam_[twin].step(c.params[twin].data(), c.grad[twin].data());
     c.transposed_fresh[twin] = false;
+    if (config_.query_half) c.convert_to_half(twin);
 }
 
 void Agent::finish_safety_fit() {

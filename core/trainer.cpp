@@ -111,6 +111,7 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
             if (progress(user, &stats) != 0) break;
         }
     }
+    agent.publish_now();  // queries answer for the weights training ended with
 }
 
 cac_eval_result evaluate(Agent &agent, sim::Episode &env, uint32_t episodes) {

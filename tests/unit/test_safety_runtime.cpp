@@ -76,8 +76,11 @@ TEST(SafetyExport, AnswersBitIdenticallyAndRefusesTraining) {
         for (const float *actions : {static_cast<const float *>(nullptr), act.data()}) {
             a->query_safety(n, obs.data(), actions, sa.data());
             e->query_safety(n, obs.data(), actions, se.data());
-            for (size_t i = 0; i < n; ++i)
-                ASSERT_EQ(std::memcmp(&sa[i], &se[i], sizeof(Safety)), 0) << precision << i;
+            for (size_t i = 0; i < n; ++i) {
+                ASSERT_EQ(std::memcmp(&sa[i].value, &se[i].value, sizeof(float)), 0) << i;
+                ASSERT_EQ(std::memcmp(&sa[i].certificate, &se[i].certificate, sizeof(float)), 0);
+                ASSERT_EQ(sa[i].certified, se[i].certified) << precision << i;
+            }
         }
         for (size_t i = 0; i < 50; ++i) {
             float x[kAct], y[kAct], sx[kAct], sy[kAct];
