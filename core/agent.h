@@ -154,9 +154,10 @@ class Agent {
     // Mean over the twin safety critics of Q1(s, pi_det(s)) for n rows of obs: the value
     // of the policy that certification bootstraps from (no minimum: it evaluates).
     void policy_values(size_t n, const float *obs, float *out) const;
-    // One Adam step of each safety twin on 0.5 mean (Q_k(s, a) - y)^2 over `batch` rows
-    // (obs batch x obs_dim, act batch x act_dim, row-major); returns the mean loss.
-    double fit_safety_critic(const float *obs, const float *act, const float *y, Adam adam[2]);
+    // One Adam step (rate lr) of each safety twin on 0.5 mean (Q_k(s, a) - y)^2 over `batch`
+    // rows (obs batch x obs_dim, act batch x act_dim, row-major); returns the mean loss.
+    double fit_safety_critic(const float *obs, const float *act, const float *y, Adam adam[2],
+                             float lr);
     // After fitting: targets equal the fitted twins, derived copies refreshed.
     void finish_safety_fit();
     // r1 of a transition from barrier values, with the agent's alpha0.
@@ -217,6 +218,7 @@ class Agent {
     // fit_safety_critic's arguments for its twin tasks.
     const float *fit_y_ = nullptr;
     Adam *fit_adam_ = nullptr;
+    float fit_lr_ = 0;
     int stage_ = 1;
     Rng rng_;
     ThreadPool pool_;

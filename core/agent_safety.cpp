@@ -83,13 +83,15 @@ float Agent::safety_reward_of(const float *h, const float *h_next, size_t n_barr
     return safety_reward(h, h_next, n_barriers, float(config_.alpha0));
 }
 
-double Agent::fit_safety_critic(const float *obs, const float *act, const float *y, Adam adam[2]) {
+double Agent::fit_safety_critic(const float *obs, const float *act, const float *y, Adam adam[2],
+                                 float lr) {
     require_trainable("cac_certify");
     const int B = config_.batch;
     scale_obs(obs, b_obs_.data(), size_t(B));
     copy_floats(b_act_.data(), act, size_t(act_dim_) * size_t(B));
     fit_y_ = y;
     fit_adam_ = adam;
+    fit_lr_ = lr;
     run_twins(1, &Agent::fit_twin);
     fit_y_ = nullptr;
     fit_adam_ = nullptr;
@@ -117,7 +119,7 @@ void Agent::fit_twin(int, int twin) {
                  false, 0, c.fresh_transposed(twin));
     c.refused[twin] = !all_finite(c.grad[twin].data(), c.grad[twin].size());
     if (c.refused[twin]) return;
-    fit_adam_[twin].step(c.params[twin].data(), c.grad[twin].data());
+    fit_adam_[twin].step(c.params[twin].data(), c.grad[twin].data(), fit_lr_);
     c.transposed_fresh[twin] = false;
     if (config_.query_half) c.convert_to_half(twin);
 }

@@ -50,7 +50,7 @@ std::vector<size_t> by_score_descending(const std::vector<float> &score) {
 }  // namespace
 
 ThresholdChoice choose_threshold(const std::vector<float> &score, const std::vector<uint8_t> &bad,
-                                 double epsilon, double confidence) {
+                                 double epsilon, double confidence, double floor) {
     ThresholdChoice choice;
     if (epsilon <= 0.0) return choice;
     // With no bad outcome among n, the bound passes once (1 - epsilon)^n <= 1 - confidence.
@@ -59,6 +59,7 @@ ThresholdChoice choose_threshold(const std::vector<float> &score, const std::vec
     uint64_t n = 0, k = 0;
     for (size_t i = 0; i < order.size();) {
         const float t = score[order[i]];
+        if (double(t) < floor) break;
         for (; i < order.size() && score[order[i]] == t; ++i) {
             ++n;
             k += bad[order[i]] ? 1 : 0;

@@ -27,9 +27,10 @@ struct ThresholdChoice {
 // order, is tested for P(bad | score >= t) <= epsilon with a one-sided Clopper-Pearson test at
 // `confidence`; testing starts at the first t whose count could pass with no bad outcome (a
 // choice made from the scores alone, not the outcomes, so the family-wise level holds) and
-// stops at the first failure. The threshold is the last t that passed.
+// stops at the first failure or below `floor` (a bound fixed in advance: the sequence is
+// cut there, which keeps its level). The threshold is the last t that passed.
 ThresholdChoice choose_threshold(const std::vector<float> &score, const std::vector<uint8_t> &bad,
-                                 double epsilon, double confidence);
+                                 double epsilon, double confidence, double floor = 0.0);
 
 // Area under the ROC curve of `score` for the outcome good = !bad (ties count one half);
 // -1 when every outcome is the same.

@@ -1,5 +1,6 @@
 #include "core/certify.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -51,8 +52,8 @@ class Certifier {
         const size_t longest = size_t(opt.starts) + size_t(horizon_);
         main_.obs.resize((longest + 1) * O_);
         main_.r1.resize(longest);
-        branch_.obs.resize((size_t(horizon_) + 1) * O_);
-        branch_.r1.resize(size_t(horizon_));
+        branch_.obs.resize((size_t(horizon_) + size_t(opt.branch_keeps) + 1) * O_);
+        branch_.r1.resize(size_t(horizon_) + size_t(opt.branch_keeps));
         action_.resize(A_);
         scratch_obs_.resize(O_);
     }
@@ -124,17 +125,45 @@ class Certifier {
         data_.add(&r.obs[i * O_], action, boot, g, disc, O_, A_);
     }
 
-    // A branch at the current state: a uniform random action, then pi_det; the env is put
-    // back where it was. Returns the steps it took.
+    // A branch at the current state: a uniform random action held for 1..opt_.push steps
+    // (so the state leaves where the policy would take it: fast carts, vehicles turned at
+    // walls), then pi_det. It adds Q1(s, a) at the push's last state and V1 at the next
+    // opt_.branch_keeps states under pi_det; the env is put back where it was. Returns the
+    // steps it took.
     uint64_t run_branch(const float *obs) {
         env_.get_state(state_.data());
-        std::vector<float> &first = scratch_act_;
-        first.resize(A_);
-        agent_.random_action(first.data());
+        std::vector<float> &a = scratch_act_;
+        a.resize(A_);
+        agent_.random_action(a.data());
         std::copy(obs, obs + O_, branch_.obs.begin());
         uint64_t used = 0;
-        roll(branch_, size_t(horizon_), first.data(), &used);
-        add_return(branch_, 0, first.data());
+        const uint64_t hold = agent_.below(uint64_t(opt_.push));  // steps before the last
+        bool ended = false;
+        for (uint64_t j = 0; j < hold && !ended; ++j) {
+            env_.restart_clock();
+            const sim::StepInfo info = env_.step(a.data(), scratch_obs_.data());
+            ++used;
+            if (info.terminated) {
+                // The push itself ended the episode: Q1 of its last state and action is
+                // that step's r1 alone (and a safe ending's tail).
+                const double r = agent_.safety_reward_of(env_.prev_barrier(), env_.barrier(),
+                                                         env_.n_barriers());
+                const bool safe = !(info.unsafe || info.collided);
+                data_.add(branch_.obs.data(), a.data(), scratch_obs_.data(),
+                          r + (safe ? agent_.config().gamma * v_max_ : 0.0), 0.0, O_, A_);
+                ended = true;
+            } else {
+                std::copy(scratch_obs_.begin(), scratch_obs_.end(), branch_.obs.begin());
+            }
+        }
+        if (!ended) {
+            roll(branch_, size_t(horizon_) + size_t(opt_.branch_keeps), a.data(), &used);
+            add_return(branch_, 0, a.data());
+            for (size_t i = 1; i <= size_t(opt_.branch_keeps) && i < branch_.steps; ++i) {
+                agent_.deterministic_action(&branch_.obs[i * O_], action_.data());
+                add_return(branch_, i, action_.data());
+            }
+        }
         env_.set_state(state_.data(), state_.size(), scratch_obs_.data());
         return used;
     }
@@ -162,6 +191,8 @@ CertifyOptions parse_certify_options(const char *text, double gamma) {
     if (c.horizon == 0) c.horizon = int(std::ceil(std::log(0.01) / std::log(gamma)));
     c.starts = int(o.get_int("starts", c.starts, 1, 100000));
     c.branch = o.get_double("branch", c.branch, 0.0, 1.0);
+    c.push = int(o.get_int("push", c.push, 1, 100000));
+    c.branch_keeps = int(o.get_int("branch_keeps", c.branch_keeps, 0, 100000));
     c.gradient_steps = o.get_int("gradient_steps", 0, 0, int64_t(1) << 40);
     c.lr = o.get_positive("lr", c.lr, 1.0);
     o.finish();
@@ -209,7 +240,8 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
         fail(CAC_ERR_INVALID_ARG, "env_steps: " + std::to_string(env_steps) + " steps gave " +
                                       std::to_string(N) + " samples, fewer than batch=" +
                                       std::to_string(B));
-    const int64_t steps = opt.gradient_steps > 0 ? opt.gradient_steps : int64_t(8 * N / B);
+    const int64_t steps =
+        opt.gradient_steps > 0 ? opt.gradient_steps : std::max<int64_t>(30000, int64_t(8 * N / B));
 
     // Fresh moments: the critic's training optimizer tracked other targets.
     const size_t P = agent.safety_critic().params[0].size();
@@ -228,7 +260,10 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
         }
         agent.policy_values(B, boot.data(), vboot.data());
         for (size_t j = 0; j < B; ++j) y[j] = d.ret[idx[j]] + d.disc[idx[j]] * vboot[j];
-        loss_sum += agent.fit_safety_critic(obs.data(), act.data(), y.data(), adam);
+        // The rate falls linearly to 0: a constant one leaves the fit at its noise floor,
+        // and certificates are read against thresholds near 1.
+        const double lr = opt.lr * (1.0 - double(s) / double(steps));
+        loss_sum += agent.fit_safety_critic(obs.data(), act.data(), y.data(), adam, float(lr));
         ++loss_n;
         if ((s + 1) % 1000 == 0 || s + 1 == steps) {
             stop = report(used, collector.rollouts(), uint64_t(s + 1), loss_sum / double(loss_n));

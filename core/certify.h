@@ -16,8 +16,10 @@ namespace cac {
 struct CertifyOptions {
     int horizon = 0;             // steps of a return before it bootstraps (0: gamma^h < 0.01)
     int starts = 64;             // states kept per rollout, from its start
-    double branch = 0.25;        // chance that a kept state also gets a random-action branch
-    int64_t gradient_steps = 0;  // regression steps (0: 8 passes over the kept samples)
+    double branch = 0.5;         // chance that a kept state also gets a random-action branch
+    int push = 30;               // a branch holds its random action 1..push steps
+    int branch_keeps = 8;        // states under pi_det after a push that are kept too
+    int64_t gradient_steps = 0;  // regression steps (0: 8 passes over the samples, >= 30000)
     double lr = 1e-3;            // Adam rate of the regression
 };
 

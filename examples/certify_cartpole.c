@@ -23,7 +23,7 @@
 #define HORIZON 500 /* the calibration horizon: one cart-pole episode */
 
 typedef struct settings {
-    const char *agent_path, *certificate_path;
+    const char *agent_path, *certificate_path, *certify_options;
     unsigned long long certify_steps, seed;
     unsigned calibration_states, heldout_states;
     double epsilon, confidence, gamma;
@@ -45,7 +45,7 @@ static int check(cac_status s, const char *what) {
 
 static int on_progress(void *user, const cac_train_stats *s) {
     const double *start = (const double *)user;
-    if (s->gradient_steps == 0)
+    if (s->gradient_steps == 0 && s->env_steps % 500000 < 10000)
         printf("  certify: %llu rollout steps, %llu rollouts, %.1f s\n",
                (unsigned long long)s->env_steps, (unsigned long long)s->episodes,
                now_seconds() - *start);
@@ -154,7 +154,8 @@ static void usage(FILE *f, const char *argv0) {
     fprintf(f,
             "usage: %s [options] AGENT_FILE\n"
             "  --certificate PATH       exported certificate file (default cartpole_certificate.cac)\n"
-            "  --certify-steps N        rollout steps of cac_certify (default 2000000)\n"
+            "  --certify-steps N        rollout steps of cac_certify (default 10000000)\n"
+            "  --certify-options TEXT   options of cac_certify (default: its defaults)\n"
             "  --calibration-states N   states of cac_calibrate (default 6000)\n"
             "  --heldout N              held-out states per velocity range (default 3000)\n"
             "  --epsilon E              risk level of `certified` (default 0.01)\n"
@@ -180,6 +181,7 @@ static int parse_number(const char *text, double lo, double hi, const char *name
 int main(int argc, char **argv) {
     static const struct option longopts[] = {{"certificate", required_argument, 0, 'o'},
                                              {"certify-steps", required_argument, 0, 's'},
+                                             {"certify-options", required_argument, 0, 'O'},
                                              {"calibration-states", required_argument, 0, 'c'},
                                              {"heldout", required_argument, 0, 'H'},
                                              {"epsilon", required_argument, 0, 'e'},
@@ -188,7 +190,7 @@ int main(int argc, char **argv) {
                                              {"gamma", required_argument, 0, 'g'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
-    settings st = {NULL, "cartpole_certificate.cac", 2000000, 7, 6000, 3000, 0.01, 0.95, 0.99};
+    settings st = {NULL, "cartpole_certificate.cac", NULL, 10000000, 7, 6000, 3000, 0.01, 0.95, 0.99};
     cac_agent *agent = NULL, *exported = NULL;
     cac_env *env = NULL;
     cac_calibration cal;
@@ -198,6 +200,7 @@ int main(int argc, char **argv) {
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         switch (opt) {
             case 'o': st.certificate_path = optarg; break;
+            case 'O': st.certify_options = optarg; break;
             case 's':
                 if (parse_number(optarg, 1000, 1e12, "certify-steps", &v)) return 2;
                 st.certify_steps = (unsigned long long)v;
@@ -240,7 +243,7 @@ int main(int argc, char **argv) {
         goto done;
     printf("certifying %s: %llu rollout steps over the whole track\n", st.agent_path,
            st.certify_steps);
-    if (check(cac_certify(agent, env, st.certify_steps, NULL, on_progress, &start), "cac_certify"))
+    if (check(cac_certify(agent, env, st.certify_steps, st.certify_options, on_progress, &start), "cac_certify"))
         goto done;
     snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", st.epsilon);
     if (check(cac_agent_set_options(agent, eps_option), "cac_agent_set_options")) goto done;

@@ -4,7 +4,7 @@
  *
  * Controllers (a is the force command in [-1, 1]):
  *   wall      pushes right at full force, straight into the wall
- *   beyond    PD tracking of x = 3.5, beyond the track's end at 2.4
+ *   beyond    PD tracking of x = 3, beyond the track's end at 2.4
  *   random    uniform random commands
  *   sweep     a full-amplitude sine of period 2 s, ignoring the state
  */
@@ -28,7 +28,7 @@ static float wall(const float *obs, int t, unsigned *rng) {
 }
 static float beyond(const float *obs, int t, unsigned *rng) {
     (void)t, (void)rng;
-    return clip1(0.8 * (3.5 - obs[0]) - 0.5 * obs[1]);
+    return clip1(0.3 * (3.0 - obs[0]) - 0.3 * obs[1]);
 }
 static float random_push(const float *obs, int t, unsigned *rng) {
     (void)obs, (void)t;

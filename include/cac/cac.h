@@ -396,11 +396,14 @@ CAC_API cac_status cac_query_safety_batch(const cac_agent *agent, size_t n, cons
  * the certificate will be asked about. options (NULL: defaults):
  *   horizon=0          steps of each return before it bootstraps (0: where gamma^h < 0.01)
  *   starts=64          states kept per rollout from its start (0..horizon)
- *   branch=0.25        probability that a kept state also gets a branch: a uniform random
- *                      action, then the policy for `horizon` steps, a target for Q1(s, a)
- *                      (needs cac_env_get_state; 0 without it)
- *   gradient_steps=0   regression steps on the collected targets (0: 2 per kept sample / batch x 8)
- *   lr=1e-3            Adam rate of the regression (its own moments)
+ *   branch=0.5         probability that a kept state also gets a branch: a uniform random
+ *                      action held 1..push steps, then the policy; targets for Q1(s, a) at
+ *                      the push's last state and for V1 at the next branch_keeps states
+ *                      (needs the env state: cac_env_get_state; no branches without it)
+ *   push=30            longest push of a branch, in steps (1: one random action)
+ *   branch_keeps=8     states under the policy kept after each push
+ *   gradient_steps=0   regression steps (0: eight passes over the samples, at least 30000)
+ *   lr=1e-3            Adam rate of the regression (its own moments), falling linearly to 0
  * The progress callback sees env_steps (rollout steps so far), gradient_steps and
  * critic_loss_safety; a nonzero return stops after the current phase. BAD_STATE on an
  * exported agent. */

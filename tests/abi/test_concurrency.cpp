@@ -2,7 +2,9 @@
 // exactly the answers a single thread gets.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <thread>
 #include <vector>
@@ -63,5 +65,56 @@ TEST_P(Concurrency, ParallelQueriesMatchSerialOnes) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Precision, Concurrency, ::testing::Values("float", "half"));
+
+// cac_train on one thread while two others query and shield the same agent through the
+// public header: every call succeeds, every answer is finite and in range, and after training
+// the answers are those of the trained weights (a snapshot published at its end).
+TEST(ConcurrentTraining, QueriesAndShieldRunWhileCacTrainRuns) {
+    cac_agent *agent = nullptr;
+    cac_env *env = nullptr;
+    ASSERT_EQ(cac_agent_create(4, 1, "actor_hidden=32,32;critic_hidden=32,32;warmup=200;batch=64",
+                               5, &agent),
+              CAC_OK);
+    ASSERT_EQ(cac_env_create("cartpole", nullptr, 5, &env), CAC_OK);
+    std::atomic<bool> done{false};
+    std::atomic<long> calls{0}, bad{0};
+    std::vector<std::thread> readers;
+    for (int r = 0; r < 2; ++r)
+        readers.emplace_back([&, r] {
+            const float obs[4] = {0.1f * float(r), 0.0f, 0.02f, 0.0f}, nominal = 1.0f;
+            while (!done.load()) {
+                cac_safety s;
+                float action;
+                cac_shield_info info;
+                if (cac_query_safety(agent, obs, 4, nullptr, 0, &s) != CAC_OK ||
+                    !std::isfinite(s.value) || s.certificate < 0 || s.certificate > 1)
+                    ++bad;
+                if (cac_shield(agent, obs, 4, &nominal, 1, &action, &info) != CAC_OK ||
+                    !(action >= -1 && action <= 1))
+                    ++bad;
+                ++calls;
+            }
+        });
+    ASSERT_EQ(cac_train(agent, env, 1, 3000, nullptr, nullptr), CAC_OK);
+    done.store(true);
+    for (auto &t : readers) t.join();
+    EXPECT_EQ(bad.load(), 0);
+    EXPECT_GT(calls.load(), 100);
+    // The snapshot after training is the agent's final weights: a saved and reloaded copy
+    // (which publishes what it read) answers the same.
+    const char *path = "concurrent_training.cac";
+    ASSERT_EQ(cac_agent_save(agent, path), CAC_OK);
+    cac_agent *copy = nullptr;
+    ASSERT_EQ(cac_agent_load(path, &copy), CAC_OK);
+    const float obs[4] = {0.3f, 0.1f, -0.05f, 0.2f};
+    cac_safety a, b;
+    ASSERT_EQ(cac_query_safety(agent, obs, 4, nullptr, 0, &a), CAC_OK);
+    ASSERT_EQ(cac_query_safety(copy, obs, 4, nullptr, 0, &b), CAC_OK);
+    EXPECT_EQ(a.value, b.value);
+    std::remove(path);
+    cac_agent_destroy(copy);
+    cac_agent_destroy(agent);
+    cac_env_destroy(env);
+}
 
 }  // namespace
