@@ -1,4 +1,4 @@
-foreach(name train_cartpole certify_cartpole shield_cartpole shield_auv safety_monitor record_auv table2 certificate_check auv_reactive
+foreach(name train_cartpole certify_cartpole shield_cartpole shield_auv record_auv table2 auv_reactive
              query_precision auv_certificate_check)
   add_executable(${name} ${name}.c)
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
@@ -35,8 +35,8 @@ if(CAC_BUILD_TESTS)
   set_tests_properties(test_table2 PROPERTIES TIMEOUT 120)
   add_test(NAME test_train_cartpole
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_train_cartpole.sh
-                   $<TARGET_FILE:train_cartpole> $<TARGET_FILE:safety_monitor>
-                   $<TARGET_FILE:certificate_check> $<TARGET_FILE:query_precision>
+                   $<TARGET_FILE:train_cartpole> $<TARGET_FILE:certify_cartpole>
+                   $<TARGET_FILE:shield_cartpole> $<TARGET_FILE:query_precision>
                    ${CMAKE_CURRENT_BINARY_DIR}/test_train_cartpole)
   set_tests_properties(test_train_cartpole PROPERTIES TIMEOUT 120)
   find_package(Python3 COMPONENTS Interpreter QUIET)

@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # The main job at tiny budgets: stage-2 snapshots are validated, the delivered agent is the
 # snapshot the rule picks (safest on validation, then closest to the target, the later one
-# on ties), no snapshot file is left behind, the delivered agent serves the safety monitor,
-# the certificate check and the half-precision comparison, and --select-every 0 keeps the
-# last policy.
+# on ties), no snapshot file is left behind, the delivered agent goes through
+# certification, calibration, export and the shield, and the half-precision comparison, and
+# --select-every 0 keeps the last policy.
 #
-# usage: test_train_cartpole.sh TRAIN_CARTPOLE SAFETY_MONITOR CERTIFICATE_CHECK
+# usage: test_train_cartpole.sh TRAIN_CARTPOLE CERTIFY_CARTPOLE SHIELD_CARTPOLE
 #                               QUERY_PRECISION WORK_DIR
 set -euo pipefail
 
 train=$1
-monitor=$2
-check=$3
+certify=$2
+shield=$3
 precision=$4
 work=$5
 
@@ -42,24 +42,26 @@ chosen=$(sed -nE 's/^selected the stage-2 snapshot at step [0-9]+ \(validation s
 again=$(sed -nE 's/^delivered agent on validation seed [0-9]+: (safe [0-9.]+%, target [0-9.]+%)$/\1/p' run.out)
 [ -n "$chosen" ] && [ "$chosen" = "$again" ] || fail "delivered agent scores '$again', the snapshot '$chosen'"
 
-# The delivered agent loads and serves queries (exit 3: the cart left the safe set, which an
-# agent trained for a few thousand steps may let happen).
+# The safety runtime on the delivered agent: certified, calibrated, exported; the exported
+# file answers like the full agent on every held-out state, and the shield runs on it.
+"$certify" agent.cac --certificate certificate.cac --certify-steps 30000 \
+    --calibration-states 400 --heldout 60 > certify.out || fail "certify_cartpole failed"
+cat certify.out
+grep -qE '^calibrated on 400 states \([0-9]+ unsafe within 500 steps\): threshold [0-9.]+' certify.out ||
+    fail "no calibration line"
+[ "$(grep -c 'exported and full agent answered alike on 60 of 60 states' certify.out)" -eq 2 ] ||
+    fail "the exported certificate answered unlike the full agent"
+[ -f certificate.cac ] || fail "certificate.cac not exported"
+[ "$(stat -c %s certificate.cac)" -lt "$(stat -c %s agent.cac)" ] || fail "export not smaller"
 status=0
-"$monitor" agent.cac --steps 60 --margin -0.003 > monitor.out || status=$?
-[ "$status" -eq 0 ] || [ "$status" -eq 3 ] || fail "safety_monitor exited with $status"
-grep -q '^60 steps, [0-9]* overrides of the nominal controller, [0-9]* unsafe steps$' monitor.out ||
-    fail "safety_monitor printed no summary"
-
-# The certificate check runs on it and prints its figures in range.
-"$check" agent.cac --episodes 60 > check.out || fail "certificate_check failed"
-cat check.out
-awk '/^AUROC/ { v = $NF; ok = (v == "nan" || (v >= 0 && v <= 1)) } END { exit !ok }' check.out ||
-    fail "no AUROC in [0, 1]"
-awk '/^calibration/ { ok = ($NF >= 0 && $NF <= 1) } END { exit !ok }' check.out ||
-    fail "no mean |certificate - G/V_max| in [0, 1]"
-[ "$(grep -c '/ ' check.out)" -ge 6 ] || fail "no grid"
-if "$check" agent.cac --episodes 1 2> check.err; then fail "--episodes 1 accepted"; fi
-grep -q 'episodes >= 2' check.err || fail "no message for --episodes 1"
+"$shield" certificate.cac --episodes 5 > shield.out || status=$?
+cat shield.out
+[ "$status" -eq 0 ] || [ "$status" -eq 3 ] || fail "shield_cartpole exited with $status"
+[ "$(grep -cE '^(wall|beyond|random|sweep) +[0-9.]+% +[0-9.]+% +[0-9.]+%' shield.out)" -eq 4 ] ||
+    fail "shield_cartpole printed no row per controller"
+if "$certify" agent.cac --calibration-states 12x 2> certify.err; then fail "12x accepted"; fi
+grep -q 'calibration-states' certify.err || fail "no message naming --calibration-states"
+"$shield" --help | grep -q 'usage' || fail "shield_cartpole --help printed no usage"
 
 # Half-precision queries answer within 1e-3 of the float certificate on visited states.
 "$precision" agent.cac cartpole --episodes 3 --seed 7 > precision.out || fail "query_precision failed"
