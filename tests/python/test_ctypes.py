@@ -62,6 +62,18 @@ class TrainStats(Structure):
                 ("refused_steps", c_uint64)]
 
 
+class Calibration(Structure):
+    _fields_ = [("states", c_uint32), ("horizon", c_uint32), ("unsafe", c_uint32),
+                ("confidence", c_double), ("threshold", c_double), ("certified", c_uint32),
+                ("certified_unsafe", c_uint32), ("risk_bound", c_double), ("auroc", c_double),
+                ("epsilon", c_double)]
+
+
+class ShieldInfo(Structure):
+    _fields_ = [("intervened", c_int), ("nominal_certificate", c_float),
+                ("applied_certificate", c_float)]
+
+
 PROGRESS_FN = CFUNCTYPE(c_int, c_void_p, POINTER(TrainStats))
 RESET_FN = CFUNCTYPE(c_int, c_void_p, c_uint64, POINTER(c_float), POINTER(c_float),
                      POINTER(c_float))
@@ -115,6 +127,15 @@ def load_library():
                                   POINTER(Safety)]),
         "cac_query_safety_batch": (st, [A, c_size_t, POINTER(c_float), c_size_t,
                                         POINTER(c_float), c_size_t, POINTER(Safety)]),
+        "cac_env_get_state": (st, [E, POINTER(c_double), c_size_t, POINTER(c_size_t)]),
+        "cac_env_set_state": (st, [E, POINTER(c_double), c_size_t, POINTER(c_float), c_size_t]),
+        "cac_certify": (st, [A, E, c_uint64, c_char_p, PROGRESS_FN, c_void_p]),
+        "cac_calibrate": (st, [A, E, c_uint32, c_uint32, c_double, POINTER(Calibration)]),
+        "cac_agent_calibration": (st, [A, POINTER(Calibration)]),
+        "cac_shield": (st, [A, POINTER(c_float), c_size_t, POINTER(c_float), c_size_t,
+                            POINTER(c_float), POINTER(ShieldInfo)]),
+        "cac_agent_export": (st, [A, c_char_p]),
+        "cac_agent_is_exported": (st, [A, POINTER(c_int)]),
     }
     for name, (restype, argtypes) in sig.items():
         fn = getattr(lib, name)
@@ -612,6 +633,100 @@ class PushAndQueryTest(unittest.TestCase):
             self.assertEqual(LIB.cac_agent_load(os.path.join(d, "missing").encode(),
                                                 byref(out)), IO)
             self.assertEqual(out.value, 777)
+
+
+class SafetyRuntimeTest(unittest.TestCase):
+    """Environment state, certification, calibration, the shield and export, from Python."""
+
+    def setUp(self):
+        self.env = c_void_p()
+        self.assertEqual(LIB.cac_env_create(b"cartpole", b"reset_scale=1", 3, byref(self.env)),
+                         OK)
+        self.agent = make_agent(4, 1, b"actor_hidden=16,16;critic_hidden=32,32;batch=64", 2)
+
+    def tearDown(self):
+        LIB.cac_agent_destroy(self.agent)
+        LIB.cac_env_destroy(self.env)
+
+    def test_env_state_round_trip(self):
+        obs = (c_float * 4)()
+        self.assertEqual(LIB.cac_env_reset(self.env, obs, 4), OK)
+        need = c_size_t()
+        self.assertEqual(LIB.cac_env_get_state(self.env, None, 0, byref(need)), BUFFER_TOO_SMALL)
+        state = (c_double * need.value)()
+        self.assertEqual(LIB.cac_env_get_state(self.env, state, need.value, byref(need)), OK)
+        info = StepInfo()
+        act = floats([0.3])
+        first = []
+        for _ in range(5):
+            self.assertEqual(LIB.cac_env_step(self.env, act, 1, obs, 4, byref(info)), OK)
+            first.append(tuple(obs))
+        back = (c_float * 4)()
+        self.assertEqual(LIB.cac_env_set_state(self.env, state, need.value, back, 4), OK)
+        again = []
+        for _ in range(5):
+            self.assertEqual(LIB.cac_env_step(self.env, act, 1, obs, 4, byref(info)), OK)
+            again.append(tuple(obs))
+        self.assertEqual(first, again)  # bit for bit: floats compare exactly
+        state[12] = float("nan")  # the cart's x
+        self.assertEqual(LIB.cac_env_set_state(self.env, state, need.value, back, 4), NONFINITE)
+        self.assertEqual(LIB.cac_env_set_state(self.env, state, need.value - 1, back, 4),
+                         SIZE_MISMATCH)
+
+    def test_certify_calibrate_shield_export(self):
+        seen = []
+
+        @PROGRESS_FN
+        def progress(user, stats):
+            seen.append(stats.contents.gradient_steps)
+            return 0
+
+        self.assertEqual(LIB.cac_certify(self.agent, self.env, 20000, b"gradient_steps=2000",
+                                         progress, None), OK, last_error())
+        self.assertIn(2000, seen)
+        self.assertEqual(LIB.cac_certify(self.agent, self.env, 100, b"branch=2", progress, None),
+                         INVALID_ARG)
+        self.assertIn("branch", last_error())
+        cal = Calibration()
+        self.assertEqual(LIB.cac_agent_calibration(self.agent, byref(cal)), BAD_STATE)
+        self.assertEqual(LIB.cac_calibrate(self.agent, self.env, 500, 50, 0.95, byref(cal)), OK,
+                         last_error())
+        self.assertEqual((cal.states, cal.horizon), (500, 50))
+        self.assertLessEqual(cal.certified_unsafe, cal.certified)
+        self.assertGreaterEqual(cal.threshold, 0.95)  # never below 1 - epsilon (0.05)
+        # certified follows the calibrated threshold
+        obs = floats([0.1, 0.0, 0.01, 0.0])
+        s = Safety()
+        self.assertEqual(LIB.cac_query_safety(self.agent, obs, 4, None, 0, byref(s)), OK)
+        self.assertEqual(bool(s.certified), s.certificate >= cal.threshold)
+        # the shield: an action in [-1, 1] and its certificate
+        nominal, action, info = floats([1.0]), (c_float * 1)(), ShieldInfo()
+        self.assertEqual(LIB.cac_shield(self.agent, obs, 4, nominal, 1, action, byref(info)), OK)
+        self.assertTrue(-1.0 <= action[0] <= 1.0)
+        if not info.intervened:
+            self.assertEqual(action[0], 1.0)
+        self.assertEqual(LIB.cac_shield(self.agent, obs, 3, nominal, 1, action, None),
+                         SIZE_MISMATCH)
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "cert.cac").encode()
+            self.assertEqual(LIB.cac_agent_export(self.agent, path), OK, last_error())
+            served = c_void_p()
+            self.assertEqual(LIB.cac_agent_load(path, byref(served)), OK, last_error())
+            try:
+                flag = c_int()
+                self.assertEqual(LIB.cac_agent_is_exported(served, byref(flag)), OK)
+                self.assertEqual(flag.value, 1)
+                t = Safety()
+                self.assertEqual(LIB.cac_query_safety(served, obs, 4, None, 0, byref(t)), OK)
+                self.assertEqual(safety_tuple(t), safety_tuple(s))
+                self.assertEqual(LIB.cac_train(served, self.env, 1, 10, PROGRESS_FN(), None),
+                                 BAD_STATE)
+                self.assertEqual(LIB.cac_agent_save(served, path), BAD_STATE)
+                c2 = Calibration()
+                self.assertEqual(LIB.cac_agent_calibration(served, byref(c2)), OK)
+                self.assertEqual(c2.threshold, cal.threshold)
+            finally:
+                LIB.cac_agent_destroy(served)
 
 
 if __name__ == "__main__":
