@@ -3,6 +3,11 @@
 //   BM_GradientStep/<shape>/<stage>/<threads>   one cac_agent_update(agent, 1)
 //   BM_QuerySafety/<shape>/<Q|V>                 cac_query_safety at batch 1
 //   BM_QuerySafetyBatch/<shape>/<Q|V>/<n>        cac_query_safety_batch with n rows
+//   BM_PublishCost/auv/<every_step|never>        AUV stage-2 steps with and without publishing
+//                                                the query snapshot after each
+//   BM_QueryDuringTraining/auv/<Q|shield>/<idle|training>   a query or cac_shield while
+//                                                another thread trains the agent (or not)
+//   BM_ExportLoad/auv                            cac_agent_load of an exported certificate
 //
 // Q: with an action, Q1(s, a) = min of the twin safety critics. V: without, V1(s) = the
 // actor's deterministic action, then the twin critics. Shapes are those of SPEC section 5
@@ -10,10 +15,12 @@
 // bench/run_benchmarks.sh runs this program and the PyTorch scripts and prints a table.
 #include <benchmark/benchmark.h>
 
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cac/cac.h"
@@ -221,7 +228,129 @@ void BM_QuerySafetyBatch(benchmark::State &state, QueryShape shape, bool with_ac
     cac_agent_destroy(agent);
 }
 
+// ---- the safety runtime ----------------------------------------------------------------
+
+constexpr const char *kAuv = "critic_hidden=256,256,256;actor_hidden=256,256;batch=256";
+
+// The AUV stage-2 step with the query snapshot published after every step (publish_every=1,
+// the default) or, for the difference, practically never: the publication's cost.
+void BM_PublishCost(benchmark::State &state, int64_t publish_every) {
+    cac_agent *agent = make_agent(state, 17, 1,
+                                  full_options(kAuv, 1) + ";publish_every=" +
+                                      std::to_string(publish_every));
+    if (!agent) return;
+    if (!fill_replay(state, agent, 17, 1, kTransitions) || cac_agent_set_stage(agent, 2) != CAC_OK ||
+        cac_agent_update(agent, 5) != CAC_OK) {
+        if (!state.error_occurred()) state.SkipWithError(cac_last_error());
+        cac_agent_destroy(agent);
+        return;
+    }
+    // cac_agent_update publishes once at its end whatever publish_every: one call of many
+    // steps keeps that final copy out of the per-step figure.
+    constexpr uint32_t kSteps = 8;
+    for (auto _ : state) {
+        if (cac_agent_update(agent, kSteps) != CAC_OK) {
+            state.SkipWithError(cac_last_error());
+            break;
+        }
+    }
+    state.counters["s_per_step"] = benchmark::Counter(
+        double(kSteps), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+    cac_agent_destroy(agent);
+}
+
+// A batch-1 Q query (or a shield call) of the AUV agent while another thread runs gradient
+// steps on it (with_training) or not.
+void BM_QueryDuringTraining(benchmark::State &state, bool with_training, bool shield) {
+    cac_agent *agent = make_agent(state, 17, 1, full_options(kAuv, 1));
+    if (!agent) return;
+    if (!fill_replay(state, agent, 17, 1, kTransitions) || cac_agent_set_stage(agent, 2) != CAC_OK) {
+        if (!state.error_occurred()) state.SkipWithError(cac_last_error());
+        cac_agent_destroy(agent);
+        return;
+    }
+    std::atomic<bool> stop{false};
+    std::thread trainer;
+    if (with_training)
+        trainer = std::thread([&] {
+            while (!stop.load()) cac_agent_update(agent, 1);
+        });
+    const QueryInputs in(16, 17, 1);
+    size_t r = 0;
+    for (auto _ : state) {
+        const float *obs = &in.obs[r * 17];
+        cac_status st;
+        if (shield) {
+            float action;
+            cac_shield_info info;
+            st = cac_shield(agent, obs, 17, &in.act[r], 1, &action, &info);
+            benchmark::DoNotOptimize(action);
+        } else {
+            cac_safety out;
+            st = cac_query_safety(agent, obs, 17, &in.act[r], 1, &out);
+            benchmark::DoNotOptimize(out);
+        }
+        if (st != CAC_OK) {
+            state.SkipWithError(cac_last_error());
+            break;
+        }
+        r = (r + 1) % 16;
+    }
+    stop.store(true);
+    if (trainer.joinable()) trainer.join();
+    cac_agent_destroy(agent);
+}
+
+// Loading an exported AUV certificate file (cac_agent_export) and its size.
+void BM_ExportLoad(benchmark::State &state) {
+    cac_agent *agent = make_agent(state, 17, 1, full_options(kAuv, 1));
+    if (!agent) return;
+    const std::string path = "bench_export.cac";
+    if (cac_agent_export(agent, path.c_str()) != CAC_OK) {
+        state.SkipWithError(cac_last_error());
+        cac_agent_destroy(agent);
+        return;
+    }
+    for (auto _ : state) {
+        cac_agent *loaded = nullptr;
+        if (cac_agent_load(path.c_str(), &loaded) != CAC_OK) {
+            state.SkipWithError(cac_last_error());
+            break;
+        }
+        cac_agent_destroy(loaded);
+    }
+    if (FILE *f = std::fopen(path.c_str(), "rb")) {
+        std::fseek(f, 0, SEEK_END);
+        state.counters["file_bytes"] = double(std::ftell(f));
+        std::fclose(f);
+    }
+    std::remove(path.c_str());
+    cac_agent_destroy(agent);
+}
+
+void register_safety_runtime() {
+    benchmark::RegisterBenchmark("BM_PublishCost/auv/every_step", BM_PublishCost, int64_t(1))
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+    benchmark::RegisterBenchmark("BM_PublishCost/auv/never", BM_PublishCost, int64_t(1) << 40)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+    for (const bool shield : {false, true})
+        for (const bool training : {false, true})
+            benchmark::RegisterBenchmark((std::string("BM_QueryDuringTraining/auv/") +
+                                          (shield ? "shield" : "Q") +
+                                          (training ? "/training" : "/idle"))
+                                             .c_str(),
+                                         BM_QueryDuringTraining, training, shield)
+                ->Unit(benchmark::kMicrosecond)
+                ->UseRealTime();
+    benchmark::RegisterBenchmark("BM_ExportLoad/auv", BM_ExportLoad)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+}
+
 void register_all() {
+    register_safety_runtime();
     for (const StepShape &s : kStepShapes) {
         const std::string name = "BM_GradientStep/" + std::string(s.name) + "/" +
                                  std::to_string(s.stage) + "/" + std::to_string(s.threads);

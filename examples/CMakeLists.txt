@@ -1,4 +1,4 @@
-foreach(name train_cartpole certify_cartpole shield_cartpole shield_auv record_auv table2 auv_reactive
+foreach(name train_cartpole certify_cartpole certify_auv shield_cartpole shield_auv record_auv table2 auv_reactive
              query_precision auv_certificate_check)
   add_executable(${name} ${name}.c)
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)

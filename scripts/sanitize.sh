@@ -7,9 +7,25 @@
 # uninstrumented programs against the instrumented library) and test_train_cartpole (the
 # main job's training, too slow instrumented). The ctypes tests run with the sanitizer
 # runtimes preloaded into Python, leak checking off (the interpreter keeps memory at exit).
+#
+# scripts/sanitize.sh --thread instead builds with ThreadSanitizer (in
+# ${CAC_TSAN_DIR:-build-tsan}) and runs the tests where threads share an agent: queries and
+# the shield on one agent from many threads, and while another thread trains it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/deps.sh
+if [[ "${1:-}" == "--thread" ]]; then
+    build=${CAC_TSAN_DIR:-build-tsan}
+    cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAC_BUILD_BENCH=OFF \
+        -DCAC_BUILD_EXAMPLES=OFF -DCMAKE_C_FLAGS=-fsanitize=thread \
+        -DCMAKE_CXX_FLAGS=-fsanitize=thread -DCMAKE_EXE_LINKER_FLAGS=-fsanitize=thread \
+        -DCMAKE_SHARED_LINKER_FLAGS=-fsanitize=thread >/dev/null
+    cmake --build "$build" -j"$(nproc)" --target cac_unit_tests cac_abi_tests
+    export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1"
+    "$build"/tests/cac_unit_tests --gtest_filter='WeightBoard.*:ThreadPool*'
+    "$build"/tests/cac_abi_tests --gtest_filter='*Concurren*'
+    exit 0
+fi
 build=${CAC_SANITIZE_DIR:-build-sanitize}
 flags="-fsanitize=address,undefined -fno-omit-frame-pointer"
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAC_BUILD_BENCH=OFF \

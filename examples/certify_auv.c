@@ -1,0 +1,178 @@
+/* The safety runtime on a trained auv_pool agent: certify its safety critic for the
+ * delivered policy, calibrate `certified`, export the certificate file, and check the
+ * certificate on held-out states of fresh layouts (resets and states the policy visits).
+ */
+#define _GNU_SOURCE
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "cac/cac.h"
+#include "rank_stats.h"
+
+#define OBS 17
+
+static double now_seconds(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int check(cac_status s, const char *what) {
+    if (s != CAC_OK) {
+        fprintf(stderr, "%s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
+        return 1;
+    }
+    return 0;
+}
+
+static int on_progress(void *user, const cac_train_stats *s) {
+    const double *start = (const double *)user;
+    if (s->gradient_steps > 0 && s->gradient_steps % 5000 == 0)
+        printf("  certify: fit step %llu, loss %.4f, %.0f s\n",
+               (unsigned long long)s->gradient_steps, s->critic_loss_safety,
+               now_seconds() - *start);
+    fflush(stdout);
+    return 0;
+}
+
+/* Held-out: states of fresh layouts (every other one a reset, the rest after a uniform
+ * number of policy steps), each rolled `horizon` steps under the exported agent's policy. */
+static int heldout(cac_agent *agent, unsigned n, unsigned horizon, unsigned long long seed) {
+    cac_env *env = NULL;
+    double *cert = calloc(n, sizeof *cert);
+    int *stays = calloc(n, sizeof *stays), status = 1;
+    unsigned i, certified = 0, certified_unsafe = 0, safe = 0, safe_certified = 0;
+    unsigned rng = (unsigned)seed;
+    if (!cert || !stays) goto done;
+    if (check(cac_env_create("auv_pool", NULL, seed, &env), "cac_env_create")) goto done;
+    for (i = 0; i < n; ++i) {
+        float obs[OBS], act;
+        cac_safety s;
+        cac_step_info info;
+        unsigned t, walk = 0, unsafe = 0, ended = 0;
+        if (check(cac_env_reset(env, obs, OBS), "cac_env_reset")) goto done;
+        if (i % 2) {
+            rng = rng * 1664525u + 1013904223u;
+            walk = 1 + (rng >> 8) % horizon;
+        }
+        for (t = 0; t < walk && !ended; ++t) {
+            if (check(cac_agent_act(agent, obs, OBS, 1, &act, 1), "cac_agent_act")) goto done;
+            float next[OBS];
+            if (check(cac_env_step(env, &act, 1, next, OBS, &info), "cac_env_step"))
+                goto done;
+            if (info.terminated || info.truncated) ended = 1;
+            else memcpy(obs, next, sizeof obs);
+        }
+        if (ended) { /* the walk ended the episode: draw this state again from a reset */
+            --i;
+            continue;
+        }
+        if (check(cac_query_safety(agent, obs, OBS, NULL, 0, &s), "cac_query_safety")) goto done;
+        for (t = 0; t < horizon; ++t) {
+            if (check(cac_agent_act(agent, obs, OBS, 1, &act, 1), "cac_agent_act")) goto done;
+            if (check(cac_env_step(env, &act, 1, obs, OBS, &info), "cac_env_step")) goto done;
+            if (info.unsafe || info.collided) unsafe = 1;
+            if (info.terminated || info.truncated) break;
+        }
+        cert[i] = s.certificate;
+        stays[i] = !unsafe;
+        safe += !unsafe;
+        if (s.certified) {
+            ++certified;
+            certified_unsafe += unsafe;
+            safe_certified += !unsafe;
+        }
+    }
+    printf("held-out, %u states of fresh layouts (seed %llu): %u stay clear of the obstacles "
+           "for %u steps; %u certified, %u of them unsafe (%.2f%%); certified share of the "
+           "clear ones %.1f%%; AUROC %.3f\n",
+           n, seed, safe, horizon, certified, certified_unsafe,
+           certified ? 100.0 * certified_unsafe / certified : 0.0,
+           safe ? 100.0 * safe_certified / safe : 0.0, auroc(cert, stays, n));
+    status = 0;
+done:
+    cac_env_destroy(env);
+    free(cert);
+    free(stays);
+    return status;
+}
+
+int main(int argc, char **argv) {
+    static const struct option longopts[] = {{"certificate", required_argument, 0, 'o'},
+                                             {"certify-steps", required_argument, 0, 's'},
+                                             {"calibration-states", required_argument, 0, 'c'},
+                                             {"heldout", required_argument, 0, 'H'},
+                                             {"horizon", required_argument, 0, 'T'},
+                                             {"seed", required_argument, 0, 'S'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
+    const char *certificate = "auv_pool.cac";
+    unsigned long long steps = 2000000, seed = 7;
+    unsigned states = 3000, held = 1000, horizon = 459;
+    cac_agent *agent = NULL, *exported = NULL;
+    cac_env *env = NULL;
+    cac_calibration cal;
+    double start = now_seconds();
+    char *end;
+    int opt, status = 1;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        unsigned long long v = 0;
+        if (opt != 'o' && opt != 'h' && opt != '?') {
+            v = strtoull(optarg, &end, 10);
+            if (*end || end == optarg) {
+                fprintf(stderr, "%s: '%s' is not a whole number\n", argv[optind - 1], optarg);
+                return 2;
+            }
+        }
+        switch (opt) {
+            case 'o': certificate = optarg; break;
+            case 's': steps = v; break;
+            case 'c': states = (unsigned)v; break;
+            case 'H': held = (unsigned)v; break;
+            case 'T': horizon = (unsigned)v; break;
+            case 'S': seed = v; break;
+            case 'h':
+                printf("usage: %s [--certificate PATH (auv_pool.cac)] [--certify-steps N (2000000)]\n"
+                       "          [--calibration-states N (3000)] [--heldout N (1000)]\n"
+                       "          [--horizon STEPS (459)] [--seed N (7)] AGENT_FILE\n"
+                       "AGENT_FILE (a full auv_pool agent) is certified, calibrated at epsilon\n"
+                       "0.01 and confidence 0.95, and saved again in place.\n",
+                       argv[0]);
+                return 0;
+            default: return 2;
+        }
+    }
+    if (optind + 1 != argc) {
+        fprintf(stderr, "usage: %s [options] AGENT_FILE (see --help)\n", argv[0]);
+        return 2;
+    }
+    if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
+    if (check(cac_env_create("auv_pool", NULL, seed, &env), "cac_env_create")) goto done;
+    printf("certifying %s: %llu rollout steps on auv_pool layouts (seed %llu)\n", argv[optind],
+           steps, seed);
+    if (check(cac_certify(agent, env, steps, NULL, on_progress, &start), "cac_certify")) goto done;
+    if (check(cac_agent_set_options(agent, "epsilon=0.01"), "cac_agent_set_options")) goto done;
+    cac_env_destroy(env);
+    env = NULL;
+    if (check(cac_env_create("auv_pool", NULL, seed + 1, &env), "cac_env_create")) goto done;
+    if (check(cac_calibrate(agent, env, states, horizon, 0.95, &cal), "cac_calibrate")) goto done;
+    printf("calibrated on %u states (%u unsafe within %u steps): threshold %.6f certifies %u, "
+           "%u of them unsafe; P(unsafe | certified) <= %.4f at 95%% confidence; AUROC %.3f "
+           "(%.0f s)\n",
+           cal.states, cal.unsafe, cal.horizon, cal.threshold, cal.certified,
+           cal.certified_unsafe, cal.risk_bound, cal.auroc, now_seconds() - start);
+    if (check(cac_agent_save(agent, argv[optind]), "cac_agent_save")) goto done;
+    if (check(cac_agent_export(agent, certificate), "cac_agent_export")) goto done;
+    if (check(cac_agent_load(certificate, &exported), "cac_agent_load")) goto done;
+    printf("exported %s\n", certificate);
+    if (heldout(exported, held, horizon, seed + 100)) goto done;
+    status = 0;
+done:
+    cac_env_destroy(env);
+    cac_agent_destroy(agent);
+    cac_agent_destroy(exported);
+    return status;
+}
