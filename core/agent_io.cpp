@@ -6,6 +6,7 @@
 
 #include "core/agent.h"
 #include "core/error.h"
+#include "core/finite.h"
 #include "core/serialize.h"
 
 namespace cac {
@@ -21,6 +22,9 @@ void read_adam(ByteReader &r, Adam &a, const char *what) {
     a.set_steps(r.u64());
     r.vec_into(a.m(), a.size(), what);
     r.vec_into(a.v(), a.size(), what);
+    // NaN moments would make every later step, and so the certificate, NaN.
+    if (!all_finite(a.m().data(), a.m().size()) || !all_finite(a.v().data(), a.v().size()))
+        fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " holds NaN or Inf");
 }
 
 // Adds KEY=VALUE to stored options that lack KEY: the setting a checkpoint from before KEY
@@ -63,6 +67,20 @@ AgentConfig stored_config(std::string options, uint64_t obs_dim, uint64_t act_di
     } catch (const Error &e) {
         fail(CAC_ERR_FORMAT, std::string("checkpoint: stored options are invalid: ") + e.what());
     }
+}
+
+// A file's numbers must be ones the agent could have made: a NaN weight would answer a NaN
+// certificate (which a host's `cert < threshold` lets through), an all-zero RNG state never
+// leaves zero (the normal draws would loop forever).
+template <class V>
+void require_finite_read(const V &v, const char *what) {
+    if (!all_finite(v.data(), v.size()))
+        fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " holds NaN or Inf");
+}
+
+void require_rng_state(const uint64_t s[4]) {
+    if ((s[0] | s[1] | s[2] | s[3]) == 0)
+        fail(CAC_ERR_FORMAT, "checkpoint: the random generator's state is all zero");
 }
 
 void check_dims_read(uint64_t obs_dim, uint64_t act_dim) {
@@ -140,20 +158,26 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     g.stage_ = int(stage);
     uint64_t s[4];
     r.raw(s, sizeof s);
+    require_rng_state(s);
     g.rng_.set_state(s);
     r.vec_into(g.actor_params_, g.actor_params_.size(), "actor");
+    require_finite_read(g.actor_params_, "the actor");
     read_adam(r, g.actor_adam_, "actor optimizer");
     read_adam(r, g.actor_adam2_, "stage-2 actor optimizer");
     g.stage2_steps_ = r.u64();
     g.log_alpha_ = r.pod<float>();
+    if (!std::isfinite(g.log_alpha_))
+        fail(CAC_ERR_FORMAT, "checkpoint: the entropy temperature is NaN or Inf");
     read_adam(r, g.alpha_adam_, "temperature optimizer");
     const int families = config.tradeoff ? 1 : 2;
     for (int f = 0; f < families; ++f)
         for (int k = 0; k < 2; ++k) {
             TwinCritic &c = g.critic_[f];
             r.vec_into(c.params[k], c.params[k].size(), "critic");
+            require_finite_read(c.params[k], "a critic");
             c.transposed_fresh[k] = false;
             r.vec_into(c.target[k], c.target[k].size(), "target critic");
+            require_finite_read(c.target[k], "a target critic");
             read_adam(r, c.adam[k], "critic optimizer");
         }
     g.counters_ = r.pod<AgentCounters>();
@@ -167,6 +191,8 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     int a = 0;
     b.for_each_array([&](Floats &v) {
         r.prefix_into(v, size_t(n) * rows[a], "replay buffer");
+        if (!all_finite(v.data(), size_t(n) * rows[a]))
+            fail(CAC_ERR_FORMAT, "checkpoint: the replay buffer holds NaN or Inf");
         ++a;
     });
     r.prefix_into(b.done_flags(), size_t(n), "replay buffer");
@@ -207,10 +233,14 @@ std::unique_ptr<Agent> Agent::load_export(const uint8_t *data, size_t size) {
     g.stage_ = int(stage);
     uint64_t s[4];
     r.raw(s, sizeof s);
+    require_rng_state(s);
     g.rng_.set_state(s);
     r.vec_into(g.actor_params_, g.actor_params_.size(), "actor");
-    for (int k = 0; k < 2; ++k)
+    require_finite_read(g.actor_params_, "the actor");
+    for (int k = 0; k < 2; ++k) {
         r.vec_into(g.critic_[0].params[k], g.critic_[0].params[k].size(), "safety critic");
+        require_finite_read(g.critic_[0].params[k], "the safety critic");
+    }
     g.calibration_ = read_calibration(r);
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "certificate file: trailing data");
     g.refresh_query_weights();

@@ -296,5 +296,63 @@ TEST(SafetyCalibrate, ThresholdIsConsistentWithTheOutcomes) {
     }
 }
 
+// A loaded file's numbers must be ones an agent could have made: NaN in any weight, moment,
+// the temperature or the replay data, or an all-zero RNG state, is FORMAT, for checkpoints
+// and certificate files alike.
+TEST(SafetyFiles, NonFiniteNumbersAndAZeroRngAreRefused) {
+    auto a = trained_agent(kSmall);
+    const auto refused = [](std::vector<uint8_t> payload, size_t at, bool exported) {
+        const float nan = std::nanf("");
+        std::memcpy(&payload[at], &nan, sizeof nan);
+        try {
+            if (exported)
+                Agent::load_export(payload.data(), payload.size());
+            else
+                Agent::load(payload.data(), payload.size(), 2);
+        } catch (const Error &e) {
+            return e.code() == CAC_ERR_FORMAT;
+        }
+        return false;
+    };
+    for (bool exported : {false, true}) {
+        std::vector<uint8_t> file;
+        if (exported)
+            a->export_to(file);
+        else
+            a->save(file);
+        const uint8_t *payload;
+        size_t size;
+        uint32_t kind, version;
+        unwrap_any_file(file, &kind, &version, &payload, &size);
+        const std::vector<uint8_t> p(payload, payload + size);
+        // The payload starts: obs_dim, act_dim, options (u64 length + text), stage, RNG (32
+        // bytes), the actor (u64 count + floats).
+        uint64_t len;
+        std::memcpy(&len, &p[16], 8);
+        const size_t rng_at = 24 + size_t(len) + 8, actor_at = rng_at + 32 + 8;
+        EXPECT_TRUE(refused(p, actor_at + 4 * 3, exported)) << "NaN in the actor";
+        std::vector<uint8_t> zero_rng = p;
+        std::memset(&zero_rng[rng_at], 0, 32);
+        try {
+            if (exported)
+                Agent::load_export(zero_rng.data(), zero_rng.size());
+            else
+                Agent::load(zero_rng.data(), zero_rng.size(), 2);
+            ADD_FAILURE() << "an all-zero RNG state loaded";
+        } catch (const Error &e) {
+            EXPECT_EQ(e.code(), CAC_ERR_FORMAT);
+            EXPECT_NE(std::string(e.what()).find("random"), std::string::npos) << e.what();
+        }
+        // Every float position from the actor on, one at a time, sampled: NaN there is
+        // refused, unless it falls on a count or a non-float field (those fail otherwise).
+        int refused_count = 0, tried = 0;
+        for (size_t at = actor_at; at + 4 <= p.size(); at += 4 * 97) {
+            ++tried;
+            refused_count += refused(p, at, exported);
+        }
+        EXPECT_GE(refused_count, tried * 9 / 10) << (exported ? "export" : "checkpoint");
+    }
+}
+
 }  // namespace
 }  // namespace cac
