@@ -96,14 +96,12 @@ typedef struct cac_api {
     /* ---- added in 0.1 after the first calls (new entries go at the end) ---- */
     cac_status (*agent_set_options)(cac_agent *agent, const char *options);
 
-    /* environment state */
+    /* ---- added in 0.2: environment state and the safety runtime ---- */
     cac_status (*env_get_state)(const cac_env *env, double *state, size_t capacity,
                                 size_t *written);
     cac_status (*env_set_state)(cac_env *env, const double *state, size_t len, float *obs,
                                 size_t obs_len);
     cac_status (*env_set_state_callbacks)(cac_env *env, const cac_env_state_callbacks *callbacks);
-
-    /* the safety runtime */
     cac_status (*certify)(cac_agent *agent, cac_env *env, uint64_t env_steps, const char *options,
                           cac_progress_fn progress, void *user);
     cac_status (*calibrate)(cac_agent *agent, cac_env *env, uint32_t states, uint32_t horizon,
