@@ -15,6 +15,7 @@
 #include "core/mlp.h"
 #include "core/replay_buffer.h"
 #include "core/rng.h"
+#include "core/serialize.h"
 #include "core/squashed_gaussian.h"
 #include "core/thread_pool.h"
 #include "core/weight_board.h"
@@ -178,6 +179,10 @@ class Agent {
     const Floats &last_safety_gradient() const { return g1_; }
 
   private:
+    // The start both kinds of file share (core/agent_io.cpp): dimensions and options, then
+    // stage, RNG state and actor, which read_policy reads into a constructed agent.
+    void write_head(ByteWriter &w) const;
+    void read_policy(ByteReader &r);
     void sample_batch();
     // Tasks of the thread pool, one per (critic family, twin).
     void critic_targets(int family, int twin);

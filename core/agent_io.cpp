@@ -90,18 +90,35 @@ void check_dims_read(uint64_t obs_dim, uint64_t act_dim) {
 
 }  // namespace
 
-void Agent::save(std::vector<uint8_t> &out) const {
-    if (serving_)
-        fail(CAC_ERR_BAD_STATE, "agent: loaded from an exported certificate file, it has no "
-                                "training state to save (cac_agent_export writes it again)");
-    std::vector<uint8_t> payload;
-    ByteWriter w(payload);
+// Both kinds of file start alike: dimensions, options, then what read_policy reads.
+void Agent::write_head(ByteWriter &w) const {
     w.u64(uint64_t(obs_dim_));
     w.u64(uint64_t(act_dim_));
     w.str(config_.canonical);
     w.u64(uint64_t(stage_));
     w.raw(rng_.state(), 4 * sizeof(uint64_t));
     w.vec(actor_params_);
+}
+
+void Agent::read_policy(ByteReader &r) {
+    const uint64_t stage = r.u64();
+    if (stage != 1 && stage != 2) fail(CAC_ERR_FORMAT, "checkpoint: bad stage");
+    stage_ = int(stage);
+    uint64_t s[4];
+    r.raw(s, sizeof s);
+    require_rng_state(s);
+    rng_.set_state(s);
+    r.vec_into(actor_params_, actor_params_.size(), "actor");
+    require_finite_read(actor_params_, "the actor");
+}
+
+void Agent::save(std::vector<uint8_t> &out) const {
+    if (serving_)
+        fail(CAC_ERR_BAD_STATE, "agent: loaded from an exported certificate file, it has no "
+                                "training state to save (cac_agent_export writes it again)");
+    std::vector<uint8_t> payload;
+    ByteWriter w(payload);
+    write_head(w);
     write_adam(w, actor_adam_);
     write_adam(w, actor_adam2_);
     w.u64(stage2_steps_);
@@ -153,15 +170,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     const AgentConfig config = stored_config(options, obs_dim, act_dim);
     auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0);
     Agent &g = *agent;
-    const uint64_t stage = r.u64();
-    if (stage != 1 && stage != 2) fail(CAC_ERR_FORMAT, "checkpoint: bad stage");
-    g.stage_ = int(stage);
-    uint64_t s[4];
-    r.raw(s, sizeof s);
-    require_rng_state(s);
-    g.rng_.set_state(s);
-    r.vec_into(g.actor_params_, g.actor_params_.size(), "actor");
-    require_finite_read(g.actor_params_, "the actor");
+    g.read_policy(r);
     read_adam(r, g.actor_adam_, "actor optimizer");
     read_adam(r, g.actor_adam2_, "stage-2 actor optimizer");
     g.stage2_steps_ = r.u64();
@@ -210,12 +219,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
 void Agent::export_to(std::vector<uint8_t> &out) const {
     std::vector<uint8_t> payload;
     ByteWriter w(payload);
-    w.u64(uint64_t(obs_dim_));
-    w.u64(uint64_t(act_dim_));
-    w.str(config_.canonical);
-    w.u64(uint64_t(stage_));
-    w.raw(rng_.state(), 4 * sizeof(uint64_t));
-    w.vec(actor_params_);
+    write_head(w);
     for (int k = 0; k < 2; ++k) w.vec(critic_[0].params[k]);
     write_calibration(w, calibration_);
     wrap_file(kFileKindCertificate, payload, out);
@@ -228,15 +232,7 @@ std::unique_ptr<Agent> Agent::load_export(const uint8_t *data, size_t size) {
     const AgentConfig config = stored_config(r.str(1 << 16), obs_dim, act_dim);
     auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0, true);
     Agent &g = *agent;
-    const uint64_t stage = r.u64();
-    if (stage != 1 && stage != 2) fail(CAC_ERR_FORMAT, "certificate file: bad stage");
-    g.stage_ = int(stage);
-    uint64_t s[4];
-    r.raw(s, sizeof s);
-    require_rng_state(s);
-    g.rng_.set_state(s);
-    r.vec_into(g.actor_params_, g.actor_params_.size(), "actor");
-    require_finite_read(g.actor_params_, "the actor");
+    g.read_policy(r);
     for (int k = 0; k < 2; ++k) {
         r.vec_into(g.critic_[0].params[k], g.critic_[0].params[k].size(), "safety critic");
         require_finite_read(g.critic_[0].params[k], "the safety critic");

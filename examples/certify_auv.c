@@ -10,23 +10,10 @@
 #include <time.h>
 
 #include "cac/cac.h"
+#include "example_util.h"
 #include "rank_stats.h"
 
 #define OBS 17
-
-static double now_seconds(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int check(cac_status s, const char *what) {
-    if (s != CAC_OK) {
-        fprintf(stderr, "%s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
-        return 1;
-    }
-    return 0;
-}
 
 static int on_progress(void *user, const cac_train_stats *s) {
     const double *start = (const double *)user;

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 
 #include "cac/cac.h"
+#include "example_util.h"
 
 #define OBS 17 /* the default auv_pool: 9 beams + 8 */
 
@@ -24,14 +25,6 @@ static float pursuit(const float *obs) {
     while (err < -kPi) err += 2 * kPi;
     err *= 2.0;
     return (float)(err > 1 ? 1 : (err < -1 ? -1 : err));
-}
-
-static int check(cac_status s, const char *what) {
-    if (s != CAC_OK) {
-        fprintf(stderr, "%s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
-        return 1;
-    }
-    return 0;
 }
 
 typedef struct tally {

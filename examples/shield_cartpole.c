@@ -16,6 +16,7 @@
 #include <string.h>
 
 #include "cac/cac.h"
+#include "example_util.h"
 
 typedef float (*controller_fn)(const float *obs, int t, unsigned *rng);
 
@@ -38,14 +39,6 @@ static float random_push(const float *obs, int t, unsigned *rng) {
 static float sweep(const float *obs, int t, unsigned *rng) {
     (void)obs, (void)rng;
     return (float)sin(2 * 3.14159265358979323846 * t / 100.0);
-}
-
-static int check(cac_status s, const char *what) {
-    if (s != CAC_OK) {
-        fprintf(stderr, "%s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
-        return 1;
-    }
-    return 0;
 }
 
 /* Runs `episodes` episodes; counts unsafe episodes and shield interventions. */
