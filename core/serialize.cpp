@@ -1,10 +1,17 @@
 #include "core/serialize.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
+#include <cstring>
+
+#include "core/rng.h"
 
 namespace cac {
 namespace {
@@ -79,38 +86,98 @@ void unwrap_file(uint32_t kind, const std::vector<uint8_t> &file, const uint8_t 
     if (file_kind != kind) fail(CAC_ERR_FORMAT, "path: the cac file holds another kind of object");
 }
 
+namespace {
+
+// The folder of path ("." for a bare name) and its last component.
+void split_path(const std::string &path, std::string *dir, std::string *base) {
+    const size_t slash = path.find_last_of('/');
+    if (slash == std::string::npos) {
+        *dir = ".";
+        *base = path;
+    } else {
+        *dir = slash == 0 ? "/" : path.substr(0, slash);
+        *base = path.substr(slash + 1);
+    }
+}
+
+// Creates a new temporary file beside path, never an existing one nor through a link
+// (O_CREAT | O_EXCL fails on both), with a name unique to this call; the name stays within
+// NAME_MAX however long the target's is.
+int create_temporary(const std::string &dir, const std::string &base, std::string *tmp) {
+    static std::atomic<uint64_t> counter{0};
+    const size_t keep = std::min<size_t>(base.size(), 200);
+    for (int attempt = 0; attempt < 100; ++attempt) {
+        uint64_t x = uint64_t(getpid()) * 0x9E3779B97F4A7C15ULL ^ uint64_t(counter++) ^
+                     uint64_t(std::chrono::steady_clock::now().time_since_epoch().count());
+        const uint64_t id = splitmix64(x);
+        char suffix[24];
+        std::snprintf(suffix, sizeof suffix, ".%012llx.tmp",
+                      (unsigned long long)(id & 0xFFFFFFFFFFFFULL));
+        *tmp = dir + "/" + base.substr(0, keep) + suffix;
+        const int fd =
+            ::open(tmp->c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+        if (fd >= 0 || errno != EEXIST) return fd;
+    }
+    return -1;
+}
+
+}  // namespace
+
 void write_file_atomic(const std::string &path, const std::vector<uint8_t> &bytes) {
-    const std::string tmp = path + ".tmp." + std::to_string(long(getpid()));
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0) fail(CAC_ERR_IO, "path: cannot create '" + tmp + "': " + errno_text());
+    std::string dir, base, tmp;
+    split_path(path, &dir, &base);
+    if (base.empty()) fail(CAC_ERR_IO, "path: '" + path + "' names a folder, not a file");
+    const int fd = create_temporary(dir, base, &tmp);
+    if (fd < 0) fail(CAC_ERR_IO, "path: cannot create a file in '" + dir + "': " + errno_text());
+    // Every way out after this point removes the temporary file.
+    const auto give_up = [&](const std::string &what) {
+        const std::string why = errno_text();
+        ::close(fd);
+        ::unlink(tmp.c_str());
+        fail(CAC_ERR_IO, "path: cannot " + what + " '" + path + "': " + why);
+    };
     size_t done = 0;
     while (done < bytes.size()) {
         const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
         if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) {
-            const std::string why = errno_text();
-            ::close(fd);
-            ::unlink(tmp.c_str());
-            fail(CAC_ERR_IO, "path: cannot write '" + tmp + "': " + why);
-        }
+        if (n <= 0) give_up("write");
         done += size_t(n);
     }
-    if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    if (::fsync(fd) != 0) give_up("flush");
+    if (::close(fd) != 0) {
         const std::string why = errno_text();
         ::unlink(tmp.c_str());
-        fail(CAC_ERR_IO, "path: cannot flush '" + tmp + "': " + why);
+        fail(CAC_ERR_IO, "path: cannot flush '" + path + "': " + why);
     }
     if (std::rename(tmp.c_str(), path.c_str()) != 0) {
         const std::string why = errno_text();
         ::unlink(tmp.c_str());
         fail(CAC_ERR_IO, "path: cannot rename onto '" + path + "': " + why);
     }
+    // The rename is durable once the folder's entry is.
+    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd >= 0) {
+        ::fsync(dfd);
+        ::close(dfd);
+    }
 }
 
 std::vector<uint8_t> read_file(const std::string &path) {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    // O_NONBLOCK: opening a FIFO must not wait for a writer; only regular files are read.
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     if (fd < 0) fail(CAC_ERR_IO, "path: cannot open '" + path + "': " + errno_text());
+    struct stat st;
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        ::close(fd);
+        fail(CAC_ERR_IO, "path: '" + path + "' is not a regular file");
+    }
+    if (uint64_t(st.st_size) > kMaxFileBytes) {
+        ::close(fd);
+        fail(CAC_ERR_FORMAT, "path: '" + path + "' is larger than any cac file (" +
+                                 std::to_string(kMaxFileBytes) + " bytes)");
+    }
     std::vector<uint8_t> bytes;
+    bytes.reserve(size_t(st.st_size));
     uint8_t buf[1 << 16];
     for (;;) {
         const ssize_t n = ::read(fd, buf, sizeof buf);
@@ -121,6 +188,10 @@ std::vector<uint8_t> read_file(const std::string &path) {
             fail(CAC_ERR_IO, "path: cannot read '" + path + "': " + why);
         }
         if (n == 0) break;
+        if (bytes.size() + size_t(n) > kMaxFileBytes) {
+            ::close(fd);
+            fail(CAC_ERR_FORMAT, "path: '" + path + "' grew past the largest cac file");
+        }
         bytes.insert(bytes.end(), buf, buf + n);
     }
     ::close(fd);

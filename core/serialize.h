@@ -102,9 +102,16 @@ void unwrap_file(uint32_t kind, const std::vector<uint8_t> &file, const uint8_t 
 void unwrap_any_file(const std::vector<uint8_t> &file, uint32_t *kind, uint32_t *version,
                      const uint8_t **payload, size_t *payload_size);
 
-// Writes to `path.tmp.<pid>` then renames over `path`, so a crash never leaves a torn file.
+// Writes a new temporary file beside `path` (created exclusively, never through a link),
+// flushes it, renames it over `path` and flushes the folder: a crash never leaves a torn
+// file, two writers leave one whole file, a reader never sees a partial one. Every error
+// removes the temporary file.
 void write_file_atomic(const std::string &path, const std::vector<uint8_t> &bytes);
+// Reads a regular file (IO for a FIFO, a device or a folder) of at most kMaxFileBytes.
 std::vector<uint8_t> read_file(const std::string &path);
+
+// No cac file is larger: a 1M-transition buffer of 4000-dimensional observations is 32 GB.
+constexpr uint64_t kMaxFileBytes = uint64_t(64) << 30;
 
 constexpr uint32_t kFileKindAgent = 1;        // a checkpoint: everything training needs
 constexpr uint32_t kFileKindCertificate = 2;  // cac_agent_export: what serving needs

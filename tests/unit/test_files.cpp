@@ -1,0 +1,134 @@
+// Files on disk: saves that race leave one whole file and no temporary, a reader never sees
+// a partial one, a planted link is replaced rather than written through, long names save,
+// and what is not a regular file is refused at once.
+#include <gtest/gtest.h>
+
+#include <dirent.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/error.h"
+#include "core/serialize.h"
+
+namespace cac {
+namespace {
+
+std::string fresh_dir(const char *name) {
+    const std::string d = std::string("/tmp/cac_test_files_") + name + "_" + std::to_string(getpid());
+    std::string cmd = "rm -rf '" + d + "'";
+    if (std::system(cmd.c_str()) != 0) ADD_FAILURE() << cmd;
+    ::mkdir(d.c_str(), 0755);
+    return d;
+}
+
+std::vector<std::string> entries(const std::string &dir) {
+    std::vector<std::string> out;
+    if (DIR *d = ::opendir(dir.c_str())) {
+        while (dirent *e = ::readdir(d))
+            if (std::string(e->d_name) != "." && std::string(e->d_name) != "..")
+                out.push_back(e->d_name);
+        ::closedir(d);
+    }
+    return out;
+}
+
+std::vector<uint8_t> file_of(uint8_t fill, size_t n) {
+    std::vector<uint8_t> payload(n, fill), file;
+    wrap_file(kFileKindAgent, payload, file);
+    return file;
+}
+
+TEST(Files, TwoWritersLeaveOneWholeFileAndReadersNeverSeeAPartialOne) {
+    const std::string dir = fresh_dir("race"), path = dir + "/agent.cac";
+    const std::vector<uint8_t> a = file_of(0xAA, 300000), b = file_of(0x55, 200000);
+    write_file_atomic(path, a);
+    std::atomic<bool> stop{false};
+    std::atomic<int> bad_reads{0}, reads{0}, failed_saves{0};
+    std::thread reader([&] {
+        while (!stop.load()) {
+            const std::vector<uint8_t> got = read_file(path);
+            const uint8_t *p;
+            size_t n;
+            try {
+                unwrap_file(kFileKindAgent, got, &p, &n);
+                if (got != a && got != b) ++bad_reads;
+            } catch (const Error &) {
+                ++bad_reads;
+            }
+            ++reads;
+        }
+    });
+    const auto writer = [&](const std::vector<uint8_t> &bytes) {
+        for (int i = 0; i < 200; ++i) try {
+                write_file_atomic(path, bytes);
+            } catch (const Error &) {
+                ++failed_saves;
+            }
+    };
+    std::thread w1(writer, std::cref(a)), w2(writer, std::cref(b));
+    w1.join();
+    w2.join();
+    stop.store(true);
+    reader.join();
+    EXPECT_EQ(failed_saves.load(), 0);
+    EXPECT_EQ(bad_reads.load(), 0) << "of " << reads.load() << " reads";
+    EXPECT_GT(reads.load(), 10);
+    EXPECT_EQ(entries(dir), std::vector<std::string>{"agent.cac"}) << "temporary files left";
+}
+
+TEST(Files, APlantedLinkIsReplacedNotWrittenThrough) {
+    const std::string dir = fresh_dir("link"), victim = dir + "/victim", path = dir + "/a.cac";
+    {
+        FILE *f = std::fopen(victim.c_str(), "w");
+        ASSERT_NE(f, nullptr);
+        std::fputs("precious", f);
+        std::fclose(f);
+    }
+    ASSERT_EQ(::symlink(victim.c_str(), path.c_str()), 0);
+    write_file_atomic(path, file_of(1, 100));
+    EXPECT_EQ(read_file(victim), std::vector<uint8_t>({'p', 'r', 'e', 'c', 'i', 'o', 'u', 's'}));
+    struct stat st;
+    ASSERT_EQ(::lstat(path.c_str(), &st), 0);
+    EXPECT_TRUE(S_ISREG(st.st_mode)) << "the path is a regular file now";
+}
+
+TEST(Files, LongNamesSave) {
+    const std::string dir = fresh_dir("long"), path = dir + "/" + std::string(250, 'n');
+    write_file_atomic(path, file_of(2, 10));
+    EXPECT_EQ(read_file(path), file_of(2, 10));
+    EXPECT_EQ(entries(dir).size(), 1u);
+}
+
+TEST(Files, WhatIsNotARegularFileIsRefusedAtOnce) {
+    const std::string dir = fresh_dir("fifo"), fifo = dir + "/fifo";
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+    for (const std::string &p : {fifo, std::string("/dev/zero"), dir}) {
+        const auto t0 = std::chrono::steady_clock::now();
+        try {
+            read_file(p);
+            ADD_FAILURE() << p << " was read";
+        } catch (const Error &e) {
+            EXPECT_EQ(e.code(), CAC_ERR_IO) << p;
+            EXPECT_NE(std::string(e.what()).find("not a regular file"), std::string::npos)
+                << e.what();
+        }
+        EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1)) << p;
+    }
+    try {
+        write_file_atomic(dir + "/", file_of(3, 10));
+        ADD_FAILURE() << "a folder path was written";
+    } catch (const Error &e) {
+        EXPECT_EQ(e.code(), CAC_ERR_IO);
+    }
+    EXPECT_EQ(entries(dir), std::vector<std::string>{"fifo"});
+}
+
+}  // namespace
+}  // namespace cac
