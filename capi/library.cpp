@@ -35,7 +35,12 @@ CAC_API const char *cac_version_string(void) {
 }
 
 CAC_API const char *cac_status_string(cac_status status) {
-    switch (status) {
+    // A host may pass any int: read it as one, since an enum value outside the enumerators'
+    // range is undefined behaviour in C++ (UBSan's -fsanitize=enum reports it).
+    static_assert(sizeof(cac_status) == sizeof(int), "cac_status is read as an int");
+    int code;
+    std::memcpy(&code, &status, sizeof code);
+    switch (code) {
         case CAC_OK:
             return "CAC_OK: success";
         case CAC_ERR_NULL_ARG:

@@ -149,6 +149,11 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.publish_every = o.get_int("publish_every", c.publish_every, 1, int64_t(1) << 40);
     o.finish();
     c.canonical = o.canonical();
+    // Files store the options with their weights and read at most this much back.
+    if (c.canonical.size() > kMaxOptionsBytes)
+        fail(CAC_ERR_INVALID_ARG, "options: " + std::to_string(c.canonical.size()) +
+                                      " bytes in canonical form, more than the " +
+                                      std::to_string(kMaxOptionsBytes) + " a file holds");
     return c;
 }
 

@@ -92,6 +92,9 @@ struct AgentConfig {
     double v_max() const;
 };
 
+// The longest options text an agent may have (canonical form), saved and loaded alike.
+constexpr size_t kMaxOptionsBytes = size_t(1) << 16;
+
 // Parses the options text (NULL/"" = defaults); throws Error(CAC_ERR_INVALID_ARG) naming
 // the key on any bad pair.
 AgentConfig parse_agent_config(const char *options, int obs_dim, int act_dim);

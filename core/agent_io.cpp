@@ -62,6 +62,9 @@ Calibration read_calibration(ByteReader &r) {
 
 // Reads stored options into a config, as the file's options (FORMAT if they do not parse).
 AgentConfig stored_config(std::string options, uint64_t obs_dim, uint64_t act_dim) {
+    // A NUL would end the text early for the parser, which would then load defaults silently.
+    if (options.find('\0') != std::string::npos)
+        fail(CAC_ERR_FORMAT, "checkpoint: the stored options hold a NUL byte");
     try {
         return parse_agent_config(options.c_str(), int(obs_dim), int(act_dim));
     } catch (const Error &e) {
@@ -160,7 +163,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     ByteReader r(data, size);
     const uint64_t obs_dim = r.u64(), act_dim = r.u64();
     check_dims_read(obs_dim, act_dim);
-    std::string options = r.str(1 << 16);
+    std::string options = r.str(kMaxOptionsBytes);
     // Checkpoints from before safe_termination_bootstraps existed trained with a terminal
     // safety target at every termination: they resume with it, as they ran.
     add_missing_key(options, "safe_termination_bootstraps", "0");
@@ -229,7 +232,7 @@ std::unique_ptr<Agent> Agent::load_export(const uint8_t *data, size_t size) {
     ByteReader r(data, size);
     const uint64_t obs_dim = r.u64(), act_dim = r.u64();
     check_dims_read(obs_dim, act_dim);
-    const AgentConfig config = stored_config(r.str(1 << 16), obs_dim, act_dim);
+    const AgentConfig config = stored_config(r.str(kMaxOptionsBytes), obs_dim, act_dim);
     auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0, true);
     Agent &g = *agent;
     g.read_policy(r);

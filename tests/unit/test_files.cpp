@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/agent.h"
 #include "core/error.h"
 #include "core/serialize.h"
 
@@ -128,6 +129,34 @@ TEST(Files, WhatIsNotARegularFileIsRefusedAtOnce) {
         EXPECT_EQ(e.code(), CAC_ERR_IO);
     }
     EXPECT_EQ(entries(dir), std::vector<std::string>{"fifo"});
+}
+
+// The options text round-trips: what creation accepts, a file holds and loading reads.
+TEST(Files, OptionsBeyondWhatAFileHoldsAreRefusedAtCreationAndNulOnLoad) {
+    std::string scale = "obs_scale=";
+    for (int i = 0; i < 4000; ++i) scale += (i ? ",1.0000000000123456" : "1.0000000000123456");
+    try {
+        parse_agent_config(scale.c_str(), 4000, 1);
+        ADD_FAILURE() << "a " << scale.size() << "-byte options text was accepted";
+    } catch (const Error &e) {
+        EXPECT_EQ(e.code(), CAC_ERR_INVALID_ARG);
+        EXPECT_NE(std::string(e.what()).find("options"), std::string::npos);
+    }
+    Agent a(3, 1, parse_agent_config("actor_hidden=4;critic_hidden=4;buffer=10;batch=2", 3, 1), 1);
+    std::vector<uint8_t> file;
+    a.save(file);
+    const uint8_t *p;
+    size_t n;
+    unwrap_file(kFileKindAgent, file, &p, &n);
+    std::vector<uint8_t> payload(p, p + n);
+    payload[24 + 3] = 0;  // inside the options text, which follows two u64 and its length
+    try {
+        Agent::load(payload.data(), payload.size(), 2);
+        ADD_FAILURE() << "options with a NUL loaded";
+    } catch (const Error &e) {
+        EXPECT_EQ(e.code(), CAC_ERR_FORMAT);
+        EXPECT_NE(std::string(e.what()).find("NUL"), std::string::npos) << e.what();
+    }
 }
 
 }  // namespace
