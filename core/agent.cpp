@@ -91,7 +91,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
         b_notdone_[f].resize(B);
     }
     buffer_ = ReplayBuffer(size_t(config_.buffer), obs_dim, act_dim);
-    for (int f = 0; f < families; ++f) reward_[f].resize(size_t(config_.buffer));
+
 
     b_obs_.resize(size_t(obs_dim) * B);
     b_next_obs_.resize(size_t(obs_dim) * B);
@@ -218,6 +218,9 @@ void Agent::observe(const Transition &t) {
 
 void Agent::store_rewards(size_t first, size_t last) {
     const int families = config_.tradeoff ? 1 : 2;
+    // The rewards grow with the buffer's storage, not to its capacity at once.
+    for (int f = 0; f < families; ++f)
+        if (reward_[f].size() < buffer_.rows()) reward_[f].resize(buffer_.rows());
     for (size_t i = first; i < last; ++i)
         for (int f = 0; f < families; ++f) reward_[f][i] = transition_reward(f, i);
 }

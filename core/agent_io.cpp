@@ -198,6 +198,12 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     if (n > b.capacity() || next >= b.capacity() || nb > 1024 || (n < b.capacity() && next != n))
         fail(CAC_ERR_FORMAT, "checkpoint: bad replay buffer position");
     if (nb) b.set_barriers(int(nb));
+    // Storage for n transitions only once the file is seen to hold them: a short file that
+    // claims a full buffer must not commit its memory first.
+    if (uint64_t(r.remaining()) / ReplayBuffer::bytes_per_transition(int(obs_dim), int(act_dim),
+                                                                      int(nb)) < n)
+        fail(CAC_ERR_FORMAT, "checkpoint: the replay buffer is larger than the file");
+    b.reserve_rows(size_t(n));
     const size_t rows[] = {
         size_t(obs_dim), size_t(act_dim), size_t(obs_dim), size_t(nb), size_t(nb), 1, 1};
     int a = 0;

@@ -15,9 +15,17 @@ namespace cac {
 class ReplayBuffer {
   public:
     ReplayBuffer() = default;
-    // Storage for `capacity` transitions is made here; barrier storage on the first add
-    // (its count is fixed by the first transition).
+    // Room for `capacity` transitions, committed as they arrive: storage starts at
+    // kFirstRows rows and doubles when full (a 1M-transition buffer of wide observations
+    // would otherwise take tens of GB before the first transition). Barrier storage follows
+    // the first add (its count is fixed by the first transition).
     ReplayBuffer(size_t capacity, int obs_dim, int act_dim);
+    static constexpr size_t kFirstRows = 1024;
+    size_t rows() const { return rows_; }  // transitions the storage holds now
+    // Grows the storage to hold n transitions (n <= capacity); never shrinks.
+    void reserve_rows(size_t n);
+    // Bytes of storage one transition takes (with n_barriers barriers).
+    static size_t bytes_per_transition(int obs_dim, int act_dim, int n_barriers);
 
     int obs_dim() const { return obs_dim_; }
     int act_dim() const { return act_dim_; }
@@ -64,7 +72,7 @@ class ReplayBuffer {
     std::vector<uint8_t> &done_flags() { return done_; }
 
   private:
-    size_t capacity_ = 0, size_ = 0, next_ = 0;
+    size_t capacity_ = 0, size_ = 0, next_ = 0, rows_ = 0;
     int obs_dim_ = 0, act_dim_ = 0, n_barriers_ = 0;
     Floats obs_, act_, next_obs_, h_, h_next_, l_, l_next_;
     std::vector<uint8_t> done_;

@@ -85,6 +85,7 @@ class ByteReader {
         raw(v.data(), count * sizeof(T));
     }
     bool at_end() const { return p_ == end_; }
+    size_t remaining() const { return size_t(end_ - p_); }
 
   private:
     const uint8_t *p_;

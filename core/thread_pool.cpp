@@ -1,18 +1,42 @@
 #include "core/thread_pool.h"
 
+#include <string>
+#include <system_error>
+
+#include "core/error.h"
+
 namespace cac {
 
 ThreadPool::ThreadPool(int threads) {
-    for (int i = 1; i < threads; ++i) workers_.emplace_back([this] { worker_loop(); });
+    workers_.reserve(size_t(threads > 1 ? threads - 1 : 0));
+    for (int i = 1; i < threads; ++i) {
+        try {
+            workers_.emplace_back([this] { worker_loop(); });
+        } catch (const std::system_error &e) {
+            // A thread limit (ulimit -u, a container's pids limit): stop the workers already
+            // started, since a destructor does not run for a half-made object and a joinable
+            // std::thread destroyed unjoined aborts the process.
+            stop_workers();
+            fail(CAC_ERR_NOMEM, "threads: could not start worker thread " + std::to_string(i) +
+                                    " of " + std::to_string(threads - 1) + " (" + e.what() +
+                                    "); the process or container limits its threads");
+        }
+    }
 }
 
 ThreadPool::~ThreadPool() {
+    stop_workers();
+}
+
+void ThreadPool::stop_workers() {
     {
         std::lock_guard<std::mutex> lock(mutex_);
         stop_ = true;
     }
     wake_.notify_all();
-    for (auto &w : workers_) w.join();
+    for (auto &w : workers_)
+        if (w.joinable()) w.join();
+    workers_.clear();
 }
 
 bool ThreadPool::claim(TaskFn *fn, void **context, int *index) {

@@ -32,6 +32,7 @@ class ThreadPool {
     }
 
   private:
+    void stop_workers();  // wakes every worker to stop and joins it
     void worker_loop();
     // Takes the next task of the current batch under the lock; false when none is left.
     bool claim(TaskFn *fn, void **context, int *index);
