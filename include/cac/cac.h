@@ -358,7 +358,10 @@ CAC_API cac_status cac_agent_stats(const cac_agent *agent, cac_train_stats *out)
 /* Episodes on env with deterministic actions. */
 CAC_API cac_status cac_evaluate(cac_agent *agent, cac_env *env, uint32_t episodes,
                                 cac_eval_result *out);
-/* Weights, optimizer states, stage and options. Written to a temporary file and renamed. */
+/* Weights, optimizer states, stage, options and calibration. Written to a new temporary file
+ * beside path (created exclusively), flushed and renamed over it, so a crash or a second
+ * writer never leaves a partial file. cac_agent_load reads checkpoints and exported files;
+ * it refuses anything but a regular file. */
 CAC_API cac_status cac_agent_save(const cac_agent *agent, const char *path);
 CAC_API cac_status cac_agent_load(const char *path, cac_agent **out);
 CAC_API cac_status cac_agent_dims(const cac_agent *agent, size_t *obs_dim, size_t *act_dim);
