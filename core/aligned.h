@@ -27,9 +27,8 @@ struct CacheLineAllocator {
     T *allocate(std::size_t n) {
         return static_cast<T *>(::operator new(n * sizeof(T), std::align_val_t(kAlignment)));
     }
-    void deallocate(T *p, std::size_t n) noexcept {
-        ::operator delete(p, n * sizeof(T), std::align_val_t(kAlignment));
-    }
+    // The unsized aligned form: the sized one needs -fsized-deallocation under clang.
+    void deallocate(T *p, std::size_t) noexcept { ::operator delete(p, std::align_val_t(kAlignment)); }
     template <class U>
     bool operator==(const CacheLineAllocator<U> &) const noexcept {
         return true;

@@ -4,8 +4,9 @@
 set -euo pipefail
 # libfcl-dev brings libccd-dev and liboctomap-dev; nlohmann-json3-dev is for the picture
 # tool only (examples/draw_auv), librsvg2-bin turns its SVG into PNG.
+# clang and libclang-rt-14-dev are for the libFuzzer targets (scripts/fuzz.sh).
 packages=(build-essential cmake pkg-config python3 libeigen3-dev libfcl-dev libccd-dev
-          libgtest-dev libbenchmark-dev nlohmann-json3-dev librsvg2-bin)
+          libgtest-dev libbenchmark-dev nlohmann-json3-dev librsvg2-bin clang libclang-rt-14-dev)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch python3-numpy libopenblas0-pthread)
 fi

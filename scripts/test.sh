@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
-# The README's second command: installs what is missing, builds, runs every test.
+# The README's second command: installs what is missing, builds, fuzzes for a minute, runs
+# every test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/deps.sh
 scripts/build.sh
+# A short fuzzing run of the file loaders and option parsers first, so ctest's summary stays
+# the last line.
+scripts/fuzz.sh 20
 build=${CAC_BUILD_DIR:-build}
 cd "$build"
 ctest --output-on-failure -j"$(nproc)" --timeout 600
