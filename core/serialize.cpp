@@ -1,6 +1,8 @@
 #include "core/serialize.h"
 
+#include <dirent.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -9,6 +11,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #include "core/rng.h"
@@ -100,20 +103,52 @@ void split_path(const std::string &path, std::string *dir, std::string *base) {
     }
 }
 
+// A temporary file's name: the target's (cut to fit NAME_MAX), this host, this process and
+// a random part: <base>.<host>.<pid>.<random>.tmp.
+constexpr size_t kKeptBase = 200;
+
+std::string host_tag() {
+    char name[256] = "";
+    ::gethostname(name, sizeof name - 1);
+    uint32_t h = 2166136261u;  // FNV-1a: a short, stable tag of the host name
+    for (const char *c = name; *c; ++c) h = (h ^ uint8_t(*c)) * 16777619u;
+    char tag[16];
+    std::snprintf(tag, sizeof tag, "%08x", h);
+    return tag;
+}
+
+// Removes the temporaries that a killed save of the same target on this host left: those
+// whose process no longer runs. Another host's (a shared folder) are never touched.
+void remove_stale_temporaries(const std::string &dir, const std::string &base) {
+    const std::string prefix = base.substr(0, kKeptBase) + "." + host_tag() + ".";
+    DIR *d = ::opendir(dir.c_str());
+    if (!d) return;
+    while (const dirent *e = ::readdir(d)) {
+        const std::string name = e->d_name;
+        if (name.size() <= prefix.size() + 4 || name.compare(0, prefix.size(), prefix) != 0 ||
+            name.compare(name.size() - 4, 4, ".tmp") != 0)
+            continue;
+        const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
+        if (pid > 0 && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH)
+            ::unlink((dir + "/" + name).c_str());
+    }
+    ::closedir(d);
+}
+
 // Creates a new temporary file beside path, never an existing one nor through a link
 // (O_CREAT | O_EXCL fails on both), with a name unique to this call; the name stays within
 // NAME_MAX however long the target's is.
 int create_temporary(const std::string &dir, const std::string &base, std::string *tmp) {
     static std::atomic<uint64_t> counter{0};
-    const size_t keep = std::min<size_t>(base.size(), 200);
+    const std::string tag = host_tag();
     for (int attempt = 0; attempt < 100; ++attempt) {
         uint64_t x = uint64_t(getpid()) * 0x9E3779B97F4A7C15ULL ^ uint64_t(counter++) ^
                      uint64_t(std::chrono::steady_clock::now().time_since_epoch().count());
         const uint64_t id = splitmix64(x);
-        char suffix[24];
-        std::snprintf(suffix, sizeof suffix, ".%012llx.tmp",
-                      (unsigned long long)(id & 0xFFFFFFFFFFFFULL));
-        *tmp = dir + "/" + base.substr(0, keep) + suffix;
+        char suffix[64];
+        std::snprintf(suffix, sizeof suffix, ".%s.%ld.%08llx.tmp", tag.c_str(), long(getpid()),
+                      (unsigned long long)(id & 0xFFFFFFFFULL));
+        *tmp = dir + "/" + base.substr(0, kKeptBase) + suffix;
         const int fd =
             ::open(tmp->c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
         if (fd >= 0 || errno != EEXIST) return fd;
@@ -127,6 +162,7 @@ void write_file_atomic(const std::string &path, const std::vector<uint8_t> &byte
     std::string dir, base, tmp;
     split_path(path, &dir, &base);
     if (base.empty()) fail(CAC_ERR_IO, "path: '" + path + "' names a folder, not a file");
+    remove_stale_temporaries(dir, base);
     const int fd = create_temporary(dir, base, &tmp);
     if (fd < 0) fail(CAC_ERR_IO, "path: cannot create a file in '" + dir + "': " + errno_text());
     // Every way out after this point removes the temporary file.

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <dirent.h>
+#include <signal.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -81,6 +83,31 @@ TEST(Files, TwoWritersLeaveOneWholeFileAndReadersNeverSeeAPartialOne) {
     EXPECT_EQ(failed_saves.load(), 0);
     EXPECT_EQ(bad_reads.load(), 0) << "of " << reads.load() << " reads";
     EXPECT_GT(reads.load(), 10);
+    EXPECT_EQ(entries(dir), std::vector<std::string>{"agent.cac"}) << "temporary files left";
+}
+
+// A process killed in the middle of saves leaves its temporary file; the next save to the
+// same target removes it, and the target is always a whole file.
+TEST(Files, SavesKilledMidwayLeaveNoTemporaryAfterTheNextSave) {
+    const std::string dir = fresh_dir("kill"), path = dir + "/agent.cac";
+    const std::vector<uint8_t> big = file_of(0x3C, 8 << 20);
+    write_file_atomic(path, big);
+    int killed = 0;
+    for (int round = 0; round < 40; ++round) {
+        const pid_t child = fork();
+        if (child == 0) {
+            for (;;) write_file_atomic(path, big);
+        }
+        ::usleep(useconds_t(2000 + 1500 * (round % 7)));
+        ::kill(child, SIGKILL);
+        int status;
+        ::waitpid(child, &status, 0);
+        killed += WIFSIGNALED(status);
+        const std::vector<uint8_t> got = read_file(path);
+        ASSERT_EQ(got, big) << "round " << round << ": the target is not the whole file";
+    }
+    EXPECT_EQ(killed, 40);
+    write_file_atomic(path, big);
     EXPECT_EQ(entries(dir), std::vector<std::string>{"agent.cac"}) << "temporary files left";
 }
 
