@@ -27,14 +27,15 @@ static int on_progress(void *user, const cac_train_stats *s) {
 
 /* Held-out: states of fresh layouts (every other one a reset, the rest after a uniform
  * number of policy steps), each rolled `horizon` steps under the exported agent's policy. */
-static int heldout(cac_agent *agent, unsigned n, unsigned horizon, unsigned long long seed) {
+static int heldout(cac_agent *agent, const char *env_options, unsigned n, unsigned horizon,
+                   unsigned long long seed) {
     cac_env *env = NULL;
     double *cert = calloc(n, sizeof *cert);
     int *stays = calloc(n, sizeof *stays), status = 1;
     unsigned i, certified = 0, certified_unsafe = 0, safe = 0, safe_certified = 0;
     unsigned rng = (unsigned)seed;
     if (!cert || !stays) goto done;
-    if (check(cac_env_create("auv_pool", NULL, seed, &env), "cac_env_create")) goto done;
+    if (check(cac_env_create("auv_pool", env_options, seed, &env), "cac_env_create")) goto done;
     for (i = 0; i < n; ++i) {
         float obs[OBS], act;
         cac_safety s;
@@ -94,9 +95,13 @@ int main(int argc, char **argv) {
                                              {"heldout", required_argument, 0, 'H'},
                                              {"horizon", required_argument, 0, 'T'},
                                              {"seed", required_argument, 0, 'S'},
+                                             {"epsilon", required_argument, 0, 'e'},
+                                             {"env-options", required_argument, 0, 'E'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
-    const char *certificate = "auv_pool.cac";
+    const char *certificate = "auv_pool.cac", *env_options = NULL;
+    double epsilon = 0.01;
+    char eps_option[64];
     unsigned long long steps = 2000000, seed = 7;
     unsigned states = 3000, held = 1000, horizon = 459;
     cac_agent *agent = NULL, *exported = NULL;
@@ -107,6 +112,18 @@ int main(int argc, char **argv) {
     int opt, status = 1;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         unsigned long long v = 0;
+        if (opt == 'e') {
+            epsilon = strtod(optarg, &end);
+            if (*end || !(epsilon > 0 && epsilon < 1)) {
+                fprintf(stderr, "--epsilon: '%s' is not a number in (0, 1)\n", optarg);
+                return 2;
+            }
+            continue;
+        }
+        if (opt == 'E') {
+            env_options = optarg;
+            continue;
+        }
         if (opt != 'o' && opt != 'h' && opt != '?') {
             v = strtoull(optarg, &end, 10);
             if (*end || end == optarg) {
@@ -124,9 +141,11 @@ int main(int argc, char **argv) {
             case 'h':
                 printf("usage: %s [--certificate PATH (auv_pool.cac)] [--certify-steps N (2000000)]\n"
                        "          [--calibration-states N (3000)] [--heldout N (1000)]\n"
-                       "          [--horizon STEPS (459)] [--seed N (7)] AGENT_FILE\n"
-                       "AGENT_FILE (a full auv_pool agent) is certified, calibrated at epsilon\n"
-                       "0.01 and confidence 0.95, and saved again in place.\n",
+                       "          [--horizon STEPS (459)] [--seed N (7)] [--epsilon E (0.01)]\n"
+                       "          [--env-options TEXT] AGENT_FILE\n"
+                       "AGENT_FILE (a full auv_pool agent) is certified and calibrated (at\n"
+                       "confidence 0.95) on auv_pool environments made with TEXT, e.g.\n"
+                       "safety_distance=0.5 for a barrier at near-contact, and saved again.\n",
                        argv[0]);
                 return 0;
             default: return 2;
@@ -137,14 +156,15 @@ int main(int argc, char **argv) {
         return 2;
     }
     if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
-    if (check(cac_env_create("auv_pool", NULL, seed, &env), "cac_env_create")) goto done;
-    printf("certifying %s: %llu rollout steps on auv_pool layouts (seed %llu)\n", argv[optind],
-           steps, seed);
+    if (check(cac_env_create("auv_pool", env_options, seed, &env), "cac_env_create")) goto done;
+    printf("certifying %s: %llu rollout steps on auv_pool layouts (seed %llu, options '%s')\n",
+           argv[optind], steps, seed, env_options ? env_options : "");
     if (check(cac_certify(agent, env, steps, NULL, on_progress, &start), "cac_certify")) goto done;
-    if (check(cac_agent_set_options(agent, "epsilon=0.01"), "cac_agent_set_options")) goto done;
+    snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", epsilon);
+    if (check(cac_agent_set_options(agent, eps_option), "cac_agent_set_options")) goto done;
     cac_env_destroy(env);
     env = NULL;
-    if (check(cac_env_create("auv_pool", NULL, seed + 1, &env), "cac_env_create")) goto done;
+    if (check(cac_env_create("auv_pool", env_options, seed + 1, &env), "cac_env_create")) goto done;
     if (check(cac_calibrate(agent, env, states, horizon, 0.95, &cal), "cac_calibrate")) goto done;
     printf("calibrated on %u states (%u unsafe within %u steps): threshold %.6f certifies %u, "
            "%u of them unsafe; P(unsafe | certified) <= %.4f at 95%% confidence; AUROC %.3f "
@@ -155,7 +175,7 @@ int main(int argc, char **argv) {
     if (check(cac_agent_export(agent, certificate), "cac_agent_export")) goto done;
     if (check(cac_agent_load(certificate, &exported), "cac_agent_load")) goto done;
     printf("exported %s\n", certificate);
-    if (heldout(exported, held, horizon, seed + 100)) goto done;
+    if (heldout(exported, env_options, held, horizon, seed + 100)) goto done;
     status = 0;
 done:
     cac_env_destroy(env);

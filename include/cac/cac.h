@@ -192,6 +192,9 @@ typedef enum cac_status {
 #define CAC_MAX_ACT_DIM 64        /* action length of an agent */
 #define CAC_MAX_HIDDEN_WIDTH 4096 /* width of a hidden layer */
 #define CAC_MAX_QUERY_ROWS 4096   /* rows of one cac_query_safety_batch call */
+/* Stack a safety query or cac_shield needs on the calling thread (it allocates nothing, so
+ * its scratch is on the stack): give query threads at least this much. */
+#define CAC_QUERY_STACK_BYTES (128 * 1024)
 
 typedef struct cac_env cac_env;     /* opaque */
 typedef struct cac_agent cac_agent; /* opaque */
