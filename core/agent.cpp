@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/finite.h"
 #include "core/half.h"
+#include "core/memory_budget.h"
 #include "core/rewards.h"
 
 namespace cac {
@@ -33,8 +34,18 @@ constexpr int kQueryChunk = 256;     // rows per pass
 
 }  // namespace
 
+namespace {
+
+// Runs before any member allocates (it is the first initializer's argument).
+int checked_obs_dim(int obs_dim, int act_dim, const AgentConfig &config, bool serving) {
+    require_memory_for_agent(obs_dim, act_dim, config, serving);
+    return obs_dim;
+}
+
+}  // namespace
+
 Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed, bool serving)
-    : obs_dim_(obs_dim),
+    : obs_dim_(checked_obs_dim(obs_dim, act_dim, config, serving)),
       act_dim_(act_dim),
       config_(config),
       serving_(serving),
