@@ -97,9 +97,10 @@ int main(int argc, char **argv) {
                                              {"seed", required_argument, 0, 'S'},
                                              {"epsilon", required_argument, 0, 'e'},
                                              {"env-options", required_argument, 0, 'E'},
+                                             {"calibration-options", required_argument, 0, 'K'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
-    const char *certificate = "auv_pool.cac", *env_options = NULL;
+    const char *certificate = "auv_pool.cac", *env_options = NULL, *calibration_options = NULL;
     double epsilon = 0.01;
     char eps_option[64];
     unsigned long long steps = 2000000, seed = 7;
@@ -124,6 +125,10 @@ int main(int argc, char **argv) {
             env_options = optarg;
             continue;
         }
+        if (opt == 'K') {
+            calibration_options = optarg;
+            continue;
+        }
         if (opt != 'o' && opt != 'h' && opt != '?') {
             v = strtoull(optarg, &end, 10);
             if (*end || end == optarg) {
@@ -142,10 +147,13 @@ int main(int argc, char **argv) {
                 printf("usage: %s [--certificate PATH (auv_pool.cac)] [--certify-steps N (2000000)]\n"
                        "          [--calibration-states N (3000)] [--heldout N (1000)]\n"
                        "          [--horizon STEPS (459)] [--seed N (7)] [--epsilon E (0.01)]\n"
-                       "          [--env-options TEXT] AGENT_FILE\n"
+                       "          [--env-options TEXT] [--calibration-options TEXT] AGENT_FILE\n"
                        "AGENT_FILE (a full auv_pool agent) is certified and calibrated (at\n"
                        "confidence 0.95) on auv_pool environments made with TEXT, e.g.\n"
-                       "safety_distance=0.5 for a barrier at near-contact, and saved again.\n",
+                       "safety_distance=0.5 for a barrier at near-contact, and saved again.\n"
+                       "--calibration-options: other options for the calibration and held-out\n"
+                       "environments (what counts as unsafe there); --certify-steps 0 skips\n"
+                       "certification.\n",
                        argv[0]);
                 return 0;
             default: return 2;
@@ -159,12 +167,18 @@ int main(int argc, char **argv) {
     if (check(cac_env_create("auv_pool", env_options, seed, &env), "cac_env_create")) goto done;
     printf("certifying %s: %llu rollout steps on auv_pool layouts (seed %llu, options '%s')\n",
            argv[optind], steps, seed, env_options ? env_options : "");
-    if (check(cac_certify(agent, env, steps, NULL, on_progress, &start), "cac_certify")) goto done;
+    /* --certify-steps 0: calibrate an agent certified before, e.g. for other outcomes. */
+    if (steps > 0 &&
+        check(cac_certify(agent, env, steps, NULL, on_progress, &start), "cac_certify"))
+        goto done;
     snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", epsilon);
     if (check(cac_agent_set_options(agent, eps_option), "cac_agent_set_options")) goto done;
     cac_env_destroy(env);
     env = NULL;
-    if (check(cac_env_create("auv_pool", env_options, seed + 1, &env), "cac_env_create")) goto done;
+    if (check(cac_env_create("auv_pool", calibration_options ? calibration_options : env_options,
+                             seed + 1, &env),
+              "cac_env_create"))
+        goto done;
     if (check(cac_calibrate(agent, env, states, horizon, 0.95, &cal), "cac_calibrate")) goto done;
     printf("calibrated on %u states (%u unsafe within %u steps): threshold %.6f certifies %u, "
            "%u of them unsafe; P(unsafe | certified) <= %.4f at 95%% confidence; AUROC %.3f "
@@ -175,7 +189,9 @@ int main(int argc, char **argv) {
     if (check(cac_agent_export(agent, certificate), "cac_agent_export")) goto done;
     if (check(cac_agent_load(certificate, &exported), "cac_agent_load")) goto done;
     printf("exported %s\n", certificate);
-    if (heldout(exported, env_options, held, horizon, seed + 100)) goto done;
+    if (heldout(exported, calibration_options ? calibration_options : env_options, held, horizon,
+                seed + 100))
+        goto done;
     status = 0;
 done:
     cac_env_destroy(env);
