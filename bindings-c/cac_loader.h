@@ -112,6 +112,7 @@ typedef struct cac_api {
                          cac_shield_info *info);
     cac_status (*agent_export)(const cac_agent *agent, const char *path);
     cac_status (*agent_is_exported)(const cac_agent *agent, int *exported);
+    cac_status (*agent_stats_sized)(const cac_agent *agent, cac_train_stats *out, size_t size);
 } cac_api;
 
 /*

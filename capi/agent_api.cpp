@@ -1,4 +1,6 @@
 // cac_agent_*, cac_train, cac_evaluate and the safety queries.
+#include <algorithm>
+#include <cstddef>
 #include <cstring>
 
 #include "capi/guard.h"
@@ -114,13 +116,26 @@ CAC_API cac_status cac_train(cac_agent *agent, cac_env *env, int stage, uint64_t
     });
 }
 
+// The size of cac_train_stats in 0.1: what cac_agent_stats writes, and the least that
+// cac_agent_stats_sized accepts.
+constexpr size_t kStatsSize01 = offsetof(cac_train_stats, refused_steps) + sizeof(uint64_t);
+
 CAC_API cac_status cac_agent_stats(const cac_agent *agent, cac_train_stats *out) {
+    return cac_agent_stats_sized(agent, out, kStatsSize01);
+}
+
+CAC_API cac_status cac_agent_stats_sized(const cac_agent *agent, cac_train_stats *out,
+                                         size_t size) {
     return guarded([&] {
         const cac::Agent &a = agent_of(agent);
         require(out, "out");
+        if (size < kStatsSize01)
+            cac::fail(CAC_ERR_INVALID_ARG, "size: " + std::to_string(size) +
+                                               " bytes is smaller than the 0.1 cac_train_stats (" +
+                                               std::to_string(kStatsSize01) + ")");
         cac_train_stats s = {};
         cac::fill_stats(a, &s);
-        *out = s;
+        std::memcpy(out, &s, std::min(size, sizeof s));
     });
 }
 

@@ -1,6 +1,7 @@
 #include "core/certify.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -213,9 +214,11 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
     if (env_steps == 0) fail(CAC_ERR_INVALID_ARG, "env_steps must be at least 1");
 
     cac_train_stats stats = {};
+    const auto started = std::chrono::steady_clock::now();
     const auto report = [&](uint64_t steps, uint64_t rollouts, uint64_t grads, double loss) {
         if (!progress) return false;
         fill_stats(agent, &stats);
+        fill_call(&stats, started, std::min(steps, env_steps), env_steps);
         stats.env_steps = steps;
         stats.episodes = rollouts;
         stats.gradient_steps = grads;

@@ -1,5 +1,6 @@
 #include "core/trainer.h"
 
+#include <chrono>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,14 @@ void check_dims(const Agent &agent, const sim::Episode &env) {
                  std::to_string(agent.obs_dim()) + "/" + std::to_string(agent.act_dim()));
 }
 
+void fill_call(cac_train_stats *s, std::chrono::steady_clock::time_point started, uint64_t done,
+               uint64_t total) {
+    s->elapsed_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    s->call_steps = done;
+    s->call_steps_total = total;
+}
+
 void fill_stats(const Agent &agent, cac_train_stats *s) {
     const AgentCounters &c = agent.counters();
     s->env_steps = c.env_steps;
@@ -74,6 +83,7 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
     const AgentConfig &cfg = agent.config();
     RecentEpisodes recent;
     cac_train_stats stats = {};
+    const auto started = std::chrono::steady_clock::now();
     env.reset(obs.data());
     bool episode_safe = true;
     double ret1 = 0, ret2 = 0;
@@ -108,6 +118,7 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
         if (progress && (last || (t + 1) % uint64_t(cfg.progress_every) == 0)) {
             fill_stats(agent, &stats);
             recent.fill(&stats);
+            fill_call(&stats, started, t + 1, env_steps);
             if (progress(user, &stats) != 0) break;
         }
     }

@@ -2,6 +2,8 @@
 #ifndef CAC_CORE_TRAINER_H
 #define CAC_CORE_TRAINER_H
 
+#include <chrono>
+
 #include "cac/cac.h"
 #include "core/agent.h"
 #include "sim/episode.h"
@@ -19,6 +21,9 @@ cac_eval_result evaluate(Agent &agent, sim::Episode &env, uint32_t episodes);
 
 // Fills the counters part of cac_train_stats from the agent.
 void fill_stats(const Agent &agent, cac_train_stats *stats);
+// Fills the call part: elapsed time since `started`, steps done of `total`.
+void fill_call(cac_train_stats *stats, std::chrono::steady_clock::time_point started,
+               uint64_t done, uint64_t total);
 
 // Dimension check shared by train and evaluate (throws SIZE_MISMATCH).
 void check_dims(const Agent &agent, const sim::Episode &env);

@@ -49,15 +49,18 @@ typedef struct progress_state {
 static int on_progress(void *user, const cac_train_stats *s) {
     progress_state *p = (progress_state *)user;
     if (!p->quiet && (s->env_steps % 10000 == 0)) {
+        /* Rate and time left of this cac_train call, from its own counters. */
+        const double rate = s->elapsed_seconds > 0 ? (double)s->call_steps / s->elapsed_seconds : 0;
+        const double eta = rate > 0 ? (double)(s->call_steps_total - s->call_steps) / rate : 0;
         printf(
             "  stage %d  step %7llu  episodes %5llu  recent safe %5.1f%%  R1 %7.1f  R2 %8.1f"
-            "  Q1 loss %.4f  alpha %.4f  proj %llu/%llu  %.0fs\n",
+            "  Q1 loss %.4f  alpha %.4f  proj %llu/%llu  %.0f steps/s  ETA %.0fs  %.0fs\n",
             p->stage, (unsigned long long)s->env_steps, (unsigned long long)s->episodes,
             100.0 * s->recent_safe_rate, s->recent_return_safety, s->recent_return_navigation,
             s->critic_loss_safety, s->alpha, (unsigned long long)s->restrict_projected,
             (unsigned long long)(s->restrict_projected + s->restrict_unconstrained +
                                  s->restrict_fallback),
-            now_seconds() - p->start);
+            rate, eta, now_seconds() - p->start);
         fflush(stdout);
     }
     return 0;

@@ -242,6 +242,10 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
     double critic_loss_safety, critic_loss_navigation, actor_loss, alpha;
     uint64_t restrict_unconstrained, restrict_projected, restrict_fallback;
     uint64_t refused_steps; /* gradient steps refused because a parameter became non-finite */
+    /* ---- added in 0.2 (a host built against 0.1 does not see them) ---- */
+    double elapsed_seconds;  /* since the current cac_train / cac_certify call began */
+    uint64_t call_steps;     /* environment steps of that call so far */
+    uint64_t call_steps_total; /* the steps it was asked for: with the two above, rate and ETA */
 } cac_train_stats;
 
 /* Called by cac_train every `progress_every` environment steps (default 1000) and at its
@@ -357,7 +361,14 @@ CAC_API cac_status cac_agent_update(cac_agent *agent, uint32_t gradient_steps);
 /* Runs the given stage for env_steps environment steps on env (which it resets). */
 CAC_API cac_status cac_train(cac_agent *agent, cac_env *env, int stage, uint64_t env_steps,
                              cac_progress_fn progress, void *user);
+/* The counters, fields env_steps .. refused_steps only (the struct as in 0.1, so a host built
+ * against 0.1 is not written past its end); the call fields are 0 outside a progress call. */
 CAC_API cac_status cac_agent_stats(const cac_agent *agent, cac_train_stats *out);
+/* The same for a struct of `size` bytes (pass sizeof(cac_train_stats)): fills the fields that
+ * fit, so the struct can grow at its end without an older host's copy overflowing.
+ * INVALID_ARG when size is smaller than the 0.1 struct. */
+CAC_API cac_status cac_agent_stats_sized(const cac_agent *agent, cac_train_stats *out,
+                                         size_t size);
 /* Episodes on env with deterministic actions. */
 CAC_API cac_status cac_evaluate(cac_agent *agent, cac_env *env, uint32_t episodes,
                                 cac_eval_result *out);
