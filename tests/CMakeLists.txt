@@ -45,6 +45,8 @@ endforeach()
 # Python ctypes tests load the built shared library.
 find_package(Python3 COMPONENTS Interpreter)
 file(GLOB CAC_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+# test_package.py is a pytest suite, registered below.
+list(FILTER CAC_PY_TESTS EXCLUDE REGEX "/test_package\\.py$")
 if(Python3_FOUND)
   foreach(src ${CAC_PY_TESTS})
     get_filename_component(name ${src} NAME_WE)
@@ -52,6 +54,34 @@ if(Python3_FOUND)
     set_tests_properties(py_${name} PROPERTIES TIMEOUT 300
                          ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>")
   endforeach()
+endif()
+
+# The Python package (python/cac) through pytest. It needs pytest and numpy (Debian:
+# python3-pytest, python3-numpy), which live in Debian's interpreter: the python3 found
+# first may be another one (e.g. pyenv's), so the first of the two that imports both runs
+# it; with neither, the test is not registered. pytest's exit code 5 (no test collected)
+# fails like any nonzero code, and the message it prints then fails the test too.
+set(CAC_PYTEST_PYTHON "")
+foreach(py ${Python3_EXECUTABLE} /usr/bin/python3)
+  if(NOT CAC_PYTEST_PYTHON AND EXISTS "${py}")
+    execute_process(COMMAND "${py}" -c "import pytest, numpy" RESULT_VARIABLE py_rc
+                    OUTPUT_QUIET ERROR_QUIET)
+    if(py_rc EQUAL 0)
+      set(CAC_PYTEST_PYTHON "${py}")
+    endif()
+  endif()
+endforeach()
+if(CAC_PYTEST_PYTHON)
+  add_test(NAME py_package
+           COMMAND ${CAC_PYTEST_PYTHON} -m pytest -q -p no:cacheprovider
+                   tests/python/test_package.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(py_package PROPERTIES TIMEOUT 300
+                       FAIL_REGULAR_EXPRESSION "no tests ran"
+                       ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
+else()
+  message(STATUS "py_package not registered: no python3 imports pytest and numpy "
+                 "(apt-get install python3-pytest python3-numpy)")
 endif()
 
 # The hot paths allocate nothing (malloc is interposed, so this is its own program).
