@@ -7,6 +7,7 @@
  *                       [--load PATH]   (continue from a saved agent; --stage1 0 skips it)
  *                       [--mid-eval]    (also evaluate halfway through stage 2, as Table I)
  *                       [--select-every STEPS]   (default 20000; 0: keep the last policy)
+ *                       [--metrics PATH]  (CSV, one row per progress call of both stages)
  *
  * Stage 2 keeps a snapshot every STEPS steps and evaluates it on a validation environment
  * (seed + 2000, apart from the evaluation seed + 1000); the job delivers the snapshot that
@@ -44,10 +45,29 @@ typedef struct progress_state {
     int stage;
     double start;
     int quiet;
+    FILE *metrics; /* --metrics: one CSV row per progress call, or NULL */
 } progress_state;
+
+static const char *kMetricsHeader =
+    "stage,env_steps,gradient_steps,episodes,recent_safe_rate,recent_return_safety,"
+    "recent_return_navigation,critic_loss_safety,critic_loss_navigation,actor_loss,alpha,"
+    "restrict_unconstrained,restrict_projected,restrict_fallback,refused_steps,"
+    "elapsed_seconds\n";
+
+static void write_metrics(FILE *f, int stage, const cac_train_stats *s, double elapsed) {
+    fprintf(f, "%d,%llu,%llu,%llu,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%llu,%llu,%llu,%llu,%.3f\n",
+            stage, (unsigned long long)s->env_steps, (unsigned long long)s->gradient_steps,
+            (unsigned long long)s->episodes, s->recent_safe_rate, s->recent_return_safety,
+            s->recent_return_navigation, s->critic_loss_safety, s->critic_loss_navigation,
+            s->actor_loss, s->alpha, (unsigned long long)s->restrict_unconstrained,
+            (unsigned long long)s->restrict_projected, (unsigned long long)s->restrict_fallback,
+            (unsigned long long)s->refused_steps, elapsed);
+    fflush(f);
+}
 
 static int on_progress(void *user, const cac_train_stats *s) {
     progress_state *p = (progress_state *)user;
+    if (p->metrics) write_metrics(p->metrics, p->stage, s, now_seconds() - p->start);
     if (!p->quiet && (s->env_steps % 10000 == 0)) {
         /* Rate and time left of this cac_train call, from its own counters. */
         const double rate = s->elapsed_seconds > 0 ? (double)s->call_steps / s->elapsed_seconds : 0;
@@ -105,9 +125,10 @@ int main(int argc, char **argv) {
     const char *options = kDefaultOptions;
     const char *load = NULL;
     int quiet = 0, mid_eval = 0, i;
+    const char *metrics_path = NULL;
     cac_env *env = NULL;
     cac_agent *agent = NULL;
-    progress_state p;
+    progress_state p = {0, 0.0, 0, NULL};
     char best_path[4096];
     int have_snapshot = 0; /* best_path exists and must not outlive the run */
     for (i = 1; i < argc; ++i) {
@@ -127,6 +148,8 @@ int main(int argc, char **argv) {
             load = argv[++i];
         else if (!strcmp(argv[i], "--select-every") && i + 1 < argc)
             select_every = strtoull(argv[++i], NULL, 10);
+        else if (!strcmp(argv[i], "--metrics") && i + 1 < argc)
+            metrics_path = argv[++i];
         else if (!strcmp(argv[i], "--quiet"))
             quiet = 1;
         else if (!strcmp(argv[i], "--mid-eval"))
@@ -136,6 +159,7 @@ int main(int argc, char **argv) {
                 stderr,
                 "usage: %s [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]\n"
                 "          [--options \"key=value;...\"] [--episodes N] [--quiet] [--load PATH]\n"
+                "          [--metrics CSV_PATH]\n"
                 "          [--mid-eval] [--select-every STEPS]\n",
                 argv[0]);
             return 2;
@@ -156,6 +180,15 @@ int main(int argc, char **argv) {
     snprintf(best_path, sizeof best_path, "%s.snapshot", out);
     p.quiet = quiet;
     p.start = now_seconds();
+    p.metrics = NULL;
+    if (metrics_path) {
+        p.metrics = fopen(metrics_path, "w");
+        if (!p.metrics) {
+            fprintf(stderr, "--metrics: cannot write '%s'\n", metrics_path);
+            goto fail;
+        }
+        fputs(kMetricsHeader, p.metrics);
+    }
     p.stage = 1;
     if (stage1 > 0) {
         if (check(cac_train(agent, env, 1, stage1, on_progress, &p), "cac_train stage 1"))
@@ -237,10 +270,12 @@ int main(int argc, char **argv) {
     }
     if (check(cac_agent_save(agent, out), "cac_agent_save")) goto fail;
     printf("saved %s (%.0f s in all)\n", out, now_seconds() - p.start);
+    if (p.metrics) fclose(p.metrics);
     cac_agent_destroy(agent);
     cac_env_destroy(env);
     return 0;
 fail:
+    if (p.metrics) fclose(p.metrics);
     if (have_snapshot) remove(best_path);
     cac_agent_destroy(agent);
     cac_env_destroy(env);

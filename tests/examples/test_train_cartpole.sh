@@ -73,7 +73,13 @@ if "$precision" agent.cac cartpole --episodes x 2> precision.err; then fail "--e
 
 # Without selection the job delivers the last policy.
 "$train" --seed 5 --stage1 2000 --stage2 2000 --select-every 0 --episodes 2 --quiet \
-    --out last.cac > last.out
+    --out last.cac --metrics last.csv > last.out
+# One metrics row per progress call (every 1000 steps of each stage), under a header.
+head -1 last.csv | grep -q '^stage,env_steps,gradient_steps,episodes,recent_safe_rate,' ||
+    fail "metrics CSV has no header"
+[ "$(wc -l < last.csv)" -eq 5 ] || fail "expected 4 metrics rows"
+[ "$(cut -d, -f1 last.csv | sort | uniq -c | awk '{print $1}' | tr '\n' ' ')" = "2 2 1 " ] ||
+    fail "expected 2 rows per stage"
 grep -q '^after stage 2: ' last.out || fail "no final evaluation without selection"
 if grep -q 'selected' last.out; then fail "selection ran with --select-every 0"; fi
 echo "PASS"
