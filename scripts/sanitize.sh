@@ -10,7 +10,8 @@
 #
 # scripts/sanitize.sh --thread instead builds with ThreadSanitizer (in
 # ${CAC_TSAN_DIR:-build-tsan}) and runs the tests where threads share an agent: queries and
-# the shield on one agent from many threads, and while another thread trains it.
+# the shield on one agent from many threads, and while another thread trains it; the
+# README's test command (scripts/test.sh) runs this mode.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/deps.sh
