@@ -171,7 +171,9 @@ def test_library_search_order(monkeypatch):
     monkeypatch.delenv("CAC_LIBRARY")
     paths = _lib.candidate_paths()
     build = os.path.join(REPO, "build")
-    if os.path.exists(os.path.join(build, "libcac.so")):
+    from_repo = os.path.dirname(os.path.abspath(cac.__file__)) == os.path.join(REPO, "python",
+                                                                                 "cac")
+    if from_repo and os.path.exists(os.path.join(build, "libcac.so")):
         assert paths[0] == os.path.join(build, "libcac.so")
     # never an older numbered file before a newer one
     numbered = [p for p in paths if re.search(r"libcac\.so\.\d+\.\d+\.\d+$", p)]
