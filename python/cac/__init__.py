@@ -13,11 +13,15 @@ ctypes.util.find_library("cac"). Importing fails with cac.LibraryNotFound or
 cac.VersionMismatch (both ImportError) unless the library's major version is 0 and its
 minor at least 2.
 
-Install offline, without build-time downloads (setuptools from Debian's
-python3-setuptools, hence --no-build-isolation):
+Install offline, without build-time downloads: --no-build-isolation makes pip build with
+the interpreter's own setuptools and wheel instead of downloading them, and
+--system-site-packages lets the venv see numpy. With Debian's interpreter and its
+python3-venv, python3-setuptools, python3-wheel and python3-numpy:
 
-    python3 -m venv --system-site-packages /tmp/v
+    /usr/bin/python3 -m venv --system-site-packages /tmp/v
     /tmp/v/bin/pip install --no-build-isolation ./python
+
+(Another python3 first on PATH, e.g. pyenv's, sees none of Debian's packages.)
 
 Errors: every failing library call raises a subclass of cac.CacError (InvalidArgument,
 SizeMismatch, NonFinite, BadState, ...) with .status, .status_name and the library's
