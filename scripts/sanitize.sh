@@ -4,8 +4,9 @@
 # instrumented build and its slower tests take about 15 minutes on 2 cores.
 #
 # Left out: test_no_alloc (it replaces malloc, as ASan does), install_consumers (it links
-# uninstrumented programs against the instrumented library) and test_train_cartpole (the
-# main job's training, too slow instrumented). The ctypes tests run with the sanitizer
+# uninstrumented programs against the instrumented library), test_train_cartpole (the
+# main job's training, too slow instrumented) and test_resource_limits (ASan reserves more
+# address space than the 2 GiB limit that test sets). The ctypes tests run with the sanitizer
 # runtimes preloaded into Python, leak checking off (the interpreter keeps memory at exit).
 #
 # scripts/sanitize.sh --thread instead builds with ThreadSanitizer (in
@@ -37,6 +38,6 @@ cmake --build "$build" -j"$(nproc)"
 cd "$build"
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j"$(nproc)" --timeout 900 \
-    -E "^(test_no_alloc|install_consumers|test_train_cartpole|py_.*)$"
+    -E "^(test_no_alloc|install_consumers|test_train_cartpole|test_resource_limits|py_.*)$"
 preload="$(gcc -print-file-name=libasan.so):$(gcc -print-file-name=libubsan.so)"
 LD_PRELOAD=$preload ASAN_OPTIONS=detect_leaks=0 ctest --output-on-failure --timeout 900 -R "^py_"

@@ -19,6 +19,9 @@ uint64_t heap_in_use() {
 }
 
 TEST(MemoryBudget, EstimateIsCloseToWhatCreationAllocates) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "AddressSanitizer's allocator is not malloc's: mallinfo2 does not see it";
+#endif
     for (const char *options : {"", "critic_hidden=256,256,256;actor_hidden=256,256",
                                 "batch=1024;critic_hidden=512,512", "reward=tradeoff:0.5"}) {
         const AgentConfig c = parse_agent_config(options, 17, 1);
@@ -31,6 +34,9 @@ TEST(MemoryBudget, EstimateIsCloseToWhatCreationAllocates) {
 }
 
 TEST(MemoryBudget, OptionsBeyondTheHostFailBeforeAllocating) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "AddressSanitizer's allocator is not malloc's: mallinfo2 does not see it";
+#endif
     // 65536 samples through 4096-wide critics: tens of GB of workspace.
     const AgentConfig c =
         parse_agent_config("batch=65536;buffer=70000;critic_hidden=4096,4096,4096,4096", 8, 1);
