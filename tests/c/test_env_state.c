@@ -15,44 +15,7 @@
 
 #include "cac/cac.h"
 
-/* ---- check helpers ------------------------------------------------------------------- */
-
-static int g_passed = 0, g_failed = 0;
-
-#define CHECK(cond)                                        \
-    do {                                                   \
-        if (cond) {                                        \
-            ++g_passed;                                    \
-        } else {                                           \
-            ++g_failed;                                    \
-            printf("FAIL line %d: %s\n", __LINE__, #cond); \
-            fflush(stdout);                                \
-        }                                                  \
-    } while (0)
-
-/* Checks a status; on failure also that cac_last_error() contains `needle` (if not NULL). */
-static void check_status_at(int line, const char *expr, cac_status got, cac_status want,
-                            const char *needle) {
-    const char *msg = cac_last_error();
-    int ok = got == want;
-    if (ok && want != CAC_OK) {
-        if (msg == NULL || msg[0] == '\0') ok = 0;
-        if (ok && needle != NULL && strstr(msg, needle) == NULL) ok = 0;
-    }
-    if (ok) {
-        ++g_passed;
-    } else {
-        ++g_failed;
-        printf("FAIL line %d: %s\n    status %d (%s), expected %d (%s)", line, expr, (int)got,
-               cac_status_string(got), (int)want, cac_status_string(want));
-        if (want != CAC_OK && needle != NULL) printf(", message should contain \"%s\"", needle);
-        printf("\n    last error: \"%s\"\n", msg ? msg : "(NULL)");
-        fflush(stdout);
-    }
-}
-
-#define EXPECT_OK(call) check_status_at(__LINE__, #call, (call), CAC_OK, NULL)
-#define EXPECT_ERR(want, needle, call) check_status_at(__LINE__, #call, (call), (want), (needle))
+#include "c_check.h"
 
 #define HEADER 12 /* the header of every state: kind, version, running, steps, 8 RNG halves */
 
