@@ -246,8 +246,11 @@ class Agent:
 
         return _lib.PROGRESS_FN(trampoline)
 
-    def train(self, env, stage, steps, progress=True, callback=None):
+    def train(self, env, stage, steps, progress=True, callback=None, metrics=None):
         """Runs `stage` (1 or 2) for `steps` environment steps on env (cac_train).
+
+        metrics: a path; each progress call appends a CSV row (stage and the stats fields,
+        the columns of examples/train_cartpole --metrics), with a header when the file is new.
 
         progress: True shows a tqdm bar (plain lines on stderr without tqdm), "plain"
         forces the lines, False is silent. callback(stats) is called every progress_every
@@ -261,9 +264,13 @@ class Agent:
         bar = Reporter("train stage %d" % stage, int(steps), progress)
         last = {}
 
+        sink = MetricsCsv(metrics, stage) if metrics else None
+
         def on_stats(s):
             last.clear()
             last.update(s)
+            if sink:
+                sink.write(s)
             bar.update(s.get("call_steps", s["env_steps"] - start), episodes=s["episodes"],
                        safe=s["recent_safe_rate"], R1=s["recent_return_safety"],
                        R2=s["recent_return_navigation"])
@@ -274,6 +281,8 @@ class Agent:
             status = _lib.LIB.cac_train(h, e, int(stage), int(steps), fn, None)
         finally:
             bar.close()
+            if sink:
+                sink.close()
         self._finish(status, "cac_train", env)
         return last or self.stats()
 
@@ -381,3 +390,29 @@ class Agent:
             return "cac.Agent(closed)"
         return "cac.Agent(obs_dim=%d, act_dim=%d)" % (self.obs_dim, self.act_dim)
 
+
+
+class MetricsCsv:
+    """Appends one CSV row per progress call, the same columns as train_cartpole --metrics."""
+
+    COLUMNS = ("env_steps", "gradient_steps", "episodes", "recent_safe_rate",
+               "recent_return_safety", "recent_return_navigation", "critic_loss_safety",
+               "critic_loss_navigation", "actor_loss", "alpha", "restrict_unconstrained",
+               "restrict_projected", "restrict_fallback", "refused_steps", "elapsed_seconds")
+
+    def __init__(self, path, stage):
+        import os
+        new = not os.path.exists(path) or os.path.getsize(path) == 0
+        self.stage = int(stage)
+        self.file = open(path, "a", encoding="ascii")
+        if new:
+            self.file.write("stage," + ",".join(self.COLUMNS) + "\n")
+
+    def write(self, stats):
+        row = [str(self.stage)] + ["%.6g" % stats.get(c, 0) if isinstance(stats.get(c, 0), float)
+                                   else str(stats.get(c, 0)) for c in self.COLUMNS]
+        self.file.write(",".join(row) + "\n")
+        self.file.flush()
+
+    def close(self):
+        self.file.close()

@@ -767,3 +767,16 @@ def test_queries_from_threads(cartpole):
         got = list(pool.map(lambda _: agent.query_safety(obs), range(8)))
     for g in got:
         assert all(np.array_equal(x, y) for x, y in zip(g, want))
+
+
+def test_train_writes_a_metrics_csv(tmp_path):
+    """One row per progress call under the header train_cartpole --metrics writes."""
+    path = tmp_path / "metrics.csv"
+    with cac.Env("cartpole", seed=3) as env, \
+            cac.Agent(4, 1, "actor_hidden=8;critic_hidden=8;warmup=100;batch=32", seed=3) as a:
+        a.train(env, stage=1, steps=2000, progress=False, metrics=str(path))
+        a.train(env, stage=1, steps=1000, progress=False, metrics=str(path))
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("stage,env_steps,gradient_steps,episodes,recent_safe_rate,")
+    assert len(lines) == 1 + 3  # progress_every 1000: 2 rows, then 1 appended, one header
+    assert [int(l.split(",")[1]) for l in lines[1:]] == [1000, 2000, 3000]
