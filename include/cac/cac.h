@@ -95,7 +95,7 @@
  *                              whose half products are scalar). A batch-1 query reads them
  *                              all, and 1 MB of them does not stay in a 1 MB L2: half takes
  *                              about 0.5-0.7 of the float time there. Measured on trained
- *                              agents (README,
+ *                              agents (docs/performance.md,
  *                              examples/query_precision): values within 0.02 of the float
  *                              ones (V_max = 100), certificates within 2e-4, no `certified`
  *                              changed. Half answers are not bit-equal to the float critic
