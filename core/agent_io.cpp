@@ -18,13 +18,26 @@ void write_adam(ByteWriter &w, const Adam &a) {
     w.vec(a.v());
 }
 
+// FORMAT naming `what` unless the n values read are all finite: a file's numbers must be ones
+// an agent could have made (a NaN weight answers a NaN certificate, which a host's
+// `cert < threshold` lets through).
+void require_finite_read(const float *x, size_t n, const char *what) {
+    if (!all_finite(x, n))
+        fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " holds NaN or Inf");
+}
+
+template <class V>
+void require_finite_read(const V &v, const char *what) {
+    require_finite_read(v.data(), v.size(), what);
+}
+
 void read_adam(ByteReader &r, Adam &a, const char *what) {
     a.set_steps(r.u64());
     r.vec_into(a.m(), a.size(), what);
     r.vec_into(a.v(), a.size(), what);
     // NaN moments would make every later step, and so the certificate, NaN.
-    if (!all_finite(a.m().data(), a.m().size()) || !all_finite(a.v().data(), a.v().size()))
-        fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " holds NaN or Inf");
+    require_finite_read(a.m(), what);
+    require_finite_read(a.v(), what);
 }
 
 // Adds KEY=VALUE to stored options that lack KEY: the setting a checkpoint from before KEY
@@ -72,15 +85,7 @@ AgentConfig stored_config(std::string options, uint64_t obs_dim, uint64_t act_di
     }
 }
 
-// A file's numbers must be ones the agent could have made: a NaN weight would answer a NaN
-// certificate (which a host's `cert < threshold` lets through), an all-zero RNG state never
-// leaves zero (the normal draws would loop forever).
-template <class V>
-void require_finite_read(const V &v, const char *what) {
-    if (!all_finite(v.data(), v.size()))
-        fail(CAC_ERR_FORMAT, std::string("checkpoint: ") + what + " holds NaN or Inf");
-}
-
+// An all-zero xoshiro state never leaves zero: the normal draws would loop forever.
 void require_rng_state(const uint64_t s[4]) {
     if ((s[0] | s[1] | s[2] | s[3]) == 0)
         fail(CAC_ERR_FORMAT, "checkpoint: the random generator's state is all zero");
@@ -209,8 +214,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     int a = 0;
     b.for_each_array([&](Floats &v) {
         r.prefix_into(v, size_t(n) * rows[a], "replay buffer");
-        if (!all_finite(v.data(), size_t(n) * rows[a]))
-            fail(CAC_ERR_FORMAT, "checkpoint: the replay buffer holds NaN or Inf");
+        require_finite_read(v.data(), size_t(n) * rows[a], "the replay buffer");
         ++a;
     });
     r.prefix_into(b.done_flags(), size_t(n), "replay buffer");
