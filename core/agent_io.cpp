@@ -122,8 +122,9 @@ void Agent::read_policy(ByteReader &r) {
 
 void Agent::save(std::vector<uint8_t> &out) const {
     if (serving_)
-        fail(CAC_ERR_BAD_STATE, "agent: loaded from an exported certificate file, it has no "
-                                "training state to save (cac_agent_export writes it again)");
+        fail(CAC_ERR_BAD_STATE,
+             "agent: loaded from an exported certificate file, it has no "
+             "training state to save (cac_agent_export writes it again)");
     std::vector<uint8_t> payload;
     ByteWriter w(payload);
     write_head(w);
@@ -205,8 +206,9 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     if (nb) b.set_barriers(int(nb));
     // Storage for n transitions only once the file is seen to hold them: a short file that
     // claims a full buffer must not commit its memory first.
-    if (uint64_t(r.remaining()) / ReplayBuffer::bytes_per_transition(int(obs_dim), int(act_dim),
-                                                                      int(nb)) < n)
+    if (uint64_t(r.remaining()) /
+            ReplayBuffer::bytes_per_transition(int(obs_dim), int(act_dim), int(nb)) <
+        n)
         fail(CAC_ERR_FORMAT, "checkpoint: the replay buffer is larger than the file");
     b.reserve_rows(size_t(n));
     const size_t rows[] = {

@@ -84,7 +84,7 @@ float Agent::safety_reward_of(const float *h, const float *h_next, size_t n_barr
 }
 
 double Agent::fit_safety_critic(const float *obs, const float *act, const float *y, Adam adam[2],
-                                 float lr) {
+                                float lr) {
     require_trainable("cac_certify");
     const int B = config_.batch;
     scale_obs(obs, b_obs_.data(), size_t(B));

@@ -68,8 +68,8 @@ Calibration calibrate(Agent &agent, sim::Episode &env, uint32_t states, uint32_t
              "states: " + std::to_string(states) + " is not in [100, 1000000]");
     if (horizon == 0) fail(CAC_ERR_INVALID_ARG, "horizon must be at least 1");
     if (!(confidence > 0.0 && confidence < 1.0))
-        fail(CAC_ERR_INVALID_ARG, "confidence: " + std::to_string(confidence) +
-                                      " is not in (0, 1)");
+        fail(CAC_ERR_INVALID_ARG,
+             "confidence: " + std::to_string(confidence) + " is not in (0, 1)");
     const Outcomes o = draw_outcomes(agent, env, states, horizon);
     std::vector<Safety> answers(states);
     agent.query_safety(states, o.obs.data(), nullptr, answers.data());
@@ -84,8 +84,7 @@ Calibration calibrate(Agent &agent, sim::Episode &env, uint32_t states, uint32_t
     // V_max lost, no failure within about log(epsilon) / log(gamma) steps): a threshold the
     // calibration states allow lower still admits states whose certificate says failure comes
     // sooner, and a shield that keeps the system on that edge finds them.
-    const ThresholdChoice t =
-        choose_threshold(cert, o.unsafe, epsilon, confidence, 1.0 - epsilon);
+    const ThresholdChoice t = choose_threshold(cert, o.unsafe, epsilon, confidence, 1.0 - epsilon);
     c.present = true;
     c.states = states;
     c.horizon = horizon;

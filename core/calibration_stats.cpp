@@ -72,7 +72,8 @@ ThresholdChoice choose_threshold(const std::vector<float> &score, const std::vec
         choice.certified_bad = k;
     }
     if (choice.found)
-        choice.risk_bound = clopper_pearson_upper(choice.certified_bad, choice.certified, confidence);
+        choice.risk_bound =
+            clopper_pearson_upper(choice.certified_bad, choice.certified, confidence);
     return choice;
 }
 
@@ -97,8 +98,7 @@ double auroc_good(const std::vector<float> &score, const std::vector<uint8_t> &b
     }
     const uint64_t worse = n - good;
     if (good == 0 || worse == 0) return -1.0;
-    return (rank_sum_good - 0.5 * double(good) * double(good + 1)) /
-           (double(good) * double(worse));
+    return (rank_sum_good - 0.5 * double(good) * double(good + 1)) / (double(good) * double(worse));
 }
 
 }  // namespace cac

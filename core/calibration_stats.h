@@ -17,8 +17,8 @@ double binomial_cdf(uint64_t k, uint64_t n, double p);
 double clopper_pearson_upper(uint64_t k, uint64_t n, double confidence);
 
 struct ThresholdChoice {
-    bool found = false;   // some threshold passed
-    double threshold = 2; // > 1 when none did
+    bool found = false;    // some threshold passed
+    double threshold = 2;  // > 1 when none did
     uint64_t certified = 0, certified_bad = 0;
     double risk_bound = 1;  // Clopper-Pearson bound at the chosen threshold
 };

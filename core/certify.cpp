@@ -96,8 +96,8 @@ class Certifier {
             env_.restart_clock();
             const sim::StepInfo info = env_.step(action_.data(), &r.obs[(t + 1) * O_]);
             ++*used;
-            r.r1[t] = agent_.safety_reward_of(env_.prev_barrier(), env_.barrier(),
-                                              env_.n_barriers());
+            r.r1[t] =
+                agent_.safety_reward_of(env_.prev_barrier(), env_.barrier(), env_.n_barriers());
             r.steps = t + 1;
             if (info.terminated) {
                 r.ended = true;
@@ -147,8 +147,8 @@ class Certifier {
             if (info.terminated) {
                 // The push itself ended the episode: Q1 of its last state and action is
                 // that step's r1 alone (and a safe ending's tail).
-                const double r = agent_.safety_reward_of(env_.prev_barrier(), env_.barrier(),
-                                                         env_.n_barriers());
+                const double r =
+                    agent_.safety_reward_of(env_.prev_barrier(), env_.barrier(), env_.n_barriers());
                 const bool safe = !(info.unsafe || info.collided);
                 data_.add(branch_.obs.data(), a.data(), scratch_obs_.data(),
                           r + (safe ? agent_.config().gamma * v_max_ : 0.0), 0.0, O_, A_);
@@ -206,11 +206,13 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
     check_dims(agent, env);
     const AgentConfig &cfg = agent.config();
     if (cfg.tradeoff)
-        fail(CAC_ERR_BAD_STATE, "agent: a trade-off agent (reward=tradeoff:X) has no safety "
-                                "critic to certify");
+        fail(CAC_ERR_BAD_STATE,
+             "agent: a trade-off agent (reward=tradeoff:X) has no safety "
+             "critic to certify");
     if (cfg.timelimit_terminal)
-        fail(CAC_ERR_BAD_STATE, "agent: certification evaluates the infinite-horizon return; "
-                                "an agent with timelimit_terminal=1 has a finite-horizon one");
+        fail(CAC_ERR_BAD_STATE,
+             "agent: certification evaluates the infinite-horizon return; "
+             "an agent with timelimit_terminal=1 has a finite-horizon one");
     if (env_steps == 0) fail(CAC_ERR_INVALID_ARG, "env_steps must be at least 1");
 
     cac_train_stats stats = {};
@@ -241,8 +243,8 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
     const size_t N = d.size(), B = size_t(cfg.batch), O = env.obs_dim(), A = env.act_dim();
     if (N < B)
         fail(CAC_ERR_INVALID_ARG, "env_steps: " + std::to_string(env_steps) + " steps gave " +
-                                      std::to_string(N) + " samples, fewer than batch=" +
-                                      std::to_string(B));
+                                      std::to_string(N) +
+                                      " samples, fewer than batch=" + std::to_string(B));
     const int64_t steps =
         opt.gradient_steps > 0 ? opt.gradient_steps : std::max<int64_t>(30000, int64_t(8 * N / B));
 

@@ -58,8 +58,8 @@ uint64_t agent_bytes(int obs_dim, int act_dim, const AgentConfig &c, bool servin
     const uint64_t critic_bytes =
         uint64_t(2 * families) * f * (7 * critic.params + 2 * B * critic.activations);
     const uint64_t rows = std::min<uint64_t>(uint64_t(c.buffer), ReplayBuffer::kFirstRows);
-    const uint64_t replay = rows * (ReplayBuffer::bytes_per_transition(obs_dim, act_dim, 8) +
-                                    2 * sizeof(float));
+    const uint64_t replay =
+        rows * (ReplayBuffer::bytes_per_transition(obs_dim, act_dim, 8) + 2 * sizeof(float));
     return actor_bytes + critic_bytes + replay + f * board;
 }
 

@@ -49,10 +49,11 @@ static int heldout(cac_agent *agent, const char *env_options, unsigned n, unsign
         for (t = 0; t < walk && !ended; ++t) {
             if (check(cac_agent_act(agent, obs, OBS, 1, &act, 1), "cac_agent_act")) goto done;
             float next[OBS];
-            if (check(cac_env_step(env, &act, 1, next, OBS, &info), "cac_env_step"))
-                goto done;
-            if (info.terminated || info.truncated) ended = 1;
-            else memcpy(obs, next, sizeof obs);
+            if (check(cac_env_step(env, &act, 1, next, OBS, &info), "cac_env_step")) goto done;
+            if (info.terminated || info.truncated)
+                ended = 1;
+            else
+                memcpy(obs, next, sizeof obs);
         }
         if (ended) { /* the walk ended the episode: draw this state again from a reset */
             --i;
@@ -74,12 +75,13 @@ static int heldout(cac_agent *agent, const char *env_options, unsigned n, unsign
             safe_certified += !unsafe;
         }
     }
-    printf("held-out, %u states of fresh layouts (seed %llu): %u stay clear of the obstacles "
-           "for %u steps; %u certified, %u of them unsafe (%.2f%%); certified share of the "
-           "clear ones %.1f%%; AUROC %.3f\n",
-           n, seed, safe, horizon, certified, certified_unsafe,
-           certified ? 100.0 * certified_unsafe / certified : 0.0,
-           safe ? 100.0 * safe_certified / safe : 0.0, auroc(cert, stays, n));
+    printf(
+        "held-out, %u states of fresh layouts (seed %llu): %u stay clear of the obstacles "
+        "for %u steps; %u certified, %u of them unsafe (%.2f%%); certified share of the "
+        "clear ones %.1f%%; AUROC %.3f\n",
+        n, seed, safe, horizon, certified, certified_unsafe,
+        certified ? 100.0 * certified_unsafe / certified : 0.0,
+        safe ? 100.0 * safe_certified / safe : 0.0, auroc(cert, stays, n));
     status = 0;
 done:
     cac_env_destroy(env);
@@ -137,26 +139,40 @@ int main(int argc, char **argv) {
             }
         }
         switch (opt) {
-            case 'o': certificate = optarg; break;
-            case 's': steps = v; break;
-            case 'c': states = (unsigned)v; break;
-            case 'H': held = (unsigned)v; break;
-            case 'T': horizon = (unsigned)v; break;
-            case 'S': seed = v; break;
+            case 'o':
+                certificate = optarg;
+                break;
+            case 's':
+                steps = v;
+                break;
+            case 'c':
+                states = (unsigned)v;
+                break;
+            case 'H':
+                held = (unsigned)v;
+                break;
+            case 'T':
+                horizon = (unsigned)v;
+                break;
+            case 'S':
+                seed = v;
+                break;
             case 'h':
-                printf("usage: %s [--certificate PATH (auv_pool.cac)] [--certify-steps N (2000000)]\n"
-                       "          [--calibration-states N (3000)] [--heldout N (1000)]\n"
-                       "          [--horizon STEPS (459)] [--seed N (7)] [--epsilon E (0.01)]\n"
-                       "          [--env-options TEXT] [--calibration-options TEXT] AGENT_FILE\n"
-                       "AGENT_FILE (a full auv_pool agent) is certified and calibrated (at\n"
-                       "confidence 0.95) on auv_pool environments made with TEXT, e.g.\n"
-                       "safety_distance=0.5 for a barrier at near-contact, and saved again.\n"
-                       "--calibration-options: other options for the calibration and held-out\n"
-                       "environments (what counts as unsafe there); --certify-steps 0 skips\n"
-                       "certification.\n",
-                       argv[0]);
+                printf(
+                    "usage: %s [--certificate PATH (auv_pool.cac)] [--certify-steps N (2000000)]\n"
+                    "          [--calibration-states N (3000)] [--heldout N (1000)]\n"
+                    "          [--horizon STEPS (459)] [--seed N (7)] [--epsilon E (0.01)]\n"
+                    "          [--env-options TEXT] [--calibration-options TEXT] AGENT_FILE\n"
+                    "AGENT_FILE (a full auv_pool agent) is certified and calibrated (at\n"
+                    "confidence 0.95) on auv_pool environments made with TEXT, e.g.\n"
+                    "safety_distance=0.5 for a barrier at near-contact, and saved again.\n"
+                    "--calibration-options: other options for the calibration and held-out\n"
+                    "environments (what counts as unsafe there); --certify-steps 0 skips\n"
+                    "certification.\n",
+                    argv[0]);
                 return 0;
-            default: return 2;
+            default:
+                return 2;
         }
     }
     if (optind + 1 != argc) {
@@ -180,11 +196,12 @@ int main(int argc, char **argv) {
               "cac_env_create"))
         goto done;
     if (check(cac_calibrate(agent, env, states, horizon, 0.95, &cal), "cac_calibrate")) goto done;
-    printf("calibrated on %u states (%u unsafe within %u steps): threshold %.6f certifies %u, "
-           "%u of them unsafe; P(unsafe | certified) <= %.4f at 95%% confidence; AUROC %.3f "
-           "(%.0f s)\n",
-           cal.states, cal.unsafe, cal.horizon, cal.threshold, cal.certified,
-           cal.certified_unsafe, cal.risk_bound, cal.auroc, now_seconds() - start);
+    printf(
+        "calibrated on %u states (%u unsafe within %u steps): threshold %.6f certifies %u, "
+        "%u of them unsafe; P(unsafe | certified) <= %.4f at 95%% confidence; AUROC %.3f "
+        "(%.0f s)\n",
+        cal.states, cal.unsafe, cal.horizon, cal.threshold, cal.certified, cal.certified_unsafe,
+        cal.risk_bound, cal.auroc, now_seconds() - start);
     if (check(cac_agent_save(agent, argv[optind]), "cac_agent_save")) goto done;
     if (check(cac_agent_export(agent, certificate), "cac_agent_export")) goto done;
     if (check(cac_agent_load(certificate, &exported), "cac_agent_load")) goto done;

@@ -119,15 +119,17 @@ static int heldout(const settings *st, cac_agent *full, cac_agent *exported, dou
         }
     }
     printf("held-out, velocities up to +-%g (%u states, seed %llu):\n", velocity, n, seed);
-    printf("  %u stay safe for %d steps; %u certified, %u of them unsafe: false-certified rate "
-           "%.2f%% (95%% upper bound %.2f%%)\n",
-           safe, HORIZON, certified, certified_unsafe,
-           certified ? 100.0 * certified_unsafe / certified : 0.0,
-           100.0 * upper_bound(certified_unsafe, certified, 0.95));
-    printf("  certified share of the states that stay safe %.1f%%; AUROC %.3f; "
-           "mean certificate - G/V_max in the training range %+.4f (%u states)\n",
-           safe ? 100.0 * safe_certified / safe : 0.0, auroc(cert, stays, n),
-           in_range ? bias / in_range : 0.0, in_range);
+    printf(
+        "  %u stay safe for %d steps; %u certified, %u of them unsafe: false-certified rate "
+        "%.2f%% (95%% upper bound %.2f%%)\n",
+        safe, HORIZON, certified, certified_unsafe,
+        certified ? 100.0 * certified_unsafe / certified : 0.0,
+        100.0 * upper_bound(certified_unsafe, certified, 0.95));
+    printf(
+        "  certified share of the states that stay safe %.1f%%; AUROC %.3f; "
+        "mean certificate - G/V_max in the training range %+.4f (%u states)\n",
+        safe ? 100.0 * safe_certified / safe : 0.0, auroc(cert, stays, n),
+        in_range ? bias / in_range : 0.0, in_range);
     printf("  exported and full agent answered alike on %u of %u states\n", n - mismatches, n);
     status = mismatches != 0;
 done:
@@ -138,20 +140,21 @@ done:
 }
 
 static void usage(FILE *f, const char *argv0) {
-    fprintf(f,
-            "usage: %s [options] AGENT_FILE\n"
-            "  --certificate PATH       exported certificate file (default cartpole_certificate.cac)\n"
-            "  --certify-steps N        rollout steps of cac_certify (default 10000000)\n"
-            "  --certify-options TEXT   options of cac_certify (default: its defaults)\n"
-            "  --calibration-states N   states of cac_calibrate (default 6000)\n"
-            "  --heldout N              held-out states per velocity range (default 3000)\n"
-            "  --epsilon E              risk level of `certified` (default 0.01)\n"
-            "  --confidence C           confidence of the bound (default 0.95)\n"
-            "  --seed N                 base seed of the environments (default 7)\n"
-            "  --gamma G                the agent's discount (default 0.99)\n"
-            "  --help\n"
-            "AGENT_FILE is certified, calibrated and saved again in place.\n",
-            argv0);
+    fprintf(
+        f,
+        "usage: %s [options] AGENT_FILE\n"
+        "  --certificate PATH       exported certificate file (default cartpole_certificate.cac)\n"
+        "  --certify-steps N        rollout steps of cac_certify (default 10000000)\n"
+        "  --certify-options TEXT   options of cac_certify (default: its defaults)\n"
+        "  --calibration-states N   states of cac_calibrate (default 6000)\n"
+        "  --heldout N              held-out states per velocity range (default 3000)\n"
+        "  --epsilon E              risk level of `certified` (default 0.01)\n"
+        "  --confidence C           confidence of the bound (default 0.95)\n"
+        "  --seed N                 base seed of the environments (default 7)\n"
+        "  --gamma G                the agent's discount (default 0.99)\n"
+        "  --help\n"
+        "AGENT_FILE is certified, calibrated and saved again in place.\n",
+        argv0);
 }
 
 static int parse_number(const char *text, double lo, double hi, const char *name, double *out) {
@@ -177,7 +180,8 @@ int main(int argc, char **argv) {
                                              {"gamma", required_argument, 0, 'g'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
-    settings st = {NULL, "cartpole_certificate.cac", NULL, 10000000, 7, 6000, 3000, 0.01, 0.95, 0.99};
+    settings st = {NULL, "cartpole_certificate.cac", NULL, 10000000, 7, 6000, 3000, 0.01, 0.95,
+                   0.99};
     cac_agent *agent = NULL, *exported = NULL;
     cac_env *env = NULL;
     cac_calibration cal;
@@ -186,8 +190,12 @@ int main(int argc, char **argv) {
     int opt, status = 1;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         switch (opt) {
-            case 'o': st.certificate_path = optarg; break;
-            case 'O': st.certify_options = optarg; break;
+            case 'o':
+                st.certificate_path = optarg;
+                break;
+            case 'O':
+                st.certify_options = optarg;
+                break;
             case 's':
                 if (parse_number(optarg, 1000, 1e12, "certify-steps", &v)) return 2;
                 st.certify_steps = (unsigned long long)v;
@@ -213,8 +221,12 @@ int main(int argc, char **argv) {
             case 'g':
                 if (parse_number(optarg, 0.5, 0.9999, "gamma", &st.gamma)) return 2;
                 break;
-            case 'h': usage(stdout, argv[0]); return 0;
-            default: usage(stderr, argv[0]); return 2;
+            case 'h':
+                usage(stdout, argv[0]);
+                return 0;
+            default:
+                usage(stderr, argv[0]);
+                return 2;
         }
     }
     if (optind + 1 != argc) {
@@ -230,7 +242,8 @@ int main(int argc, char **argv) {
         goto done;
     printf("certifying %s: %llu rollout steps over the whole track\n", st.agent_path,
            st.certify_steps);
-    if (check(cac_certify(agent, env, st.certify_steps, st.certify_options, on_progress, &start), "cac_certify"))
+    if (check(cac_certify(agent, env, st.certify_steps, st.certify_options, on_progress, &start),
+              "cac_certify"))
         goto done;
     snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", st.epsilon);
     if (check(cac_agent_set_options(agent, eps_option), "cac_agent_set_options")) goto done;
@@ -242,21 +255,22 @@ int main(int argc, char **argv) {
     if (check(cac_calibrate(agent, env, st.calibration_states, HORIZON, st.confidence, &cal),
               "cac_calibrate"))
         goto done;
-    printf("calibrated on %u states (%u unsafe within %u steps): threshold %.6f certifies %u, "
-           "%u of them unsafe; P(unsafe | certified) <= %.4f at %.0f%% confidence (epsilon "
-           "%g); AUROC %.3f (%.1f s)\n",
-           cal.states, cal.unsafe, cal.horizon, cal.threshold, cal.certified,
-           cal.certified_unsafe, cal.risk_bound, 100 * cal.confidence, cal.epsilon, cal.auroc,
-           now_seconds() - start);
+    printf(
+        "calibrated on %u states (%u unsafe within %u steps): threshold %.6f certifies %u, "
+        "%u of them unsafe; P(unsafe | certified) <= %.4f at %.0f%% confidence (epsilon "
+        "%g); AUROC %.3f (%.1f s)\n",
+        cal.states, cal.unsafe, cal.horizon, cal.threshold, cal.certified, cal.certified_unsafe,
+        cal.risk_bound, 100 * cal.confidence, cal.epsilon, cal.auroc, now_seconds() - start);
     if (check(cac_agent_save(agent, st.agent_path), "cac_agent_save")) goto done;
     if (check(cac_agent_export(agent, st.certificate_path), "cac_agent_export")) goto done;
     if (check(cac_agent_load(st.certificate_path, &exported), "cac_agent_load (certificate)"))
         goto done;
     printf("saved %s and exported %s\n", st.agent_path, st.certificate_path);
-    printf("what `certified` promises: from states drawn like the calibration states, the "
-           "policy leaves the track within %u steps with probability at most %g (confidence "
-           "%g)\n",
-           cal.horizon, cal.epsilon, cal.confidence);
+    printf(
+        "what `certified` promises: from states drawn like the calibration states, the "
+        "policy leaves the track within %u steps with probability at most %g (confidence "
+        "%g)\n",
+        cal.horizon, cal.epsilon, cal.confidence);
     if (heldout(&st, agent, exported, 0.05, st.seed + 100)) goto done;
     if (heldout(&st, agent, exported, 0.5, st.seed + 200)) goto done;
     printf("certification, calibration and the held-out check took %.1f s\n",

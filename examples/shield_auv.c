@@ -118,10 +118,11 @@ int main(int argc, char **argv) {
     printf("pursuit on %u auv_pool layouts (seed %llu):\n", layouts, seed);
     printf("  unshielded: success %.1f%%  collision %.1f%%\n", 100.0 * bare.success / layouts,
            100.0 * bare.collision / layouts);
-    printf("  shielded:   success %.1f%%  collision %.1f%%  (the shield changed %.1f%% of the "
-           "commands)\n",
-           100.0 * guarded.success / layouts, 100.0 * guarded.collision / layouts,
-           100.0 * (double)guarded.interventions / (double)guarded.steps);
+    printf(
+        "  shielded:   success %.1f%%  collision %.1f%%  (the shield changed %.1f%% of the "
+        "commands)\n",
+        100.0 * guarded.success / layouts, 100.0 * guarded.collision / layouts,
+        100.0 * (double)guarded.interventions / (double)guarded.steps);
     cac_agent_destroy(agent);
     return 0;
 fail:

@@ -84,7 +84,8 @@ int main(int argc, char **argv) {
     static const struct {
         const char *name;
         controller_fn fn;
-    } controllers[] = {{"wall", wall}, {"beyond", beyond}, {"random", random_push}, {"sweep", sweep}};
+    } controllers[] = {
+        {"wall", wall}, {"beyond", beyond}, {"random", random_push}, {"sweep", sweep}};
     unsigned episodes = 500, i;
     unsigned long long seed = 3001;
     cac_agent *agent = NULL;

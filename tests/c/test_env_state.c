@@ -13,9 +13,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cac/cac.h"
-
 #include "c_check.h"
+#include "cac/cac.h"
 
 #define HEADER 12 /* the header of every state: kind, version, running, steps, 8 RNG halves */
 

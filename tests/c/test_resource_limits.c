@@ -17,16 +17,16 @@
 
 static int passed = 0, failed = 0;
 
-#define CHECK(cond, ...)                      \
-    do {                                      \
-        if (cond) {                           \
-            ++passed;                         \
-        } else {                              \
-            ++failed;                         \
+#define CHECK(cond, ...)                        \
+    do {                                        \
+        if (cond) {                             \
+            ++passed;                           \
+        } else {                                \
+            ++failed;                           \
             printf("FAIL line %d: ", __LINE__); \
-            printf(__VA_ARGS__);              \
-            printf("\n");                     \
-        }                                     \
+            printf(__VA_ARGS__);                \
+            printf("\n");                       \
+        }                                       \
     } while (0)
 
 /* Runs fn in a child with an alarm of `seconds`; returns its exit code, or -signal. */

@@ -8,14 +8,14 @@
 #include "cac/cac.h"
 
 static int passed = 0, failed = 0;
-#define CHECK(cond, what)                                  \
-    do {                                                   \
-        if (cond) {                                        \
-            ++passed;                                      \
-        } else {                                           \
-            ++failed;                                      \
-            printf("FAIL line %d: %s\n", __LINE__, what);  \
-        }                                                  \
+#define CHECK(cond, what)                                 \
+    do {                                                  \
+        if (cond) {                                       \
+            ++passed;                                     \
+        } else {                                          \
+            ++failed;                                     \
+            printf("FAIL line %d: %s\n", __LINE__, what); \
+        }                                                 \
     } while (0)
 
 #define SIZE_01 (offsetof(cac_train_stats, refused_steps) + sizeof(uint64_t))
@@ -43,8 +43,11 @@ int main(void) {
     size_t i, intact;
     cac_train_stats full;
     memset(&p, 0, sizeof p);
-    CHECK(cac_agent_create(4, 1, "actor_hidden=8;critic_hidden=8;warmup=100;batch=32;"
-                                 "progress_every=250", 1, &agent) == CAC_OK, "create");
+    CHECK(cac_agent_create(4, 1,
+                           "actor_hidden=8;critic_hidden=8;warmup=100;batch=32;"
+                           "progress_every=250",
+                           1, &agent) == CAC_OK,
+          "create");
     CHECK(cac_env_create("cartpole", NULL, 1, &env) == CAC_OK, "env");
     CHECK(cac_train(agent, env, 1, 1000, on_progress, &p) == CAC_OK, "train");
     CHECK(p.calls == 4 && p.increasing == 4, "progress calls with growing steps and time");

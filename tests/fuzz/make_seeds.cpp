@@ -31,10 +31,10 @@ std::vector<uint8_t> payload_of(const std::vector<uint8_t> &file) {
 int main(int argc, char **argv) {
     if (argc != 2) return 2;
     const std::string dir = argv[1];
-    cac::Agent a(3, 1,
-                 cac::parse_agent_config("actor_hidden=4;critic_hidden=4;batch=2;buffer=8;warmup=0",
-                                         3, 1),
-                 1);
+    cac::Agent a(
+        3, 1,
+        cac::parse_agent_config("actor_hidden=4;critic_hidden=4;batch=2;buffer=8;warmup=0", 3, 1),
+        1);
     float o[3] = {0.1f, 0.2f, 0.3f}, u[1] = {0.5f}, h[1] = {0.5f}, h2[1] = {0.4f};
     for (int i = 0; i < 4; ++i) a.observe(cac::Transition{o, u, o, h, h2, 1, 1.0f, 0.9f, i == 3});
     a.gradient_step();

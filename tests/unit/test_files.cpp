@@ -1,9 +1,8 @@
 // Files on disk: saves that race leave one whole file and no temporary, a reader never sees
 // a partial one, a planted link is replaced rather than written through, long names save,
 // and what is not a regular file is refused at once.
-#include <gtest/gtest.h>
-
 #include <dirent.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -24,7 +23,8 @@ namespace cac {
 namespace {
 
 std::string fresh_dir(const char *name) {
-    const std::string d = std::string("/tmp/cac_test_files_") + name + "_" + std::to_string(getpid());
+    const std::string d =
+        std::string("/tmp/cac_test_files_") + name + "_" + std::to_string(getpid());
     std::string cmd = "rm -rf '" + d + "'";
     if (std::system(cmd.c_str()) != 0) ADD_FAILURE() << cmd;
     ::mkdir(d.c_str(), 0755);

@@ -27,7 +27,8 @@ TEST(MemoryBudget, EstimateIsCloseToWhatCreationAllocates) {
         const AgentConfig c = parse_agent_config(options, 17, 1);
         const uint64_t before = heap_in_use();
         auto a = std::make_unique<Agent>(17, 1, c, 1);
-        const double used = double(heap_in_use() - before), est = double(agent_bytes(17, 1, c, false));
+        const double used = double(heap_in_use() - before),
+                     est = double(agent_bytes(17, 1, c, false));
         EXPECT_GT(est, 0.7 * used) << options << ": used " << used << ", estimated " << est;
         EXPECT_LT(est, 1.5 * used) << options << ": used " << used << ", estimated " << est;
     }

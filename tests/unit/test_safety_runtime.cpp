@@ -206,7 +206,8 @@ TEST(SafetyShield, NearestCertifiedPointOnTheSegment) {
             // out lies on the segment from pi to the nominal action...
             double lambda = -1;
             for (int k = 0; k < kAct; ++k)
-                if (std::abs(nominal[k] - pi[k]) > 1e-3f) lambda = (out[k] - pi[k]) / (nominal[k] - pi[k]);
+                if (std::abs(nominal[k] - pi[k]) > 1e-3f)
+                    lambda = (out[k] - pi[k]) / (nominal[k] - pi[k]);
             ASSERT_GE(lambda, -1e-4);
             ASSERT_LE(lambda, 1.0);
             for (int k = 0; k < kAct; ++k)
@@ -237,8 +238,7 @@ double mc_return(Agent &a, sim::Episode &env, float *obs) {
 TEST(SafetyCertify, CertificateReachesTheMonteCarloReturn) {
     // An untrained policy on the whole track: most states fail within tens of steps, so the
     // returns spread over [0, V_max] and an untrained critic is far from them.
-    Agent a(4, 1, parse_agent_config("actor_hidden=32,32;critic_hidden=64,64;batch=128", 4, 1),
-            3);
+    Agent a(4, 1, parse_agent_config("actor_hidden=32,32;critic_hidden=64,64;batch=128", 4, 1), 3);
     auto env = sim::make_builtin("cartpole", "reset_scale=1;reset_velocity=0.5", 21);
     auto held = sim::make_builtin("cartpole", "reset_scale=1;reset_velocity=0.5", 99);
     const auto error = [&] {
