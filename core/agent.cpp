@@ -80,6 +80,11 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
     actor_adam_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor});
     actor_adam2_ = Adam(actor_params_.size(), AdamConfig{config_.lr_actor_stage2});
     d2_.resize(actor_params_.size());
+    actor_start_.resize(actor_params_.size());
+    chk_act_.resize(size_t(act_dim) * B);
+    chk_logp_.resize(B);
+    chk_samples_.resize(size_t(act_dim) * B);
+    for (auto &q : chk_q_) q.resize(B);
     actor_ws_ = MlpWorkspace(actor_layout_, B);
     alpha_adam_ = Adam(1, AdamConfig{config_.lr_alpha});
     for (int f = 0; f < families; ++f) {
@@ -103,7 +108,6 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
     }
     buffer_ = ReplayBuffer(size_t(config_.buffer), obs_dim, act_dim);
 
-
     b_obs_.resize(size_t(obs_dim) * B);
     b_next_obs_.resize(size_t(obs_dim) * B);
     b_act_.resize(size_t(act_dim) * B);
@@ -121,9 +125,10 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
 
 void Agent::require_trainable(const char *call) const {
     if (serving_)
-        fail(CAC_ERR_BAD_STATE, std::string(call) +
-                                    ": the agent was loaded from an exported certificate file, "
-                                    "which serves queries only (load the full checkpoint to train)");
+        fail(CAC_ERR_BAD_STATE,
+             std::string(call) +
+                 ": the agent was loaded from an exported certificate file, "
+                 "which serves queries only (load the full checkpoint to train)");
 }
 
 double Agent::alpha() const {
@@ -161,6 +166,7 @@ void Agent::set_stage(int stage) {
         fail(CAC_ERR_BAD_STATE, "stage: a trade-off agent (reward=tradeoff:X) has only stage 1");
     if (stage_ == 2 && stage == 1)
         fail(CAC_ERR_BAD_STATE, "stage: the agent is in stage 2 and cannot go back to stage 1");
+    if (stage_ == 1 && stage == 2) actor_stage1_ = actor_params_;
     stage_ = stage;
 }
 
@@ -430,6 +436,7 @@ void Agent::gradient_step() {
     if (actor_held) {
         // The navigation critic starts from scratch: let it learn before it steers.
     } else if (families == 2) {
+        copy_floats(actor_start_.data(), actor_params_.data(), actor_params_.size());
         RestrictBranch branch;
         if (config_.restrict_step) {
             actor_adam2_.direction(g2_.data(), d2_.data());
@@ -450,6 +457,9 @@ void Agent::gradient_step() {
             else
                 ++counters_.refused_steps;
         }
+        if (config_.restrict_check != RestrictCheck::None &&
+            config_.restrict.mode != RestrictMode::None)
+            check_actor_step(alpha);
         switch (branch) {
             case RestrictBranch::Unconstrained:
                 ++counters_.restrict_unconstrained;

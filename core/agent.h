@@ -81,12 +81,17 @@ struct AgentCounters {
     double actor_loss = 0;
 };
 
+// What the stage-2 step check did (restrict_check): halvings of steps and steps refused
+// outright because no halving passed.
+struct StepCheckCounters {
+    uint64_t backtracks = 0, rejected = 0;
+};
+
 class Agent {
   public:
     // serving: only the actor and the safety critic, for an agent read from an exported
     // certificate file; the training calls then throw BAD_STATE.
-    Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
-          bool serving = false);
+    Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed, bool serving = false);
 
     int obs_dim() const { return obs_dim_; }
     int act_dim() const { return act_dim_; }
@@ -94,6 +99,7 @@ class Agent {
     const AgentConfig &config() const { return config_; }
     double alpha() const;
     const AgentCounters &counters() const { return counters_; }
+    const StepCheckCounters &check_counters() const { return check_counters_; }
     AgentCounters &counters() { return counters_; }
     const TwinCritic &safety_critic() const { return critic_[0]; }
     const TwinCritic &navigation_critic() const { return critic_[1]; }
@@ -127,7 +133,8 @@ class Agent {
     // Serialization of the whole state (core/agent_io.cpp).
     void save(std::vector<uint8_t> &out) const;
     // version: the file's format version (core/serialize.h), for what older files lack.
-    static std::unique_ptr<Agent> load(const uint8_t *data, size_t size, uint32_t version = 2);
+    static std::unique_ptr<Agent> load(const uint8_t *data, size_t size,
+                                       uint32_t version = kFormatVersion);
     // The certificate file: actor, safety critic, calibration, RNG (core/agent_io.cpp).
     void export_to(std::vector<uint8_t> &out) const;
     static std::unique_ptr<Agent> load_export(const uint8_t *data, size_t size);
@@ -177,6 +184,12 @@ class Agent {
     TwinCritic &safety_critic_for_test() { return critic_[0]; }
     // The safety gradient g1 of the last gradient step.
     const Floats &last_safety_gradient() const { return g1_; }
+    // The last gradient step's batch (scaled observations, batch x obs_dim row-major) and
+    // actor noise (batch x act_dim), for recomputing its objectives with actor_objective.
+    const Floats &last_batch_obs() const { return b_obs_; }
+    const Floats &last_actor_noise() const { return eps_; }
+    // The actor stage 2 started from (empty before stage 2).
+    const Floats &stage1_actor() const { return actor_stage1_; }
 
   private:
     // The start both kinds of file share (core/agent_io.cpp): dimensions and options, then
@@ -192,6 +205,15 @@ class Agent {
     // Policy sample on b_obs_ with noise eps_, the critics' action gradients and the actor
     // gradients g1_ (and g2_ with two families); actor_loss_[f] = J_f.
     void actor_gradients(int families, float alpha);
+    // The stage-2 step check (core/agent_step_check.cpp). actor_params_ holds the step just
+    // taken from actor_start_; backtracks it until the batch's J1 passes restrict_check.
+    void check_actor_step(float alpha);
+    // J1 on the current batch and noise with actor parameters `params` (the entropy term
+    // left out with safety_gradient=critic, as in g1).
+    double batch_safety_loss(const float *params, float alpha);
+    // J1 at the parameters of the step's start, from what actor_gradients left.
+    double batch_safety_loss_before(float alpha) const;
+    void check_forward(int family, int twin);  // a thread-pool task: family is always 0
     float transition_reward(int family, size_t index) const;
     // Fills reward_ for buffer slots [first, last) from the stored values.
     void store_rewards(size_t first, size_t last);
@@ -234,6 +256,12 @@ class Agent {
     Adam actor_adam2_;  // stage 2 (rate lr_actor_stage2): moments of g2 (restrict_space=step)
                         // or of e* (restrict_space=gradient)
     Floats d2_;
+    Floats actor_stage1_;  // the actor when stage 2 began (restrict_check=stage1)
+    Floats actor_start_;   // the actor before the current stage-2 step
+    // Scratch of the step check: its policy sample and the safety twins' values on it.
+    Floats chk_act_, chk_logp_, chk_q_[2];
+    std::vector<SquashedSample> chk_samples_;
+    StepCheckCounters check_counters_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch
     MlpWorkspace actor_ws_one_;  // act()

@@ -75,7 +75,8 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     AgentConfig c;
     c.obs_scale = o.get_double_list("obs_scale", {}, obs_dim, obs_dim, -1e6, 1e6);
     c.actor_hidden = o.get_int_list("actor_hidden", c.actor_hidden, 1, 8, 1, CAC_MAX_HIDDEN_WIDTH);
-    c.critic_hidden = o.get_int_list("critic_hidden", c.critic_hidden, 1, 8, 1, CAC_MAX_HIDDEN_WIDTH);
+    c.critic_hidden =
+        o.get_int_list("critic_hidden", c.critic_hidden, 1, 8, 1, CAC_MAX_HIDDEN_WIDTH);
     c.gamma = o.get_double("gamma", c.gamma, 1e-6, 0.999999);
     if (!(c.gamma < 1.0)) fail(CAC_ERR_INVALID_ARG, "options: key 'gamma' must be below 1");
     c.tau = o.get_double("tau", c.tau, 1e-9, 1.0);
@@ -104,6 +105,15 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
         fail(CAC_ERR_INVALID_ARG,
              "options: key 'restrict_space': '" + space + "' is not step or gradient");
     c.restrict_step = space == "step";
+    const std::string check = o.get_string("restrict_check", "stage1");
+    if (check != "stage1" && check != "step" && check != "none")
+        fail(CAC_ERR_INVALID_ARG,
+             "options: key 'restrict_check': '" + check + "' is not stage1, step or none");
+    c.restrict_check = check == "stage1" ? RestrictCheck::Stage1
+                       : check == "step" ? RestrictCheck::Step
+                                         : RestrictCheck::None;
+    c.restrict_tolerance = o.get_double("restrict_tolerance", c.restrict_tolerance, 0.0, 1.0);
+    c.restrict_backtracks = int(o.get_int("restrict_backtracks", c.restrict_backtracks, 0, 30));
     c.stage2_critic_warmup = o.get_int("stage2_critic_warmup", 0, 0, int64_t(1) << 40);
     c.unsafe_terminal_value = o.get_bool("unsafe_terminal_value", c.unsafe_terminal_value);
     c.unsafe_terminal_lyapunov =
@@ -159,13 +169,25 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
 
 AgentConfig changed_agent_config(const AgentConfig &current, const char *overrides, int obs_dim,
                                  int act_dim) {
-    static const char *const kChangeable[] = {
-        "restrict",         "lr_actor_stage2",       "lr_actor_stage2_decay",
-        "restrict_space",   "stage2_critic_warmup",  "stage2_fixed_alpha",
-        "safety_gradient",  "unsafe_terminal_value", "unsafe_terminal_lyapunov",
-        "epsilon",          "query_precision",       "updates_per_step",
-        "steps_per_update", "progress_every",        "safe_termination_bootstraps",
-        "publish_every"};
+    static const char *const kChangeable[] = {"restrict",
+                                              "lr_actor_stage2",
+                                              "lr_actor_stage2_decay",
+                                              "restrict_space",
+                                              "stage2_critic_warmup",
+                                              "stage2_fixed_alpha",
+                                              "safety_gradient",
+                                              "unsafe_terminal_value",
+                                              "unsafe_terminal_lyapunov",
+                                              "epsilon",
+                                              "query_precision",
+                                              "updates_per_step",
+                                              "steps_per_update",
+                                              "progress_every",
+                                              "safe_termination_bootstraps",
+                                              "publish_every",
+                                              "restrict_check",
+                                              "restrict_tolerance",
+                                              "restrict_backtracks"};
     std::string list;
     for (const char *k : kChangeable) list += std::string(list.empty() ? "" : ", ") + k;
     for (const std::string &key : Options(overrides).keys()) {

@@ -162,6 +162,10 @@ void Agent::save(std::vector<uint8_t> &out) const {
     w.u64(n);
     w.raw(b.done_flags().data(), n);
     write_calibration(w, calibration_);
+    // Version 3: the stage-2 step check's reference policy and its counters.
+    w.u64(actor_stage1_.empty() ? 0 : 1);
+    if (!actor_stage1_.empty()) w.vec(actor_stage1_);
+    w.pod(check_counters_);
     wrap_file(kFileKindAgent, payload, out);
 }
 
@@ -176,6 +180,8 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     // Those from before query_precision existed answered queries in float: they still do,
     // whatever auto would choose for their shapes.
     add_missing_key(options, "query_precision", "float");
+    // Those from before restrict_check existed took first-order stage-2 steps: they resume so.
+    add_missing_key(options, "restrict_check", "none");
     const AgentConfig config = stored_config(options, obs_dim, act_dim);
     auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0);
     Agent &g = *agent;
@@ -226,6 +232,21 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     b.restore_position(size_t(n), size_t(next));
     g.store_rewards(0, size_t(n));
     if (version >= 2) g.calibration_ = read_calibration(r);
+    if (version >= 3) {
+        const uint64_t has_stage1 = r.u64();
+        if (has_stage1 > 1 || (has_stage1 == 1) != (g.stage_ == 2))
+            fail(CAC_ERR_FORMAT,
+                 "checkpoint: the stage-1 reference policy does not match the stage");
+        if (has_stage1) {
+            r.vec_into(g.actor_stage1_, g.actor_params_.size(), "stage-1 actor");
+            require_finite_read(g.actor_stage1_, "the stage-1 actor");
+        }
+        g.check_counters_ = r.pod<StepCheckCounters>();
+    } else if (g.stage_ == 2) {
+        // Older files did not keep it (they trained without the check, see above): a check
+        // turned on later measures from where the agent is.
+        g.actor_stage1_ = g.actor_params_;
+    }
     g.refresh_query_weights();
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");
     return agent;

@@ -72,6 +72,8 @@ void fill_stats(const Agent &agent, cac_train_stats *s) {
     s->restrict_projected = c.restrict_projected;
     s->restrict_fallback = c.restrict_fallback;
     s->refused_steps = c.refused_steps;
+    s->check_backtracks = agent.check_counters().backtracks;
+    s->check_rejected = agent.check_counters().rejected;
 }
 
 void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_progress_fn progress,

@@ -63,6 +63,15 @@
  *                              gradient (its moments are kept apart from stage 1's), so
  *                              e.g1 >= c holds for the step actually taken; gradient: e* is
  *                              computed from the raw gradients g1, g2 and fed to Adam
+ *   restrict_check=stage1      what a stage-2 actor step must keep on its own batch (same
+ *                              states, same noise), checked after the step and halved up to
+ *                              restrict_backtracks times (else not taken) until it holds:
+ *                              stage1, J1 at most the larger of J1 before the step and J1 of
+ *                              the policy stage 2 began with, plus the tolerance; step, J1 at
+ *                              most J1 before the step plus the tolerance; none, the
+ *                              first-order rule alone (the paper's). restrict=none checks nothing
+ *   restrict_tolerance=0.001   allowed rise of the batch's safety loss J1, as a fraction of V_max
+ *   restrict_backtracks=6      halvings of a step before it is refused, 0..30
  *   stage2_critic_warmup=0     first stage-2 gradient steps that train only the critics
  *                              (the actor and the entropy temperature hold)
  *   unsafe_terminal_value=1    at a termination in an unsafe state the navigation target
@@ -152,7 +161,7 @@
 #include <stdint.h>
 
 #define CAC_VERSION_MAJOR 0
-#define CAC_VERSION_MINOR 2
+#define CAC_VERSION_MINOR 3
 #define CAC_VERSION_PATCH 0
 #define CAC_VERSION_NUMBER (CAC_VERSION_MAJOR * 10000 + CAC_VERSION_MINOR * 100 + CAC_VERSION_PATCH)
 
@@ -246,6 +255,9 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
     double elapsed_seconds;  /* since the current cac_train / cac_certify call began */
     uint64_t call_steps;     /* environment steps of that call so far */
     uint64_t call_steps_total; /* the steps it was asked for: with the two above, rate and ETA */
+    /* ---- added in 0.3 ---- */
+    uint64_t check_backtracks; /* stage-2 steps halved by restrict_check, each halving counted */
+    uint64_t check_rejected;   /* stage-2 steps not taken: no halving passed restrict_check */
 } cac_train_stats;
 
 /* Called by cac_train every `progress_every` environment steps (default 1000) and at its

@@ -15,7 +15,7 @@ from ctypes import (CFUNCTYPE, POINTER, Structure, c_char_p, c_double, c_float, 
 
 # The header this module mirrors (include/cac/cac.h).
 HEADER_VERSION_MAJOR = 0
-HEADER_VERSION_MINOR = 2
+HEADER_VERSION_MINOR = 3
 MAX_OBS_DIM = 4000
 MAX_ACT_DIM = 64
 MAX_HIDDEN_WIDTH = 4096
@@ -80,7 +80,9 @@ class TrainStats(Structure):
                 ("restrict_fallback", c_uint64), ("refused_steps", c_uint64),
                 # added in 0.2: only a library with cac_agent_stats_sized writes them
                 ("elapsed_seconds", c_double), ("call_steps", c_uint64),
-                ("call_steps_total", c_uint64)]
+                ("call_steps_total", c_uint64),
+                # added in 0.3
+                ("check_backtracks", c_uint64), ("check_rejected", c_uint64)]
 
 
 # The struct grows at its end; these fields are those of 0.1, all a library writes when it

@@ -131,7 +131,7 @@ def test_version_matches_header_and_check():
     assert cac.version_info == (macro["MAJOR"], macro["MINOR"], macro["PATCH"])
     assert cac.library_version == "%d.%d.%d" % cac.version_info
     assert cac.version_number == macro["MAJOR"] * 10000 + macro["MINOR"] * 100 + macro["PATCH"]
-    cac.check_version(200)   # 0.2.0
+    cac.check_version(300)   # 0.3.0
     cac.check_version(399)   # 0.3.99: a later minor is compatible
     for bad, shown in ((100, "0.1.0"), (10200, "1.2.0")):
         with pytest.raises(cac.VersionMismatch, match=re.escape(shown)):
@@ -162,7 +162,7 @@ def test_import_refuses_an_old_library(tmp_path):
     subprocess.run([CC, "-shared", "-fPIC", "-o", str(lib), str(src)], check=True)
     r = run_import(str(lib))
     assert r.returncode != 0
-    assert "VersionMismatch" in r.stderr and "0.1.5" in r.stderr and "x >= 2" in r.stderr
+    assert "VersionMismatch" in r.stderr and "0.1.5" in r.stderr and "x >= 3" in r.stderr
 
 
 def test_library_search_order(monkeypatch):

@@ -198,7 +198,8 @@ TEST(Agent, ObserveRejectsNonFiniteAndStoresNothing) {
 // (c = 0), and with cos:DELTA it makes at least that angle with its descent direction.
 TEST(AgentRestrict, StageTwoStepRespectsTheSafetyGradient) {
     for (const char *mode : {"zero", "cos:0.5"}) {
-        const std::string opts = std::string(kSmall) + ";restrict=" + mode;
+        // The first-order rule itself: the step check would scale or refuse steps.
+        const std::string opts = std::string(kSmall) + ";restrict_check=none;restrict=" + mode;
         auto a = make_agent(opts.c_str(), 12);
         fill(*a, 80, 6);
         a->set_stage(2);
@@ -219,6 +220,78 @@ TEST(AgentRestrict, StageTwoStepRespectsTheSafetyGradient) {
         }
         EXPECT_GT(a->counters().restrict_projected + a->counters().restrict_unconstrained, 0u);
     }
+}
+
+// J1 on `obs`/`eps` with the actor at `params` (the agent's actor is put back after).
+double safety_loss_at(Agent &a, const Floats &params, const Floats &obs, const Floats &eps) {
+    Floats &p = a.actor_params_for_test();
+    const Floats keep = p;
+    p = params;
+    const double loss = a.actor_objective(obs.data(), eps.data(), 0, nullptr);
+    p = keep;
+    return loss;
+}
+
+// The stage-2 step check, recomputed from outside: after every step the batch's J1 (same
+// states, same noise) is at most the check's reference plus its tolerance. Large steps
+// (lr_actor_stage2=0.05) make the first-order rule alone break that, which the last
+// mode shows, so the check is what keeps it.
+TEST(AgentStepCheck, AcceptedStepsKeepTheBatchSafetyLoss) {
+    for (const char *mode : {"step", "stage1", "none"}) {
+        const std::string opts = std::string(kSmall) +
+                                 ";lr_actor_stage2=0.05;stage2_fixed_alpha=1;"
+                                 "restrict_tolerance=0;restrict_check=" +
+                                 mode;
+        auto a = make_agent(opts.c_str(), 21);
+        fill(*a, 120, 9);
+        for (int i = 0; i < 20; ++i) a->gradient_step();
+        a->set_stage(2);
+        const Floats stage1 = a->actor_params();
+        EXPECT_EQ(a->stage1_actor(), stage1);
+        const double tol = 0;
+        int violations = 0, moved = 0;
+        for (int i = 0; i < 150; ++i) {
+            const Floats before = a->actor_params();
+            a->gradient_step();
+            const Floats after = a->actor_params();
+            const Floats obs = a->last_batch_obs(), eps = a->last_actor_noise();
+            const double j_before = safety_loss_at(*a, before, obs, eps);
+            const double j_after = safety_loss_at(*a, after, obs, eps);
+            double limit = j_before;
+            if (std::string(mode) == "stage1")
+                limit = std::max(limit, safety_loss_at(*a, stage1, obs, eps));
+            // 1e-9: the sums in double of float values, recomputed in another order.
+            if (j_after > limit + tol + 1e-9) ++violations;
+            moved += after != before;
+        }
+        if (std::string(mode) == "none") {
+            EXPECT_GT(violations, 10) << "the test's steps are too small to tell";
+            EXPECT_EQ(a->check_counters().backtracks + a->check_counters().rejected, 0u);
+        } else {
+            EXPECT_EQ(violations, 0) << mode;
+            EXPECT_GT(a->check_counters().backtracks, 0u) << mode;
+            EXPECT_GT(moved, 30) << mode << ": the check should not refuse every step";
+        }
+    }
+}
+
+// The unrestricted baseline checks nothing, and the reference policy and the counters
+// survive a checkpoint.
+TEST(AgentStepCheck, UnrestrictedIsNotCheckedAndStateRoundTrips) {
+    const std::string opts =
+        std::string(kSmall) + ";lr_actor_stage2=0.05;restrict_tolerance=0;restrict=none";
+    auto a = make_agent(opts.c_str(), 22);
+    fill(*a, 120, 9);
+    a->set_stage(2);
+    for (int i = 0; i < 50; ++i) a->gradient_step();
+    EXPECT_EQ(a->check_counters().backtracks + a->check_counters().rejected, 0u);
+    a->set_options("restrict=zero");
+    for (int i = 0; i < 50; ++i) a->gradient_step();
+    EXPECT_GT(a->check_counters().backtracks, 0u);
+    auto b = round_trip(*a);
+    EXPECT_EQ(b->stage1_actor(), a->stage1_actor());
+    EXPECT_EQ(b->check_counters().backtracks, a->check_counters().backtracks);
+    EXPECT_TRUE(a->same_state(*b));
 }
 
 // lr_actor_stage2_decay: the stage-2 actor moves by steps shrinking linearly with the rate
@@ -415,8 +488,10 @@ TEST(AgentTerminal, CheckpointsWithoutTheKeyLoadWithoutTheBootstrap) {
     std::vector<uint8_t> old = payload_of(*a);
     // The payload ends with the replay buffer's episode endings, one byte each (0, 1 or 2),
     // then the calibration record (a flag, five u32 and five doubles).
-    constexpr size_t kCalibrationBytes = 1 + 5 * 4 + 5 * 8;
-    old[old.size() - 1 - kCalibrationBytes] = 7;
+    // then the calibration record (a flag, five u32 and five doubles), then the step
+    // check's (a flag, no stage-1 actor in stage 1, two u64 counters).
+    constexpr size_t kCalibrationBytes = 1 + 5 * 4 + 5 * 8, kStepCheckBytes = 8 + 2 * 8;
+    old[old.size() - 1 - kCalibrationBytes - kStepCheckBytes] = 7;
     try {
         Agent::load(old.data(), old.size());
         ADD_FAILURE() << "an ending of 7 was accepted";
