@@ -1,0 +1,152 @@
+/*
+ * Table I through the C API as a host that sets nothing would run it: an agent made with
+ * the options given (none by default) on the built-in cartpole, stage 1 for S steps, then
+ * stage 2, evaluated after stage 1, at the middle of stage 2 and at its end. The policy is
+ * the last one: no snapshot is selected. One CSV line per evaluation goes to stdout:
+ *
+ *   seed,stage1_steps,phase,stage2_steps,safe_rate,goal_rate,mean_length,
+ *   mean_initial_certificate,check_backtracks,check_rejected,seconds
+ *
+ *   table1_defaults --seed N --stage1 STEPS [--stage2 STEPS] [--episodes K]
+ *                   [--options "key=value;..."] [--eval-seed E]
+ *
+ * Evaluation episodes come from an environment seeded E (default seed + 1000), apart from
+ * the training environment's seed. experiments/table1_defaults.sh runs the grid.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../examples/example_util.h"
+
+typedef struct config {
+    unsigned long long seed, stage1, stage2, eval_seed;
+    unsigned episodes;
+    const char *options;
+    int eval_seed_set;
+} config;
+
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: table1_defaults --seed N --stage1 STEPS [--stage2 STEPS] [--episodes K]\n"
+            "                       [--options \"key=value;...\"] [--eval-seed E]\n");
+}
+
+/* A count with an optional k or M suffix (10k = 10000); 0 on anything else. */
+static int parse_count(const char *text, unsigned long long *out) {
+    char *end;
+    const unsigned long long v = strtoull(text, &end, 10);
+    unsigned long long scale = 1;
+    if (*end == 'k' || *end == 'K')
+        scale = 1000, ++end;
+    else if (*end == 'M')
+        scale = 1000000, ++end;
+    if (end == text || *end != '\0' || text[0] == '-') return 0;
+    *out = v * scale;
+    return 1;
+}
+
+static int parse_args(int argc, char **argv, config *c) {
+    static const struct option longs[] = {
+        {"seed", required_argument, NULL, 's'},    {"stage1", required_argument, NULL, '1'},
+        {"stage2", required_argument, NULL, '2'},  {"episodes", required_argument, NULL, 'e'},
+        {"options", required_argument, NULL, 'o'}, {"eval-seed", required_argument, NULL, 'v'},
+        {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0}};
+    int have_seed = 0, have_stage1 = 0, opt, index = 0;
+    unsigned long long episodes = 100;
+    c->stage2 = 200000;
+    c->options = NULL;
+    c->eval_seed_set = 0;
+    while ((opt = getopt_long(argc, argv, "", longs, &index)) != -1) {
+        int ok = 1;
+        switch (opt) {
+            case 's':
+                ok = parse_count(optarg, &c->seed), have_seed = 1;
+                break;
+            case '1':
+                ok = parse_count(optarg, &c->stage1), have_stage1 = 1;
+                break;
+            case '2':
+                ok = parse_count(optarg, &c->stage2);
+                break;
+            case 'e':
+                ok = parse_count(optarg, &episodes) && episodes > 0 && episodes < 100000;
+                break;
+            case 'o':
+                c->options = optarg;
+                break;
+            case 'v':
+                ok = parse_count(optarg, &c->eval_seed), c->eval_seed_set = 1;
+                break;
+            case 'h':
+                usage(stdout);
+                exit(0);
+            default:
+                usage(stderr);
+                return 0;
+        }
+        if (!ok) {
+            fprintf(stderr, "table1_defaults: bad value '%s' for --%s\n", optarg,
+                    longs[index].name);
+            return 0;
+        }
+    }
+    if (optind != argc || !have_seed || !have_stage1) {
+        usage(stderr);
+        return 0;
+    }
+    c->episodes = (unsigned)episodes;
+    if (!c->eval_seed_set) c->eval_seed = c->seed + 1000;
+    return 1;
+}
+
+static int report(cac_agent *agent, const config *c, const char *phase,
+                  unsigned long long stage2_done, double started) {
+    cac_env *eval = NULL;
+    cac_eval_result r;
+    cac_train_stats s;
+    if (check(cac_env_create("cartpole", NULL, c->eval_seed, &eval), "cac_env_create")) return 1;
+    const int failed = check(cac_evaluate(agent, eval, c->episodes, &r), "cac_evaluate") ||
+                       check(cac_agent_stats_sized(agent, &s, sizeof s), "cac_agent_stats");
+    cac_env_destroy(eval);
+    if (failed) return 1;
+    printf("%llu,%llu,%s,%llu,%.4f,%.4f,%.1f,%.4f,%llu,%llu,%.0f\n", c->seed, c->stage1, phase,
+           stage2_done, r.safe_rate, r.goal_rate, r.mean_length, r.mean_initial_certificate,
+           (unsigned long long)s.check_backtracks, (unsigned long long)s.check_rejected,
+           now_seconds() - started);
+    fflush(stdout);
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    config c;
+    if (!parse_args(argc, argv, &c)) return 2;
+    if (cac_version() / 100 != CAC_VERSION_NUMBER / 100) {
+        fprintf(stderr, "table1_defaults: built for cac %d.%d, runs with %s\n", CAC_VERSION_MAJOR,
+                CAC_VERSION_MINOR, cac_version_string());
+        return 1;
+    }
+    const double started = now_seconds();
+    cac_env *env = NULL;
+    cac_agent *agent = NULL;
+    int rc = 1;
+    if (check(cac_env_create("cartpole", NULL, c.seed, &env), "cac_env_create") ||
+        check(cac_agent_create(4, 1, c.options, c.seed, &agent), "cac_agent_create"))
+        goto done;
+    if (check(cac_train(agent, env, 1, c.stage1, NULL, NULL), "cac_train (stage 1)") ||
+        report(agent, &c, "stage1", 0, started))
+        goto done;
+    const unsigned long long half = c.stage2 / 2;
+    if (check(cac_train(agent, env, 2, half, NULL, NULL), "cac_train (stage 2)") ||
+        report(agent, &c, "stage2_mid", half, started) ||
+        check(cac_train(agent, env, 2, c.stage2 - half, NULL, NULL), "cac_train (stage 2)") ||
+        report(agent, &c, "stage2_end", c.stage2, started))
+        goto done;
+    rc = 0;
+done:
+    cac_agent_destroy(agent);
+    cac_env_destroy(env);
+    return rc;
+}
