@@ -1,10 +1,12 @@
 /* The check helpers the plain C tests share: CHECK(cond), and EXPECT_OK / EXPECT_ERR for a
  * cac_status whose failure must come with a message (containing `needle`, when given, the
- * argument or option at fault). Each test prints "N passed, M failed" from g_passed and
- * g_failed. */
+ * argument or option at fault), and the sentinels that show a failed call left its outputs
+ * alone. Each test prints "N passed, M failed" from g_passed and g_failed. */
 #ifndef CAC_TESTS_C_CHECK_H
 #define CAC_TESTS_C_CHECK_H
 
+#include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -45,5 +47,23 @@ static void check_status_at(int line, const char *expr, cac_status got, cac_stat
 
 #define EXPECT_OK(call) check_status_at(__LINE__, #call, (call), CAC_OK, NULL)
 #define EXPECT_ERR(want, needle, call) check_status_at(__LINE__, #call, (call), (want), (needle))
+
+/* A failing call must leave its outputs alone: fill them with a byte pattern no call would
+ * produce by chance, then check that the pattern is still there. */
+#define SENTINEL 0xA5
+static inline void fill_sentinel(void *p, size_t n) {
+    memset(p, SENTINEL, n);
+}
+static inline int is_sentinel(const void *p, size_t n) {
+    const unsigned char *b = (const unsigned char *)p;
+    size_t i;
+    for (i = 0; i < n; ++i)
+        if (b[i] != SENTINEL) return 0;
+    return 1;
+}
+
+/* A pointer value never returned by the library, to check that *out is left alone. */
+#define AGENT_SENTINEL ((cac_agent *)(uintptr_t)0x5EA1u)
+#define ENV_SENTINEL ((cac_env *)(uintptr_t)0x5EA2u)
 
 #endif

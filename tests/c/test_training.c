@@ -1,0 +1,141 @@
+/* cac_train and cac_evaluate through the C ABI: argument and dimension errors change neither
+ * agent nor environment; progress callbacks come at the documented steps and a nonzero return
+ * stops training; failing host callbacks are errors and leave both usable; stage 2 cannot go
+ * back to stage 1, and a trade-off agent has no stage 2. */
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "c_check.h"
+#include "c_hosts.h"
+#include "cac/cac.h"
+
+/* ---- train and evaluate --------------------------------------------------------------- */
+
+typedef struct progress_state {
+    int calls;
+    int stop_after; /* 0: never stop */
+    uint64_t last_env_steps;
+} progress_state;
+
+static int on_progress(void *user, const cac_train_stats *stats) {
+    progress_state *p = (progress_state *)user;
+    ++p->calls;
+    p->last_env_steps = stats->env_steps;
+    return p->stop_after > 0 && p->calls >= p->stop_after;
+}
+
+static void test_train_evaluate(void) {
+    cac_agent *a = NULL, *cp = small_agent(5);
+    cac_env *cart = NULL, *pt = NULL;
+    cac_env_callbacks cb = point_callbacks();
+    point_env pe;
+    cac_eval_result ev;
+    cac_train_stats st;
+    progress_state ps;
+    int stage;
+
+    memset(&pe, 0, sizeof pe);
+    EXPECT_OK(cac_agent_create(1, 1,
+                               "actor_hidden=16;critic_hidden=16;batch=16;buffer=1000;warmup=20;"
+                               "progress_every=50",
+                               6, &a));
+    EXPECT_OK(cac_env_create("cartpole", "max_steps=50", 9, &cart));
+    EXPECT_OK(cac_env_create_custom(&cb, &pe, &pt));
+    if (!a || !cp || !cart || !pt) goto done;
+
+    EXPECT_ERR(CAC_ERR_NULL_ARG, "agent", cac_train(NULL, pt, 1, 10, NULL, NULL));
+    EXPECT_ERR(CAC_ERR_NULL_ARG, "env", cac_train(a, NULL, 1, 10, NULL, NULL));
+    EXPECT_ERR(CAC_ERR_INVALID_ARG, "stage", cac_train(a, pt, 0, 10, NULL, NULL));
+    EXPECT_ERR(CAC_ERR_INVALID_ARG, "stage", cac_train(a, pt, 3, 10, NULL, NULL));
+    /* dims of agent (1/1) and cart-pole (4/1) differ */
+    EXPECT_ERR(CAC_ERR_SIZE_MISMATCH, "env", cac_train(a, cart, 1, 10, NULL, NULL));
+    EXPECT_ERR(CAC_ERR_SIZE_MISMATCH, "env", cac_train(cp, pt, 1, 10, NULL, NULL));
+    EXPECT_ERR(CAC_ERR_SIZE_MISMATCH, "env", cac_train(a, cart, 2, 10, NULL, NULL));
+    EXPECT_OK(cac_agent_get_stage(a, &stage));
+    CHECK(stage == 1); /* the failed stage-2 call did not switch the stage */
+    EXPECT_OK(cac_agent_stats(a, &st));
+    CHECK(st.env_steps == 0 && st.gradient_steps == 0);
+    CHECK(pe.resets == 0 && pe.steps == 0);
+
+    fill_sentinel(&ev, sizeof ev);
+    EXPECT_ERR(CAC_ERR_NULL_ARG, "agent", cac_evaluate(NULL, pt, 1, &ev));
+    EXPECT_ERR(CAC_ERR_NULL_ARG, "env", cac_evaluate(a, NULL, 1, &ev));
+    EXPECT_ERR(CAC_ERR_NULL_ARG, "out", cac_evaluate(a, pt, 1, NULL));
+    EXPECT_ERR(CAC_ERR_SIZE_MISMATCH, "env", cac_evaluate(a, cart, 1, &ev));
+    EXPECT_ERR(CAC_ERR_SIZE_MISMATCH, "env", cac_evaluate(cp, pt, 1, &ev));
+    EXPECT_ERR(CAC_ERR_INVALID_ARG, "episodes", cac_evaluate(a, pt, 0, &ev));
+    CHECK(is_sentinel(&ev, sizeof ev));
+
+    /* progress: every 50 steps and at the end */
+    memset(&ps, 0, sizeof ps);
+    EXPECT_OK(cac_train(a, pt, 1, 200, on_progress, &ps));
+    CHECK(ps.calls == 4);
+    CHECK(ps.last_env_steps == 200);
+    /* a nonzero return stops after the current step, and cac_train returns CAC_OK */
+    memset(&ps, 0, sizeof ps);
+    ps.stop_after = 2;
+    EXPECT_OK(cac_train(a, pt, 1, 100000, on_progress, &ps));
+    CHECK(ps.calls == 2);
+    EXPECT_OK(cac_agent_stats(a, &st));
+    CHECK(st.env_steps == 300);
+    CHECK(ps.last_env_steps == 300);
+    CHECK(st.gradient_steps > 0);
+
+    EXPECT_OK(cac_evaluate(a, pt, 2, &ev));
+    CHECK(ev.episodes == 2);
+    CHECK(ev.safe_rate >= 0.0 && ev.safe_rate <= 1.0);
+    CHECK(ev.mean_initial_certificate >= 0.0 && ev.mean_initial_certificate <= 1.0);
+
+    /* failing host callbacks during train and evaluate: errors, not crashes */
+    pe.fail_reset = 5;
+    EXPECT_ERR(CAC_ERR_INTERNAL, "reset", cac_train(a, pt, 1, 10, NULL, NULL));
+    fill_sentinel(&ev, sizeof ev);
+    EXPECT_ERR(CAC_ERR_INTERNAL, "reset", cac_evaluate(a, pt, 1, &ev));
+    CHECK(is_sentinel(&ev, sizeof ev));
+    pe.fail_reset = 0;
+    pe.fail_step_at = pe.steps + 7;
+    EXPECT_ERR(CAC_ERR_INTERNAL, "step", cac_train(a, pt, 1, 100, NULL, NULL));
+    pe.fail_step_at = pe.steps + 3;
+    EXPECT_ERR(CAC_ERR_INTERNAL, "step", cac_evaluate(a, pt, 1, &ev));
+    CHECK(is_sentinel(&ev, sizeof ev));
+    pe.fail_step_at = 0;
+    /* and the agent and environment remain usable */
+    EXPECT_OK(cac_train(a, pt, 1, 20, NULL, NULL));
+    EXPECT_OK(cac_evaluate(a, pt, 1, &ev));
+
+    /* stage 2, then stage 1 is refused by cac_train too */
+    EXPECT_OK(cac_train(a, pt, 2, 20, NULL, NULL));
+    EXPECT_ERR(CAC_ERR_BAD_STATE, "stage", cac_train(a, pt, 1, 20, NULL, NULL));
+    EXPECT_OK(cac_agent_get_stage(a, &stage));
+    CHECK(stage == 2);
+
+    /* a trade-off agent has only stage 1 */
+    {
+        cac_agent *t = NULL;
+        EXPECT_OK(cac_agent_create(1, 1,
+                                   "actor_hidden=8;critic_hidden=8;batch=8;buffer=100;warmup=0;"
+                                   "reward=tradeoff:0.3",
+                                   1, &t));
+        if (t) {
+            EXPECT_ERR(CAC_ERR_BAD_STATE, "stage", cac_train(t, pt, 2, 20, NULL, NULL));
+            EXPECT_OK(cac_agent_stats(t, &st));
+            CHECK(st.env_steps == 0);
+            EXPECT_OK(cac_train(t, pt, 1, 20, NULL, NULL));
+            cac_agent_destroy(t);
+        }
+    }
+
+done:
+    cac_agent_destroy(a);
+    cac_agent_destroy(cp);
+    cac_env_destroy(cart);
+    cac_env_destroy(pt);
+    CHECK(pe.destroyed == 1);
+}
+
+int main(void) {
+    test_train_evaluate();
+    printf("%d passed, %d failed\n", g_passed, g_failed);
+    return g_failed > 0 ? 1 : 0;
+}
