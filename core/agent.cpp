@@ -12,6 +12,7 @@
 #include "core/finite.h"
 #include "core/half.h"
 #include "core/memory_budget.h"
+#include "core/options.h"
 #include "core/rewards.h"
 
 namespace cac {
@@ -140,6 +141,24 @@ void Agent::set_options(const char *overrides) {
     refresh_query_weights();
 }
 
+void Agent::resolve_env_defaults(const std::vector<double> &scale, double max_lyapunov) {
+    if (!config_.obs_scale_auto && !config_.unsafe_terminal_lyapunov_auto) return;
+    std::string text;
+    if (config_.obs_scale_auto) {
+        // The networks' inputs cannot change scale under data already learned from.
+        const bool fresh = buffer_.size() == 0 && counters_.env_steps == 0;
+        std::string list;
+        if (fresh && scale.size() == size_t(obs_dim_))
+            for (double v : scale) list += (list.empty() ? "" : ",") + format_double(v);
+        text = "obs_scale=" + (list.empty() ? std::string("none") : list);
+    }
+    if (config_.unsafe_terminal_lyapunov_auto)
+        text +=
+            ";unsafe_terminal_lyapunov=" + format_double(max_lyapunov >= 0 ? max_lyapunov : -1.0);
+    config_ = parse_agent_config(Options::merged(config_.canonical, text.c_str()).c_str(), obs_dim_,
+                                 act_dim_);
+}
+
 void Agent::refresh_query_weights() {
     if (config_.query_half)
         for (int k = 0; k < 2; ++k) critic_[0].convert_to_half(k);
@@ -222,6 +241,9 @@ void Agent::observe(const Transition &t) {
     require_finite(t.next_barrier, nb, "transition->next_barrier");
     require_finite(&t.lyapunov, 1, "transition->lyapunov");
     require_finite(&t.next_lyapunov, 1, "transition->next_lyapunov");
+    // Data that does not come from cac_train brings no environment to take defaults from.
+    if (config_.obs_scale_auto || config_.unsafe_terminal_lyapunov_auto)
+        resolve_env_defaults({}, -1.0);
     buffer_.set_barriers(int(nb));
     const ReplayBuffer::Ending ending =
         t.terminated ? ReplayBuffer::kTerminated

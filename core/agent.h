@@ -111,6 +111,10 @@ class Agent {
     void set_stage(int stage);
     // Changes the keys of changed_agent_config (core/agent_config.h); all or nothing.
     void set_options(const char *overrides);
+    // Resolves the keys left at auto from what an environment knows of itself (sim/env.h):
+    // obs_scale takes `scale` if the agent has learned from nothing yet (else none),
+    // unsafe_terminal_lyapunov takes max_lyapunov (-1 when negative: l(s') itself).
+    void resolve_env_defaults(const std::vector<double> &scale, double max_lyapunov);
 
     // One action for one observation (allocation-free). Stochastic draws use the agent's RNG.
     void act(const float *obs, bool deterministic, float *action);

@@ -73,7 +73,13 @@ double AgentConfig::stage2_actor_rate(uint64_t stage2_steps) const {
 AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     Options o(text);
     AgentConfig c;
-    c.obs_scale = o.get_double_list("obs_scale", {}, obs_dim, obs_dim, -1e6, 1e6);
+    const std::string scale = o.get_string("obs_scale", "auto");
+    c.obs_scale_auto = scale == "auto";
+    if (scale != "auto" && scale != "none") {
+        // The list is checked under its own key, so a message names obs_scale.
+        Options list(("obs_scale=" + scale).c_str());
+        c.obs_scale = list.get_double_list("obs_scale", {}, obs_dim, obs_dim, -1e6, 1e6);
+    }
     c.actor_hidden = o.get_int_list("actor_hidden", c.actor_hidden, 1, 8, 1, CAC_MAX_HIDDEN_WIDTH);
     c.critic_hidden =
         o.get_int_list("critic_hidden", c.critic_hidden, 1, 8, 1, CAC_MAX_HIDDEN_WIDTH);
@@ -116,8 +122,12 @@ AgentConfig parse_agent_config(const char *text, int obs_dim, int act_dim) {
     c.restrict_backtracks = int(o.get_int("restrict_backtracks", c.restrict_backtracks, 0, 30));
     c.stage2_critic_warmup = o.get_int("stage2_critic_warmup", 0, 0, int64_t(1) << 40);
     c.unsafe_terminal_value = o.get_bool("unsafe_terminal_value", c.unsafe_terminal_value);
-    c.unsafe_terminal_lyapunov =
-        o.get_double("unsafe_terminal_lyapunov", c.unsafe_terminal_lyapunov, -1.0, 1e12);
+    const std::string stay = o.get_string("unsafe_terminal_lyapunov", "auto");
+    c.unsafe_terminal_lyapunov_auto = stay == "auto";
+    if (!c.unsafe_terminal_lyapunov_auto) {
+        Options value(("unsafe_terminal_lyapunov=" + stay).c_str());
+        c.unsafe_terminal_lyapunov = value.get_double("unsafe_terminal_lyapunov", -1.0, -1.0, 1e12);
+    }
     c.safe_termination_bootstraps =
         o.get_bool("safe_termination_bootstraps", c.safe_termination_bootstraps);
     c.stage2_fixed_alpha = o.get_bool("stage2_fixed_alpha", c.stage2_fixed_alpha);

@@ -20,6 +20,10 @@ struct AgentConfig {
     // Per-dimension factors applied to observations before the networks see them (empty:
     // none), for inputs whose natural ranges differ a lot (cart-pole's angle in radians).
     std::vector<double> obs_scale;
+    // obs_scale=auto (default): the environment's own scale (sim/env.h), taken by the first
+    // cac_train; an agent whose first data comes another way gets none. Resolved, the
+    // options text holds the values, so checkpoints and later calls see them.
+    bool obs_scale_auto = false;
     double gamma = 0.99, tau = 0.005;
     int batch = 256;
     int64_t buffer = 1000000;
@@ -70,6 +74,9 @@ struct AgentConfig {
     // If >= 0, the Lyapunov value used for that staying return instead of l(s') (e.g. the
     // largest l over the safe set, so that no unsafe ending looks cheap).
     double unsafe_terminal_lyapunov = -1;
+    // unsafe_terminal_lyapunov=auto (default): the environment's largest Lyapunov value over
+    // its safe set, resolved like obs_scale=auto (-1 when the environment does not know it).
+    bool unsafe_terminal_lyapunov_auto = false;
     // A termination in a safe state (every h_i(s') >= 0; auv_pool's goal reached in the
     // safe set) ends the navigation return, but for the safety critic (of a cac agent) it is
     // no failure: its target bootstraps there as at the time limit. Treated as terminal,

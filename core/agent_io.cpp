@@ -182,6 +182,8 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     add_missing_key(options, "query_precision", "float");
     // Those from before restrict_check existed took first-order stage-2 steps: they resume so.
     add_missing_key(options, "restrict_check", "none");
+    // Those from before obs_scale=auto left an unset scale out of their text: it meant none.
+    add_missing_key(options, "obs_scale", "none");
     const AgentConfig config = stored_config(options, obs_dim, act_dim);
     auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0);
     Agent &g = *agent;

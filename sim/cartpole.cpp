@@ -51,6 +51,15 @@ void CartPole::get_state(double *state) const {
     std::copy(s_, s_ + 4, state);
 }
 
+std::vector<double> CartPole::observation_scale() const {
+    return {1.0, 1.0, params_.x_threshold / theta_threshold_, 1.0};
+}
+
+double CartPole::max_safe_lyapunov() const {
+    const double far = params_.x_threshold + std::fabs(params_.target_x);
+    return far * far;
+}
+
 void CartPole::set_state(const double *state, float *obs, float *barrier, float *lyapunov) {
     const char *names[4] = {"x", "v", "theta", "omega"};
     for (int i = 0; i < 4; ++i) require_float_range(state[i], names[i]);

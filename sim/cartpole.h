@@ -42,6 +42,11 @@ class CartPole : public Env {
                      float *lyapunov) override;
     std::string describe() const override;
     EnvKind kind() const override { return EnvKind::cartpole; }
+    // The angle in radians spans a range about ten times narrower than the position: the
+    // scale stretches it to the position's, so the networks see both at once.
+    std::vector<double> observation_scale() const override;
+    // l = (x - target)^2 is largest at the wall farther from the target.
+    double max_safe_lyapunov() const override;
 
     // The restorable state is (x, v, theta, omega); a state beyond the thresholds (one that
     // terminates) is outside the world.

@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace cac {
 namespace sim {
@@ -40,6 +41,13 @@ class Env {
     virtual std::string describe() const = 0;
     // Environments outside the built-ins are host environments, whatever their class.
     virtual EnvKind kind() const { return EnvKind::custom; }
+
+    // What the environment knows of its own scales, for the agent keys left at auto
+    // (core/agent_config.h): a factor per observation entry that brings the entries to
+    // comparable ranges (empty: none known), and the largest Lyapunov value over the safe
+    // set (negative: not known).
+    virtual std::vector<double> observation_scale() const { return {}; }
+    virtual double max_safe_lyapunov() const { return -1.0; }
 
     // The environment's own state as doubles (pose, velocities, layout, goal, whatever its
     // step depends on): state_size() values, 0 when it has none (a host environment without

@@ -20,9 +20,11 @@
  * Agent keys (cac_agent_create):
  *   actor_hidden=256,256       actor hidden widths (ReLU), 1..8 layers of 1..4096
  *   critic_hidden=256,256      critic hidden widths (ReLU), 1..8 layers of 1..4096
- *   obs_scale=                 per-dimension factors (obs_dim numbers) applied to observations
- *                              before the networks see them, e.g. 1,1,10,1 for cart-pole's
- *                              angle; default none
+ *   obs_scale=auto             per-dimension factors (obs_dim numbers) applied to observations
+ *                              before the networks see them, none, or auto: the built-in
+ *                              environment's own (cart-pole stretches the angle's safe range
+ *                              to the position's), taken at the first cac_train of an agent
+ *                              that has no data yet, else none
  *   safety_gradient=loss       g1 of the restricted update: loss (grad of J1, entropy term
  *                              included, as in the paper) or critic (grad of E[-min Q1] only)
  *   gamma=0.99                 discount, in (0, 1)
@@ -80,8 +82,10 @@
  *                              forever (0: nothing, the plain SAC target);
  *                              without it, non-positive navigation rewards make ending an
  *                              episode early look best
- *   unsafe_terminal_lyapunov=-1  if >= 0, the Lyapunov value used in that return instead of
- *                              l(s'), e.g. the largest l over the safe set
+ *   unsafe_terminal_lyapunov=auto  if >= 0, the Lyapunov value used in that return instead
+ *                              of l(s'); -1: l(s'); auto: the largest l over the built-in
+ *                              environment's safe set (cart-pole; -1 for the others), taken
+ *                              at the first cac_train
  *   safe_termination_bootstraps=1  a termination in a safe state (every h_i(s') >= 0, as at
  *                              auv_pool's goal when reached in the safe set) is terminal
  *                              for the navigation critic only: the safety critic's target

@@ -1,0 +1,99 @@
+// The agent keys left at auto take what the environment knows of itself at the first
+// cac_train (core/trainer.cpp): obs_scale and unsafe_terminal_lyapunov.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/agent.h"
+#include "core/error.h"
+#include "core/serialize.h"
+#include "core/trainer.h"
+#include "sim/cartpole.h"
+#include "sim/registry.h"
+
+namespace cac {
+namespace {
+
+const char *kTiny = "actor_hidden=8;critic_hidden=8;batch=8;warmup=100";
+
+std::unique_ptr<Agent> make_agent(const std::string &options) {
+    return std::make_unique<Agent>(4, 1, parse_agent_config(options.c_str(), 4, 1), 3);
+}
+
+void train_a_little(Agent &a, const char *env_options = "") {
+    auto env = sim::make_builtin("cartpole", env_options, 5);
+    train(a, *env, 1, 20, nullptr, nullptr);
+}
+
+// The cart-pole's scale stretches the angle's safe range to the position's, and its largest
+// Lyapunov value is at the wall farther from the target, for any thresholds.
+TEST(EnvDefaults, CartPoleKnowsItsScalesFromItsThresholds) {
+    for (double x_max : {2.4, 3.0}) {
+        Options o(("x_threshold=" + format_double(x_max) + ";theta_threshold_deg=10").c_str());
+        const sim::CartPole env(sim::cartpole_params(o));
+        const std::vector<double> s = env.observation_scale();
+        ASSERT_EQ(s.size(), 4u);
+        EXPECT_DOUBLE_EQ(s[2] * (10 * M_PI / 180), x_max);
+        EXPECT_EQ(s[0], 1.0);
+        EXPECT_DOUBLE_EQ(env.max_safe_lyapunov(), (x_max + 2) * (x_max + 2));
+    }
+}
+
+TEST(EnvDefaults, FirstTrainingResolvesAutoIntoTheOptions) {
+    auto a = make_agent(kTiny);
+    EXPECT_TRUE(a->config().obs_scale_auto);
+    EXPECT_TRUE(a->config().obs_scale.empty());
+    train_a_little(*a);
+    const AgentConfig &c = a->config();
+    EXPECT_FALSE(c.obs_scale_auto || c.unsafe_terminal_lyapunov_auto);
+    ASSERT_EQ(c.obs_scale.size(), 4u);
+    EXPECT_NEAR(c.obs_scale[2], 2.4 / (12 * M_PI / 180), 1e-12);
+    EXPECT_NEAR(c.unsafe_terminal_lyapunov, 4.4 * 4.4, 1e-12);
+    // The resolved values are in the text that checkpoints keep, and stay after a reload
+    // and a training call on an environment with other bounds.
+    EXPECT_EQ(c.canonical.find("obs_scale=auto"), std::string::npos);
+    std::vector<uint8_t> file;
+    a->save(file);
+    auto b = Agent::load_file(file);
+    EXPECT_EQ(b->config().obs_scale, c.obs_scale);
+    train_a_little(*b, "x_threshold=3");
+    EXPECT_EQ(b->config().obs_scale, c.obs_scale);
+}
+
+TEST(EnvDefaults, ExplicitValuesAndDataFromElsewhereAreKept) {
+    auto a = make_agent(std::string(kTiny) + ";obs_scale=1,2,3,4;unsafe_terminal_lyapunov=-1");
+    train_a_little(*a);
+    EXPECT_EQ(a->config().obs_scale, (std::vector<double>{1, 2, 3, 4}));
+    EXPECT_EQ(a->config().unsafe_terminal_lyapunov, -1.0);
+    auto n = make_agent(std::string(kTiny) + ";obs_scale=none");
+    train_a_little(*n);
+    EXPECT_TRUE(n->config().obs_scale.empty());
+    // A host that pushes its own transitions first: no environment, so no scale, ever.
+    auto p = make_agent(kTiny);
+    const float o[4] = {0, 0, 0, 0}, act[1] = {0}, h[2] = {1, 1};
+    p->observe(Transition{o, act, o, h, h, 2, 1.0f, 1.0f, false});
+    EXPECT_TRUE(p->config().obs_scale.empty());
+    EXPECT_FALSE(p->config().obs_scale_auto);
+    train_a_little(*p);
+    EXPECT_TRUE(p->config().obs_scale.empty());
+}
+
+TEST(EnvDefaults, BadValuesNameTheKey) {
+    for (const char *bad : {"obs_scale=1,2", "obs_scale=fast", "unsafe_terminal_lyapunov=-3",
+                            "unsafe_terminal_lyapunov=soon"}) {
+        try {
+            parse_agent_config(bad, 4, 1);
+            ADD_FAILURE() << bad << " was accepted";
+        } catch (const Error &e) {
+            EXPECT_EQ(e.code(), CAC_ERR_INVALID_ARG);
+            const std::string key = std::string(bad).substr(0, std::string(bad).find('='));
+            EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+        }
+    }
+}
+
+}  // namespace
+}  // namespace cac
