@@ -10,8 +10,9 @@
 //   BM_ExportLoad/auv                            cac_agent_load of an exported certificate
 //
 // Q: with an action, Q1(s, a) = min of the twin safety critics. V: without, V1(s) = the
-// actor's deterministic action, then the twin critics. Shapes are those of SPEC section 5
-// (see kStepShapes / kQueryShapes) and of the PyTorch reference scripts in shared/bench.
+// actor's deterministic action, then the twin critics. Shapes (kStepShapes / kQueryShapes)
+// are the paper's AUV networks, the cart-pole example's, and those of the PyTorch reference
+// scripts in bench/reference.
 // bench/run_benchmarks.sh runs this program and the PyTorch scripts and prints a table.
 #include <benchmark/benchmark.h>
 
@@ -36,11 +37,12 @@ struct StepShape {
     benchmark::TimeUnit unit;
 };
 
-// AUV: the paper's networks (SPEC 5), whose query_precision=auto is half (the half copy
-// refreshed at every update); auv_float: query_precision=float, without it. cartpole_b256: the
-// networks and batch of examples/train_cartpole.c; cartpole: the same at batch 128.
-// cartpole_c3x64_b256: the exact shape of shared/bench/torch_cac_update.py at H=64 (its critics
-// always have 3 hidden layers).
+// AUV: the paper's networks (obs 17, critics 3x256, actor 2x256, batch 256), whose
+// query_precision=auto is half (the half copy refreshed at every update); auv_float:
+// query_precision=float, without it. cartpole_b256: the networks and batch of
+// examples/train_cartpole.c; cartpole: the same at batch 128. cartpole_c3x64_b256: the exact
+// shape of bench/reference/torch_cac_update.py at H=64 (its critics always have 3 hidden
+// layers).
 const StepShape kStepShapes[] = {
     {"auv", 17, 1, "critic_hidden=256,256,256;actor_hidden=256,256;batch=256", 2, 1,
      benchmark::kMillisecond},
@@ -235,12 +237,11 @@ constexpr const char *kAuv = "critic_hidden=256,256,256;actor_hidden=256,256;bat
 // The AUV stage-2 step with the query snapshot published after every step (publish_every=1,
 // the default) or, for the difference, practically never: the publication's cost.
 void BM_PublishCost(benchmark::State &state, int64_t publish_every) {
-    cac_agent *agent = make_agent(state, 17, 1,
-                                  full_options(kAuv, 1) + ";publish_every=" +
-                                      std::to_string(publish_every));
+    cac_agent *agent = make_agent(
+        state, 17, 1, full_options(kAuv, 1) + ";publish_every=" + std::to_string(publish_every));
     if (!agent) return;
-    if (!fill_replay(state, agent, 17, 1, kTransitions) || cac_agent_set_stage(agent, 2) != CAC_OK ||
-        cac_agent_update(agent, 5) != CAC_OK) {
+    if (!fill_replay(state, agent, 17, 1, kTransitions) ||
+        cac_agent_set_stage(agent, 2) != CAC_OK || cac_agent_update(agent, 5) != CAC_OK) {
         if (!state.error_occurred()) state.SkipWithError(cac_last_error());
         cac_agent_destroy(agent);
         return;
@@ -254,8 +255,9 @@ void BM_PublishCost(benchmark::State &state, int64_t publish_every) {
             break;
         }
     }
-    state.counters["s_per_step"] = benchmark::Counter(
-        double(kSteps), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+    state.counters["s_per_step"] =
+        benchmark::Counter(double(kSteps), benchmark::Counter::kIsIterationInvariantRate |
+                                               benchmark::Counter::kInvert);
     cac_agent_destroy(agent);
 }
 
@@ -264,7 +266,8 @@ void BM_PublishCost(benchmark::State &state, int64_t publish_every) {
 void BM_QueryDuringTraining(benchmark::State &state, bool with_training, bool shield) {
     cac_agent *agent = make_agent(state, 17, 1, full_options(kAuv, 1));
     if (!agent) return;
-    if (!fill_replay(state, agent, 17, 1, kTransitions) || cac_agent_set_stage(agent, 2) != CAC_OK) {
+    if (!fill_replay(state, agent, 17, 1, kTransitions) ||
+        cac_agent_set_stage(agent, 2) != CAC_OK) {
         if (!state.error_occurred()) state.SkipWithError(cac_last_error());
         cac_agent_destroy(agent);
         return;
@@ -337,11 +340,11 @@ void register_safety_runtime() {
         ->UseRealTime();
     for (const bool shield : {false, true})
         for (const bool training : {false, true})
-            benchmark::RegisterBenchmark((std::string("BM_QueryDuringTraining/auv/") +
-                                          (shield ? "shield" : "Q") +
-                                          (training ? "/training" : "/idle"))
-                                             .c_str(),
-                                         BM_QueryDuringTraining, training, shield)
+            benchmark::RegisterBenchmark(
+                (std::string("BM_QueryDuringTraining/auv/") + (shield ? "shield" : "Q") +
+                 (training ? "/training" : "/idle"))
+                    .c_str(),
+                BM_QueryDuringTraining, training, shield)
                 ->Unit(benchmark::kMicrosecond)
                 ->UseRealTime();
     benchmark::RegisterBenchmark("BM_ExportLoad/auv", BM_ExportLoad)

@@ -88,8 +88,8 @@ void BM_EigenProduct(benchmark::State &state, Op op, int m, int n, int k) {
 }
 
 // Debian's single-threaded OpenBLAS, opened at run time if it is there (the library does not
-// link a BLAS; core/gemm.h says why): the reference SPEC 5 quotes. Run with OPENBLAS_CORETYPE
-// unset, or it uses the kernels that variable names.
+// link a BLAS; core/gemm.h says why), the product a PyTorch build on Debian runs on. Run
+// with OPENBLAS_CORETYPE unset, or it uses the kernels that variable names.
 using Sgemm = void (*)(int, int, int, int, int, int, float, const float *, int, const float *, int,
                        float, float *, int);
 using Sgemv = void (*)(int, int, int, int, float, const float *, int, const float *, int, float,

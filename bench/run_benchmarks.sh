@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# One command for the performance comparison of SPEC section 5: builds cac_bench if needed,
-# runs it (with OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE unset, and once more with the machine's
-# own environment), runs the PyTorch reference scripts of shared/bench on the same shapes,
-# and prints a Markdown table.
+# One command for the performance comparison against PyTorch (docs/performance.md): builds the
+# benchmark programs if needed, runs them (with OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE unset, and
+# once more with the machine's own environment), runs the PyTorch reference scripts of
+# bench/reference on the same shapes in the same run, and prints a Markdown table with ratios.
 #
 #   bench/run_benchmarks.sh [BUILD_DIR] [RESULTS_DIR]
 #
@@ -10,18 +10,18 @@
 #   RESULTS_DIR  default <repo>/bench/results-<date>; raw outputs and summary.md go there
 #                (bench/.gitignore keeps results-*/ out of git)
 #
-# Environment: CAC_SHARED (default <repo>/../shared) holds bench/torch_*.py;
-# TORCH_SECONDS (default 5) per PyTorch update run; CAC_REPS (default 3) repetitions per
-# cac benchmark (the table quotes their median); CAC_MIN_TIME (default 0.3 s per repetition);
-# CAC_FILTER (default all) a --benchmark_filter regex; PYTHON (default /usr/bin/python3,
-# Debian's python3-torch). The whole run takes about 3 minutes on 2 cores.
+# Environment: TORCH_SECONDS (default 5) per PyTorch update run; CAC_REPS (default 3)
+# repetitions per cac benchmark (the table quotes their median); CAC_MIN_TIME (default 0.3 s
+# per repetition); CAC_FILTER (default all) a --benchmark_filter regex; PYTHON (default
+# /usr/bin/python3, where Debian's python3-torch installs). Without torch the cac figures are
+# still measured and the PyTorch column and the ratios are left empty, with a message saying
+# why. The whole run takes about 3 minutes on 2 cores.
 set -euo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD="${1:-$REPO/build}"
 RESULTS="${2:-$REPO/bench/results-$(date +%Y%m%d-%H%M%S)}"
-SHARED="${CAC_SHARED:-$REPO/../shared}"
-TORCH_DIR="$SHARED/bench"
+TORCH_DIR="$REPO/bench/reference"
 TORCH_SECONDS="${TORCH_SECONDS:-5}"
 REPS="${CAC_REPS:-3}"
 MIN_TIME="${CAC_MIN_TIME:-0.3}"
@@ -90,13 +90,13 @@ run_cac machine env
 # ---- (c) PyTorch -----------------------------------------------------------------------
 # The fastest PyTorch setting found on the 2-core machines: OpenBLAS single-threaded (torch's
 # own intra-op threads do the parallel work) and passive OpenMP waiting. With the default
-# (active, spinning) policy the 2-thread run is ~100x slower whenever anything else uses a
-# core (1958 ms vs 23 ms per AUV stage-2 step measured with a compiler running).
+# (active, spinning) policy the 2-thread run collapses whenever anything else uses a core: the
+# spinning thread takes the core its partner needs.
 TORCH_ENV=(OPENBLAS_NUM_THREADS=1 OMP_WAIT_POLICY=passive)
 # torch_cac_update.py: stage obs H threads seconds; actor 2 x H, critics 3 x H, batch 256.
 # torch_query_latency.py: obs H layers; one critic, batch 1 and 64, one thread.
 : >"$RESULTS/torch.txt"
-if [[ -f "$TORCH_DIR/torch_cac_update.py" ]] && "$PYTHON" -c 'import torch' 2>/dev/null; then
+if "$PYTHON" -c 'import torch' 2>/dev/null; then
     for args in "2 17 256 1" "2 17 256 2" "1 17 256 1" "1 4 64 1" "2 4 64 1"; do
         echo "== torch_cac_update.py $args $TORCH_SECONDS (clean env, ${TORCH_ENV[*]})"
         # shellcheck disable=SC2086
@@ -110,7 +110,10 @@ if [[ -f "$TORCH_DIR/torch_cac_update.py" ]] && "$PYTHON" -c 'import torch' 2>/d
             2>&1 | tee -a "$RESULTS/torch.txt"
     done
 else
-    echo "!! PyTorch reference skipped: no $TORCH_DIR/torch_cac_update.py or no torch in $PYTHON" |
+    # torch.txt then holds only this line; the table below repeats it above its rows, so the
+    # empty PyTorch and ratio columns explain themselves.
+    echo "!! PyTorch reference skipped: $PYTHON cannot import torch (Debian 12:" \
+        "scripts/deps.sh --bench, or apt-get install python3-torch libopenblas0-pthread)" |
         tee -a "$RESULTS/torch.txt"
 fi
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$RESULTS/machine.txt"
@@ -218,6 +221,9 @@ print("- 'cac' and 'PyTorch' columns: OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE uns
       "(PyTorch also OPENBLAS_NUM_THREADS=1 OMP_WAIT_POLICY=passive, torch.set_num_threads(threads)); "
       "'cac, machine env': the machine's own environment "
       f"({menv.group(1) if menv else '?'}).\n")
+for line in tt.splitlines():
+    if line.startswith("!! PyTorch reference skipped"):
+        print(line[3:] + ": no PyTorch figures or ratios in this run.\n")
 print("| measurement | cac | PyTorch | ratio | target | cac, machine env | notes |")
 print("|---|---|---|---|---|---|---|")
 for label, name, div, unit, torch_us, target, note in rows:
