@@ -23,8 +23,9 @@
 #define OBS 17
 #define PI 3.14159265358979323846
 
-/* The observation of SPEC 2.2: beams 0..8 (from -60 to +60 degrees, so 0 is rightmost)
- * over 10, then yaw rate, world velocity over 0.9 (2), x/5, y/5, yaw/pi, goal x/5, y/5. */
+/* auv_pool's observation (docs/method.md): beams 0..8 (from -60 to +60 degrees, so 0 is
+ * rightmost) over 10, then yaw rate, world velocity over 0.9 (2), x/5, y/5, yaw/pi, goal x/5,
+ * y/5. */
 static float command(const float *o, double goal_gain, double beam_gain, double near) {
     const double right = o[0] + o[1] + o[2] + o[3], left = o[5] + o[6] + o[7] + o[8];
     double front = o[3];

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Table II on auv_pool: the five variants of SPEC 1.5, in two rounds on a 2-core machine,
-# then the table (DIR/table2.md and DIR/table2.csv). A rerun resumes: finished variants are
-# skipped and unfinished ones continue from their last checkpoint.
+# Table II on auv_pool: the five variants of the paper's comparison (docs/method.md), in two
+# rounds on a 2-core machine, then the table (DIR/table2.md and DIR/table2.csv). A rerun
+# resumes: finished variants are skipped and unfinished ones continue from their last
+# checkpoint.
 #
 #   examples/table2.sh [BUILD_DIR] [DIR] [STEPS] [SEED]
 #

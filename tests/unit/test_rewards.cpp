@@ -1,4 +1,5 @@
-// The rewards of SPEC 1.1 on cases worked out by hand (exp values from Python's math.exp).
+// The rewards of docs/method.md (r1, Eq. 12; r2, Eq. 9) on cases worked out by hand (exp
+// values from Python's math.exp).
 #include <gtest/gtest.h>
 
 #include <cmath>
