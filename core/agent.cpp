@@ -83,8 +83,6 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
     d2_.resize(actor_params_.size());
     actor_start_.resize(actor_params_.size());
     chk_act_.resize(size_t(act_dim) * B);
-    chk_logp_.resize(B);
-    chk_samples_.resize(size_t(act_dim) * B);
     for (auto &q : chk_q_) q.resize(B);
     actor_ws_ = MlpWorkspace(actor_layout_, B);
     alpha_adam_ = Adam(1, AdamConfig{config_.lr_alpha});
@@ -481,7 +479,7 @@ void Agent::gradient_step() {
         }
         if (config_.restrict_check != RestrictCheck::None &&
             config_.restrict.mode != RestrictMode::None)
-            check_actor_step(alpha);
+            check_actor_step();
         switch (branch) {
             case RestrictBranch::Unconstrained:
                 ++counters_.restrict_unconstrained;

@@ -188,10 +188,8 @@ class Agent {
     TwinCritic &safety_critic_for_test() { return critic_[0]; }
     // The safety gradient g1 of the last gradient step.
     const Floats &last_safety_gradient() const { return g1_; }
-    // The last gradient step's batch (scaled observations, batch x obs_dim row-major) and
-    // actor noise (batch x act_dim), for recomputing its objectives with actor_objective.
+    // The last gradient step's batch: scaled observations, batch x obs_dim row-major.
     const Floats &last_batch_obs() const { return b_obs_; }
-    const Floats &last_actor_noise() const { return eps_; }
     // The actor stage 2 started from (empty before stage 2).
     const Floats &stage1_actor() const { return actor_stage1_; }
 
@@ -210,13 +208,10 @@ class Agent {
     // gradients g1_ (and g2_ with two families); actor_loss_[f] = J_f.
     void actor_gradients(int families, float alpha);
     // The stage-2 step check (core/agent_step_check.cpp). actor_params_ holds the step just
-    // taken from actor_start_; backtracks it until the batch's J1 passes restrict_check.
-    void check_actor_step(float alpha);
-    // J1 on the current batch and noise with actor parameters `params` (the entropy term
-    // left out with safety_gradient=critic, as in g1).
-    double batch_safety_loss(const float *params, float alpha);
-    // J1 at the parameters of the step's start, from what actor_gradients left.
-    double batch_safety_loss_before(float alpha) const;
+    // taken from actor_start_; backtracks it until the batch's safety passes restrict_check.
+    void check_actor_step();
+    // -mean over the batch of min_k Q1_k(s, pi_det(s)) with actor parameters `params`.
+    double batch_safety_loss(const float *params);
     void check_forward(int family, int twin);  // a thread-pool task: family is always 0
     float transition_reward(int family, size_t index) const;
     // Fills reward_ for buffer slots [first, last) from the stored values.
@@ -262,9 +257,8 @@ class Agent {
     Floats d2_;
     Floats actor_stage1_;  // the actor when stage 2 began (restrict_check=stage1)
     Floats actor_start_;   // the actor before the current stage-2 step
-    // Scratch of the step check: its policy sample and the safety twins' values on it.
-    Floats chk_act_, chk_logp_, chk_q_[2];
-    std::vector<SquashedSample> chk_samples_;
+    // Scratch of the step check: the deterministic actions and the safety twins' values.
+    Floats chk_act_, chk_q_[2];
     StepCheckCounters check_counters_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch

@@ -54,15 +54,15 @@ struct AgentConfig {
     // (true, default), so the first-order guarantee e.g1 >= c holds for the step actually
     // taken, or on the raw gradients with e* fed to Adam (false).
     bool restrict_step = true;
-    // What an actor step of stage 2 must keep, checked on the batch it was computed from (the
-    // same states and reparameterisation noise; core/agent_step_check.cpp). The first-order
-    // rule e.g1 >= c guards J1 only for small steps; the check backtracks the step (halving
-    // it up to restrict_backtracks times, else no step) until the batch's safety loss J1 is
-    // at most its reference plus restrict_tolerance * V_max. Stage1 (default): the reference
-    // is the larger of J1 before the step and J1 of the policy stage 2 started from, so stage
-    // 2 may spend safety it gained but never fall below stage 1's on the batch. Step: J1
-    // before the step. None: the first-order rule alone (the paper's). restrict=none, the
-    // unrestricted baseline, checks nothing.
+    // What an actor step of stage 2 must keep, checked on the batch it was computed from
+    // (core/agent_step_check.cpp). The first-order rule e.g1 >= c guards J1 only for small
+    // steps; the check backtracks the step (halving it up to restrict_backtracks times, else
+    // no step) until the batch's safety loss, -mean min Q1(s, pi_det(s)), is at most a
+    // reference plus restrict_tolerance * V_max. Stage1 (default): the reference is the
+    // larger of that loss before the step and that of the policy stage 2 started from, so
+    // stage 2 may spend safety it gained but never fall below stage 1's on the batch. Step:
+    // the loss before the step. None: the first-order rule alone (the paper's). restrict=none,
+    // the unrestricted baseline, checks nothing.
     RestrictCheck restrict_check = RestrictCheck::Stage1;
     double restrict_tolerance = 1e-3;
     int restrict_backtracks = 6;

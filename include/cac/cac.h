@@ -65,14 +65,15 @@
  *                              gradient (its moments are kept apart from stage 1's), so
  *                              e.g1 >= c holds for the step actually taken; gradient: e* is
  *                              computed from the raw gradients g1, g2 and fed to Adam
- *   restrict_check=stage1      what a stage-2 actor step must keep on its own batch (same
- *                              states, same noise), checked after the step and halved up to
- *                              restrict_backtracks times (else not taken) until it holds:
- *                              stage1, J1 at most the larger of J1 before the step and J1 of
- *                              the policy stage 2 began with, plus the tolerance; step, J1 at
- *                              most J1 before the step plus the tolerance; none, the
+ *   restrict_check=stage1      what a stage-2 actor step must keep on its own batch, checked
+ *                              after the step, which is halved up to restrict_backtracks
+ *                              times (else not taken) until it holds. The batch's safety is
+ *                              mean min_k Q1_k(s, pi_det(s)), the certificate's value: stage1,
+ *                              at least the smaller of its value before the step and that of
+ *                              the policy stage 2 began with, less the tolerance; step, at
+ *                              least its value before the step less the tolerance; none, the
  *                              first-order rule alone (the paper's). restrict=none checks nothing
- *   restrict_tolerance=0.001   allowed rise of the batch's safety loss J1, as a fraction of V_max
+ *   restrict_tolerance=0.001   allowed fall of the batch's safety, as a fraction of V_max
  *   restrict_backtracks=6      halvings of a step before it is refused, 0..30
  *   stage2_critic_warmup=0     first stage-2 gradient steps that train only the critics
  *                              (the actor and the entropy temperature hold)

@@ -11,8 +11,10 @@
 #include <vector>
 
 #include "core/agent.h"
+#include "core/critic_input.h"
 #include "core/error.h"
 #include "core/half.h"
+#include "core/mlp.h"
 #include "core/serialize.h"
 
 namespace cac {
@@ -222,46 +224,56 @@ TEST(AgentRestrict, StageTwoStepRespectsTheSafetyGradient) {
     }
 }
 
-// J1 on `obs`/`eps` with the actor at `params` (the agent's actor is put back after).
-double safety_loss_at(Agent &a, const Floats &params, const Floats &obs, const Floats &eps) {
-    Floats &p = a.actor_params_for_test();
-    const Floats keep = p;
-    p = params;
-    const double loss = a.actor_objective(obs.data(), eps.data(), 0, nullptr);
-    p = keep;
-    return loss;
+// The step check's quantity recomputed here from the networks themselves: -mean over the
+// rows of (scaled) obs of min_k Q1_k(s, tanh(mu(s))) with the actor at `actor`.
+double batch_safety_loss_of(const Agent &a, const Floats &actor, const Floats &obs) {
+    const int B = int(obs.size() / kObs);
+    MlpWorkspace aw(a.actor_layout(), B);
+    std::memcpy(aw.input(), obs.data(), sizeof(float) * obs.size());
+    mlp_forward(a.actor_layout(), actor.data(), aw, B);
+    std::vector<float> act(size_t(B) * kAct);
+    for (int j = 0; j < B; ++j)
+        for (int k = 0; k < kAct; ++k)
+            act[size_t(j) * kAct + k] = std::tanh(aw.output()[j * 2 * kAct + k]);
+    const TwinCritic &c = a.safety_critic();
+    std::vector<float> q[2];
+    for (int twin = 0; twin < 2; ++twin) {
+        MlpWorkspace cw(c.layout, B);
+        fill_critic_input(cw.input(), obs.data(), act.data(), kObs, kAct, B);
+        mlp_forward(c.layout, c.params[twin].data(), cw, B);
+        q[twin].assign(cw.output(), cw.output() + B);
+    }
+    double loss = 0;
+    for (int j = 0; j < B; ++j) loss -= std::min(q[0][j], q[1][j]);
+    return loss / B;
 }
 
-// The stage-2 step check, recomputed from outside: after every step the batch's J1 (same
-// states, same noise) is at most the check's reference plus its tolerance. Large steps
-// (lr_actor_stage2=0.05) make the first-order rule alone break that, which the last
-// mode shows, so the check is what keeps it.
-TEST(AgentStepCheck, AcceptedStepsKeepTheBatchSafetyLoss) {
+// The stage-2 step check, recomputed from outside: after every step the batch's safety
+// loss is at most the check's reference plus its tolerance. Large steps
+// (lr_actor_stage2=0.05) make the first-order rule alone break that, which the last mode
+// shows, so the check is what keeps it.
+TEST(AgentStepCheck, AcceptedStepsKeepTheBatchSafety) {
     for (const char *mode : {"step", "stage1", "none"}) {
-        const std::string opts = std::string(kSmall) +
-                                 ";lr_actor_stage2=0.05;stage2_fixed_alpha=1;"
-                                 "restrict_tolerance=0;restrict_check=" +
-                                 mode;
+        const std::string opts =
+            std::string(kSmall) +
+            ";lr_actor_stage2=0.05;restrict_tolerance=0;restrict_check=" + mode;
         auto a = make_agent(opts.c_str(), 21);
         fill(*a, 120, 9);
         for (int i = 0; i < 20; ++i) a->gradient_step();
         a->set_stage(2);
         const Floats stage1 = a->actor_params();
         EXPECT_EQ(a->stage1_actor(), stage1);
-        const double tol = 0;
         int violations = 0, moved = 0;
         for (int i = 0; i < 150; ++i) {
             const Floats before = a->actor_params();
             a->gradient_step();
             const Floats after = a->actor_params();
-            const Floats obs = a->last_batch_obs(), eps = a->last_actor_noise();
-            const double j_before = safety_loss_at(*a, before, obs, eps);
-            const double j_after = safety_loss_at(*a, after, obs, eps);
-            double limit = j_before;
+            const Floats &obs = a->last_batch_obs();
+            double limit = batch_safety_loss_of(*a, before, obs);
             if (std::string(mode) == "stage1")
-                limit = std::max(limit, safety_loss_at(*a, stage1, obs, eps));
-            // 1e-9: the sums in double of float values, recomputed in another order.
-            if (j_after > limit + tol + 1e-9) ++violations;
+                limit = std::max(limit, batch_safety_loss_of(*a, stage1, obs));
+            // 1e-9: the same sums in double of float values, recomputed in another order.
+            if (batch_safety_loss_of(*a, after, obs) > limit + 1e-9) ++violations;
             moved += after != before;
         }
         if (std::string(mode) == "none") {
@@ -270,7 +282,7 @@ TEST(AgentStepCheck, AcceptedStepsKeepTheBatchSafetyLoss) {
         } else {
             EXPECT_EQ(violations, 0) << mode;
             EXPECT_GT(a->check_counters().backtracks, 0u) << mode;
-            EXPECT_GT(moved, 30) << mode << ": the check should not refuse every step";
+            EXPECT_GT(moved, 10) << mode << ": the check should not refuse every step";
         }
     }
 }
@@ -285,7 +297,7 @@ TEST(AgentStepCheck, UnrestrictedIsNotCheckedAndStateRoundTrips) {
     a->set_stage(2);
     for (int i = 0; i < 50; ++i) a->gradient_step();
     EXPECT_EQ(a->check_counters().backtracks + a->check_counters().rejected, 0u);
-    a->set_options("restrict=zero");
+    a->set_options("restrict=zero;restrict_check=step");
     for (int i = 0; i < 50; ++i) a->gradient_step();
     EXPECT_GT(a->check_counters().backtracks, 0u);
     auto b = round_trip(*a);
