@@ -78,6 +78,11 @@ AuvPoolParams auv_pool_params(Options &o) {
     p.max_range = o.get_positive("max_range", 10.0, 1e4);
     p.safety_distance = o.get_double("safety_distance", 1.0, 0.0, 1e4);
     p.barrier_scale = o.get_positive("barrier_scale", 5.0, 1e6);
+    const std::string barrier = o.get_string("barrier", "beams");
+    if (barrier != "beams" && barrier != "clearance")
+        fail(CAC_ERR_INVALID_ARG,
+             "auv_pool option 'barrier': '" + barrier + "' is not beams or clearance");
+    p.clearance_barrier = barrier == "clearance";
     p.max_steps = uint32_t(o.get_int("max_steps", 2000, 1, 1000000000));
     p.max_layout_draws = uint32_t(o.get_int("max_layout_draws", 100000, 1, 100000000));
     // A start corner outside the pool or a goal square of no area would make reset loop.
@@ -287,6 +292,7 @@ void AuvPool::observe(float *obs, float *barrier, float *lyapunov) const {
     obs[B + 5] = float(s_.yaw / kPi);
     obs[B + 6] = float(goal_x_ / p.half_size);
     obs[B + 7] = float(goal_y_ / p.half_size);
+    if (p.clearance_barrier) dmin = world_.hull_clearance();
     // In contact the distance to the obstacle is 0, whatever the beams see (a side contact
     // can lie between beams): the barrier must call every collision unsafe.
     if (collided_) dmin = 0.0;

@@ -42,6 +42,10 @@ struct AuvPoolParams {
     double beam_spread_deg = 120.0;  // beams from -spread/2 to +spread/2 around the heading
     double max_range = 10.0;
     double safety_distance = 1.0;  // h = barrier_scale (min d^2 - safety_distance^2)
+    // d of the barrier: the shortest beam (false, the paper's) or the hull's true clearance
+    // to every obstacle and wall (true), which also sees obstacles beside the vehicle,
+    // outside the beams. A training signal only: the observation is the same.
+    bool clearance_barrier = false;
     double barrier_scale = 5.0;
     uint32_t max_steps = 2000;
     uint32_t max_layout_draws = 100000;  // rejection-sampling draws per obstacle

@@ -149,7 +149,9 @@
  *             max_yaw_rate=1, max_accel=1 (m/s^2), max_yaw_accel=2 (rad/s^2), beams=9,
  *             beam_spread_deg=120 (beams evenly from -60 to +60 degrees of the heading),
  *             max_range=10, safety_distance=1 and barrier_scale=5 (h = 5 (min d^2 - 1), with
- *             d = 0 while the hull is in contact),
+ *             d = 0 while the hull is in contact), barrier=beams (d is the shortest beam;
+ *             clearance: the hull's true distance to every obstacle and wall, which also
+ *             sees obstacles beside the vehicle; an ablation, the observation is the same),
  *             max_steps=2000. Observation (beams + 8): ranges / max_range, yaw rate,
  *             world velocity / speed_ref (x, y), x / half_size, y / half_size, yaw / pi,
  *             goal x / half_size, goal y / half_size. Collision (FCL contact of the hull
