@@ -8,6 +8,11 @@
  * and up to +-0.5, runs the exported agent's deterministic policy 1000 steps from each, and
  * compares the certificate with what happened: unsafe within the calibration horizon, and the
  * discounted safety return G / V_max that the certificate estimates.
+ *
+ * --grid-json FILE also writes the data of the paper's Fig. 4 (tools/plot.py grid): over a
+ * grid of initial (x, theta) with the cart and pole at rest, each cell's mean certificate,
+ * the share of its rollouts that stay safe for the calibration horizon, and their mean
+ * discounted safety return G / V_max, from a few start states drawn inside the cell.
  */
 #define _GNU_SOURCE
 #include <getopt.h>
@@ -24,22 +29,50 @@
 #define HORIZON 500 /* the calibration horizon: one cart-pole episode */
 
 typedef struct settings {
-    const char *agent_path, *certificate_path, *certify_options;
+    const char *agent_path, *certificate_path, *certify_options, *grid_path;
     unsigned long long certify_steps, seed;
-    unsigned calibration_states, heldout_states;
+    unsigned calibration_states, heldout_states, grid_cells, grid_rollouts;
     double epsilon, confidence, gamma;
 } settings;
 
+/* What the progress callback keeps between calls: the fit phase's rate is measured from its
+ * first report, since the stats' elapsed time includes the rollouts. */
+typedef struct progress_clock {
+    double start;     /* of the program, for the elapsed column */
+    double fit_since; /* elapsed_seconds at the first fit report, or -1 */
+    unsigned long long fit_first;
+    unsigned long long next_line; /* rollout steps at which the next rollout line is due */
+} progress_clock;
+
 static int on_progress(void *user, const cac_train_stats *s) {
-    const double *start = (const double *)user;
-    if (s->gradient_steps == 0 && s->env_steps % 500000 < 10000)
-        printf("  certify: %llu rollout steps, %llu rollouts, %.1f s\n",
-               (unsigned long long)s->env_steps, (unsigned long long)s->episodes,
-               now_seconds() - *start);
-    else if (s->gradient_steps % 5000 == 0)
-        printf("  certify: fit step %llu, loss %.4f, %.1f s\n",
-               (unsigned long long)s->gradient_steps, s->critic_loss_safety,
-               now_seconds() - *start);
+    progress_clock *c = (progress_clock *)user;
+    /* The rollout phase knows its total (call_steps_total); the fit phase's length depends
+     * on the samples collected and is not in the stats, so it shows its rate only. */
+    if (s->gradient_steps == 0) {
+        if (s->env_steps >= c->next_line) {
+            const double rate =
+                s->elapsed_seconds > 0 ? (double)s->call_steps / s->elapsed_seconds : 0;
+            const double eta = rate > 0 ? (double)(s->call_steps_total - s->call_steps) / rate : 0;
+            printf(
+                "  certify: %llu rollout steps, %llu rollouts, %.0f steps/s, ETA %.0f s, "
+                "%.1f s\n",
+                (unsigned long long)s->env_steps, (unsigned long long)s->episodes, rate, eta,
+                now_seconds() - c->start);
+            c->next_line = (s->env_steps / 500000 + 1) * 500000;
+        }
+    } else {
+        if (c->fit_since < 0) {
+            c->fit_since = s->elapsed_seconds;
+            c->fit_first = (unsigned long long)s->gradient_steps;
+        }
+        if (s->gradient_steps % 5000 == 0) {
+            const double dt = s->elapsed_seconds - c->fit_since;
+            printf("  certify: fit step %llu, loss %.4f, %.0f fit steps/s, %.1f s\n",
+                   (unsigned long long)s->gradient_steps, s->critic_loss_safety,
+                   dt > 0 ? (double)(s->gradient_steps - c->fit_first) / dt : 0.0,
+                   now_seconds() - c->start);
+        }
+    }
     fflush(stdout);
     return 0;
 }
@@ -139,6 +172,165 @@ done:
     return status;
 }
 
+/* ---- --grid-json: the data of Fig. 4 ---------------------------------------------------- */
+
+/* Writes `text` as a JSON string (quotes, backslashes and control characters escaped). */
+static void json_string(FILE *f, const char *text) {
+    fputc('"', f);
+    for (; *text; ++text) {
+        const unsigned char c = (unsigned char)*text;
+        if (c == '"' || c == '\\')
+            fprintf(f, "\\%c", c);
+        else if (c < 0x20)
+            fprintf(f, "\\u%04x", c);
+        else
+            fputc(c, f);
+    }
+    fputc('"', f);
+}
+
+/* rows x cols numbers as a JSON array of rows. */
+static void json_matrix(FILE *f, const char *name, const double *v, unsigned rows, unsigned cols) {
+    unsigned i, j;
+    fprintf(f, ",\n\"%s\":[", name);
+    for (i = 0; i < rows; ++i) {
+        fputs(i ? ",\n  [" : "\n  [", f);
+        for (j = 0; j < cols; ++j) fprintf(f, "%s%.6g", j ? "," : "", v[i * cols + j]);
+        fputc(']', f);
+    }
+    fputc(']', f);
+}
+
+static void json_edges(FILE *f, const char *name, double lo, double hi, unsigned n) {
+    unsigned k;
+    fprintf(f, ",\n\"%s\":[", name);
+    for (k = 0; k <= n; ++k) fprintf(f, "%s%.9g", k ? "," : "", lo + (hi - lo) * k / n);
+    fputc(']', f);
+}
+
+/* Over cells x cells of initial (x, theta) in [-2.4, 2.4] x [-12, 12] degrees, at rest: each
+ * cell's start states are drawn uniformly inside it (the dynamics and the policy are
+ * deterministic, so repeats of one state would only repeat its outcome), placed with
+ * cac_env_set_state, and rolled 1000 steps as the held-out states are. Rows of the matrices
+ * are theta, columns x. Written to PATH.tmp and renamed. */
+static int grid(const settings *st, cac_agent *agent, const char *path) {
+    const unsigned n = st->grid_cells, k = st->grid_rollouts;
+    const double x_max = 2.4, theta_max = 12 * 3.14159265358979323846 / 180,
+                 v_max = 1.0 / (1.0 - st->gamma);
+    double *cert = calloc((size_t)n * n, sizeof *cert), *safe = calloc((size_t)n * n, sizeof *safe),
+           *ret = calloc((size_t)n * n, sizeof *ret),
+           *certified = calloc((size_t)n * n, sizeof *certified);
+    double state[64], t0 = now_seconds(), last_line = t0;
+    char *tmp = malloc(strlen(path) + 5);
+    size_t state_len = 0;
+    unsigned long long rng = st->seed + 300;
+    unsigned row, col, r;
+    int status = 1, write_error;
+    cac_env *env = NULL;
+    cac_calibration cal;
+    FILE *f = NULL;
+    if (!cert || !safe || !ret || !certified || !tmp) {
+        fprintf(stderr, "--grid-json: out of memory\n");
+        goto done;
+    }
+    sprintf(tmp, "%s.tmp", path);
+    if (check(cac_agent_calibration(agent, &cal), "cac_agent_calibration")) goto done;
+    if (check(cac_env_create("cartpole", "max_steps=1000", st->seed + 300, &env), "cac_env_create"))
+        goto done;
+    for (row = 0; row < n; ++row) {
+        for (col = 0; col < n; ++col) {
+            const size_t cell = (size_t)row * n + col;
+            for (r = 0; r < k; ++r) {
+                float obs[4], act;
+                cac_safety s;
+                cac_step_info info;
+                double g = 0, discount = 1, u[2];
+                int t, unsafe = 0, d;
+                for (d = 0; d < 2; ++d) { /* uniform in (0, 1), never on a cell's edge */
+                    rng = rng * 6364136223846793005ULL + 1442695040888963407ULL;
+                    u[d] = ((double)(rng >> 40) + 0.5) / 16777216.0;
+                }
+                if (check(cac_env_reset(env, obs, 4), "cac_env_reset")) goto done;
+                if (check(cac_env_get_state(env, state, sizeof state / sizeof *state, &state_len),
+                          "cac_env_get_state"))
+                    goto done;
+                /* the cart-pole's own values follow the 12 common ones: x, v, theta, omega */
+                state[12] = -x_max + 2 * x_max * (col + u[0]) / n;
+                state[13] = 0;
+                state[14] = -theta_max + 2 * theta_max * (row + u[1]) / n;
+                state[15] = 0;
+                if (check(cac_env_set_state(env, state, state_len, obs, 4), "cac_env_set_state"))
+                    goto done;
+                if (check(cac_query_safety(agent, obs, 4, NULL, 0, &s), "cac_query_safety"))
+                    goto done;
+                for (t = 1; t <= 1000; ++t) {
+                    if (check(cac_agent_act(agent, obs, 4, 1, &act, 1), "cac_agent_act")) goto done;
+                    if (check(cac_env_step(env, &act, 1, obs, 4, &info), "cac_env_step")) goto done;
+                    g += discount * info.r1;
+                    discount *= st->gamma;
+                    if (info.unsafe && t <= HORIZON) unsafe = 1;
+                    if (info.terminated || info.truncated) break;
+                }
+                cert[cell] += s.certificate / k;
+                certified[cell] += (double)s.certified / k;
+                safe[cell] += (double)!unsafe / k;
+                ret[cell] += g / v_max / k;
+            }
+        }
+        /* A line every 5 s at most: a default grid takes a few seconds and needs none. */
+        if (now_seconds() - last_line >= 5 && row + 1 < n) {
+            const double dt = now_seconds() - t0, rate = dt > 0 ? (row + 1.0) * n * k / dt : 0;
+            printf("  grid: row %u/%u, %.0f rollouts/s, ETA %.0f s\n", row + 1, n, rate,
+                   rate > 0 ? (double)(n - row - 1) * n * k / rate : 0.0);
+            fflush(stdout);
+            last_line = now_seconds();
+        }
+    }
+    if (!(f = fopen(tmp, "w"))) {
+        fprintf(stderr, "--grid-json: cannot create %s\n", tmp);
+        goto done;
+    }
+    fputs("{\"figure\":\"cartpole_grid\",\"agent\":", f);
+    json_string(f, st->agent_path);
+    fprintf(f,
+            ",\n\"rows\":\"theta\",\"columns\":\"x\",\"velocities\":0,\"cells\":%u,"
+            "\"rollouts_per_cell\":%u,\"horizon\":%d,\"rollout_steps\":1000,\"gamma\":%.9g,"
+            "\"seed\":%llu,\"threshold\":%.9g,\"epsilon\":%.9g,\"x_threshold\":%.9g,"
+            "\"theta_threshold\":%.9g",
+            n, k, HORIZON, st->gamma, st->seed + 300, cal.threshold, cal.epsilon, x_max, theta_max);
+    json_edges(f, "x_edges", -x_max, x_max, n);
+    json_edges(f, "theta_edges", -theta_max, theta_max, n);
+    json_matrix(f, "certificate", cert, n, n);
+    json_matrix(f, "certified", certified, n, n);
+    json_matrix(f, "safe_rate", safe, n, n);
+    json_matrix(f, "discounted_return", ret, n, n);
+    fputs("}\n", f);
+    write_error = ferror(f);
+    if (fclose(f) || write_error) {
+        f = NULL;
+        fprintf(stderr, "--grid-json: cannot write %s\n", tmp);
+        goto done;
+    }
+    f = NULL;
+    if (rename(tmp, path)) {
+        fprintf(stderr, "--grid-json: cannot rename %s to %s\n", tmp, path);
+        goto done;
+    }
+    printf("grid: %u x %u cells of (x, theta) at rest, %u rollouts each: wrote %s (%.1f s)\n", n, n,
+           k, path, now_seconds() - t0);
+    status = 0;
+done:
+    if (f) fclose(f);
+    if (status && tmp) remove(tmp);
+    cac_env_destroy(env);
+    free(cert);
+    free(safe);
+    free(ret);
+    free(certified);
+    free(tmp);
+    return status;
+}
+
 static void usage(FILE *f, const char *argv0) {
     fprintf(
         f,
@@ -152,6 +344,11 @@ static void usage(FILE *f, const char *argv0) {
         "  --confidence C           confidence of the bound (default 0.95)\n"
         "  --seed N                 base seed of the environments (default 7)\n"
         "  --gamma G                the agent's discount (default 0.99)\n"
+        "  --grid-json FILE         also write the certificate, Monte Carlo safe rate and\n"
+        "                           discounted safety return over a grid of initial (x, theta)\n"
+        "                           as JSON (tools/plot.py grid)\n"
+        "  --grid N                 cells per side of that grid (default 12)\n"
+        "  --grid-rollouts K        start states drawn in each cell (default 4)\n"
         "  --help\n"
         "AGENT_FILE is certified, calibrated and saved again in place.\n",
         argv0);
@@ -178,14 +375,19 @@ int main(int argc, char **argv) {
                                              {"confidence", required_argument, 0, 'C'},
                                              {"seed", required_argument, 0, 'S'},
                                              {"gamma", required_argument, 0, 'g'},
+                                             {"grid-json", required_argument, 0, 'J'},
+                                             {"grid", required_argument, 0, 'n'},
+                                             {"grid-rollouts", required_argument, 0, 'k'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
-    settings st = {NULL, "cartpole_certificate.cac", NULL, 10000000, 7, 6000, 3000, 0.01, 0.95,
-                   0.99};
+    settings st = {
+        NULL, "cartpole_certificate.cac", NULL, NULL, 10000000, 7, 6000, 3000, 12, 4, 0.01, 0.95,
+        0.99};
     cac_agent *agent = NULL, *exported = NULL;
     cac_env *env = NULL;
     cac_calibration cal;
     char eps_option[64];
+    progress_clock timing = {0, -1, 0, 0};
     double start = now_seconds(), v;
     int opt, status = 1;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
@@ -221,6 +423,17 @@ int main(int argc, char **argv) {
             case 'g':
                 if (parse_number(optarg, 0.5, 0.9999, "gamma", &st.gamma)) return 2;
                 break;
+            case 'J':
+                st.grid_path = optarg;
+                break;
+            case 'n':
+                if (parse_number(optarg, 1, 200, "grid", &v)) return 2;
+                st.grid_cells = (unsigned)v;
+                break;
+            case 'k':
+                if (parse_number(optarg, 1, 10000, "grid-rollouts", &v)) return 2;
+                st.grid_rollouts = (unsigned)v;
+                break;
             case 'h':
                 usage(stdout, argv[0]);
                 return 0;
@@ -234,6 +447,7 @@ int main(int argc, char **argv) {
         return 2;
     }
     st.agent_path = argv[optind];
+    timing.start = start;
     if (check(cac_agent_load(st.agent_path, &agent), "cac_agent_load")) return 1;
 
     /* Certification and calibration see the whole track, and velocities up to +-0.5. */
@@ -242,7 +456,7 @@ int main(int argc, char **argv) {
         goto done;
     printf("certifying %s: %llu rollout steps over the whole track\n", st.agent_path,
            st.certify_steps);
-    if (check(cac_certify(agent, env, st.certify_steps, st.certify_options, on_progress, &start),
+    if (check(cac_certify(agent, env, st.certify_steps, st.certify_options, on_progress, &timing),
               "cac_certify"))
         goto done;
     snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", st.epsilon);
@@ -273,6 +487,7 @@ int main(int argc, char **argv) {
         cal.horizon, cal.epsilon, cal.confidence);
     if (heldout(&st, agent, exported, 0.05, st.seed + 100)) goto done;
     if (heldout(&st, agent, exported, 0.5, st.seed + 200)) goto done;
+    if (st.grid_path && grid(&st, exported, st.grid_path)) goto done;
     printf("certification, calibration and the held-out check took %.1f s\n",
            now_seconds() - start);
     status = 0;

@@ -45,7 +45,8 @@ again=$(sed -nE 's/^delivered agent on validation seed [0-9]+: (safe [0-9.]+%, t
 # The safety runtime on the delivered agent: certified, calibrated, exported; the exported
 # file answers like the full agent on every held-out state, and the shield runs on it.
 "$certify" agent.cac --certificate certificate.cac --certify-steps 30000 \
-    --calibration-states 400 --heldout 60 > certify.out || fail "certify_cartpole failed"
+    --calibration-states 400 --heldout 60 --grid-json grid.json --grid 3 --grid-rollouts 2 \
+    > certify.out || fail "certify_cartpole failed"
 cat certify.out
 grep -qE '^calibrated on 400 states \([0-9]+ unsafe within 500 steps\): threshold [0-9.]+' certify.out ||
     fail "no calibration line"
@@ -59,6 +60,16 @@ cat shield.out
 [ "$status" -eq 0 ] || [ "$status" -eq 3 ] || fail "shield_cartpole exited with $status"
 [ "$(grep -cE '^(wall|beyond|random|sweep) +[0-9.]+% +[0-9.]+% +[0-9.]+%' shield.out)" -eq 4 ] ||
     fail "shield_cartpole printed no row per controller"
+# --grid-json: the Fig. 4 data, a 3 x 3 grid of every matrix, written atomically.
+grep -qE '^grid: 3 x 3 cells of \(x, theta\) at rest, 2 rollouts each: wrote grid.json' certify.out ||
+    fail "no grid line"
+[ ! -e grid.json.tmp ] || fail "grid.json.tmp left behind"
+for key in certificate certified safe_rate discounted_return; do
+    [ "$(tr -d '\n ' < grid.json | grep -oE "\"$key\":\[(\[[^]]*\],?){3}\]" | wc -l)" -eq 1 ] ||
+        fail "grid.json has no 3 x 3 $key"
+done
+if "$certify" agent.cac --grid 0 2> certify.err; then fail "--grid 0 accepted"; fi
+grep -q -- '--grid' certify.err || fail "no message naming --grid"
 if "$certify" agent.cac --calibration-states 12x 2> certify.err; then fail "12x accepted"; fi
 grep -q 'calibration-states' certify.err || fail "no message naming --calibration-states"
 "$shield" --help | grep -q 'usage' || fail "shield_cartpole --help printed no usage"
