@@ -5,9 +5,15 @@
  *   {"layout": <cac_env_describe right after reset>,
  *    "poses": [[x, y, yaw], ...]   one per state, the first included (steps + 1 rows),
  *    "outcome": "goal" | "collision" | "timeout", "steps": N, "seed": S,
- *    "corner": C, "episode": E}
- * The poses are the describe JSON's own numbers, copied verbatim (shortest round-trip form
- * of the simulator's doubles). Files are written to OUT.tmp and renamed.
+ *    "corner": C, "episode": E,
+ *    "certificates": [c, ...]      V1(s) / V_max of each state (steps + 1 values),
+ *    "actions": [[a, ...], ...]    the action taken in each state but the last (steps rows),
+ *    "ranges": [[r, ...], ...]     each state's beam ranges, metres (steps + 1 rows; the
+ *                                  beams' angles are the layout's),
+ *    "threshold": T | null}        the agent's calibrated threshold of `certified`, if any
+ * The poses and ranges are the describe JSON's own numbers, copied verbatim (shortest
+ * round-trip form of the simulator's doubles). Files are written to OUT.tmp and renamed.
+ * tools/plot.py auv draws them (Fig. 6-7), examples/draw_auv as SVG.
  *
  * usage: record_auv (AGENT.cac | --untrained) OUT_PREFIX [--seed N] [--corners]
  *                   [--episodes N] [--env-options "k=v;..."]
@@ -20,13 +26,16 @@
  *   --untrained      instead of loading an agent, create a fresh one with
  *                    actor_hidden=16;critic_hidden=16 (for smoke tests: no training needed)
  */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime, for the progress figures */
 #include <errno.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cac/cac.h"
+#include "example_util.h"
 
 #define MAX_OBS 64
 #define MAX_ACT 8
@@ -144,6 +153,71 @@ static int read_corner(const char *json) {
     return y < 0 ? (x < 0 ? 0 : 1) : (x < 0 ? 3 : 2);
 }
 
+/* ---- a growing string, for the arrays written after the poses ------------------------ */
+
+typedef struct string_builder {
+    char *data;
+    size_t len, cap;
+    int failed; /* out of memory once: the rest is dropped and the episode fails */
+} string_builder;
+
+static void append(string_builder *b, const char *fmt, ...) {
+    va_list args;
+    int n;
+    if (b->failed) return;
+    va_start(args, fmt);
+    n = vsnprintf(b->data ? b->data + b->len : NULL, b->data ? b->cap - b->len : 0, fmt, args);
+    va_end(args);
+    if (n < 0) {
+        b->failed = 1;
+        return;
+    }
+    if (b->len + (size_t)n + 1 > b->cap) {
+        size_t cap = 2 * b->cap + (size_t)n + 256;
+        char *grown = (char *)realloc(b->data, cap);
+        if (!grown) {
+            b->failed = 1;
+            return;
+        }
+        b->data = grown;
+        b->cap = cap;
+        va_start(args, fmt);
+        vsnprintf(b->data + b->len, b->cap - b->len, fmt, args);
+        va_end(args);
+    }
+    b->len += (size_t)n;
+}
+
+/* Appends the beam ranges of describe JSON `json` as "[r,r,...]" (exact numbers). */
+static int append_ranges(string_builder *b, const char *json) {
+    const char *p = object_member(skip_ws(json), "beams");
+    char text[MAX_NUMBER];
+    double v;
+    int first = 1;
+    if (!p || *p != '[') return 0;
+    append(b, "[");
+    for (p = skip_ws(p + 1); *p != ']'; p = skip_ws(p + 1)) {
+        if (!read_number(object_member(p, "range"), text, &v)) return 0;
+        append(b, first ? "%s" : ",%s", text);
+        first = 0;
+        if (!(p = skip_value(p))) return 0;
+        p = skip_ws(p);
+        if (*p == ']') break;
+        if (*p != ',') return 0;
+    }
+    append(b, "]");
+    return 1;
+}
+
+/* Appends V1(s) / V_max of the state whose observation is obs. */
+static cac_status append_certificate(string_builder *b, const cac_agent *agent, const float *obs,
+                                     size_t obs_dim, int first) {
+    cac_safety safety;
+    cac_status s = cac_query_safety(agent, obs, obs_dim, NULL, 0, &safety);
+    if (s == CAC_OK) append(b, first ? "%.6g" : ",%.6g", (double)safety.certificate);
+    return s;
+}
+
 /* ---- describe with a growing buffer --------------------------------------------------- */
 
 typedef struct text_buffer {
@@ -177,6 +251,8 @@ typedef struct run_config {
     int corner; /* -1: drawn by the environment */
     unsigned long episode;
     const char *path;
+    unsigned long long number, total; /* this is episode `number` (from 1) of `total` */
+    double start;                     /* now_seconds() when the first episode began */
 } run_config;
 
 static int io_error(const char *what, const char *path) {
@@ -192,8 +268,13 @@ static int run_episode(cac_agent *agent, cac_env *env, size_t obs_dim, size_t ac
     const char *outcome = "timeout";
     unsigned long steps = 0;
     int corner = cfg->corner, rc = 1;
+    size_t k;
     FILE *f = NULL;
     cac_status s;
+    cac_calibration calibration;
+    /* filled as the episode runs, written after the poses */
+    string_builder certificates = {NULL, 0, 0, 0}, actions = {NULL, 0, 0, 0},
+                   ranges = {NULL, 0, 0, 0};
 
     if (!(tmp = (char *)malloc(strlen(cfg->path) + 5))) {
         fprintf(stderr, "record_auv: out of memory\n");
@@ -215,6 +296,14 @@ static int run_episode(cac_agent *agent, cac_env *env, size_t obs_dim, size_t ac
         goto done;
     }
     if (corner < 0) corner = read_corner(buf->data);
+    if (!append_ranges(&ranges, buf->data)) {
+        fprintf(stderr, "record_auv: no beam ranges in the describe JSON: %.200s\n", buf->data);
+        goto done;
+    }
+    if ((s = append_certificate(&certificates, agent, obs, obs_dim, 1)) != CAC_OK) {
+        rc = fail(s, "cac_query_safety");
+        goto done;
+    }
     if (!(f = fopen(tmp, "w"))) {
         rc = io_error("cannot create", tmp);
         goto done;
@@ -230,7 +319,14 @@ static int run_episode(cac_agent *agent, cac_env *env, size_t obs_dim, size_t ac
             rc = fail(s, "cac_env_step");
             goto done;
         }
+        append(&actions, steps ? ",[" : "[");
+        for (k = 0; k < act_dim; ++k) append(&actions, k ? ",%.6g" : "%.6g", (double)action[k]);
+        append(&actions, "]");
         ++steps;
+        if ((s = append_certificate(&certificates, agent, obs, obs_dim, 0)) != CAC_OK) {
+            rc = fail(s, "cac_query_safety");
+            goto done;
+        }
         if ((s = describe(env, buf)) != CAC_OK) {
             rc = fail(s, "cac_env_describe");
             goto done;
@@ -241,6 +337,11 @@ static int run_episode(cac_agent *agent, cac_env *env, size_t obs_dim, size_t ac
             goto done;
         }
         fprintf(f, ",\n%s", pose);
+        append(&ranges, ",\n");
+        if (!append_ranges(&ranges, buf->data)) {
+            fprintf(stderr, "record_auv: no beam ranges in the describe JSON: %.200s\n", buf->data);
+            goto done;
+        }
         if (info.terminated) {
             /* auv_pool terminates at the goal or on contact; anything else left the safe set */
             outcome = info.goal_reached ? "goal" : "collision";
@@ -248,9 +349,19 @@ static int run_episode(cac_agent *agent, cac_env *env, size_t obs_dim, size_t ac
         }
         if (info.truncated) break;
     }
+    if (certificates.failed || actions.failed || ranges.failed) {
+        fprintf(stderr, "record_auv: out of memory\n");
+        goto done;
+    }
     fprintf(f,
-            "],\n\"outcome\":\"%s\",\"steps\":%lu,\"seed\":%llu,\"corner\":%d,\"episode\":%lu}\n",
+            "],\n\"outcome\":\"%s\",\"steps\":%lu,\"seed\":%llu,\"corner\":%d,\"episode\":%lu,\n",
             outcome, steps, cfg->seed, corner, cfg->episode);
+    fprintf(f, "\"certificates\":[%s],\n\"actions\":[%s],\n\"ranges\":[%s],\n", certificates.data,
+            actions.data ? actions.data : "", ranges.data);
+    if (cac_agent_calibration(agent, &calibration) == CAC_OK)
+        fprintf(f, "\"threshold\":%.9g}\n", calibration.threshold);
+    else
+        fputs("\"threshold\":null}\n", f);
     if (ferror(f)) {
         rc = io_error("cannot write", tmp);
         goto done;
@@ -265,12 +376,21 @@ static int run_episode(cac_agent *agent, cac_env *env, size_t obs_dim, size_t ac
         rc = io_error("cannot rename to", cfg->path);
         goto done;
     }
-    printf("%s: corner %d, %s after %lu steps\n", cfg->path, corner, outcome, steps);
+    {
+        const double dt = now_seconds() - cfg->start, rate = dt > 0 ? cfg->number / dt : 0;
+        printf("%s: corner %d, %s after %lu steps  [%llu/%llu, %.2f episodes/s, ETA %.0f s]\n",
+               cfg->path, corner, outcome, steps, cfg->number, cfg->total, rate,
+               rate > 0 ? (double)(cfg->total - cfg->number) / rate : 0.0);
+        fflush(stdout);
+    }
     rc = 0;
 done:
     if (f) fclose(f);
     if (rc) remove(tmp);
     free(tmp);
+    free(certificates.data);
+    free(actions.data);
+    free(ranges.data);
     return rc;
 }
 
@@ -294,6 +414,7 @@ int main(int argc, char **argv) {
     cac_env *env = NULL;
     text_buffer buf = {NULL, 0};
     char *options = NULL, *path = NULL;
+    double start = now_seconds();
     cac_status s;
 
     for (i = 1; i < argc; ++i) {
@@ -409,6 +530,9 @@ int main(int argc, char **argv) {
             cfg.corner = c;
             cfg.episode = (unsigned long)e;
             cfg.path = path;
+            cfg.number = (c >= 0 ? (unsigned long long)c * episodes : 0) + e + 1;
+            cfg.total = (corners ? 4 : 1) * episodes;
+            cfg.start = start;
             rc = run_episode(agent, env, obs_dim, act_dim, &cfg, &buf);
         }
         cac_env_destroy(env);

@@ -43,6 +43,15 @@ for k, path in enumerate(sys.argv[1:]):
     assert (sx > 0) == (k in (1, 2)) and (sy > 0) == (k >= 2), f"{path}: start {sx},{sy}"
     assert d["corner"] == k, path
     assert d["steps"] == 400 or d["outcome"] != "timeout", path
+    # what tools/plot.py auv draws: V1 along the path, the actions, the beams of every state
+    n = d["steps"] + 1
+    assert len(d["certificates"]) == n and all(0 <= c <= 1 for c in d["certificates"]), path
+    assert len(d["actions"]) == n - 1 and all(len(a) == 1 for a in d["actions"]), path
+    beams = lay["beams"]
+    assert len(d["ranges"]) == n and all(len(r) == len(beams) for r in d["ranges"]), path
+    assert d["ranges"][0] == [b["range"] for b in beams], f"{path}: first ranges are not the reset's"
+    assert all(0 <= r <= lay["max_range"] for rs in d["ranges"] for r in rs), path
+    assert d["threshold"] is None, f"{path}: an untrained agent has no calibration"
 print("episode files ok")
 PY
 
