@@ -45,8 +45,8 @@ endforeach()
 # Python ctypes tests load the built shared library.
 find_package(Python3 COMPONENTS Interpreter)
 file(GLOB CAC_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
-# test_package.py is a pytest suite, registered below.
-list(FILTER CAC_PY_TESTS EXCLUDE REGEX "/test_package\\.py$")
+# test_package.py and test_plot.py are pytest suites, registered below.
+list(FILTER CAC_PY_TESTS EXCLUDE REGEX "/test_(package|plot)\\.py$")
 if(Python3_FOUND)
   foreach(src ${CAC_PY_TESTS})
     get_filename_component(name ${src} NAME_WE)
@@ -78,6 +78,16 @@ if(CAC_PYTEST_PYTHON)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(py_package PROPERTIES TIMEOUT 300
                        FAIL_REGULAR_EXPRESSION "no tests ran"
+                       ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
+  # The picture tool (tools/plot.py); its tests skip without matplotlib (Debian:
+  # python3-matplotlib), which ctest then reports as a skipped test.
+  add_test(NAME py_plot
+           COMMAND ${CAC_PYTEST_PYTHON} -m pytest -q -rs -p no:cacheprovider
+                   tests/python/test_plot.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(py_plot PROPERTIES TIMEOUT 300 LABELS python
+                       FAIL_REGULAR_EXPRESSION "no tests ran"
+                       SKIP_REGULAR_EXPRESSION "SKIPPED.*matplotlib absent"
                        ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
 else()
   message(STATUS "py_package not registered: no python3 imports pytest and numpy "
