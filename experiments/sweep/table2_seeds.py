@@ -1,0 +1,401 @@
+#!/usr/bin/python3
+"""Table II over training seeds: every DIR/seed-*/V.result line of a sweep (table2_sweep.py),
+the mean success and collision per variant with a 95% interval over the seeds and the rates
+of each seed, beside the reactive rule, the pursuit controller and the paper.
+
+    table2_seeds.py --dir DIR [--reactive FILE] [--pursuit FILE] [--out PREFIX] [--quiet]
+
+Writes PREFIX.md, PREFIX.csv (one row per variant and budget, then the rules) and
+PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX defaults to
+DIR/table2_seeds. The Markdown goes to stdout too.
+
+The interval is Student's t over the training seeds: mean +- t(0.975, n - 1) s / sqrt(n),
+with s the sample standard deviation (n - 1 in the denominator) of the n seeds' rates. Every
+seed is evaluated on the same layouts (table2 --eval-seed, --episodes), so the interval
+covers the spread of training, not the draw of those layouts. It is not clipped to [0, 1];
+with one seed there is none.
+
+The rules: FILE is what examples/auv_reactive printed ("... E episodes of seed S: success X%
+collision Y% ... mean successful length L") or what examples/shield_auv printed (the
+"unshielded:" line is the pursuit controller alone). By default DIR/reactive.txt and
+DIR/pursuit.txt, which table2_sweep.py writes, when present.
+"""
+
+import argparse
+import csv
+import glob
+import io
+import math
+import os
+import re
+import sys
+
+# The paper's Table II: Xie, Zhao, Hu and Gao, "Certificated Actor-Critic: Hierarchical
+# Reinforcement Learning with Control Barrier Functions for Safe Navigation", ICRA 2025,
+# on the HoloOcean pool, 100 random episodes, each stage trained for 5 million steps. Success
+# and collision in percent, length the mean length of the successful episodes; None where
+# the paper gives none.
+PAPER = {
+    "to0.5": (48, 31, 852),
+    "to0.25": (67, 33, 679),
+    "stage1": (None, 18, None),
+    "unrestricted": (49, 51, 616),
+    "cac": (86, 11, 625),
+}
+PAPER_STEPS = 5000000
+ORDER = ("to0.5", "to0.25", "stage1", "unrestricted", "cac")  # the paper's rows
+LABELS = {"to0.5": "T-O(0.5)", "to0.25": "T-O(0.25)", "stage1": "stage 1 only",
+          "unrestricted": "unrestricted", "cac": "CAC"}
+STAGE2 = ("cac", "unrestricted")
+# table2.c's result line: the first 13 always, the last 7 with a selected snapshot.
+FIELDS = ("variant", "label", "steps", "seed", "eval_seed", "episodes", "success", "collision",
+          "safe", "mean_success_length", "mean_length", "initial_certificate", "train_seconds",
+          "validation_seed", "validation_episodes", "selected_step", "selected_success",
+          "selected_collision", "selected_safe", "selected_mean_success_length")
+
+
+# ---- Student t ----
+
+
+def _t_central_mass(t, nu):
+    """P(|T| <= t) for Student's t with an integer nu >= 1 degrees of freedom, in closed form
+    (Abramowitz and Stegun 26.7.3 and 26.7.4)."""
+    theta = math.atan(t / math.sqrt(nu))
+    s, c = math.sin(theta), math.cos(theta)
+    if nu % 2:  # odd: (2/pi)(theta + sin(theta)(cos + 2/3 cos^3 + ... + cos^(nu-2)))
+        if nu == 1:
+            return 2 * theta / math.pi
+        term = total = c
+        for k in range(3, nu - 1, 2):
+            term *= c * c * (k - 1) / k
+            total += term
+        return 2 / math.pi * (theta + s * total)
+    term = total = 1.0  # even: sin(theta)(1 + 1/2 cos^2 + 1.3/2.4 cos^4 + ... + cos^(nu-2))
+    for k in range(2, nu - 1, 2):
+        term *= c * c * (k - 1) / k
+        total += term
+    return s * total
+
+
+def t_quantile(p, nu):
+    """The p quantile (p > 0.5) of Student's t with nu degrees of freedom, by bisection."""
+    if not (0.5 < p < 1) or nu < 1 or int(nu) != nu:
+        raise ValueError("t_quantile(p in (0.5, 1), integer nu >= 1)")
+    mass = 2 * p - 1
+    lo, hi = 0.0, 1.0
+    while _t_central_mass(hi, int(nu)) < mass:
+        hi *= 2
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if _t_central_mass(mid, int(nu)) < mass:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def interval(values, level=0.95):
+    """n, mean, sample sd, t quantile, half-width, low, high (None where n is too small)."""
+    n = len(values)
+    out = {"n": n, "mean": None, "sd": None, "t": None, "half": None, "low": None, "high": None}
+    if not n:
+        return out
+    mean = sum(values) / n
+    out["mean"] = mean
+    if n >= 2:
+        sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+        t = t_quantile(0.5 + level / 2, n - 1)
+        half = t * sd / math.sqrt(n)
+        out.update(sd=sd, t=t, half=half, low=mean - half, high=mean + half)
+    return out
+
+
+# ---- reading ----
+
+
+def parse_result(line, path):
+    f = line.strip().split(",")
+    if len(f) not in (13, 20):
+        raise ValueError("%s: %d fields, not a table2 result line (13 or 20)" % (path, len(f)))
+    r = dict(zip(FIELDS, f))
+    for k in ("steps", "seed", "eval_seed", "episodes", "validation_seed", "validation_episodes",
+              "selected_step"):
+        if k in r:
+            r[k] = int(r[k])
+    for k in FIELDS[6:13] + FIELDS[16:]:
+        if k in r:
+            r[k] = float(r[k])
+    r["selected"] = len(f) == 20
+    return r
+
+
+def steps_per_update(folder, variant):
+    """The agent's steps_per_update, from the options text at the head of its final agent (a
+    stage-2 variant keeps stage 1's), else table2's log line; None if neither says."""
+    for path in (os.path.join(folder, variant + ".final.cac"),
+                 os.path.join(folder, "stage1.final.cac") if variant in STAGE2 else None):
+        if path and os.path.exists(path):
+            with open(path, "rb") as f:
+                m = re.search(rb"steps_per_update=(\d+)", f.read(1 << 16))
+            if m:
+                return int(m.group(1))
+    log = os.path.join(folder, ("stage1" if variant in STAGE2 else variant) + ".log")
+    if os.path.exists(log):
+        with open(log, errors="replace") as f:
+            found = re.findall(r"steps per update (\d+) \(at creation\)", f.read())
+        if found:
+            return int(found[-1])
+    return None
+
+
+def load(dir_):
+    """Every DIR/seed-*/V.result, with the folder's seed, the agent's steps per update and (for
+    stage 2) the budget of the stage 1 it continued."""
+    rows = []
+    for folder in sorted(glob.glob(os.path.join(dir_, "seed-*"))):
+        m = re.fullmatch(r"seed-(\d+)", os.path.basename(folder))
+        if not m or not os.path.isdir(folder):
+            continue
+        for path in sorted(glob.glob(os.path.join(folder, "*.result"))):
+            with open(path) as f:
+                r = parse_result(f.readline(), path)
+            if r["seed"] != int(m.group(1)):
+                print("table2_seeds: %s has seed %d in folder %s" % (path, r["seed"], folder),
+                      file=sys.stderr)
+            r["folder"] = os.path.basename(folder)
+            r["steps_per_update"] = steps_per_update(folder, r["variant"])
+            r["stage1_steps"] = None
+            if r["variant"] in STAGE2:
+                s1 = os.path.join(folder, "stage1.result")
+                if os.path.exists(s1):
+                    with open(s1) as f:
+                        r["stage1_steps"] = parse_result(f.readline(), s1)["steps"]
+            rows.append(r)
+    return rows
+
+
+def parse_rule(path):
+    """success, collision (fractions), mean successful length or None, episodes, seed, from
+    auv_reactive's line or shield_auv's "unshielded:" line."""
+    with open(path, errors="replace") as f:
+        lines = [ln for ln in f if not ln.startswith("#")]
+    text = "".join(lines)
+    line = next((ln for ln in lines if "unshielded:" in ln), None) or next(
+        (ln for ln in lines if "success" in ln and "collision" in ln), None)
+    if line is None:
+        raise ValueError("%s: no 'success X%% collision Y%%' line" % path)
+    m = re.search(r"success ([\d.]+)%\s+collision ([\d.]+)%", line)
+    if not m:
+        raise ValueError("%s: cannot read %r" % (path, line.strip()))
+    length = re.search(r"mean successful length ([\d.]+)", line)
+    episodes = re.search(r"(\d+) episodes of seed (\d+)", text) or re.search(
+        r"on (\d+) auv_pool layouts \(seed (\d+)\)", text)
+    return {"success": float(m.group(1)) / 100, "collision": float(m.group(2)) / 100,
+            "mean_success_length": float(length.group(1)) if length else None,
+            "episodes": int(episodes.group(1)) if episodes else None,
+            "eval_seed": int(episodes.group(2)) if episodes else None}
+
+
+# ---- the table ----
+
+
+def summarize(rows):
+    """One entry per variant and budget (and evaluation), in the paper's order."""
+    groups = {}
+    for r in rows:
+        key = (r["variant"], r["steps"], r["stage1_steps"], r["steps_per_update"], r["eval_seed"],
+               r["episodes"])
+        groups.setdefault(key, []).append(r)
+    out = []
+    rank = {v: i for i, v in enumerate(ORDER)}
+    for key in sorted(groups, key=lambda k: (rank.get(k[0], 99), k[0], k[1], k[2] or 0)):
+        g = sorted(groups[key], key=lambda r: r["seed"])
+        v = key[0]
+        sel = [r for r in g if r["selected"]]
+        spu = key[3]
+        e = {"variant": v, "label": g[0]["label"], "steps": key[1], "stage1_steps": key[2],
+             "steps_per_update": spu, "gradient_steps": key[1] // spu if spu else None,
+             "eval_seed": key[4], "episodes": key[5], "seeds": [r["seed"] for r in g],
+             "rows": g,
+             "success": interval([r["success"] for r in g]),
+             "collision": interval([r["collision"] for r in g]),
+             "length": interval([r["mean_success_length"] for r in g if r["success"] > 0]),
+             "selected_success": interval([r["selected_success"] for r in sel]),
+             "selected_collision": interval([r["selected_collision"] for r in sel]),
+             "paper": PAPER.get(v, (None, None, None))}
+        out.append(e)
+    return out
+
+
+def pct(x, digits=1):
+    return "n/a" if x is None else "%.*f%%" % (digits, 100 * x)
+
+
+def pm(iv):
+    """'79.3% +- 6.1' (the half-width in points), '79.0% (1 seed)', or 'n/a'."""
+    if iv["mean"] is None:
+        return "n/a"
+    if iv["half"] is None:
+        return "%s (1 seed)" % pct(iv["mean"])
+    return "%s ± %.1f" % (pct(iv["mean"]), 100 * iv["half"])
+
+
+def budget(e):
+    spu = e["steps_per_update"]
+
+    def one(n):
+        return "%d env / %s grad" % (n, "%d" % (n // spu) if spu else "?")
+
+    s = one(e["steps"])
+    if e["stage1_steps"] is not None:
+        s += ", after stage 1's " + one(e["stage1_steps"])
+    return s
+
+
+def paper_cell(p):
+    f = lambda x, u: "n/a" if x is None else "%d%s" % (x, u)  # noqa: E731
+    return "%s / %s / %s" % (f(p[0], "%"), f(p[1], "%"), f(p[2], ""))
+
+
+def markdown(dir_, summary, rules):
+    out = io.StringIO()
+    w = out.write
+    seeds = sorted({s for e in summary for s in e["seeds"]})
+    evals = sorted({(e["eval_seed"], e["episodes"]) for e in summary})
+    w("# Table II over training seeds\n\n")
+    w("From `%s`: %d training seed%s (%s); evaluation on %s, the same layouts for every seed "
+      "and rule.\n" % (dir_, len(seeds), "" if len(seeds) == 1 else "s",
+                       ", ".join(map(str, seeds)),
+                       "; ".join("%d episodes of seed %d" % (n, s) for s, n in evals)))
+    w("Success and collision: mean over the seeds ± the half-width of a 95%% Student t "
+      "interval over them (t(0.975, n-1) s / sqrt(n), s the seeds' sample standard "
+      "deviation; in percentage points, not clipped to [0, 100]). The interval is over "
+      "training seeds on fixed evaluation layouts. Budgets: environment steps and gradient "
+      "steps per stage. Paper: Xie et al., ICRA 2025, Table II (%dM steps per stage, 100 "
+      "random episodes): success / collision / length.\n\n" % (PAPER_STEPS // 1000000))
+    w("| variant | budget per stage | seeds | success | collision | successful length | "
+      "per seed: success / collision | kept snapshot success | kept snapshot collision | "
+      "paper: success / collision / length |\n")
+    w("|---|---|---|---|---|---|---|---|---|---|\n")
+    for e in summary:
+        per = ", ".join("%d: %.0f / %.0f" % (r["seed"], 100 * r["success"], 100 * r["collision"])
+                        for r in e["rows"])
+        ln = e["length"]
+        length = "n/a" if ln["mean"] is None else "%.0f (%d seed%s)" % (
+            ln["mean"], ln["n"], "" if ln["n"] == 1 else "s")
+        w("| %s | %s | %d | %s | %s | %s | %s | %s | %s | %s |\n" % (
+            e["label"], budget(e), len(e["rows"]), pm(e["success"]), pm(e["collision"]), length,
+            per, pm(e["selected_success"]), pm(e["selected_collision"]), paper_cell(e["paper"])))
+    for name, r in rules:
+        length = "n/a" if r["mean_success_length"] is None else "%.0f" % r["mean_success_length"]
+        w("| %s | no training | - | %s | %s | %s | - | - | - | - |\n" % (
+            name, pct(r["success"], 0), pct(r["collision"], 0), length))
+    for name, r in rules:
+        if r["eval_seed"] is not None and (r["eval_seed"], r["episodes"]) not in evals:
+            w("\nNote: %s ran on %d episodes of seed %d, not the variants' layouts.\n"
+              % (name, r["episodes"], r["eval_seed"]))
+    return out.getvalue()
+
+
+def f4(x):
+    return "" if x is None else "%.4f" % x
+
+
+SUMMARY_COLUMNS = ["variant", "label", "steps", "stage1_steps", "steps_per_update",
+                   "gradient_steps", "eval_seed", "episodes", "n_seeds", "seeds", "t_quantile"]
+for _k in ("success", "collision"):
+    SUMMARY_COLUMNS += [_k + "_mean", _k + "_sd", _k + "_half", _k + "_low", _k + "_high"]
+SUMMARY_COLUMNS += ["mean_success_length", "length_seeds", "selected_seeds",
+                    "selected_success_mean", "selected_success_half", "selected_collision_mean",
+                    "selected_collision_half", "paper_success", "paper_collision", "paper_length",
+                    "paper_steps"]
+
+
+def summary_csv(summary, rules):
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(SUMMARY_COLUMNS)
+    for e in summary:
+        s, c = e["success"], e["collision"]
+        p = e["paper"]
+        row = [e["variant"], e["label"], e["steps"], e["stage1_steps"] or "",
+               e["steps_per_update"] or "", e["gradient_steps"] or "", e["eval_seed"],
+               e["episodes"], len(e["rows"]), " ".join(map(str, e["seeds"])), f4(s["t"])]
+        for iv in (s, c):
+            row += [f4(iv["mean"]), f4(iv["sd"]), f4(iv["half"]), f4(iv["low"]), f4(iv["high"])]
+        row += ["" if e["length"]["mean"] is None else "%.1f" % e["length"]["mean"],
+                e["length"]["n"], e["selected_success"]["n"],
+                f4(e["selected_success"]["mean"]), f4(e["selected_success"]["half"]),
+                f4(e["selected_collision"]["mean"]), f4(e["selected_collision"]["half"]),
+                f4(None if p[0] is None else p[0] / 100), f4(None if p[1] is None else p[1] / 100),
+                "" if p[2] is None else p[2], PAPER_STEPS]
+        w.writerow(row)
+    for name, r in rules:
+        row = {k: "" for k in SUMMARY_COLUMNS}
+        row.update(variant=name.split()[0], label=name, eval_seed=r["eval_seed"] or "",
+                   episodes=r["episodes"] or "", n_seeds=0, success_mean=f4(r["success"]),
+                   collision_mean=f4(r["collision"]),
+                   mean_success_length="" if r["mean_success_length"] is None
+                   else "%.1f" % r["mean_success_length"])
+        w.writerow([row[k] for k in SUMMARY_COLUMNS])
+    return out.getvalue()
+
+
+def per_seed_csv(rows):
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["folder"] + list(FIELDS) + ["steps_per_update", "gradient_steps", "stage1_steps"])
+    rank = {v: i for i, v in enumerate(ORDER)}
+    for r in sorted(rows, key=lambda r: (rank.get(r["variant"], 99), r["seed"])):
+        vals = []
+        for k in FIELDS:
+            v = r.get(k, "")
+            vals.append(("%.4f" % v if k not in ("mean_success_length", "mean_length",
+                                                   "train_seconds", "selected_mean_success_length")
+                         else "%.1f" % v) if isinstance(v, float) else v)
+        spu = r["steps_per_update"]
+        w.writerow([r["folder"]] + vals + [spu or "", r["steps"] // spu if spu else "",
+                                           r["stage1_steps"] or ""])
+    return out.getvalue()
+
+
+def write_atomic(path, text):
+    with open(path + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(path + ".tmp", path)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--dir", required=True, help="a sweep's folder (DIR/seed-S/V.result)")
+    p.add_argument("--reactive", default=None,
+                   help="auv_reactive's output (default DIR/reactive.txt if present)")
+    p.add_argument("--pursuit", default=None,
+                   help="shield_auv's output (default DIR/pursuit.txt if present)")
+    p.add_argument("--out", default=None, help="output prefix (default DIR/table2_seeds)")
+    p.add_argument("--quiet", action="store_true", help="do not print the table")
+    a = p.parse_args(argv)
+    dir_ = os.path.abspath(a.dir)
+    rows = load(dir_)
+    if not rows:
+        print("table2_seeds: no DIR/seed-*/*.result in %s" % dir_, file=sys.stderr)
+        return 1
+    rules = []
+    for name, given, default in (("reactive rule", a.reactive, "reactive.txt"),
+                                 ("pursuit", a.pursuit, "pursuit.txt")):
+        path = given or os.path.join(dir_, default)
+        if given or os.path.exists(path):
+            rules.append((name, parse_rule(path)))
+    summary = summarize(rows)
+    prefix = a.out or os.path.join(dir_, "table2_seeds")
+    md = markdown(dir_, summary, rules)
+    write_atomic(prefix + ".md", md)
+    write_atomic(prefix + ".csv", summary_csv(summary, rules))
+    write_atomic(prefix + "_per_seed.csv", per_seed_csv(rows))
+    if not a.quiet:
+        sys.stdout.write(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
