@@ -1,0 +1,342 @@
+#!/usr/bin/python3
+"""The Table II sweep (experiments/sweep/) through Dask with two local workers, at a tiny
+budget: 2 seeds x 5 variants, 2000 environment steps per variant.
+
+    test_table2_sweep.py --table2 PATH --work DIR     (ctest; exit 77 = skipped)
+    CAC_TABLE2=PATH pytest tests/experiments/test_table2_sweep.py
+
+1. A sweep stopped (SIGTERM) once seed 1's CAC has a checkpoint: it exits 130 and leaves no
+   table2 process behind.
+2. The same command again: it finishes, seed 1's CAC resumes from its checkpoint, and every
+   DIR/seed-S/V.result holds sane numbers; CAC and the unrestricted stage 2 started after
+   their seed's stage 1 had ended; both workers ran tasks.
+3. Once more: every task says "already done" and no file changes.
+4. The aggregator's means and 95% intervals against a computation by hand on the same
+   result lines, and on hand-written ones with known answers (three seeds, the rules'
+   output files).
+
+Skipped (exit 77, or pytest's skip) when the interpreter has no Dask distributed (Debian:
+python3-distributed) or no table2 binary is given.
+"""
+
+import csv
+import glob
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SWEEP = os.path.join(ROOT, "experiments", "sweep", "table2_sweep.py")
+SEEDS_PY = os.path.join(ROOT, "experiments", "sweep", "table2_seeds.py")
+VARIANTS = ("stage1", "cac", "unrestricted", "to0.5", "to0.25")
+SEEDS = (1, 2)
+STEPS = 2000
+EPISODES = 4
+# Student t quantiles t(0.975, df) from a printed table, not from the code under test.
+T975 = {1: 12.7062047362, 2: 4.30265272975}
+
+
+class Skip(Exception):
+    pass
+
+
+class Failure(AssertionError):
+    pass
+
+
+def check(cond, what):
+    if not cond:
+        raise Failure(what)
+
+
+def sweep_command(table2, work):
+    return [sys.executable, SWEEP, "--dir", work, "--seeds", ",".join(map(str, SEEDS)),
+            "--steps", str(STEPS), "--workers", "2", "--table2", table2, "--",
+            "--episodes", str(EPISODES), "--validation-episodes", "0",
+            "--checkpoint-every", "1000", "--options", "batch=16;buffer=4000"]
+
+
+def processes_in(work):
+    """Pids of the processes whose command line names the work folder (read from /proc)."""
+    pids = []
+    for d in glob.glob("/proc/[0-9]*"):
+        try:
+            with open(d + "/cmdline", "rb") as f:
+                cmd = f.read().replace(b"\0", b" ").decode("utf-8", "replace")
+        except OSError:
+            continue
+        if "table2" in cmd and work in cmd and "--variant" in cmd:
+            pids.append(int(os.path.basename(d)))
+    return pids
+
+
+def read_fields(path):
+    with open(path) as f:
+        return f.readline().strip().split(",")
+
+
+def snapshot(work):
+    """Size and mtime of every file but the sweep's own logs (and the per-seed logs, which
+    each run appends to)."""
+    out = {}
+    for dirpath, _, names in os.walk(work):
+        for n in names:
+            if n.endswith(".log") or n.startswith("sweep") or n.startswith("table2"):
+                continue
+            p = os.path.join(dirpath, n)
+            st = os.stat(p)
+            out[p] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+def task_rows(work):
+    with open(os.path.join(work, "sweep_tasks.csv")) as f:
+        return list(csv.DictReader(f))
+
+
+def hand_interval(xs, t):
+    """Mean and half-width of the 95% t interval, written out."""
+    n = len(xs)
+    mean = sum(xs) / n
+    var = sum((x - mean) * (x - mean) for x in xs) / (n - 1)
+    return mean, t * math.sqrt(var) / math.sqrt(n)
+
+
+def close(a, b, tol, what):
+    check(abs(a - b) <= tol, "%s: %r, by hand %r" % (what, a, b))
+
+
+def run_sweep(table2, work):
+    if not os.access(table2, os.X_OK):
+        raise Skip("no table2 binary at %s" % table2)
+    try:
+        import distributed  # noqa: F401 (only whether it imports)
+    except ImportError:
+        raise Skip("%s has no Dask distributed (apt-get install python3-distributed)"
+                   % sys.executable)
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    cmd = sweep_command(table2, work)
+    t0 = time.time()
+
+    # 1. Stopped once seed 1's CAC has saved a checkpoint (after 1000 of its 2000 steps).
+    with open(os.path.join(work, "stopped.out"), "w") as out:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT)
+        ckpt = os.path.join(work, "seed-1", "cac.ckpt.cac")
+        deadline = time.time() + 150
+        while not os.path.exists(ckpt) and proc.poll() is None and time.time() < deadline:
+            time.sleep(0.1)
+        check(proc.poll() is None, "the sweep ended before seed 1's CAC saved a checkpoint")
+        check(os.path.exists(ckpt), "no CAC checkpoint after 150 s")
+        proc.send_signal(signal.SIGTERM)
+        try:
+            rc = proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            raise Failure("the sweep did not stop within 60 s of SIGTERM")
+    check(rc == 130, "a stopped sweep exits 130, not %d" % rc)
+    left = []
+    for _ in range(50):  # the nanny kills its workers; their table2 get SIGTERM
+        left = processes_in(work)
+        if not left:
+            break
+        time.sleep(0.2)
+    check(not left, "table2 processes left running after the sweep stopped: %s" % left)
+    check(not os.path.exists(os.path.join(work, "seed-1", "cac.result")),
+          "seed 1's CAC finished before the stop; the test could not stop it")
+    print("stopped after %.0f s" % (time.time() - t0), flush=True)
+
+    # 2. The same command: continues and finishes.
+    t1 = time.time()
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    check(r.returncode == 0, "the resumed sweep failed (%d):\n%s" % (r.returncode, r.stdout))
+    print("resumed and finished in %.0f s" % (time.time() - t1), flush=True)
+    check("[seed 1] cac: resumed" in r.stdout, "seed 1's CAC did not resume:\n" + r.stdout)
+    with open(os.path.join(work, "seed-1", "cac.log")) as f:
+        check("[cac] resuming from %s at 1000 steps" % os.path.join(work, "seed-1", "cac.ckpt.cac")
+              in f.read(), "seed 1's CAC log has no resume at 1000 steps")
+    for s in SEEDS:
+        for v in VARIANTS:
+            base = os.path.join(work, "seed-%d" % s, v)
+            for ext in (".result", ".final.cac", ".log"):
+                check(os.path.exists(base + ext), "%s%s is missing" % (base, ext))
+            f = read_fields(base + ".result")
+            check(len(f) == 13, "%s.result: %d fields, not 13 (no selection)" % (base, len(f)))
+            check(f[0] == v and int(f[2]) == STEPS and int(f[3]) == s and f[4] == "1001" and
+                  int(f[5]) == EPISODES, "%s.result: %s" % (base, f))
+            success, collision, safe = float(f[6]), float(f[7]), float(f[8])
+            for x in (success, collision, safe):
+                check(0 <= x <= 1, "%s.result: a rate outside [0, 1]: %s" % (base, f))
+                check(abs(x * EPISODES - round(x * EPISODES)) < 1e-3,
+                      "%s.result: %r is not a count over %d episodes" % (base, x, EPISODES))
+            check(success + collision <= 1 + 1e-9, "%s.result: success + collision > 1" % base)
+            check(float(f[10]) > 0 and float(f[12]) >= 0, "%s.result: no episode length" % base)
+    if os.access(os.path.join(os.path.dirname(table2), "auv_reactive"), os.X_OK):
+        with open(os.path.join(work, "reactive.txt")) as f:
+            check("%d episodes of seed 1001: success" % EPISODES in f.read(), "reactive.txt")
+    if os.access(os.path.join(os.path.dirname(table2), "shield_auv"), os.X_OK):
+        with open(os.path.join(work, "pursuit.txt")) as f:
+            check("unshielded: success" in f.read(), "pursuit.txt")
+    # The dependency: within a run, a stage-2 task starts after its seed's stage 1 ended.
+    rows = task_rows(work)
+    for run in {x["run"] for x in rows}:
+        mine = [x for x in rows if x["run"] == run]
+        for s in SEEDS:
+            s1 = [x for x in mine if x["seed"] == str(s) and x["variant"] == "stage1"]
+            for x in mine:
+                if x["seed"] == str(s) and x["variant"] in ("cac", "unrestricted") and s1:
+                    check(float(x["start"]) >= float(s1[0]["end"]),
+                          "seed %d's %s started before its stage 1 ended" % (s, x["variant"]))
+    workers = {x["worker"] for x in rows if x["worker"].startswith("tcp://")}
+    check(len(workers) >= 2, "the tasks ran on %d workers, not 2" % len(workers))
+
+    # 3. Once more: nothing to do.
+    before = snapshot(work)
+    results = {p: open(p).read() for p in glob.glob(os.path.join(work, "seed-*", "*.result"))}
+    t2 = time.time()
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    check(r.returncode == 0, "the third sweep failed:\n" + r.stdout)
+    print("the rerun took %.0f s" % (time.time() - t2), flush=True)
+    for s in SEEDS:
+        for v in VARIANTS:
+            check("[seed %d] %s: already done" % (s, v) in r.stdout,
+                  "seed %d's %s was not already done:\n%s" % (s, v, r.stdout))
+            with open(os.path.join(work, "seed-%d" % s, v + ".log")) as f:
+                last = f.read().rsplit("\n# ", 1)[-1]
+            check("[%s] already done" % v in last, "seed %d's %s log: %s" % (s, v, last))
+    check(snapshot(work) == before, "the rerun changed files")
+    check(all(open(p).read() == t for p, t in results.items()), "a result changed")
+    return work
+
+
+def check_aggregate_on_sweep(work):
+    """table2_seeds.py on the sweep's own result lines against the arithmetic done here."""
+    out = os.path.join(work, "agg")
+    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", work, "--out", out],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    check(r.returncode == 0, "table2_seeds.py failed:\n" + r.stdout)
+    with open(out + ".csv") as f:
+        rows = {x["variant"]: x for x in csv.DictReader(f)}
+    for v in VARIANTS:
+        fields = [read_fields(os.path.join(work, "seed-%d" % s, v + ".result")) for s in SEEDS]
+        row = rows[v]
+        check(row["n_seeds"] == "2" and row["seeds"] == "1 2", "%s: seeds %s" % (v, row["seeds"]))
+        check(row["steps"] == str(STEPS) and row["steps_per_update"] == "4" and
+              row["gradient_steps"] == str(STEPS // 4), "%s: budget %s" % (v, row))
+        close(float(row["t_quantile"]), T975[1], 1e-4, v + " t quantile")
+        for name, col in (("success", 6), ("collision", 7)):
+            mean, half = hand_interval([float(f[col]) for f in fields], T975[1])
+            close(float(row[name + "_mean"]), mean, 6e-5, "%s %s mean" % (v, name))
+            close(float(row[name + "_half"]), half, 2e-4, "%s %s half-width" % (v, name))
+            close(float(row[name + "_low"]), mean - half, 2e-4, "%s %s low" % (v, name))
+            close(float(row[name + "_high"]), mean + half, 2e-4, "%s %s high" % (v, name))
+    with open(out + ".md") as f:
+        md = f.read()
+    for label in ("| CAC |", "| unrestricted |", "| stage 1 only |", "| T-O(0.5) |",
+                  "| T-O(0.25) |"):
+        check(label in md, "no %s row in the Markdown" % label)
+    check("86% / 11% / 625" in md and "Student t" in md, "the paper's row or the method")
+    with open(out + "_per_seed.csv") as f:
+        check(len(list(csv.DictReader(f))) == len(SEEDS) * len(VARIANTS), "per-seed rows")
+
+
+def check_aggregate_by_hand(work):
+    """Hand-written result lines with known answers: three seeds, the 20-field form."""
+    d = os.path.join(work, "hand")
+    shutil.rmtree(d, ignore_errors=True)
+    lines = {1: "cac,CAC,5000,1,1001,100,0.8000,0.1500,0.5000,250.0,260.0,0.5000,10,"
+                "2001,100,4000,0.8200,0.1400,0.5000,251.0",
+             2: "cac,CAC,5000,2,1001,100,0.7000,0.2500,0.4000,270.0,280.0,0.5000,10,"
+                "2001,100,3000,0.7200,0.2400,0.4000,265.0",
+             3: "cac,CAC,5000,3,1001,100,0.9000,0.1000,0.6000,230.0,240.0,0.5000,10,"
+                "2001,100,5000,0.9100,0.0900,0.6000,229.0"}
+    for s, line in lines.items():
+        os.makedirs(os.path.join(d, "seed-%d" % s))
+        with open(os.path.join(d, "seed-%d" % s, "cac.result"), "w") as f:
+            f.write(line + "\n")
+        with open(os.path.join(d, "seed-%d" % s, "stage1.result"), "w") as f:
+            f.write("stage1,stage 1 only,7000,%d,1001,100,0.5000,0.4000,0.3000,300.0,310.0,"
+                    "0.6000,10\n" % s)
+    with open(os.path.join(d, "reactive.txt"), "w") as f:
+        f.write("auv_reactive (goal gain 1.00, beam gain 1.00, near 2.00 m), 100 episodes of "
+                "seed 1001: success 82%  collision 18%  time limit 0%  mean successful length "
+                "277\n")
+    with open(os.path.join(d, "pursuit.txt"), "w") as f:
+        f.write("# a line of the sweep's\npursuit on 100 auv_pool layouts (seed 1001):\n"
+                "  unshielded: success 32.0%  collision 68.0%\n"
+                "  shielded:   success 54.0%  collision 45.0%  (the shield changed 47.6% of "
+                "the commands)\n")
+    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", d, "--quiet"],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    check(r.returncode == 0, "table2_seeds.py failed:\n" + r.stdout)
+    with open(os.path.join(d, "table2_seeds.csv")) as f:
+        rows = {x["variant"]: x for x in csv.DictReader(f)}
+    cac = rows["cac"]
+    # success 0.8, 0.7, 0.9: mean 0.8, s = 0.1, half = 4.3027 * 0.1 / sqrt(3) = 0.24841.
+    close(float(cac["success_mean"]), 0.8, 1e-9, "success mean")
+    close(float(cac["success_sd"]), 0.1, 1e-4, "success sd")
+    close(float(cac["success_half"]), 0.24841, 1e-4, "success half-width")
+    # collision 0.15, 0.25, 0.10: mean 0.16667, s = sqrt((0.0001/36*... ) written out:
+    # deviations -1/60, 5/60, -4/60; s^2 = (1 + 25 + 16) / 3600 / 2 = 42/7200.
+    s = math.sqrt(42 / 7200)
+    close(float(cac["collision_mean"]), 0.5 / 3, 1e-4, "collision mean")
+    close(float(cac["collision_half"]), T975[2] * s / math.sqrt(3), 1e-4, "collision half")
+    close(float(cac["selected_success_mean"]), (0.82 + 0.72 + 0.91) / 3, 1e-4, "kept success")
+    close(float(cac["mean_success_length"]), 250.0, 0.05, "mean successful length")
+    check(cac["stage1_steps"] == "7000" and cac["gradient_steps"] == "", "budget: %s" % cac)
+    check(rows["stage1"]["n_seeds"] == "3" and rows["stage1"]["success_sd"] == "0.0000",
+          "stage 1's three equal seeds")
+    close(float(rows["reactive"]["success_mean"]), 0.82, 1e-9, "the reactive rule's success")
+    close(float(rows["reactive"]["mean_success_length"]), 277, 1e-9, "the rule's length")
+    close(float(rows["pursuit"]["collision_mean"]), 0.68, 1e-9, "pursuit's collision")
+    with open(os.path.join(d, "table2_seeds.md")) as f:
+        md = f.read()
+    check("| CAC | 5000 env / ? grad, after stage 1's 7000 env / ? grad | 3 | 80.0% ± 24.8 |"
+          in md, "the CAC row:\n" + md)
+    check("1: 80 / 15, 2: 70 / 25, 3: 90 / 10" in md, "the per-seed cell:\n" + md)
+    check("| reactive rule | no training | - | 82% | 18% | 277 |" in md, "the rule's row")
+    check("| pursuit | no training | - | 32% | 68% |" in md, "pursuit's row")
+
+
+def run_all(table2, work):
+    t0 = time.time()
+    run_sweep(table2, work)
+    check_aggregate_on_sweep(work)
+    check_aggregate_by_hand(work)
+    print("test_table2_sweep: passed in %.0f s" % (time.time() - t0))
+
+
+def test_table2_sweep(tmp_path):  # pytest
+    import pytest
+
+    table2 = os.environ.get("CAC_TABLE2", os.path.join(ROOT, "build", "examples", "table2"))
+    try:
+        run_all(table2, str(tmp_path / "sweep"))
+    except Skip as e:
+        pytest.skip(str(e))
+
+
+def main(argv):
+    import argparse
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--table2", default=os.environ.get("CAC_TABLE2"))
+    p.add_argument("--work", required=True, help="a scratch folder (removed first)")
+    a = p.parse_args(argv)
+    try:
+        run_all(os.path.abspath(a.table2 or ""), os.path.abspath(a.work))
+    except Skip as e:
+        print("SKIPPED: %s" % e)
+        return 77
+    except Failure as e:
+        print("FAILED: %s" % e)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
