@@ -277,7 +277,7 @@ static int grid(const settings *st, cac_agent *agent, const char *path) {
                 ret[cell] += g / v_max / k;
             }
         }
-        /* A line every 5 s at most: a default grid takes a few seconds and needs none. */
+        /* A line every 5 s at most, so that a short grid prints none. */
         if (now_seconds() - last_line >= 5 && row + 1 < n) {
             const double dt = now_seconds() - t0, rate = dt > 0 ? (row + 1.0) * n * k / dt : 0;
             printf("  grid: row %u/%u, %.0f rollouts/s, ETA %.0f s\n", row + 1, n, rate,
