@@ -76,13 +76,14 @@ if(CAC_BUILD_TESTS)
     add_dependencies(c_loader cac_loader_fake_${kind})
   endforeach()
   add_test(NAME c_loader COMMAND c_loader $<TARGET_FILE:cac> ${_cac_fake_args} default)
-  set_tests_properties(c_loader PROPERTIES TIMEOUT 60
+  set_tests_properties(c_loader PROPERTIES TIMEOUT 60 LABELS c
                        ENVIRONMENT "LD_LIBRARY_PATH=$<TARGET_FILE_DIR:cac>")
   # The table names every function of cac.h (cac.h may gain calls; the loader must follow).
   add_test(NAME c_loader_coverage
            COMMAND ${CMAKE_COMMAND} -DHEADER=${PROJECT_SOURCE_DIR}/include/cac/cac.h
                    -DLOADER=${CMAKE_CURRENT_SOURCE_DIR}/cac_loader.c
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_loader_coverage.cmake)
+  set_tests_properties(c_loader_coverage PROPERTIES LABELS c)
 
   # Installs the build tree into a scratch prefix and builds consumers against it: one with
   # pkg-config, one with find_package(cac) that also compiles the installed loader.
@@ -96,5 +97,5 @@ if(CAC_BUILD_TESTS)
                    -DGENERATOR=${CMAKE_GENERATOR} -DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM}
                    -DVERSION=${PROJECT_VERSION}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/test_install.cmake)
-  set_tests_properties(install_consumers PROPERTIES TIMEOUT 300)
+  set_tests_properties(install_consumers PROPERTIES TIMEOUT 300 LABELS c)
 endif()

@@ -1,12 +1,17 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Every test carries a label for its kind, so a part of the suite runs alone: `ctest -L unit`,
+# `abi`, `c`, `python`, `examples`, `format` (docs/testing.md). The tests that take more than
+# about ten seconds on two cores carry `slow` as well (the end of this file), so `ctest -LE slow`
+# runs all the others.
+
 # Unit tests of the core (internal API), one binary.
 file(GLOB CAC_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(cac_unit_tests ${CAC_UNIT_TESTS})
 target_link_libraries(cac_unit_tests PRIVATE cac_core GTest::gtest_main)
 target_compile_options(cac_unit_tests PRIVATE ${CAC_WARNINGS})
-gtest_discover_tests(cac_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+gtest_discover_tests(cac_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS unit)
 
 # core/half.cpp once more for each instruction set it has a path for (x86-64-v3: AVX2, F16C
 # and FMA; the x86-64 baseline: scalar), each in a namespace of its own, so that the unit
@@ -27,7 +32,7 @@ if(CAC_ABI_TESTS)
   add_executable(cac_abi_tests ${CAC_ABI_TESTS})
   target_link_libraries(cac_abi_tests PRIVATE cac GTest::gtest_main)
   target_compile_options(cac_abi_tests PRIVATE ${CAC_WARNINGS})
-  gtest_discover_tests(cac_abi_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(cac_abi_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS abi)
 endif()
 
 # Plain C99 programs against the public header.
@@ -39,7 +44,7 @@ foreach(src ${CAC_C_TESTS})
   target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic -Werror)
   target_link_libraries(${name} PRIVATE cac m Threads::Threads)
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(${name} PROPERTIES TIMEOUT 300)
+  set_tests_properties(${name} PROPERTIES TIMEOUT 300 LABELS c)
 endforeach()
 
 # Python ctypes tests load the built shared library.
@@ -51,7 +56,7 @@ if(Python3_FOUND)
   foreach(src ${CAC_PY_TESTS})
     get_filename_component(name ${src} NAME_WE)
     add_test(NAME py_${name} COMMAND ${Python3_EXECUTABLE} ${src})
-    set_tests_properties(py_${name} PROPERTIES TIMEOUT 300
+    set_tests_properties(py_${name} PROPERTIES TIMEOUT 300 LABELS python
                          ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>")
   endforeach()
 endif()
@@ -76,7 +81,7 @@ if(CAC_PYTEST_PYTHON)
            COMMAND ${CAC_PYTEST_PYTHON} -m pytest -q -p no:cacheprovider
                    tests/python/test_package.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(py_package PROPERTIES TIMEOUT 300
+  set_tests_properties(py_package PROPERTIES TIMEOUT 300 LABELS "python;slow"
                        FAIL_REGULAR_EXPRESSION "no tests ran"
                        ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
   # The picture tool (tools/plot.py); its tests skip without matplotlib (Debian:
@@ -99,5 +104,40 @@ add_executable(test_no_alloc alloc/test_no_alloc.cpp)
 target_link_libraries(test_no_alloc PRIVATE cac)
 target_compile_options(test_no_alloc PRIVATE ${CAC_WARNINGS})
 add_test(NAME test_no_alloc COMMAND test_no_alloc)
-set_tests_properties(test_no_alloc PROPERTIES TIMEOUT 300)
+set_tests_properties(test_no_alloc PROPERTIES TIMEOUT 300 LABELS abi)
 add_subdirectory(experiments)  # the Table II sweep (tests/experiments/CMakeLists.txt)
+
+# The one .clang-format over every C and C++ file of the repository; the test names the files
+# that differ, and is skipped (exit 77) where clang-format is not installed.
+add_test(NAME format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_format.sh
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(format PROPERTIES TIMEOUT 300 LABELS format SKIP_RETURN_CODE 77)
+
+# The programs' own tests are registered beside them (examples/, experiments/); they get their
+# label from here, by directory, so those files need not repeat it.
+foreach(dir examples experiments)
+  if(CAC_BUILD_EXAMPLES AND EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    set_property(DIRECTORY ${PROJECT_SOURCE_DIR}/${dir} APPEND PROPERTY LABELS examples)
+  endif()
+endforeach()
+
+# `slow` on top of the kind's label for tests defined elsewhere: the gtest cases exist only
+# once ctest reads the files their discovery wrote after the build, and the examples' tests
+# are registered in examples/. ctest includes this file after both (a name listed here that
+# no longer exists is ignored); this directory's own slow tests say so where they are added.
+set(CAC_SLOW_TESTS  # name, then its kind's label
+    RestrictCos.RandomPairsAreOptimal unit RestrictDot.RandomPairsAreOptimal unit
+    Learning.StageOneReachesASafeRateOnCartpole abi
+    test_table2 examples test_train_cartpole examples)
+set(CAC_SLOW_LABELS_FILE ${CMAKE_CURRENT_BINARY_DIR}/slow_labels.cmake)
+file(WRITE ${CAC_SLOW_LABELS_FILE} "")
+list(LENGTH CAC_SLOW_TESTS n)
+math(EXPR last "${n} - 1")
+foreach(i RANGE 0 ${last} 2)
+  math(EXPR k "${i} + 1")
+  list(GET CAC_SLOW_TESTS ${i} test)
+  list(GET CAC_SLOW_TESTS ${k} kind)
+  file(APPEND ${CAC_SLOW_LABELS_FILE}
+       "set_tests_properties([=[${test}]=] PROPERTIES LABELS \"${kind};slow\")\n")
+endforeach()
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CAC_SLOW_LABELS_FILE})
