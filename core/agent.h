@@ -141,7 +141,8 @@ class Agent {
                                        uint32_t version = kFormatVersion);
     // The certificate file: actor, safety critic, calibration, RNG (core/agent_io.cpp).
     void export_to(std::vector<uint8_t> &out) const;
-    static std::unique_ptr<Agent> load_export(const uint8_t *data, size_t size);
+    static std::unique_ptr<Agent> load_export(const uint8_t *data, size_t size,
+                                              uint32_t version = kFormatVersion);
     // Either kind of cac file, by the kind in its header.
     static std::unique_ptr<Agent> load_file(const std::vector<uint8_t> &file);
 

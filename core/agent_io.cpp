@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "core/agent.h"
+#include "core/agent_options.h"
 #include "core/error.h"
 #include "core/finite.h"
 #include "core/serialize.h"
@@ -40,13 +41,6 @@ void read_adam(ByteReader &r, Adam &a, const char *what) {
     require_finite_read(a.v(), what);
 }
 
-// Adds KEY=VALUE to stored options that lack KEY: the setting a checkpoint from before KEY
-// existed ran with, when the key's default has since changed.
-void add_missing_key(std::string &options, const std::string &key, const char *value) {
-    if (options.find(key + "=") == std::string::npos)
-        options += (options.empty() ? "" : ";") + key + "=" + value;
-}
-
 void write_calibration(ByteWriter &w, const Calibration &c) {
     w.pod(uint8_t(c.present ? 1 : 0));
     for (uint32_t v : {c.states, c.horizon, c.unsafe, c.certified, c.certified_unsafe}) w.pod(v);
@@ -74,12 +68,16 @@ Calibration read_calibration(ByteReader &r) {
 }
 
 // Reads stored options into a config, as the file's options (FORMAT if they do not parse).
-AgentConfig stored_config(std::string options, uint64_t obs_dim, uint64_t act_dim) {
+// The options a file of format `version` stores, with the keys younger than the file set to
+// what they meant when it was written (the option table's `before`): a run resumes as it ran.
+AgentConfig stored_config(const std::string &options, uint64_t obs_dim, uint64_t act_dim,
+                          uint32_t version) {
     // A NUL would end the text early for the parser, which would then load defaults silently.
     if (options.find('\0') != std::string::npos)
         fail(CAC_ERR_FORMAT, "checkpoint: the stored options hold a NUL byte");
     try {
-        return parse_agent_config(options.c_str(), int(obs_dim), int(act_dim));
+        return parse_agent_config(migrate_agent_options(options, version).c_str(), int(obs_dim),
+                                  int(act_dim));
     } catch (const Error &e) {
         fail(CAC_ERR_FORMAT, std::string("checkpoint: stored options are invalid: ") + e.what());
     }
@@ -174,17 +172,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
     const uint64_t obs_dim = r.u64(), act_dim = r.u64();
     check_dims_read(obs_dim, act_dim);
     std::string options = r.str(kMaxOptionsBytes);
-    // Checkpoints from before safe_termination_bootstraps existed trained with a terminal
-    // safety target at every termination: they resume with it, as they ran.
-    add_missing_key(options, "safe_termination_bootstraps", "0");
-    // Those from before query_precision existed answered queries in float: they still do,
-    // whatever auto would choose for their shapes.
-    add_missing_key(options, "query_precision", "float");
-    // Those from before restrict_check existed took first-order stage-2 steps: they resume so.
-    add_missing_key(options, "restrict_check", "none");
-    // Those from before obs_scale=auto left an unset scale out of their text: it meant none.
-    add_missing_key(options, "obs_scale", "none");
-    const AgentConfig config = stored_config(options, obs_dim, act_dim);
+    const AgentConfig config = stored_config(options, obs_dim, act_dim, version);
     auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0);
     Agent &g = *agent;
     g.read_policy(r);
@@ -263,11 +251,11 @@ void Agent::export_to(std::vector<uint8_t> &out) const {
     wrap_file(kFileKindCertificate, payload, out);
 }
 
-std::unique_ptr<Agent> Agent::load_export(const uint8_t *data, size_t size) {
+std::unique_ptr<Agent> Agent::load_export(const uint8_t *data, size_t size, uint32_t version) {
     ByteReader r(data, size);
     const uint64_t obs_dim = r.u64(), act_dim = r.u64();
     check_dims_read(obs_dim, act_dim);
-    const AgentConfig config = stored_config(r.str(kMaxOptionsBytes), obs_dim, act_dim);
+    const AgentConfig config = stored_config(r.str(kMaxOptionsBytes), obs_dim, act_dim, version);
     auto agent = std::make_unique<Agent>(int(obs_dim), int(act_dim), config, 0, true);
     Agent &g = *agent;
     g.read_policy(r);
@@ -287,7 +275,7 @@ std::unique_ptr<Agent> Agent::load_file(const std::vector<uint8_t> &file) {
     size_t size;
     unwrap_any_file(file, &kind, &version, &payload, &size);
     if (kind == kFileKindAgent) return load(payload, size, version);
-    if (kind == kFileKindCertificate) return load_export(payload, size);
+    if (kind == kFileKindCertificate) return load_export(payload, size, version);
     fail(CAC_ERR_FORMAT, "path: the cac file holds another kind of object");
 }
 

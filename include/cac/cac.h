@@ -17,116 +17,74 @@
  * Unknown keys, repeated keys and malformed or out-of-range values are CAC_ERR_INVALID_ARG,
  * with a message that names the key.
  *
- * Agent keys (cac_agent_create):
- *   actor_hidden=256,256       actor hidden widths (ReLU), 1..8 layers of 1..4096
- *   critic_hidden=256,256      critic hidden widths (ReLU), 1..8 layers of 1..4096
- *   obs_scale=auto             per-dimension factors (obs_dim numbers) applied to observations
- *                              before the networks see them, none, or auto: the built-in
- *                              environment's own (cart-pole stretches the angle's safe range
- *                              to the position's), taken at the first cac_train of an agent
- *                              that has no data yet, else none
- *   safety_gradient=loss       g1 of the restricted update: loss (grad of J1, entropy term
- *                              included, as in the paper) or critic (grad of E[-min Q1] only)
- *   gamma=0.99                 discount, in (0, 1)
- *   tau=0.005                  Polyak rate of the target critics, in (0, 1]
- *   batch=256                  minibatch size, 1..65536
- *   buffer=1000000             replay capacity in transitions, >= batch
- *   warmup=1000                uniform-random actions before the policy acts (cac_train) and
- *                              transitions stored before gradient steps start
- *   updates_per_step=1         gradient steps per environment step in cac_train
- *   steps_per_update=1         cac_train takes its updates_per_step gradient steps after every
- *                              this many environment steps (counted over the agent's life),
- *                              1..1000: with K > 1 a run sees K times the environment steps
- *                              for the same compute, where simulating is cheap
- *   lr_actor=3e-4, lr_critic=3e-4, lr_alpha=3e-4   Adam learning rates
- *   lr_actor_stage2=lr_actor   the actor's rate in stage 2 (its own Adam moments)
- *   lr_actor_stage2_decay=0    if > 0, that rate falls linearly to 0 over this many stage-2
- *                              gradient steps (stage2_critic_warmup's included) and stays
- *                              there (0: constant)
+ * Agent keys (cac_agent_create), default first; types, ranges, which may change on a live
+ * agent and which are experimental: docs/options.md, generated from the one table that
+ * parses them.
+ *   actor_hidden=256,256       actor hidden widths (ReLU), 1 to 8 layers
+ *   critic_hidden=256,256      critic hidden widths (ReLU), 1 to 8 layers
+ *   obs_scale=auto             factors applied to observations before the networks; auto: the
+ *                              built-in environment's own, taken at the first cac_train of an
+ *                              agent with no data
+ *   gamma=0.99                 discount, below 1
+ *   tau=0.005                  Polyak rate of the target critics
+ *   batch=256                  minibatch size
+ *   buffer=1000000             replay capacity in transitions, at least batch
+ *   warmup=1000                uniform-random actions before the policy acts and transitions
+ *                              before gradient steps
+ *   updates_per_step=1         gradient steps of cac_train at each update point
+ *   steps_per_update=1         environment steps of cac_train between update points (over the
+ *                              agent's life)
+ *   lr_actor=0.0003            Adam rate of the actor
+ *   lr_actor_stage2=lr_actor   Adam rate of the actor in stage 2 (its own moments)
+ *   lr_actor_stage2_decay=0    if > 0, the stage-2 rate falls linearly to 0 over this many
+ *                              stage-2 gradient steps (experimental)
+ *   lr_critic=0.0003           Adam rate of the critics
+ *   lr_alpha=0.0003            Adam rate of the entropy temperature
  *   alpha_init=1               initial entropy temperature
  *   target_entropy=-act_dim    target entropy of the automatic temperature
- *   safety_target_action=mean  next action in the safety critic's target: mean (the
- *                              deterministic action, so Q1 estimates the policy that the
- *                              certificate V1(s) = Q1(s, pi_det(s)) speaks for; without it
- *                              Q1 prices the exploration noise, falls toward the walls and
- *                              the restriction stops the cart short of its target) or
- *                              sample (SAC's a' ~ pi)
- *   stage2_fixed_alpha=0       1: keep the entropy temperature stage 1 ended with in stage 2
- *   alpha0=0.1                 barrier decay rate in (0, 1): delta_h = min(h' + (alpha0-1)h, 0)
- *   beta0=0.1                  Lyapunov decay rate in (0, 1)
- *   lyapunov_power=1           the agent's navigation rewards (and the unsafe-ending value)
- *                              use l^POWER instead of l, POWER in [0.05, 4]; below 1 it
- *                              steepens a quadratic l next to the goal. The r2 an
- *                              environment reports in cac_step_info uses l itself
- *   restrict=zero              stage-2 actor direction: zero (e.g1 >= 0, paper Eq. 10),
- *                              dot:DELTA (e.g1 >= DELTA), cos:DELTA (cos(e, g1) >= DELTA,
- *                              DELTA in [0, 1)), none (unrestricted, e = g2)
- *   restrict_space=step        step: the restriction acts on the Adam step of the navigation
- *                              gradient (its moments are kept apart from stage 1's), so
- *                              e.g1 >= c holds for the step actually taken; gradient: e* is
- *                              computed from the raw gradients g1, g2 and fed to Adam
- *   restrict_check=stage1      what a stage-2 actor step must keep on its own batch, checked
- *                              after the step, which is halved up to restrict_backtracks
- *                              times (else not taken) until it holds. The batch's safety is
- *                              mean min_k Q1_k(s, pi_det(s)), the certificate's value: stage1,
- *                              at least the smaller of its value before the step and that of
- *                              the policy stage 2 began with, less the tolerance; step, at
- *                              least its value before the step less the tolerance; none, the
- *                              first-order rule alone (the paper's). restrict=none checks nothing
- *   restrict_tolerance=0.001   allowed fall of the batch's safety, as a fraction of V_max
- *   restrict_backtracks=6      halvings of a step before it is refused, 0..30
+ *   alpha0=0.1                 barrier decay rate of the safety reward (paper Eq. 4)
+ *   beta0=0.1                  Lyapunov decay rate of the navigation reward (paper Eq. 5)
+ *   lyapunov_power=1           the navigation rewards see l^POWER instead of l (experimental)
+ *   restrict=zero              stage-2 actor direction: e.g1 >= 0 (paper Eq. 10),
+ *                              unrestricted, e.g1 >= DELTA, or cos(e, g1) >= DELTA
+ *   restrict_space=step        the restriction acts on the Adam step of g2 (step) or on the
+ *                              raw gradients (experimental)
+ *   restrict_check=stage1      what a stage-2 step keeps on its batch (docs/stage2-step.md);
+ *                              none: the first-order rule alone
+ *   restrict_tolerance=0.001   allowed fall of the batch's safety in a stage-2 step, as a
+ *                              fraction of V_max (experimental)
+ *   restrict_backtracks=6      halvings of a stage-2 step before it is not taken
+ *                              (experimental)
  *   stage2_critic_warmup=0     first stage-2 gradient steps that train only the critics
- *                              (the actor and the entropy temperature hold)
- *   unsafe_terminal_value=1    at a termination in an unsafe state the navigation target
- *                              adds gamma * (-beta0 L / (1 - gamma)) with
- *                              L = l(s')^lyapunov_power, the return of staying there
- *                              forever (0: nothing, the plain SAC target);
- *                              without it, non-positive navigation rewards make ending an
- *                              episode early look best
- *   unsafe_terminal_lyapunov=auto  if >= 0, the Lyapunov value used in that return instead
- *                              of l(s'); -1: l(s'); auto: the largest l over the built-in
- *                              environment's safe set (cart-pole; -1 for the others), taken
- *                              at the first cac_train
- *   safe_termination_bootstraps=1  a termination in a safe state (every h_i(s') >= 0, as at
- *                              auv_pool's goal when reached in the safe set) is terminal
- *                              for the navigation critic only: the safety critic's target
- *                              bootstraps there, as at the time limit, so reaching the goal
- *                              does not read as a failure (0: terminal for both, SPEC 1.6's
- *                              target; checkpoints older than this key load with 0). Not for
- *                              trade-off agents (one critic, every termination terminal)
- *                              nor for time limits made terminal by timelimit_terminal. A
- *                              host whose episodes end in a failure must report some
- *                              h_i(s') < 0 there, as auv_pool does at a collision (h = -5)
- *   reward=cac                 cac (two critics), or tradeoff:X with X in [0, 1]: one critic
- *                              trained on X r1 + (1 - X) r2 (the trade-off baseline)
- *   epsilon=0.05               certified = certificate >= 1 - epsilon, epsilon in [0, 1]
- *   query_precision=auto       how the safety queries read the safety critic's inner
- *                              weights (every layer but the first and the last): float;
- *                              half, stored as IEEE half, converted exactly and summed in
- *                              float; or auto, half when those weights of both twins pass
- *                              512 KB in float (3x256 critics: 1 MB; 2x256 and smaller stay
- *                              float; so does a build without AVX2+F16C+FMA or AVX-512,
- *                              whose half products are scalar). A batch-1 query reads them
- *                              all, and 1 MB of them does not stay in a 1 MB L2: half takes
- *                              about 0.5-0.7 of the float time there. Measured on trained
- *                              agents (docs/performance.md,
- *                              examples/query_precision): values within 0.02 of the float
- *                              ones (V_max = 100), certificates within 2e-4, no `certified`
- *                              changed. Half answers are not bit-equal to the float critic
- *                              that training uses; they are the same after a save and a
- *                              load. While half is on, every critic update also refreshes
- *                              the half copy. A twin with a parameter beyond +-65504 (the
- *                              largest half) is queried in float. Agents saved before auto
- *                              existed keep the float they were made with. May change on a
- *                              live agent (cac_agent_set_options).
- *   backup_entropy=0           1: the safety critic's target keeps SAC's entropy term
- *   timelimit_terminal=0       1: treat truncation (cac_step_info.truncated, or a pushed
- *                              transition's `truncated`) as terminal (no bootstrap); V_max becomes
- *                              (1 - gamma^max_steps) / (1 - gamma) with max_steps below
- *   max_steps=500              episode length used for V_max when timelimit_terminal=1
- *   threads=1                  worker threads for gradient steps, 1..64; the results do not
- *                              depend on it (same seed, same bits)
+ *                              (experimental)
+ *   unsafe_terminal_value=1    an unsafe ending's navigation target adds the return of staying
+ *                              there forever (experimental)
+ *   unsafe_terminal_lyapunov=auto the l of that return: -1 l(s'), >= 0 this value, auto the
+ *                              environment's largest l over its safe set (experimental)
+ *   safe_termination_bootstraps=1 the safety critic bootstraps at a termination in a safe
+ *                              state (a goal) (experimental)
+ *   stage2_fixed_alpha=0       keep stage 1's entropy temperature through stage 2
+ *                              (experimental)
+ *   safety_target_action=mean  next action of the safety critic's target: deterministic (mean)
+ *                              or sampled (SAC's) (experimental)
+ *   safety_gradient=loss       g1 of the restriction: grad J1 (loss) or grad E[-min Q1]
+ *                              without the entropy term (experimental)
+ *   reward=cac                 two critics (cac) or one on X r1 + (1 - X) r2 (the trade-off
+ *                              baseline)
+ *   epsilon=0.05               certified means certificate >= 1 - epsilon until cac_calibrate
+ *                              sets a threshold
+ *   query_precision=auto       how safety queries read the critic's inner weights; auto: half
+ *                              where that pays
+ *   backup_entropy=0           the safety critic's target keeps SAC's entropy term
+ *                              (experimental)
+ *   timelimit_terminal=0       truncation at the time limit is terminal; V_max then counts
+ *                              max_steps (experimental)
+ *   max_steps=500              episode length for V_max when timelimit_terminal=1
+ *                              (experimental)
+ *   threads=1                  worker threads of a gradient step (the results do not depend on
+ *                              it)
  *   progress_every=1000        environment steps between progress callbacks of cac_train
+ *   publish_every=1            gradient steps between publications of the weights queries read
  *
  * Environment keys (cac_env_create):
  *   cartpole: max_steps=500, force_mag=10, gravity=9.8, masscart=1, masspole=0.1,

@@ -48,7 +48,7 @@ version_info = (version_number // 10000, version_number // 100 % 100, version_nu
 #: cac_version_string() of the loaded library, e.g. "0.2.0".
 library_version = _lib.LIB.cac_version_string().decode()
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "Agent", "Env", "Box", "Safety", "SafetyBatch", "ShieldInfo", "Reporter",

@@ -469,8 +469,13 @@ TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
 // The payload of a's checkpoint with the options text's `;KEY=...` pair removed, as a file
 // from before KEY existed would hold it. The payload: obs_dim, act_dim (u64 each), then the
 // options as a u64 length and bytes.
+// a's payload as format version 2 wrote it: without the step check's record at its end (a
+// flag, the stage-1 actor in stage 2, two counters) and without `key` in its options.
 std::vector<uint8_t> payload_without_key(const Agent &a, const std::string &key) {
-    const std::vector<uint8_t> old = payload_of(a);
+    std::vector<uint8_t> old = payload_of(a);
+    const size_t check_bytes =
+        8 + 2 * 8 + (a.stage1_actor().empty() ? 0 : 8 + 4 * a.stage1_actor().size());
+    old.resize(old.size() - check_bytes);
     uint64_t len;
     std::memcpy(&len, old.data() + 16, sizeof len);
     std::string options(reinterpret_cast<const char *>(old.data() + 24), size_t(len));
@@ -494,7 +499,7 @@ TEST(AgentTerminal, CheckpointsWithoutTheKeyLoadWithoutTheBootstrap) {
     fill(*a, 20, 4);
     EXPECT_TRUE(round_trip(*a)->config().safe_termination_bootstraps);
     const std::vector<uint8_t> rebuilt = payload_without_key(*a, "safe_termination_bootstraps");
-    auto b = Agent::load(rebuilt.data(), rebuilt.size());
+    auto b = Agent::load(rebuilt.data(), rebuilt.size(), 2);
     EXPECT_FALSE(b->config().safe_termination_bootstraps);
     EXPECT_NE(b->config().canonical.find("safe_termination_bootstraps=0"), std::string::npos);
     std::vector<uint8_t> old = payload_of(*a);
@@ -715,7 +720,7 @@ TEST(AgentQueryHalf, CheckpointsWithoutTheKeyQueryInFloat) {
     EXPECT_EQ(a->config().query_half, half_products_vectorized());
     EXPECT_EQ(round_trip(*a)->config().query_half, half_products_vectorized());
     const std::vector<uint8_t> old = payload_without_key(*a, "query_precision");
-    auto b = Agent::load(old.data(), old.size());
+    auto b = Agent::load(old.data(), old.size(), 2);
     EXPECT_FALSE(b->config().query_half);
     EXPECT_NE(b->config().canonical.find("query_precision=float"), std::string::npos);
 }
