@@ -6,11 +6,12 @@ set -euo pipefail
 # tool only (examples/draw_auv), librsvg2-bin turns its SVG into PNG.
 # clang and libclang-rt-14-dev are for the libFuzzer targets (scripts/fuzz.sh); numpy,
 # pytest, tqdm and venv for the Python package (python/cac) and its tests; matplotlib for the
-# PNG pictures (tools/plot.py).
+# PNG pictures (tools/plot.py); distributed (Dask) for the Table II sweeps
+# (experiments/sweep).
 packages=(build-essential cmake pkg-config python3 libeigen3-dev libfcl-dev libccd-dev
           libgtest-dev libbenchmark-dev nlohmann-json3-dev librsvg2-bin clang libclang-rt-14-dev
           python3-numpy python3-pytest python3-tqdm python3-venv python3-setuptools python3-wheel
-          python3-matplotlib)
+          python3-matplotlib python3-distributed)
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch python3-numpy libopenblas0-pthread)
 fi
