@@ -20,7 +20,7 @@ find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(fcl 0.7 REQUIRED)
 
-# Matrix products run on Eigen's kernels (core/gemm.h says why not a BLAS); they are only
+# Matrix products run on Eigen's kernels (core/nn/gemm.h says why not a BLAS); they are only
 # fast when compiled for the machine's vector units. The default builds for the machine it
 # builds on; set CAC_MARCH to a baseline (e.g. x86-64-v3) for binaries that must run on
 # other CPUs, or to "" for the compiler's default.
@@ -38,33 +38,61 @@ endif()
 
 set(CAC_WARNINGS -Wall -Wextra)
 
-file(GLOB CAC_CORE_SOURCES CONFIGURE_DEPENDS
-     ${PROJECT_SOURCE_DIR}/core/*.cpp ${PROJECT_SOURCE_DIR}/sim/*.cpp)
-file(GLOB CAC_CAPI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/capi/*.cpp)
+# The library's layers (docs/design.md states the rule): each is a static library built
+# against an include root that holds only itself and the layers below it, so an include
+# against the rule does not compile.
+#   core/common  <- core/nn <- core/rl <- core/loop <- capi
+#   core/common  <- sim      <- core/loop
+set(CAC_LAYER_ROOTS ${CMAKE_BINARY_DIR}/layers)
+function(cac_layer name dir)
+  cmake_parse_arguments(L "" "" "SEES;LINKS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${dir}/*.cpp)
+  set(root ${CAC_LAYER_ROOTS}/${name})
+  foreach(seen ${dir} ${L_SEES})
+    get_filename_component(parent ${root}/${seen} DIRECTORY)
+    file(MAKE_DIRECTORY ${parent})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${seen} ${root}/${seen} SYMBOLIC)
+  endforeach()
+  add_library(cac_${name} STATIC ${sources})
+  set_target_properties(cac_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON
+                        CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  target_include_directories(cac_${name} PRIVATE ${root} ${PROJECT_SOURCE_DIR}/include)
+  # -fno-math-errno: the library never reads errno after a math call, and with it set sqrt
+  # and friends cannot be vectorized (Adam's update loop).
+  target_compile_options(cac_${name} PRIVATE ${CAC_WARNINGS} -fno-math-errno
+                         PUBLIC ${CAC_ARCH_FLAGS})
+  target_compile_definitions(cac_${name} PUBLIC EIGEN_NO_DEBUG EIGEN_DONT_PARALLELIZE)
+  target_link_libraries(cac_${name} PUBLIC ${L_LINKS})
+endfunction()
 
-# Everything but the exported C layer, as a static library: the shared library is built from
-# it, and the unit tests link it to reach internal functions.
-add_library(cac_core STATIC ${CAC_CORE_SOURCES})
-set_target_properties(cac_core PROPERTIES POSITION_INDEPENDENT_CODE ON
-                      CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-target_include_directories(cac_core PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/include)
-# -fno-math-errno: the library never reads errno after a math call, and with it set sqrt
-# and friends cannot be vectorized (Adam's update loop).
-target_compile_options(cac_core PRIVATE ${CAC_WARNINGS} -fno-math-errno PUBLIC ${CAC_ARCH_FLAGS})
-target_compile_definitions(cac_core PUBLIC EIGEN_NO_DEBUG EIGEN_DONT_PARALLELIZE)
-target_link_libraries(cac_core PUBLIC Eigen3::Eigen fcl Threads::Threads)
-# glibc's vector math library (part of libc6), for core/vector_math.cpp's AVX-512 path.
+cac_layer(common core/common LINKS Threads::Threads)
+cac_layer(nn core/nn SEES core/common LINKS cac_common)
+cac_layer(rl core/rl SEES core/common core/nn LINKS cac_nn)
+cac_layer(sim sim SEES core/common LINKS cac_common)
+cac_layer(loop core/loop SEES core/common core/nn core/rl sim LINKS cac_rl cac_sim)
+# Only the matrix products use Eigen and only the AUV pool uses FCL.
+target_link_libraries(cac_nn PRIVATE Eigen3::Eigen)
+target_link_libraries(cac_sim PRIVATE fcl)
+# glibc's vector math library (part of libc6), for core/common/vector_math.cpp's AVX-512 path.
 find_library(CAC_MVEC_LIBRARY mvec)
 if(CAC_MVEC_LIBRARY)
-  target_compile_definitions(cac_core PRIVATE CAC_HAVE_MVEC)
-  target_link_libraries(cac_core PUBLIC ${CAC_MVEC_LIBRARY})
+  target_compile_definitions(cac_common PRIVATE CAC_HAVE_MVEC)
+  target_link_libraries(cac_common PUBLIC ${CAC_MVEC_LIBRARY})
 endif()
 
+# Every layer, with the whole tree as include root: for the unit tests, benchmarks, fuzz
+# targets and tools, which reach internal functions.
+add_library(cac_core INTERFACE)
+target_include_directories(cac_core INTERFACE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(cac_core INTERFACE cac_loop Eigen3::Eigen)
+
+file(GLOB CAC_CAPI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/capi/*.cpp)
 add_library(cac SHARED ${CAC_CAPI_SOURCES})
 set_target_properties(cac PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
                       CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_compile_definitions(cac PRIVATE CAC_BUILDING_LIBRARY)
 target_compile_options(cac PRIVATE ${CAC_WARNINGS})
+target_include_directories(cac PRIVATE ${PROJECT_SOURCE_DIR})
 target_include_directories(cac PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # Only cac_* leaves the library: the version script hides the static C++ runtime pieces and

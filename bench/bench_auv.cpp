@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "cac/cac.h"
-#include "core/options.h"
-#include "core/rng.h"
+#include "core/common/options.h"
+#include "core/common/rng.h"
 #include "sim/auv_pool.h"
 
 namespace {

@@ -8,7 +8,7 @@
 #include <dlfcn.h>
 
 // GCC 12 reports -W(maybe-)uninitialized inside its own AVX-512 intrinsics (a known false
-// positive, as in core/gemm.cpp and core/gemm_tiles.cpp).
+// positive, as in core/nn/gemm.cpp and core/nn/gemm_tiles.cpp).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
@@ -20,9 +20,9 @@
 #include <string>
 #include <vector>
 
-#include "core/aligned.h"
-#include "core/gemm.h"
-#include "core/half.h"
+#include "core/common/aligned.h"
+#include "core/nn/gemm.h"
+#include "core/nn/half.h"
 
 namespace {
 
@@ -88,7 +88,7 @@ void BM_EigenProduct(benchmark::State &state, Op op, int m, int n, int k) {
 }
 
 // Debian's single-threaded OpenBLAS, opened at run time if it is there (the library does not
-// link a BLAS; core/gemm.h says why), the product a PyTorch build on Debian runs on. Run
+// link a BLAS; core/nn/gemm.h says why), the product a PyTorch build on Debian runs on. Run
 // with OPENBLAS_CORETYPE unset, or it uses the kernels that variable names.
 using Sgemm = void (*)(int, int, int, int, int, int, float, const float *, int, const float *, int,
                        float, float *, int);

@@ -5,8 +5,8 @@
 
 #include "capi/guard.h"
 #include "capi/handles.h"
-#include "core/serialize.h"
-#include "core/trainer.h"
+#include "core/common/serialize.h"
+#include "core/loop/trainer.h"
 
 using cac::require_finite;
 using cac::capi::agent_of;

@@ -10,8 +10,8 @@
 #include <string>
 
 #include "cac/cac.h"
-#include "core/error.h"
-#include "core/finite.h"
+#include "core/common/error.h"
+#include "core/common/finite.h"
 
 namespace cac {
 namespace capi {

@@ -5,8 +5,8 @@
 #include <memory>
 #include <vector>
 
-#include "core/agent.h"
-#include "core/error.h"
+#include "core/common/error.h"
+#include "core/rl/agent.h"
 #include "sim/episode.h"
 
 struct cac_env {

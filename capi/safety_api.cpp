@@ -1,9 +1,9 @@
 // The safety runtime: cac_certify, cac_calibrate, cac_shield and the certificate file.
 #include "capi/guard.h"
 #include "capi/handles.h"
-#include "core/calibrate.h"
-#include "core/certify.h"
-#include "core/serialize.h"
+#include "core/common/serialize.h"
+#include "core/loop/calibrate.h"
+#include "core/loop/certify.h"
 
 using cac::require_finite;
 using cac::capi::agent_of;

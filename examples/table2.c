@@ -21,8 +21,8 @@
  * --steps-per-update, default 4, set when stage 1 or a trade-off agent is created; the stage-2
  * variants keep stage 1's; --options may not name the key again). Simulating auv_pool costs
  * microseconds and a gradient step at these shapes about 10 ms, so the budget is compute: at
- * the same compute, four times the environment steps made every variant safer here (docs/experiments.md).
- * N counts environment steps.
+ * the same compute, four times the environment steps made every variant safer here
+ * (docs/experiments.md). N counts environment steps.
  * --options apply when an agent is created (stage1, to0.5, to0.25); --stage2-options are set
  * on stage 1's agent after the variant's own (cac, unrestricted), from the keys that
  * cac_agent_set_options accepts, e.g. "safety_gradient=critic".

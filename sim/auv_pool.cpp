@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
+#include "core/common/error.h"
 #include "sim/json.h"
 
 namespace cac {

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "core/options.h"
-#include "core/rng.h"
+#include "core/common/options.h"
+#include "core/common/rng.h"
 #include "sim/auv_world.h"
 #include "sim/env.h"
 

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/error.h"
-#include "core/rng.h"
+#include "core/common/error.h"
+#include "core/common/rng.h"
 #include "sim/json.h"
 
 namespace cac {

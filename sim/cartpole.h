@@ -7,7 +7,7 @@
 #include <memory>
 #include <string>
 
-#include "core/options.h"
+#include "core/common/options.h"
 #include "sim/env.h"
 
 namespace cac {

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
+#include "core/common/error.h"
 
 namespace cac {
 namespace sim {

@@ -4,7 +4,7 @@
 #include <limits>
 #include <string>
 
-#include "core/error.h"
+#include "core/common/error.h"
 #include "sim/json.h"
 
 namespace cac {

@@ -43,7 +43,7 @@ class Env {
     virtual EnvKind kind() const { return EnvKind::custom; }
 
     // What the environment knows of its own scales, for the agent keys left at auto
-    // (core/agent_config.h): a factor per observation entry that brings the entries to
+    // (core/rl/agent_config.h): a factor per observation entry that brings the entries to
     // comparable ranges (empty: none known), and the largest Lyapunov value over the safe
     // set (negative: not known).
     virtual std::vector<double> observation_scale() const { return {}; }

@@ -5,9 +5,9 @@
 #include <cstdint>
 #include <string>
 
-#include "core/error.h"
-#include "core/finite.h"
-#include "core/rewards.h"
+#include "core/common/error.h"
+#include "core/common/finite.h"
+#include "core/common/rewards.h"
 #include "sim/json.h"
 
 namespace cac {

@@ -8,7 +8,7 @@
 #include <memory>
 #include <vector>
 
-#include "core/rng.h"
+#include "core/common/rng.h"
 #include "sim/env.h"
 
 namespace cac {

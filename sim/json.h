@@ -5,7 +5,7 @@
 #include <cmath>
 #include <string>
 
-#include "core/options.h"
+#include "core/common/options.h"
 
 namespace cac {
 namespace sim {

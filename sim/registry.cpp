@@ -2,8 +2,8 @@
 
 #include <string>
 
-#include "core/error.h"
-#include "core/options.h"
+#include "core/common/error.h"
+#include "core/common/options.h"
 #include "sim/auv_pool.h"
 #include "sim/cartpole.h"
 

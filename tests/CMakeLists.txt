@@ -13,13 +13,13 @@ target_link_libraries(cac_unit_tests PRIVATE cac_core GTest::gtest_main)
 target_compile_options(cac_unit_tests PRIVATE ${CAC_WARNINGS})
 gtest_discover_tests(cac_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS unit)
 
-# core/half.cpp once more for each instruction set it has a path for (x86-64-v3: AVX2, F16C
+# core/nn/half.cpp once more for each instruction set it has a path for (x86-64-v3: AVX2, F16C
 # and FMA; the x86-64 baseline: scalar), each in a namespace of its own, so that the unit
 # tests check every path whatever this build's -march (tests/unit/test_half.cpp).
 foreach(variant "v3;x86-64-v3" "base;x86-64")
   list(GET variant 0 tag)
   list(GET variant 1 march)
-  add_library(cac_half_${tag} OBJECT ${PROJECT_SOURCE_DIR}/core/half.cpp)
+  add_library(cac_half_${tag} OBJECT ${PROJECT_SOURCE_DIR}/core/nn/half.cpp)
   target_compile_options(cac_half_${tag} PRIVATE -march=${march} ${CAC_WARNINGS})
   target_compile_definitions(cac_half_${tag} PRIVATE CAC_HALF_NAMESPACE=cac_half_${tag})
   target_include_directories(cac_half_${tag} PRIVATE ${PROJECT_SOURCE_DIR})

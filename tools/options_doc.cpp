@@ -1,9 +1,9 @@
-// Prints docs/options.md from the option table (core/agent_options.cpp):
+// Prints docs/options.md from the option table (core/rl/agent_options.cpp):
 //   tools/options_doc > docs/options.md
 // The unit test AgentOptions.DocsAreTheTable fails while the file differs.
 #include <cstdio>
 
-#include "core/agent_options.h"
+#include "core/rl/agent_options.h"
 
 int main() {
     const std::string md = cac::agent_options_markdown();

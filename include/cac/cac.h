@@ -217,8 +217,8 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
     uint64_t restrict_unconstrained, restrict_projected, restrict_fallback;
     uint64_t refused_steps; /* gradient steps refused because a parameter became non-finite */
     /* ---- added in 0.2 (a host built against 0.1 does not see them) ---- */
-    double elapsed_seconds;  /* since the current cac_train / cac_certify call began */
-    uint64_t call_steps;     /* environment steps of that call so far */
+    double elapsed_seconds;    /* since the current cac_train / cac_certify call began */
+    uint64_t call_steps;       /* environment steps of that call so far */
     uint64_t call_steps_total; /* the steps it was asked for: with the two above, rate and ETA */
     /* ---- added in 0.3 ---- */
     uint64_t check_backtracks; /* stage-2 steps halved by restrict_check, each halving counted */
@@ -306,8 +306,7 @@ CAC_API cac_status cac_env_set_state(cac_env *env, const double *state, size_t l
 typedef struct cac_env_state_callbacks {
     size_t state_size; /* 1..CAC_MAX_ENV_STATE */
     int (*get_state)(void *user, double *state);
-    int (*set_state)(void *user, const double *state, float *obs, float *barrier,
-                     float *lyapunov);
+    int (*set_state)(void *user, const double *state, float *obs, float *barrier, float *lyapunov);
 } cac_env_state_callbacks;
 #define CAC_MAX_ENV_STATE 1000000
 CAC_API cac_status cac_env_set_state_callbacks(cac_env *env,
@@ -325,8 +324,9 @@ CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage);
  * change: restrict, lr_actor_stage2, lr_actor_stage2_decay, restrict_space,
  * stage2_critic_warmup, stage2_fixed_alpha, safety_gradient, unsafe_terminal_value,
  * unsafe_terminal_lyapunov, safe_termination_bootstraps, epsilon, query_precision,
- * updates_per_step, steps_per_update, progress_every; any other key is CAC_ERR_INVALID_ARG naming it. All or
- * nothing; the new values are saved with the agent. Not while another thread queries it. */
+ * updates_per_step, steps_per_update, progress_every; any other key is CAC_ERR_INVALID_ARG naming
+ * it. All or nothing; the new values are saved with the agent. Not while another thread queries it.
+ */
 CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options);
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage);
 CAC_API cac_status cac_agent_act(cac_agent *agent, const float *obs, size_t obs_len,
@@ -344,8 +344,7 @@ CAC_API cac_status cac_agent_stats(const cac_agent *agent, cac_train_stats *out)
 /* The same for a struct of `size` bytes (pass sizeof(cac_train_stats)): fills the fields that
  * fit, so the struct can grow at its end without an older host's copy overflowing.
  * INVALID_ARG when size is smaller than the 0.1 struct. */
-CAC_API cac_status cac_agent_stats_sized(const cac_agent *agent, cac_train_stats *out,
-                                         size_t size);
+CAC_API cac_status cac_agent_stats_sized(const cac_agent *agent, cac_train_stats *out, size_t size);
 /* Episodes on env with deterministic actions. */
 CAC_API cac_status cac_evaluate(cac_agent *agent, cac_env *env, uint32_t episodes,
                                 cac_eval_result *out);
@@ -426,8 +425,8 @@ typedef struct cac_calibration {
  * every answer means certificate >= threshold. states 100..CAC_MAX_CALIBRATION_STATES,
  * horizon >= 1, confidence in (0, 1). Allowed on exported agents. */
 #define CAC_MAX_CALIBRATION_STATES 1000000
-CAC_API cac_status cac_calibrate(cac_agent *agent, cac_env *env, uint32_t states,
-                                 uint32_t horizon, double confidence, cac_calibration *out);
+CAC_API cac_status cac_calibrate(cac_agent *agent, cac_env *env, uint32_t states, uint32_t horizon,
+                                 double confidence, cac_calibration *out);
 /* The last calibration (BAD_STATE if the agent has none). */
 CAC_API cac_status cac_agent_calibration(const cac_agent *agent, cac_calibration *out);
 

@@ -7,8 +7,8 @@
 #include <exception>
 #include <vector>
 
-#include "core/agent.h"
-#include "core/serialize.h"
+#include "core/common/serialize.h"
+#include "core/rl/agent.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     if (size == 0) return 0;

@@ -5,8 +5,8 @@
 #include <exception>
 #include <string>
 
-#include "core/agent_config.h"
-#include "core/certify.h"
+#include "core/loop/certify.h"
+#include "core/rl/agent_config.h"
 #include "sim/registry.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "core/agent.h"
-#include "core/serialize.h"
+#include "core/common/serialize.h"
+#include "core/rl/agent.h"
 
 namespace {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <vector>
 
-#include "core/adam.h"
+#include "core/nn/adam.h"
 
 namespace cac {
 namespace {

@@ -10,12 +10,12 @@
 #include <string>
 #include <vector>
 
-#include "core/agent.h"
-#include "core/critic_input.h"
-#include "core/error.h"
-#include "core/half.h"
-#include "core/mlp.h"
-#include "core/serialize.h"
+#include "core/common/error.h"
+#include "core/common/serialize.h"
+#include "core/nn/critic_input.h"
+#include "core/nn/half.h"
+#include "core/nn/mlp.h"
+#include "core/rl/agent.h"
 
 namespace cac {
 namespace {

@@ -1,4 +1,4 @@
-// The option table (core/agent_options.cpp) is the one list of agent keys: the parser, the
+// The option table (core/rl/agent_options.cpp) is the one list of agent keys: the parser, the
 // canonical text, the live keys, checkpoint migration, docs/options.md and the header's
 // list all agree with it.
 #include <gtest/gtest.h>
@@ -11,11 +11,11 @@
 #include <utility>
 #include <vector>
 
-#include "core/agent_config.h"
-#include "core/agent_options.h"
-#include "core/error.h"
-#include "core/options.h"
-#include "core/serialize.h"
+#include "core/common/error.h"
+#include "core/common/options.h"
+#include "core/common/serialize.h"
+#include "core/rl/agent_config.h"
+#include "core/rl/agent_options.h"
 
 namespace cac {
 namespace {

@@ -1,13 +1,13 @@
-// The arrays the kernels stream through start on a cache line (core/aligned.h), whatever
+// The arrays the kernels stream through start on a cache line (core/common/aligned.h), whatever
 // their size: small ones from the heap, large ones (past malloc's mmap threshold) included.
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <memory>
 
-#include "core/agent.h"
-#include "core/aligned.h"
-#include "core/mlp.h"
+#include "core/common/aligned.h"
+#include "core/nn/mlp.h"
+#include "core/rl/agent.h"
 
 namespace cac {
 namespace {

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
-#include "core/options.h"
+#include "core/common/error.h"
+#include "core/common/options.h"
 #include "sim/auv_pool.h"
 
 namespace cac {

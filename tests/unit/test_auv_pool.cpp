@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "auv_geometry_reference.h"
-#include "core/error.h"
-#include "core/options.h"
-#include "core/rng.h"
+#include "core/common/error.h"
+#include "core/common/options.h"
+#include "core/common/rng.h"
 #include "sim/auv_pool.h"
 #include "sim/auv_world.h"
 #include "sim/registry.h"

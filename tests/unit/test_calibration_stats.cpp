@@ -9,8 +9,8 @@
 #include <functional>
 #include <vector>
 
-#include "core/calibration_stats.h"
-#include "core/rng.h"
+#include "core/common/rng.h"
+#include "core/loop/calibration_stats.h"
 
 namespace cac {
 namespace {

@@ -9,8 +9,8 @@
 #include <memory>
 #include <string>
 
-#include "core/error.h"
-#include "core/options.h"
+#include "core/common/error.h"
+#include "core/common/options.h"
 #include "sim/cartpole.h"
 
 namespace cac {

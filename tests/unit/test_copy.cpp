@@ -7,7 +7,7 @@
 #include <cstring>
 #include <vector>
 
-#include "core/copy.h"
+#include "core/common/copy.h"
 
 namespace cac {
 namespace {

@@ -1,5 +1,5 @@
 // The agent keys left at auto take what the environment knows of itself at the first
-// cac_train (core/trainer.cpp): obs_scale and unsafe_terminal_lyapunov.
+// cac_train (core/loop/trainer.cpp): obs_scale and unsafe_terminal_lyapunov.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "core/agent.h"
-#include "core/error.h"
-#include "core/serialize.h"
-#include "core/trainer.h"
+#include "core/common/error.h"
+#include "core/common/serialize.h"
+#include "core/loop/trainer.h"
+#include "core/rl/agent.h"
 #include "sim/cartpole.h"
 #include "sim/registry.h"
 

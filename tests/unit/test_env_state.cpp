@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
+#include "core/common/error.h"
 #include "sim/auv_pool.h"
 #include "sim/cartpole.h"
 #include "sim/custom_env.h"

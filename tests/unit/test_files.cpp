@@ -15,9 +15,9 @@
 #include <thread>
 #include <vector>
 
-#include "core/agent.h"
-#include "core/error.h"
-#include "core/serialize.h"
+#include "core/common/error.h"
+#include "core/common/serialize.h"
+#include "core/rl/agent.h"
 
 namespace cac {
 namespace {

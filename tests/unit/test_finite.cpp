@@ -6,7 +6,7 @@
 #include <limits>
 #include <vector>
 
-#include "core/finite.h"
+#include "core/common/finite.h"
 
 namespace cac {
 namespace {

@@ -1,4 +1,4 @@
-// Half storage (core/half.h): the conversion against a brute-force search for the nearest
+// Half storage (core/nn/half.h): the conversion against a brute-force search for the nearest
 // half, every half through a round trip, the vector conversion against the scalar one, and
 // the half-weight dense layer against a double-precision sum over the same weights.
 #include <gtest/gtest.h>
@@ -8,8 +8,8 @@
 #include <cstring>
 #include <vector>
 
-#include "core/half.h"
-#include "core/rng.h"
+#include "core/common/rng.h"
+#include "core/nn/half.h"
 
 // The same source compiled for x86-64-v3 (AVX2, F16C, FMA) and for the x86-64 baseline (no
 // F16C: the scalar code), each in a namespace of its own (tests/CMakeLists.txt), so that every

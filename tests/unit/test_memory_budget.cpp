@@ -6,9 +6,9 @@
 
 #include <string>
 
-#include "core/agent.h"
-#include "core/error.h"
-#include "core/memory_budget.h"
+#include "core/common/error.h"
+#include "core/rl/agent.h"
+#include "core/rl/memory_budget.h"
 
 namespace cac {
 namespace {

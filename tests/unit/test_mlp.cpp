@@ -5,8 +5,8 @@
 #include <cmath>
 #include <vector>
 
-#include "core/gemm_tiles.h"
-#include "core/mlp.h"
+#include "core/nn/gemm_tiles.h"
+#include "core/nn/mlp.h"
 
 namespace cac {
 namespace {
@@ -389,9 +389,9 @@ TEST(Gemm, EdgesLeadingDimensionsAndEpiloguesMatchNaiveProduct) {
 }
 
 // The tiled kernel (AVX-512 builds) sums each element of C in one chain of fused
-// multiply-adds over p, from C (accumulating), the bias or zero, as core/gemm.cpp's narrow
+// multiply-adds over p, from C (accumulating), the bias or zero, as core/nn/gemm.cpp's narrow
 // product relies on: checked here against that chain in scalar code for every product order.
-// (Shapes with one row or k = 1 take other paths of core/gemm.cpp: not here.)
+// (Shapes with one row or k = 1 take other paths of core/nn/gemm.cpp: not here.)
 TEST(Gemm, TiledProductSumsEachElementInOneFusedChain) {
     if (!tiles::available()) GTEST_SKIP() << "this build uses Eigen's product";
     Rng rng(17);
@@ -479,7 +479,7 @@ TEST(Gemm, MatrixVectorMatchesNaiveProduct) {
     }
 }
 
-// gemv_n sums each row in the order core/gemm.cpp documents, whatever the build's vector
+// gemv_n sums each row in the order core/nn/gemm.cpp documents, whatever the build's vector
 // width: rows in spans of 256 or 128 keep one sum over the columns, spans of 64, 32 and 16
 // split it into 2, 4 and 8 interleaved sums added in order. Reproduced here in scalar code to
 // the bit: fused steps on builds with FMA, a product then a sum without (the rows past the

@@ -1,4 +1,4 @@
-// The closed forms of core/restrict.cpp against the problem they solve,
+// The closed forms of core/rl/restrict.cpp against the problem they solve,
 //     max e.g2  s.t.  constraint(e, g1),  ||e|| <= ||g2||,
 // checked directly: e must be feasible, and a brute-force search over feasible candidates
 // (random points in and on the ball, points on the constraint boundary, perturbations of e)
@@ -10,9 +10,9 @@
 #include <cmath>
 #include <vector>
 
-#include "core/error.h"
-#include "core/restrict.h"
-#include "core/rng.h"
+#include "core/common/error.h"
+#include "core/common/rng.h"
+#include "core/rl/restrict.h"
 
 namespace cac {
 namespace {

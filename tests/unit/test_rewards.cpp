@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "core/rewards.h"
+#include "core/common/rewards.h"
 
 namespace cac {
 namespace {

@@ -10,11 +10,11 @@
 #include <memory>
 #include <vector>
 
-#include "core/agent.h"
-#include "core/calibrate.h"
-#include "core/certify.h"
-#include "core/error.h"
-#include "core/serialize.h"
+#include "core/common/error.h"
+#include "core/common/serialize.h"
+#include "core/loop/calibrate.h"
+#include "core/loop/certify.h"
+#include "core/rl/agent.h"
 #include "sim/registry.h"
 
 namespace cac {

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "core/squashed_gaussian.h"
+#include "core/nn/squashed_gaussian.h"
 
 namespace cac {
 namespace {

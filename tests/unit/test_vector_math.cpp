@@ -6,9 +6,9 @@
 #include <cmath>
 #include <vector>
 
-#include "core/rng.h"
-#include "core/squashed_gaussian.h"
-#include "core/vector_math.h"
+#include "core/common/rng.h"
+#include "core/common/vector_math.h"
+#include "core/nn/squashed_gaussian.h"
 
 namespace cac {
 namespace {

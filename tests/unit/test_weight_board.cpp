@@ -1,4 +1,4 @@
-// Queries while training runs (core/weight_board.h): threads querying and shielding one agent
+// Queries while training runs (core/rl/weight_board.h): threads querying and shielding one agent
 // while another thread takes gradient steps on it only ever see answers of a published
 // snapshot, never a mix of two; publication leaves a snapshot equal to the agent's weights.
 #include <gtest/gtest.h>
@@ -10,8 +10,8 @@
 #include <thread>
 #include <vector>
 
-#include "core/agent.h"
-#include "core/rng.h"
+#include "core/common/rng.h"
+#include "core/rl/agent.h"
 
 namespace cac {
 namespace {

@@ -1,0 +1,292 @@
+// The CAC agent: a SAC actor, the twin safety critic Q1 (the certificate), the twin
+// navigation critic Q2 (stage 2), their targets and optimizers, the entropy temperature, the
+// replay buffer and every workspace a gradient step needs, all made at construction.
+#ifndef CAC_CORE_AGENT_H
+#define CAC_CORE_AGENT_H
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "core/common/aligned.h"
+#include "core/common/rng.h"
+#include "core/common/serialize.h"
+#include "core/common/thread_pool.h"
+#include "core/nn/adam.h"
+#include "core/nn/mlp.h"
+#include "core/nn/squashed_gaussian.h"
+#include "core/rl/agent_config.h"
+#include "core/rl/replay_buffer.h"
+#include "core/rl/weight_board.h"
+
+namespace cac {
+
+// A twin critic (two Q networks), their targets, gradients and optimizers.
+struct TwinCritic {
+    MlpLayout layout;
+    Floats params[2], target[2], grad[2];
+    // params transposed for the backward passes (mlp_transpose_weights), valid while
+    // transposed_fresh: every change of params clears it.
+    Floats transposed[2];
+    bool transposed_fresh[2] = {false, false};
+    const float *fresh_transposed(int twin);
+    // params as half for the safety queries when query_precision resolves to half (safety
+    // critic only), kept current by every change of params while it does. half_ok: every
+    // parameter is within the half range; a twin without it is queried in float.
+    Halves half[2];
+    bool half_ok[2] = {false, false};
+    void convert_to_half(int twin);  // half[twin] and half_ok[twin] from params[twin]
+    const uint16_t *query_half(int twin, bool wanted) const {
+        return wanted && half_ok[twin] ? half[twin].data() : nullptr;
+    }
+    Adam adam[2];
+    MlpWorkspace ws[2];                // training batch
+    Floats q[2];                       // per-sample outputs kept between phases
+    double mse[2] = {0, 0};            // last regression loss of each twin
+    bool refused[2] = {false, false};  // last update refused (non-finite gradient)
+    double loss = 0;                   // their mean
+};
+
+struct Transition {
+    const float *obs, *action, *next_obs, *barrier, *next_barrier;
+    size_t n_barriers;
+    float lyapunov, next_lyapunov;
+    bool terminated;
+    bool truncated = false;  // the time limit: terminal only with timelimit_terminal=1
+};
+
+struct Safety {
+    float value, certificate;
+    bool certified;
+};
+
+// What cac_calibrate measured and chose (include/cac/cac.h, cac_calibration); saved with
+// the agent. Until `present`, certified means certificate >= 1 - epsilon.
+struct Calibration {
+    bool present = false;
+    uint32_t states = 0, horizon = 0, unsafe = 0, certified = 0, certified_unsafe = 0;
+    double confidence = 0, threshold = 0, risk_bound = 0, auroc = 0, epsilon = 0;
+};
+
+struct ShieldResult {
+    bool intervened = false;
+    float nominal_certificate = 0, applied_certificate = 0;
+};
+
+struct AgentCounters {
+    uint64_t env_steps = 0, gradient_steps = 0, episodes = 0;
+    uint64_t restrict_unconstrained = 0, restrict_projected = 0, restrict_fallback = 0;
+    uint64_t refused_steps = 0;
+    double actor_loss = 0;
+};
+
+// What the stage-2 step check did (restrict_check): halvings of steps and steps refused
+// outright because no halving passed.
+struct StepCheckCounters {
+    uint64_t backtracks = 0, rejected = 0;
+};
+
+class Agent {
+  public:
+    // serving: only the actor and the safety critic, for an agent read from an exported
+    // certificate file; the training calls then throw BAD_STATE.
+    Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed, bool serving = false);
+
+    int obs_dim() const { return obs_dim_; }
+    int act_dim() const { return act_dim_; }
+    int stage() const { return stage_; }
+    const AgentConfig &config() const { return config_; }
+    double alpha() const;
+    const AgentCounters &counters() const { return counters_; }
+    const StepCheckCounters &check_counters() const { return check_counters_; }
+    AgentCounters &counters() { return counters_; }
+    const TwinCritic &safety_critic() const { return critic_[0]; }
+    const TwinCritic &navigation_critic() const { return critic_[1]; }
+    const ReplayBuffer &buffer() const { return buffer_; }
+    const MlpLayout &actor_layout() const { return actor_layout_; }
+    const Floats &actor_params() const { return actor_params_; }
+
+    // 1 or 2; 2 -> 1 and 2 on a trade-off agent throw BAD_STATE.
+    void set_stage(int stage);
+    // Changes the keys of changed_agent_config (core/rl/agent_config.h); all or nothing.
+    void set_options(const char *overrides);
+    // Resolves the keys left at auto from what an environment knows of itself (sim/env.h):
+    // obs_scale takes `scale` if the agent has learned from nothing yet (else none),
+    // unsafe_terminal_lyapunov takes max_lyapunov (-1 when negative: l(s') itself).
+    void resolve_env_defaults(const std::vector<double> &scale, double max_lyapunov);
+
+    // One action for one observation (allocation-free). Stochastic draws use the agent's RNG.
+    void act(const float *obs, bool deterministic, float *action);
+    // A uniform random action in [-1, 1]^act_dim (warm-up), from the agent's RNG.
+    void random_action(float *action);
+    // Draws of the agent's RNG for the loops that drive it (certification, calibration).
+    double uniform01() { return rng_.uniform(); }
+    uint64_t below(uint64_t n) { return rng_.below(n); }
+
+    // Validates (sizes, finiteness; throws and stores nothing on failure) and stores.
+    void observe(const Transition &t);
+    bool can_update() const { return buffer_.size() >= size_t(config_.batch); }
+    // One gradient step on a uniformly sampled minibatch (allocation-free).
+    void gradient_step();
+
+    // Safety of n rows (const, reentrant, allocation-free). actions NULL: V1 under the
+    // deterministic policy; else Q1(s, a). obs is n x obs_dim row-major.
+    void query_safety(size_t n, const float *obs, const float *actions, Safety *out) const;
+
+    // Serialization of the whole state (core/rl/agent_io.cpp).
+    void save(std::vector<uint8_t> &out) const;
+    // version: the file's format version (core/common/serialize.h), for what older files lack.
+    static std::unique_ptr<Agent> load(const uint8_t *data, size_t size,
+                                       uint32_t version = kFormatVersion);
+    // The certificate file: actor, safety critic, calibration, RNG (core/rl/agent_io.cpp).
+    void export_to(std::vector<uint8_t> &out) const;
+    static std::unique_ptr<Agent> load_export(const uint8_t *data, size_t size,
+                                              uint32_t version = kFormatVersion);
+    // Either kind of cac file, by the kind in its header.
+    static std::unique_ptr<Agent> load_file(const std::vector<uint8_t> &file);
+
+    // Makes the current actor and safety critic what the queries read (core/rl/weight_board.h);
+    // waits for a free slot (readers hold one for a single query).
+    void publish_now();
+    uint64_t skipped_publications() const { return board_.skipped(); }
+
+    bool serving() const { return serving_; }
+    // Throws BAD_STATE naming `call` on a serving agent.
+    void require_trainable(const char *call) const;
+
+    // ---- the safety runtime (core/rl/agent_safety.cpp) ----
+    const Calibration &calibration() const { return calibration_; }
+    void set_calibration(const Calibration &c) { calibration_ = c; }
+    // Whether a certificate counts as certified: the calibrated threshold, else 1 - epsilon.
+    bool is_certified(float certificate) const;
+    // pi_det(obs) on this call's stack (const, reentrant, allocation-free).
+    void deterministic_action(const float *obs, float *action) const;
+    // The action to apply instead of a host's nominal one (cac_shield; const, reentrant).
+    void shield(const float *obs, const float *nominal, float *action, ShieldResult *out) const;
+    // Mean over the twin safety critics of Q1(s, pi_det(s)) for n rows of obs: the value
+    // of the policy that certification bootstraps from (no minimum: it evaluates).
+    void policy_values(size_t n, const float *obs, float *out) const;
+    // One Adam step (rate lr) of each safety twin on 0.5 mean (Q_k(s, a) - y)^2 over `batch`
+    // rows (obs batch x obs_dim, act batch x act_dim, row-major); returns the mean loss.
+    double fit_safety_critic(const float *obs, const float *act, const float *y, Adam adam[2],
+                             float lr);
+    // After fitting: targets equal the fitted twins, derived copies refreshed.
+    void finish_safety_fit();
+    // r1 of a transition from barrier values, with the agent's alpha0.
+    float safety_reward_of(const float *h, const float *h_next, size_t n_barriers) const;
+
+    // Bitwise equality of every learned and sampled state (weights, optimizer moments,
+    // RNG, buffer, counters): what a checkpoint must preserve.
+    bool same_state(const Agent &other) const;
+
+    // For tests: J_family = mean(alpha log pi - min Q_family) on a batch (batch x obs_dim
+    // row-major) with given reparameterisation noise (batch x act_dim), through the same
+    // code as gradient_step; grad (if not NULL) receives its actor gradient.
+    double actor_objective(const float *obs, const float *eps, int family, Floats *grad);
+    Floats &actor_params_for_test() { return actor_params_; }
+    // After changing its parameters, set_options refreshes the half copies.
+    TwinCritic &safety_critic_for_test() { return critic_[0]; }
+    // The safety gradient g1 of the last gradient step.
+    const Floats &last_safety_gradient() const { return g1_; }
+    // The last gradient step's batch: scaled observations, batch x obs_dim row-major.
+    const Floats &last_batch_obs() const { return b_obs_; }
+    // The actor stage 2 started from (empty before stage 2).
+    const Floats &stage1_actor() const { return actor_stage1_; }
+
+  private:
+    // The start both kinds of file share (core/rl/agent_io.cpp): dimensions and options, then
+    // stage, RNG state and actor, which read_policy reads into a constructed agent.
+    void write_head(ByteWriter &w) const;
+    void read_policy(ByteReader &r);
+    void sample_batch();
+    // Tasks of the thread pool, one per (critic family, twin).
+    void critic_targets(int family, int twin);
+    void critic_update(int family, int twin);
+    void actor_critic_grad(int family, int twin);
+    void critic_action_grad(int family, int twin);
+    // Policy sample on b_obs_ with noise eps_, the critics' action gradients and the actor
+    // gradients g1_ (and g2_ with two families); actor_loss_[f] = J_f.
+    void actor_gradients(int families, float alpha);
+    // The stage-2 step check (core/rl/agent_step_check.cpp). actor_params_ holds the step just
+    // taken from actor_start_; backtracks it until the batch's safety passes restrict_check.
+    void check_actor_step();
+    // -mean over the batch of min_k Q1_k(s, pi_det(s)) with actor parameters `params`.
+    double batch_safety_loss(const float *params);
+    void check_forward(int family, int twin);  // a thread-pool task: family is always 0
+    float transition_reward(int family, size_t index) const;
+    // Fills reward_ for buffer slots [first, last) from the stored values.
+    void store_rewards(size_t first, size_t last);
+    float terminal_value(int family, size_t index) const;
+    bool bootstraps(int family, size_t index) const;
+    void run_twins(int families, void (Agent::*fn)(int, int));
+    Safety make_safety(float value) const;
+    // Runs the safety twins on n rows (actions NULL: the deterministic policy's); q0 and q1
+    // receive each twin's outputs. Stack scratch only.
+    void safety_twins(const QueryWeights &w, size_t n, const float *obs, const float *actions,
+                      float *q0, float *q1) const;
+    void query_with(const QueryWeights &w, size_t n, const float *obs, const float *actions,
+                    Safety *out) const;
+    void policy_action(const QueryWeights &w, const float *obs, float *action) const;
+    // After a gradient step: publishes every publish_every-th (skipped if no slot is free).
+    void publish_after_step();
+    void fit_twin(int family, int twin);
+    // The safety critic's half weights from its float ones, if query_precision=half.
+    void refresh_query_weights();
+    // Copies rows observations (row-major) into out, scaled by obs_scale.
+    void scale_obs(const float *in, float *out, size_t rows) const;
+
+    int obs_dim_, act_dim_;
+    AgentConfig config_;
+    bool serving_ = false;
+    Calibration calibration_;
+    WeightBoard board_;
+    int64_t steps_since_publish_ = 0;
+    // fit_safety_critic's arguments for its twin tasks.
+    const float *fit_y_ = nullptr;
+    Adam *fit_adam_ = nullptr;
+    float fit_lr_ = 0;
+    int stage_ = 1;
+    Rng rng_;
+    ThreadPool pool_;
+
+    MlpLayout actor_layout_;
+    Floats actor_params_, g1_, g2_, e_;
+    Adam actor_adam_;   // stage 1
+    Adam actor_adam2_;  // stage 2 (rate lr_actor_stage2): moments of g2 (restrict_space=step)
+                        // or of e* (restrict_space=gradient)
+    Floats d2_;
+    Floats actor_stage1_;  // the actor when stage 2 began (restrict_check=stage1)
+    Floats actor_start_;   // the actor before the current stage-2 step
+    // Scratch of the step check: the deterministic actions and the safety twins' values.
+    Floats chk_act_, chk_q_[2];
+    StepCheckCounters check_counters_;
+    uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
+    MlpWorkspace actor_ws_;      // training batch
+    MlpWorkspace actor_ws_one_;  // act()
+    TwinCritic critic_[2];       // 0 safety (or the trade-off critic), 1 navigation
+    float log_alpha_ = 0;
+    Adam alpha_adam_;
+    ReplayBuffer buffer_;
+    // Each stored transition's reward for each critic family, computed once when it arrives
+    // (alpha0, beta0, lyapunov_power and the reward kind are fixed at creation) and after a
+    // checkpoint is read, not for every sample of every batch. Derived: not saved.
+    Floats reward_[2];
+    AgentCounters counters_;
+
+    // Minibatch (column-major, one column per sample) and per-step scratch.
+    Floats b_obs_, b_next_obs_, b_act_, b_reward_[2], b_terminal_[2], b_notdone_[2];
+    std::vector<size_t> b_index_;  // the batch's buffer slots
+    Floats next_act_, next_act_mean_, next_logp_, y_[2], pi_act_, logp_, eps_;
+    std::vector<SquashedSample> samples_;
+    Floats dl_da_[2][2];  // per family and twin: dJ/da (act_dim x batch)
+    Floats dq_[2][2], dout_actor_;
+    // critic_action_grad: the samples where each twin is the minimum, and their dJ/dQ.
+    std::vector<int> min_cols_[2][2];
+    Floats dq_kept_[2][2];
+    double actor_loss_[2] = {0, 0};
+};
+
+}  // namespace cac
+
+#endif

@@ -1,0 +1,133 @@
+// Every setting of an agent, parsed from the options text of cac_agent_create. The keys,
+// defaults and ranges are documented in include/cac/cac.h; agent_config.cpp is the one
+// place that reads them.
+#ifndef CAC_CORE_AGENT_CONFIG_H
+#define CAC_CORE_AGENT_CONFIG_H
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/rl/restrict.h"
+
+namespace cac {
+
+enum class RestrictCheck { None, Step, Stage1 };
+
+// The defaults live in the option table (core/rl/agent_options.cpp), which fills every field.
+struct AgentConfig {
+    std::vector<int> actor_hidden;
+    std::vector<int> critic_hidden;
+    // Per-dimension factors applied to observations before the networks see them (empty:
+    // none), for inputs whose natural ranges differ a lot (cart-pole's angle in radians).
+    std::vector<double> obs_scale{};
+    // obs_scale=auto (default): the environment's own scale (sim/env.h), taken by the first
+    // cac_train; an agent whose first data comes another way gets none. Resolved, the
+    // options text holds the values, so checkpoints and later calls see them.
+    bool obs_scale_auto{};
+    double gamma{}, tau{};
+    int batch{};
+    int64_t buffer{};
+    int64_t warmup{};
+    int updates_per_step{};
+    // cac_train's gradient steps come after every steps_per_update-th environment step.
+    int steps_per_update{};
+    double lr_actor{}, lr_critic{}, lr_alpha{};
+    double lr_actor_stage2{};  // the actor's rate in stage 2
+    // If > 0, that rate falls linearly to 0 over this many stage-2 gradient steps (those of
+    // stage2_critic_warmup included) and then stays there, so the policy settles instead of
+    // wandering with the critics' noise.
+    int64_t lr_actor_stage2_decay{};
+    // The stage-2 actor rate after `stage2_steps` stage-2 gradient steps.
+    double stage2_actor_rate(uint64_t stage2_steps) const;
+    double alpha_init{};
+    double target_entropy{};
+    double alpha0{}, beta0{};
+    // The navigation rewards see l^lyapunov_power instead of l (1: l itself). A power below 1
+    // steepens the cost next to the goal, where a quadratic l is flat: with l = (x - 2)^2,
+    // power 0.5 prices a cart resting 0.2 from its target at 0.2 rather than 0.04 per unit
+    // of beta0. Still a Lyapunov function: the power is increasing and keeps l = 0 at the goal.
+    double lyapunov_power{};
+    // l^lyapunov_power.
+    double navigation_lyapunov(double l) const;
+    RestrictConfig restrict {};
+    // Where the stage-2 restriction acts: on the Adam step of the navigation gradient
+    // (true, default), so the first-order guarantee e.g1 >= c holds for the step actually
+    // taken, or on the raw gradients with e* fed to Adam (false).
+    bool restrict_step{};
+    // What an actor step of stage 2 must keep, checked on the batch it was computed from
+    // (core/rl/agent_step_check.cpp). The first-order rule e.g1 >= c guards J1 only for small
+    // steps; the check backtracks the step (halving it up to restrict_backtracks times, else
+    // no step) until the batch's safety loss, -mean min Q1(s, pi_det(s)), is at most a
+    // reference plus restrict_tolerance * V_max. Stage1 (default): the reference is the
+    // larger of that loss before the step and that of the policy stage 2 started from, so
+    // stage 2 may spend safety it gained but never fall below stage 1's on the batch. Step:
+    // the loss before the step. None: the first-order rule alone (the paper's). restrict=none,
+    // the unrestricted baseline, checks nothing.
+    RestrictCheck restrict_check{};
+    double restrict_tolerance{};
+    int restrict_backtracks{};
+    int64_t stage2_critic_warmup{};  // first stage-2 steps: critics only, actor and alpha hold
+    // At a termination in an unsafe state, the navigation target adds the return of staying
+    // there forever, gamma * (-beta0 l(s') / (1 - gamma)), instead of nothing: otherwise
+    // non-positive navigation rewards make ending the episode early look best.
+    bool unsafe_terminal_value{};
+    // If >= 0, the Lyapunov value used for that staying return instead of l(s') (e.g. the
+    // largest l over the safe set, so that no unsafe ending looks cheap).
+    double unsafe_terminal_lyapunov{};
+    // unsafe_terminal_lyapunov=auto (default): the environment's largest Lyapunov value over
+    // its safe set, resolved like obs_scale=auto (-1 when the environment does not know it).
+    bool unsafe_terminal_lyapunov_auto{};
+    // A termination in a safe state (every h_i(s') >= 0; auv_pool's goal reached in the
+    // safe set) ends the navigation return, but for the safety critic (of a cac agent) it is
+    // no failure: its target bootstraps there as at the time limit. Treated as terminal,
+    // reaching the goal would cost the certificate every later r1, as a collision does, and
+    // stage 1 and the restricted update would both steer away from the goal.
+    bool safe_termination_bootstraps{};
+    // g1 of the restricted update: the gradient of J1 (with its entropy term, as the paper
+    // writes it) or of the safety critic term alone, E[-min Q1] (safety_gradient=critic): J1
+    // and J2 share the entropy term, which otherwise dominates g1 once Q1 is flat.
+    bool g1_critic_only{};
+    // Next action in the safety critic's target: a sample of the policy (false, SAC's) or its
+    // deterministic action (true), so that Q1 estimates the deterministic policy whose
+    // certificate V1(s) = Q1(s, pi_det(s)) reports.
+    bool safety_target_mean{};
+    // Keep the entropy temperature that stage 1 ended with through stage 2.
+    bool stage2_fixed_alpha{};
+    bool tradeoff{};  // reward=tradeoff:X
+    double tradeoff_x{};
+    double epsilon{};
+    // Safety queries read the safety critic's inner weights stored as half (core/nn/half.h)
+    // instead of float: query_precision=half, or auto where that pays (agent_config.cpp).
+    bool query_half{};
+    bool backup_entropy{};
+    bool timelimit_terminal{};
+    int64_t max_steps{};
+    int threads{};
+    int64_t progress_every{};
+    // Gradient steps between publications of the weights the queries read (core/rl/weight_board.h).
+    int64_t publish_every{};
+    // Options text with every key at its effective value; parsing it gives this config.
+    std::string canonical;
+
+    // V_max of the certificate: the discounted sum of the largest safety reward (SPEC 1.6).
+    double v_max() const;
+};
+
+// The longest options text an agent may have (canonical form), saved and loaded alike.
+constexpr size_t kMaxOptionsBytes = size_t(1) << 16;
+
+// Parses the options text (NULL/"" = defaults); throws Error(CAC_ERR_INVALID_ARG) naming
+// the key on any bad pair.
+AgentConfig parse_agent_config(const char *options, int obs_dim, int act_dim);
+
+// `current` with the keys of `overrides` changed, for keys that may change on a live agent
+// (those read afresh at every step: the stage-2 restriction, actor rate and schedules, the
+// certificate's epsilon, cac_train's pacing). Any other key is CAC_ERR_INVALID_ARG naming
+// it: network shapes, buffers, seeds and the other rates are fixed when the agent is made.
+AgentConfig changed_agent_config(const AgentConfig &current, const char *overrides, int obs_dim,
+                                 int act_dim);
+
+}  // namespace cac
+
+#endif
