@@ -54,6 +54,10 @@ const StepShape kStepShapes[] = {
     {"auv_float", 17, 1,
      "critic_hidden=256,256,256;actor_hidden=256,256;batch=256;query_precision=float", 2, 1,
      benchmark::kMillisecond},
+    // Stage 2 with the paper's first-order rule alone: what the step check costs.
+    {"auv_first_order", 17, 1,
+     "critic_hidden=256,256,256;actor_hidden=256,256;batch=256;restrict_check=none", 2, 1,
+     benchmark::kMillisecond},
     {"cartpole", 4, 1, "critic_hidden=64,64;actor_hidden=64,64;batch=128", 1, 1,
      benchmark::kMicrosecond},
     {"cartpole", 4, 1, "critic_hidden=64,64;actor_hidden=64,64;batch=128", 2, 1,
