@@ -1,7 +1,8 @@
-// The AUV pool of SPEC 2.2: a planar stand-in for HoloOcean's HoveringAUV crossing a square
-// pool between cubic obstacles. The geometry (contact, clearance, range finder) is FCL's,
-// in sim/auv_world.h; this file holds the layout sampling, the PD speed and yaw-rate
-// tracking, the observation, the barrier and the Lyapunov function.
+// The AUV pool of docs/method.md ("The built-in environments"): a planar stand-in for
+// HoloOcean's HoveringAUV crossing a square pool between cubic obstacles. The geometry
+// (contact, clearance, range finder) is FCL's, in sim/auv_world.h; this file holds the layout
+// sampling, the PD speed and yaw-rate tracking, the observation, the barrier and the Lyapunov
+// function.
 #ifndef CAC_SIM_AUV_POOL_H
 #define CAC_SIM_AUV_POOL_H
 

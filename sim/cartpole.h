@@ -1,6 +1,7 @@
-// The continuous cart-pole of SPEC 2.1: Gymnasium's CartPole dynamics and explicit Euler
-// step, with the force scaled by a continuous action in [-1, 1], two barriers (cart position
-// and pole angle) and a Lyapunov function for driving the cart to a target position.
+// The continuous cart-pole of docs/method.md ("The built-in environments"): Gymnasium's
+// CartPole dynamics and explicit Euler step, with the force scaled by a continuous action in
+// [-1, 1], two barriers (cart position and pole angle) and a Lyapunov function for driving
+// the cart to a target position.
 #ifndef CAC_SIM_CARTPOLE_H
 #define CAC_SIM_CARTPOLE_H
 

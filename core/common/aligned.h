@@ -3,8 +3,8 @@
 // Why: std::vector's storage of a large array comes from mmap with a 16-byte header, so it
 // starts 16 bytes into a cache line, and then every 64-byte vector load of a weight matrix,
 // an activation batch or an optimizer moment spans two lines. Aligned to 64 bytes (with
-// columns of a multiple of 16 floats, as in these networks) each load reads one line: the
-// AUV stage-2 step ran 2-18% faster in A/B pairs (docs/performance.md).
+// columns of a multiple of 16 floats, as in these networks) each load reads one line, which
+// makes the gradient steps faster (docs/performance.md, "Cache-line alignment").
 #ifndef CAC_CORE_ALIGNED_H
 #define CAC_CORE_ALIGNED_H
 

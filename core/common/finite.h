@@ -17,7 +17,8 @@ inline bool all_finite(const float *x, size_t n) {
     // Each value on its own (a sum would overflow to Inf on large finite values), by its
     // exponent bits (all ones: Inf or NaN), in blocks with no exit inside so that the
     // compiler vectorizes them: every optimizer step checks a whole gradient, 137k values
-    // per AUV critic, which the early-exit loop over std::isfinite took 8x longer to read.
+    // per AUV critic, which an early-exit loop over std::isfinite reads one at a time
+    // (docs/performance.md).
     constexpr size_t kBlock = 1024;
     for (size_t i0 = 0; i0 < n; i0 += kBlock) {
         const size_t end = n - i0 < kBlock ? n : i0 + kBlock;

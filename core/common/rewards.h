@@ -1,4 +1,4 @@
-// The CAC rewards of SPEC 1.1, computed from barrier and Lyapunov values. They live in one
+// The CAC rewards (docs/method.md), computed from barrier and Lyapunov values. They live in one
 // header because the replay buffer stores the values, not the rewards, and recomputes them
 // (e.g. for another alpha0): the environment loop and the buffer must use the same formulas.
 #ifndef CAC_CORE_REWARDS_H

@@ -80,10 +80,10 @@ Calibration calibrate(Agent &agent, sim::Episode &env, uint32_t states, uint32_t
         c.unsafe += o.unsafe[i];
     }
     const double epsilon = agent.config().epsilon;
-    // Never below 1 - epsilon, the certificate's own meaning (SPEC 1.6: at most epsilon of
-    // V_max lost, no failure within about log(epsilon) / log(gamma) steps): a threshold the
-    // calibration states allow lower still admits states whose certificate says failure comes
-    // sooner, and a shield that keeps the system on that edge finds them.
+    // Never below 1 - epsilon, the certificate's own meaning (docs/safety-runtime.md: at most
+    // epsilon of V_max lost, no failure within about log(epsilon) / log(gamma) steps): a
+    // threshold the calibration states allow lower still admits states whose certificate says
+    // failure comes sooner, and a shield that keeps the system on that edge finds them.
     const ThresholdChoice t = choose_threshold(cert, o.unsafe, epsilon, confidence, 1.0 - epsilon);
     c.present = true;
     c.states = states;

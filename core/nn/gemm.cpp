@@ -180,7 +180,7 @@ using Vec = Eigen::Map<Eigen::VectorXf>;
 namespace {
 
 // One vector register's floats. (Sixteen on every build made GCC lower the arithmetic of an
-// x86-64-v3 build through memory: a batch-1 3x256 query took 84 us there instead of 13.)
+// x86-64-v3 build through memory, several times slower: docs/performance.md.)
 // aligned(4) lets a vector load or store any float address and may_alias lets it read float
 // arrays; always cast to const VecN * in place, since a helper deducing that pointer type
 // drops the aligned(4) and GCC then emits aligned loads.

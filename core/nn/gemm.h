@@ -5,8 +5,8 @@
 // threads at once (its buffer allocator has no locks; our own tests caught corrupted
 // results), and its threaded build starts a thread pool in the host process and is tuned
 // through process-wide settings. Eigen's GEMM, compiled for the machine (CAC_MARCH) and
-// given packing buffers made once, runs as fast as OpenBLAS here, keeps no global state
-// and allocates nothing per call; the tiled kernel is faster still. Measured numbers: bench/.
+// given packing buffers made once, keeps up with OpenBLAS, keeps no global state and
+// allocates nothing per call; the tiled kernel is faster still (bench/, docs/performance.md).
 #ifndef CAC_CORE_GEMM_H
 #define CAC_CORE_GEMM_H
 
@@ -67,8 +67,9 @@ void dot_accumulate(int k, const float *a, const float *x, float *y);
 
 // Y (m x n) += A (m x k) X (k x n) for a few columns, without packing (stateless, reentrant,
 // allocation-free): every column of A is read once per eight columns of X. For the batched
-// safety queries, where a packed GEMM would need per-call buffers. (The tiled kernel reads A
-// once per six columns, and the queries' weights stream from L3: it measured slower here.)
+// safety queries, where a packed GEMM would need per-call buffers. (Not the tiled kernel: it
+// reads A once per six columns, and the queries' weights stream from L3, so the fewer passes
+// over A of eight columns at a time matter more there.)
 void gemm_few(int m, int n, int k, const float *A, int lda, const float *X, int ldx, float *Y,
               int ldy);
 

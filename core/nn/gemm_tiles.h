@@ -1,12 +1,12 @@
 // The register-tiled matrix product behind GemmContext on AVX-512 machines.
 //
 // Why not Eigen's kernel there: at the shapes of these networks (a few hundred rows, a batch
-// of 256 columns) Eigen packs both operands and runs a 48 x 4 tile of 12 accumulators; it
-// reaches about 60% of the core's FMA rate. A 64 x 6 tile of 24 accumulators that reads A's
-// columns and B's elements where they lie reaches about 90% (bench/, and the numbers in the
-// commit that added this file), with no packing at all: A's 64-row slab and the six columns
-// of B that one tile reads stay in L1 and L2 between tiles. The only copy is the transpose of
-// A for C = A^T B (tn), since a tile needs A's columns contiguous along C's rows.
+// of 256 columns) Eigen packs both operands and runs a 48 x 4 tile of 12 accumulators, well
+// short of the core's FMA rate. A 64 x 6 tile of 24 accumulators that reads A's columns and
+// B's elements where they lie comes much closer (bench/bench_gemm.cpp; the figures in
+// docs/performance.md), with no packing at all: A's 64-row slab and the six columns of B that
+// one tile reads stay in L1 and L2 between tiles. The only copy is the transpose of A for
+// C = A^T B (tn), since a tile needs A's columns contiguous along C's rows.
 #ifndef CAC_CORE_GEMM_TILES_H
 #define CAC_CORE_GEMM_TILES_H
 

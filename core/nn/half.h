@@ -2,7 +2,7 @@
 // (query_precision=half). A batch-1 query of the twin 3x256 safety critic reads four
 // 256 x 256 float matrices, 1 MB, which does not stay in a 1 MB L2 beside everything else:
 // the query then runs at the speed of L3. Stored as half, the same matrices take 512 KB and
-// stay in L2, and the query takes about half the time. Only storage is half: every product
+// stay in L2 (the timings: docs/performance.md). Only storage is half: every product
 // converts the weights to float exactly and accumulates in float.
 #ifndef CAC_CORE_HALF_H
 #define CAC_CORE_HALF_H

@@ -506,7 +506,7 @@ void Agent::gradient_step() {
     if (families == 2 && (config_.stage2_fixed_alpha || actor_held)) {
         // The temperature stays where stage 1 left it. While the critic warm-up holds the
         // actor, the policy's entropy cannot answer the temperature, which would only drift
-        // (tenfold over a 20k-step warm-up on auv_pool) and then hit the actor at once.
+        // and then hit the actor at once (docs/design.md).
     } else if (std::isfinite(alpha_grad)) {
         alpha_adam_.step(&log_alpha_, &alpha_grad);
     } else {

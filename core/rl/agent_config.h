@@ -110,7 +110,8 @@ struct AgentConfig {
     // Options text with every key at its effective value; parsing it gives this config.
     std::string canonical;
 
-    // V_max of the certificate: the discounted sum of the largest safety reward (SPEC 1.6).
+    // V_max of the certificate: the discounted sum of the largest safety reward, r1 = 1 at
+    // every step (docs/method.md, "The certificate").
     double v_max() const;
 };
 

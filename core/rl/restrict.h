@@ -1,5 +1,6 @@
-// The stage-2 restricted actor direction (SPEC 1.4). Stage 2 keeps the safety loss J1 from
-// getting worse while it descends the navigation loss J2: the actor moves along
+// The stage-2 restricted actor direction (docs/method.md, "Stage 2: the restricted update").
+// Stage 2 keeps the safety loss J1 from getting worse while it descends the navigation loss
+// J2: the actor moves along
 //
 //     e* = argmax_e  e . g2   s.t.  constraint(e, g1),  ||e|| <= ||g2||
 //

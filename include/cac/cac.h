@@ -91,7 +91,7 @@
  *             length=0.5 (half-length), tau=0.02, x_threshold=2.4,
  *             theta_threshold_deg=12, reset_scale=0.8, reset_velocity=0.05, target_x=2,
  *             target_tolerance=0.2
- *   auv_pool (SPEC 2.2; metres, seconds, degrees where the key says so):
+ *   auv_pool (docs/method.md; metres, seconds, degrees where the key says so):
  *             pool_half_size=5 (pool [-5, 5]^2), wall_thickness=1, obstacles=9,
  *             obstacle_size=1 (cube side), obstacle_margin=0.5 (centres this far inside
  *             the walls; yaw uniform), start_clearance=1.5, goal_clearance=1 (FCL

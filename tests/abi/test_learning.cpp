@@ -1,17 +1,15 @@
 // Learning through the public API with fixed seeds: a stage-1 run on an easier cart-pole
 // (smaller reset region, shorter episodes) must reach a safe rate that an untrained agent
 // does not, its certificate must grow, and a short stage 2 must keep most of that safety
-// (with the example's pricing of unsafe endings and its navigation rewards; without the
-// pricing this run fell to 50%). Seconds, not minutes: the full experiment is
+// (with the example's pricing of unsafe endings and its navigation rewards, without which
+// stage 2 gives much of it away). Seconds, not minutes: the full experiment is
 // examples/train_cartpole.
 //
-// How many stage-1 steps: twelve seeds of this run, on two roundings of the library (before
-// and after the sampler's vector math), reached a stage-1 safe rate of 0.8 in 2 and 1 of 12
-// after 12000 steps (medians 0.39 and 0.25: the threshold held only for this seed, and any
-// change of rounding could break it), and in 6 and 8 of 12 after 36000 steps (medians 0.86
-// and 0.89, every seed above 0.28 and 0.54). This seed reached 1.00 and 0.92 there, and 0.98
-// on both after stage 2; on a -DCAC_MARCH=x86-64-v3 build (Eigen's product, scalar libm)
-// 1.00 and 0.98.
+// How many stage-1 steps: after 12000 steps few seeds of this run reach the 0.8 safe rate,
+// so the threshold would hold only by luck and a change of rounding could break it; after
+// 36000 steps half of them or more do, and this one clears it with a margin on the native
+// build and on a -DCAC_MARCH=x86-64-v3 build (Eigen's product, scalar libm), in stage 1 and
+// after stage 2 alike.
 #include <gtest/gtest.h>
 
 #include "cac/cac.h"
