@@ -217,10 +217,13 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
 
     cac_train_stats stats = {};
     const auto started = std::chrono::steady_clock::now();
-    const auto report = [&](uint64_t steps, uint64_t rollouts, uint64_t grads, double loss) {
+    // call_steps / call_steps_total count the current phase: rollout steps, then fit steps,
+    // so a callback's rate and ETA hold in both.
+    const auto report = [&](uint64_t steps, uint64_t rollouts, uint64_t grads, double loss,
+                            uint64_t done, uint64_t total) {
         if (!progress) return false;
         fill_stats(agent, &stats);
-        fill_call(&stats, started, std::min(steps, env_steps), env_steps);
+        fill_call(&stats, started, std::min(done, total), total);
         stats.env_steps = steps;
         stats.episodes = rollouts;
         stats.gradient_steps = grads;
@@ -235,7 +238,7 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
         used += collector.collect_one();
         if (used >= next_report) {
             next_report = used + 10000;
-            stop = report(used, collector.rollouts(), 0, 0.0);
+            stop = report(used, collector.rollouts(), 0, 0.0, used, env_steps);
         }
     }
     if (stop) return;
@@ -271,7 +274,8 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
         loss_sum += agent.fit_safety_critic(obs.data(), act.data(), y.data(), adam, float(lr));
         ++loss_n;
         if ((s + 1) % 1000 == 0 || s + 1 == steps) {
-            stop = report(used, collector.rollouts(), uint64_t(s + 1), loss_sum / double(loss_n));
+            stop = report(used, collector.rollouts(), uint64_t(s + 1), loss_sum / double(loss_n),
+                          uint64_t(s + 1), uint64_t(steps));
             loss_sum = 0;
             loss_n = 0;
             if (stop) break;

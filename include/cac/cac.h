@@ -398,7 +398,8 @@ CAC_API cac_status cac_query_safety_batch(const cac_agent *agent, size_t n, cons
  *   gradient_steps=0   regression steps (0: eight passes over the samples, at least 30000)
  *   lr=1e-3            Adam rate of the regression (its own moments), falling linearly to 0
  * The progress callback sees env_steps (rollout steps so far), gradient_steps and
- * critic_loss_safety; a nonzero return stops after the current phase. BAD_STATE on an
+ * critic_loss_safety; call_steps and call_steps_total count the current phase (rollout
+ * steps, then fit steps); a nonzero return stops after the current phase. BAD_STATE on an
  * exported agent. */
 CAC_API cac_status cac_certify(cac_agent *agent, cac_env *env, uint64_t env_steps,
                                const char *options, cac_progress_fn progress, void *user);
