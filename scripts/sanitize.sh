@@ -1,18 +1,23 @@
 #!/usr/bin/env bash
 # The test suite under AddressSanitizer and UndefinedBehaviorSanitizer (any report fails the
-# test that made it), in ${CAC_SANITIZE_DIR:-build-sanitize}. Not part of scripts/test.sh: the
-# instrumented build and its slower tests take about 15 minutes on 2 cores.
+# test that made it), in ${CAC_SANITIZE_DIR:-build-sanitize}.
 #
-# Left out: test_no_alloc (it replaces malloc, as ASan does), install_consumers (it links
-# uninstrumented programs against the instrumented library), test_train_cartpole (the
-# main job's training, too slow instrumented) and test_resource_limits (ASan reserves more
-# address space than the 2 GiB limit that test sets). The ctypes tests run with the sanitizer
+#   scripts/sanitize.sh           every test that can run instrumented
+#   scripts/sanitize.sh --fast    the same without the tests labelled `slow` (scripts/test.sh,
+#                                 and so CI, runs this mode)
+#   scripts/sanitize.sh --thread  ThreadSanitizer instead (in ${CAC_TSAN_DIR:-build-tsan}), on
+#                                 the tests where threads share an agent: queries and the
+#                                 shield on one agent from many threads, and while another
+#                                 thread trains it (scripts/test.sh runs this mode too)
+#
+# Left out of the ASan/UBSan runs: test_no_alloc (it replaces malloc, as ASan does),
+# install_consumers (it links uninstrumented programs against the instrumented library),
+# test_train_cartpole (the main job's training, too slow instrumented), test_resource_limits
+# (ASan reserves more address space than the 2 GiB limit that test sets), format (no code
+# runs), and Gemm.MatrixVectorSumsEachRowInTheDocumentedOrder: it checks the bits of the
+# Release build's matrix-vector kernel, whose multiply-adds GCC fuses at -O3 but not all of
+# them at -O2 or under UBSan (docs/testing.md). The ctypes tests run with the sanitizer
 # runtimes preloaded into Python, leak checking off (the interpreter keeps memory at exit).
-#
-# scripts/sanitize.sh --thread instead builds with ThreadSanitizer (in
-# ${CAC_TSAN_DIR:-build-tsan}) and runs the tests where threads share an agent: queries and
-# the shield on one agent from many threads, and while another thread trains it; the
-# README's test command (scripts/test.sh) runs this mode.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/deps.sh
@@ -28,8 +33,16 @@ if [[ "${1:-}" == "--thread" ]]; then
     "$build"/tests/cac_abi_tests --gtest_filter='*Concurren*'
     exit 0
 fi
+skip_labels=()
+if [[ "${1:-}" == "--fast" ]]; then
+    skip_labels=(-LE slow)
+elif [[ -n "${1:-}" ]]; then
+    echo "usage: scripts/sanitize.sh [--fast | --thread]" >&2
+    exit 2
+fi
 build=${CAC_SANITIZE_DIR:-build-sanitize}
 flags="-fsanitize=address,undefined -fno-omit-frame-pointer"
+# The examples are built (their tests run) but not the benchmarks, which nothing runs here.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAC_BUILD_BENCH=OFF \
     -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
@@ -37,7 +50,10 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAC_BUILD_BENCH=OFF \
 cmake --build "$build" -j"$(nproc)"
 cd "$build"
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+left_out="test_no_alloc|install_consumers|test_train_cartpole|test_resource_limits|format"
+left_out+="|Gemm\.MatrixVectorSumsEachRowInTheDocumentedOrder"
 ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -j"$(nproc)" --timeout 900 \
-    -E "^(test_no_alloc|install_consumers|test_train_cartpole|test_resource_limits|py_.*)$"
+    "${skip_labels[@]}" -E "^(${left_out}|py_.*)$"
 preload="$(gcc -print-file-name=libasan.so):$(gcc -print-file-name=libubsan.so)"
-LD_PRELOAD=$preload ASAN_OPTIONS=detect_leaks=0 ctest --output-on-failure --timeout 900 -R "^py_"
+LD_PRELOAD=$preload ASAN_OPTIONS=detect_leaks=0 ctest --output-on-failure --timeout 900 \
+    "${skip_labels[@]}" -R "^py_"

@@ -90,7 +90,7 @@ if(CAC_PYTEST_PYTHON)
            COMMAND ${CAC_PYTEST_PYTHON} -m pytest -q -rs -p no:cacheprovider
                    tests/python/test_plot.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(py_plot PROPERTIES TIMEOUT 300 LABELS python
+  set_tests_properties(py_plot PROPERTIES TIMEOUT 300 LABELS "python;slow"
                        FAIL_REGULAR_EXPRESSION "no tests ran"
                        SKIP_REGULAR_EXPRESSION "SKIPPED.*matplotlib absent"
                        ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
