@@ -10,6 +10,10 @@
 
 using cac::require_finite;
 using cac::capi::agent_of;
+using cac::capi::agent_to_change;
+using cac::capi::agent_to_write;
+using cac::capi::AgentHold;
+using cac::capi::EnvHold;
 using cac::capi::guarded;
 using cac::capi::require;
 using cac::capi::require_len;
@@ -50,11 +54,11 @@ CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *
 }
 
 CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage) {
-    return guarded([&] { agent_of(agent).set_stage(stage); });
+    return guarded([&] { agent_to_change(agent, "cac_agent_set_stage").set_stage(stage); });
 }
 
 CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options) {
-    return guarded([&] { agent_of(agent).set_options(options); });
+    return guarded([&] { agent_to_change(agent, "cac_agent_set_options").set_options(options); });
 }
 
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage) {
@@ -78,7 +82,10 @@ CAC_API cac_status cac_agent_dims(const cac_agent *agent, size_t *obs_dim, size_
 CAC_API cac_status cac_agent_act(cac_agent *agent, const float *obs, size_t obs_len,
                                  int deterministic, float *action, size_t act_len) {
     return guarded([&] {
-        cac::Agent &a = agent_of(agent);
+        // A stochastic action draws from the agent's random numbers, which a call holding the
+        // agent draws from too; the deterministic action only reads the actor.
+        cac::Agent &a = deterministic ? agent_of(agent)
+                                      : agent_to_change(agent, "cac_agent_act (deterministic=0)");
         require(obs, "obs");
         require(action, "action");
         require_len(obs_len, size_t(a.obs_dim()), "obs_len");
@@ -90,7 +97,7 @@ CAC_API cac_status cac_agent_act(cac_agent *agent, const float *obs, size_t obs_
 
 CAC_API cac_status cac_agent_observe(cac_agent *agent, const cac_transition *t) {
     return guarded([&] {
-        cac::Agent &a = agent_of(agent);
+        cac::Agent &a = agent_to_change(agent, "cac_agent_observe");
         require(t, "transition");
         a.observe(cac::Transition{t->obs, t->action, t->next_obs, t->barrier, t->next_barrier,
                                   t->n_barriers, t->lyapunov, t->next_lyapunov, t->terminated != 0,
@@ -100,7 +107,7 @@ CAC_API cac_status cac_agent_observe(cac_agent *agent, const cac_transition *t) 
 
 CAC_API cac_status cac_agent_update(cac_agent *agent, uint32_t gradient_steps) {
     return guarded([&] {
-        cac::Agent &a = agent_of(agent);
+        cac::Agent &a = agent_to_change(agent, "cac_agent_update");
         // gradient_step refuses (BAD_STATE, nothing changed) while the buffer is short.
         for (uint32_t i = 0; i < gradient_steps; ++i) a.gradient_step();
         a.publish_now();
@@ -110,9 +117,12 @@ CAC_API cac_status cac_agent_update(cac_agent *agent, uint32_t gradient_steps) {
 CAC_API cac_status cac_train(cac_agent *agent, cac_env *env, int stage, uint64_t env_steps,
                              cac_progress_fn progress, void *user) {
     return guarded([&] {
-        cac::Agent &a = agent_of(agent);
+        require(agent, "agent");
         require(env, "env");
-        cac::train(a, *env->episode, stage, env_steps, progress, user);
+        // First in the scope: a handle the host destroys from a callback is freed at its end.
+        const AgentHold agent_hold(agent, "cac_train", "agent");
+        const EnvHold env_hold(env, "cac_train", "env");
+        cac::train(*agent->agent, *env->episode, stage, env_steps, progress, user);
     });
 }
 
@@ -142,16 +152,21 @@ CAC_API cac_status cac_agent_stats_sized(const cac_agent *agent, cac_train_stats
 CAC_API cac_status cac_evaluate(cac_agent *agent, cac_env *env, uint32_t episodes,
                                 cac_eval_result *out) {
     return guarded([&] {
-        cac::Agent &a = agent_of(agent);
+        require(agent, "agent");
         require(env, "env");
         require(out, "out");
-        *out = cac::evaluate(a, *env->episode, episodes);
+        // It only reads the agent (deterministic actions, queries), so it may run inside a
+        // call that holds the agent; it holds the agent itself otherwise, for the host code it
+        // runs. The environment it steps must be free.
+        const AgentHold agent_hold(agent, "cac_evaluate", "agent", AgentHold::kShared);
+        const EnvHold env_hold(env, "cac_evaluate", "env");
+        *out = cac::evaluate(*agent->agent, *env->episode, episodes);
     });
 }
 
 CAC_API cac_status cac_agent_save(const cac_agent *agent, const char *path) {
     return guarded([&] {
-        const cac::Agent &a = agent_of(agent);
+        const cac::Agent &a = agent_to_write(agent, "cac_agent_save");
         require(path, "path");
         std::vector<uint8_t> bytes;
         a.save(bytes);
@@ -171,7 +186,7 @@ CAC_API cac_status cac_agent_load(const char *path, cac_agent **out) {
 }
 
 CAC_API void cac_agent_destroy(cac_agent *agent) {
-    delete agent;
+    cac::capi::destroy_handle(agent);
 }
 
 CAC_API cac_status cac_query_safety(const cac_agent *agent, const float *obs, size_t obs_len,

@@ -8,6 +8,7 @@
 #include "sim/registry.h"
 
 using cac::require_finite;
+using cac::capi::EnvHold;
 using cac::capi::guarded;
 using cac::capi::require;
 using cac::capi::require_len;
@@ -59,6 +60,7 @@ CAC_API cac_status cac_env_dims(const cac_env *env, size_t *obs_dim, size_t *act
 CAC_API cac_status cac_env_reset(cac_env *env, float *obs, size_t obs_len) {
     return guarded([&] {
         require(env, "env");
+        const EnvHold hold(env, "cac_env_reset", "env");
         require(obs, "obs");
         require_len(obs_len, env->episode->obs_dim(), "obs_len");
         env->episode->reset(env->obs.data());
@@ -70,6 +72,7 @@ CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_le
                                 size_t obs_len, cac_step_info *info) {
     return guarded([&] {
         require(env, "env");
+        const EnvHold hold(env, "cac_env_step", "env");
         require(action, "action");
         require(next_obs, "next_obs");
         require(info, "info");
@@ -113,6 +116,9 @@ CAC_API cac_status cac_env_get_state(const cac_env *env, double *state, size_t c
                                      size_t *written) {
     return guarded([&] {
         require(env, "env");
+        // A reading call that may run a host callback: inside a call that holds the
+        // environment it goes on, else it holds it itself.
+        const EnvHold hold(env, "cac_env_get_state", "env", EnvHold::kShared);
         const cac::sim::Episode &ep = *env->episode;
         const size_t n = ep.state_size();
         if (n == 0) ep.get_state(state);  // BAD_STATE, with the message saying why
@@ -132,6 +138,7 @@ CAC_API cac_status cac_env_set_state(cac_env *env, const double *state, size_t l
                                      size_t obs_len) {
     return guarded([&] {
         require(env, "env");
+        const EnvHold hold(env, "cac_env_set_state", "env");
         require(state, "state");
         require(obs, "obs");
         cac::sim::Episode &ep = *env->episode;
@@ -146,13 +153,14 @@ CAC_API cac_status cac_env_set_state_callbacks(cac_env *env,
                                                const cac_env_state_callbacks *callbacks) {
     return guarded([&] {
         require(env, "env");
+        cac::capi::require_free(env->holder, "cac_env_set_state_callbacks", "env");
         require(callbacks, "callbacks");
         cac::sim::set_state_callbacks(env->episode->env(), *callbacks);
     });
 }
 
 CAC_API void cac_env_destroy(cac_env *env) {
-    delete env;
+    cac::capi::destroy_handle(env);
 }
 
 }  // extern "C"

@@ -7,6 +7,9 @@
 
 using cac::require_finite;
 using cac::capi::agent_of;
+using cac::capi::agent_to_write;
+using cac::capi::AgentHold;
+using cac::capi::EnvHold;
 using cac::capi::guarded;
 using cac::capi::require;
 using cac::capi::require_len;
@@ -35,8 +38,11 @@ extern "C" {
 CAC_API cac_status cac_certify(cac_agent *agent, cac_env *env, uint64_t env_steps,
                                const char *options, cac_progress_fn progress, void *user) {
     return guarded([&] {
-        cac::Agent &a = agent_of(agent);
+        require(agent, "agent");
         require(env, "env");
+        const AgentHold agent_hold(agent, "cac_certify", "agent");
+        const EnvHold env_hold(env, "cac_certify", "env");
+        cac::Agent &a = *agent->agent;
         const cac::CertifyOptions opt = cac::parse_certify_options(options, a.config().gamma);
         cac::certify(a, *env->episode, env_steps, opt, progress, user);
     });
@@ -45,9 +51,12 @@ CAC_API cac_status cac_certify(cac_agent *agent, cac_env *env, uint64_t env_step
 CAC_API cac_status cac_calibrate(cac_agent *agent, cac_env *env, uint32_t states, uint32_t horizon,
                                  double confidence, cac_calibration *out) {
     return guarded([&] {
-        cac::Agent &a = agent_of(agent);
+        require(agent, "agent");
         require(env, "env");
-        const cac::Calibration c = cac::calibrate(a, *env->episode, states, horizon, confidence);
+        const AgentHold agent_hold(agent, "cac_calibrate", "agent");
+        const EnvHold env_hold(env, "cac_calibrate", "env");
+        const cac::Calibration c =
+            cac::calibrate(*agent->agent, *env->episode, states, horizon, confidence);
         if (out) *out = to_c(c);
     });
 }
@@ -89,7 +98,7 @@ CAC_API cac_status cac_shield(const cac_agent *agent, const float *obs, size_t o
 
 CAC_API cac_status cac_agent_export(const cac_agent *agent, const char *path) {
     return guarded([&] {
-        const cac::Agent &a = agent_of(agent);
+        const cac::Agent &a = agent_to_write(agent, "cac_agent_export");
         require(path, "path");
         std::vector<uint8_t> bytes;
         a.export_to(bytes);

@@ -226,8 +226,43 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
 } cac_train_stats;
 
 /* Called by cac_train every `progress_every` environment steps (default 1000) and at its
- * end; a nonzero return stops training after the current step (cac_train returns CAC_OK). */
+ * end; a nonzero return stops training after the current step (cac_train returns CAC_OK).
+ *
+ * Calls from host code. cac_train, cac_certify, cac_calibrate and cac_evaluate hold their
+ * agent and environment while they run host code (this callback, a host environment's
+ * callbacks); cac_env_reset, cac_env_step and cac_env_set_state hold their environment. From
+ * there, on the held agent, the reading calls work: cac_query_safety, cac_query_safety_batch
+ * and cac_shield (they answer for the weights last published, see publish_every),
+ * cac_agent_act with deterministic=1, cac_agent_stats, cac_agent_stats_sized,
+ * cac_agent_get_stage, cac_agent_dims, cac_agent_calibration, cac_agent_is_exported, and
+ * cac_evaluate on an environment not held. Every call that changes the agent or writes it
+ * out (cac_train, cac_certify, cac_calibrate, cac_agent_update, cac_agent_observe,
+ * cac_agent_set_stage, cac_agent_set_options, cac_agent_act with deterministic=0, which
+ * draws from the agent's random numbers, cac_agent_save, cac_agent_export) returns
+ * CAC_ERR_BAD_STATE naming the call and changes nothing. On the held environment
+ * cac_env_dims, cac_env_describe and cac_env_get_state work; cac_env_reset, cac_env_step,
+ * cac_env_set_state, cac_env_set_state_callbacks and passing it to another of the four
+ * calls are BAD_STATE. cac_agent_destroy or cac_env_destroy of a held handle frees it when
+ * the call holding it returns. Handles that are not held take every call as usual. */
 typedef int (*cac_progress_fn)(void *user, const cac_train_stats *stats);
+
+/* What a host environment (cac_env_callbacks) or a host transition (cac_transition) reports.
+ * Actions: act_dim floats in [-1, 1]. The policy's actions are always inside (cac_agent_act,
+ * cac_shield, and those cac_train, cac_certify, cac_calibrate and cac_evaluate pass to a step
+ * callback); the built-in environments clip what cac_env_step gives them to [-1, 1], while a
+ * host environment gets the action as given, and cac_agent_observe stores it as given. A host
+ * scales [-1, 1] to its actuators itself.
+ * Barriers: n_barriers values h_i(s), every h_i(s) >= 0 exactly where s is safe (some
+ * h_i(s) < 0: unsafe). The agent's safety reward is
+ *     r1 = (1/n_barriers) sum_i exp(min(h_i(s') + (alpha0 - 1) h_i(s), 0))   in (0, 1],
+ * 1 when every h_i(s') >= (1 - alpha0) h_i(s), so the scale of h sets how hard a shortfall
+ * costs. Lyapunov value: l(s) >= 0, 0 at the goal, falling on the way there. The agent's
+ * navigation reward is
+ *     r2 = -max(l(s') + (beta0 - 1) l(s), 0)   <= 0,
+ * 0 when l(s') <= (1 - beta0) l(s). The agent computes both from the values it stores, with
+ * its own alpha0 and beta0 (docs/method.md). terminated ends the episode: with every
+ * h_i(s') >= 0 (a goal) the safety critic counts the end as safe (safe_termination_bootstraps,
+ * default 1), else as a failure. */
 
 typedef struct cac_env_callbacks {
     size_t obs_dim, act_dim, n_barriers;
