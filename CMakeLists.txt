@@ -45,8 +45,8 @@ set(CAC_WARNINGS -Wall -Wextra)
 #   core/common  <- sim      <- core/loop
 set(CAC_LAYER_ROOTS ${CMAKE_BINARY_DIR}/layers)
 function(cac_layer name dir)
-  cmake_parse_arguments(L "" "" "SEES;LINKS" ${ARGN})
-  file(GLOB sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${dir}/*.cpp)
+  cmake_parse_arguments(L "" "" "SOURCES;SEES;LINKS" ${ARGN})
+  list(TRANSFORM L_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/${dir}/ OUTPUT_VARIABLE sources)
   set(root ${CAC_LAYER_ROOTS}/${name})
   foreach(seen ${dir} ${L_SEES})
     get_filename_component(parent ${root}/${seen} DIRECTORY)
@@ -65,11 +65,24 @@ function(cac_layer name dir)
   target_link_libraries(cac_${name} PUBLIC ${L_LINKS})
 endfunction()
 
-cac_layer(common core/common LINKS Threads::Threads)
-cac_layer(nn core/nn SEES core/common LINKS cac_common)
-cac_layer(rl core/rl SEES core/common core/nn LINKS cac_nn)
-cac_layer(sim sim SEES core/common LINKS cac_common)
-cac_layer(loop core/loop SEES core/common core/nn core/rl sim LINKS cac_rl cac_sim)
+cac_layer(common core/common
+  SOURCES options.cpp serialize.cpp thread_pool.cpp vector_math.cpp
+  LINKS Threads::Threads)
+cac_layer(nn core/nn
+  SOURCES adam.cpp gemm.cpp gemm_tiles.cpp half.cpp mlp.cpp
+  SEES core/common LINKS cac_common)
+cac_layer(rl core/rl
+  SOURCES agent.cpp agent_config.cpp agent_io.cpp agent_options.cpp agent_query.cpp
+          agent_safety.cpp agent_step_check.cpp agent_targets.cpp agent_update.cpp
+          memory_budget.cpp replay_buffer.cpp restrict.cpp weight_board.cpp
+  SEES core/common core/nn LINKS cac_nn)
+cac_layer(sim sim
+  SOURCES auv_pool.cpp auv_world.cpp cartpole.cpp custom_env.cpp env.cpp episode.cpp
+          registry.cpp
+  SEES core/common LINKS cac_common)
+cac_layer(loop core/loop
+  SOURCES calibrate.cpp calibration_stats.cpp certify.cpp trainer.cpp
+  SEES core/common core/nn core/rl sim LINKS cac_rl cac_sim)
 # Only the matrix products use Eigen and only the AUV pool uses FCL.
 target_link_libraries(cac_nn PRIVATE Eigen3::Eigen)
 target_link_libraries(cac_sim PRIVATE fcl)
@@ -86,7 +99,8 @@ add_library(cac_core INTERFACE)
 target_include_directories(cac_core INTERFACE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(cac_core INTERFACE cac_loop Eigen3::Eigen)
 
-file(GLOB CAC_CAPI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/capi/*.cpp)
+set(CAC_CAPI_SOURCES agent_api.cpp env_api.cpp library.cpp safety_api.cpp)
+list(TRANSFORM CAC_CAPI_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/capi/)
 add_library(cac SHARED ${CAC_CAPI_SOURCES})
 set_target_properties(cac PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
                       CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)

@@ -73,7 +73,6 @@ class Certifier {
         return used;
     }
 
-    size_t samples() const { return data_.size(); }
     uint64_t rollouts() const { return rollouts_; }
     const Samples &data() const { return data_; }
 

@@ -149,7 +149,6 @@ class Agent {
     // Makes the current actor and safety critic what the queries read (core/rl/weight_board.h);
     // waits for a free slot (readers hold one for a single query).
     void publish_now();
-    uint64_t skipped_publications() const { return board_.skipped(); }
 
     bool serving() const { return serving_; }
     // Throws BAD_STATE naming `call` on a serving agent.

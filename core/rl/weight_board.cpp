@@ -22,10 +22,7 @@ bool WeightBoard::publish(const Floats &actor, const Floats critic[2], const Hal
     int free = -1;
     for (int s = 0; s < kSlots && free < 0; ++s)
         if (s != now && readers_[s].load() == 0) free = s;
-    if (free < 0) {
-        ++skipped_;
-        return false;
-    }
+    if (free < 0) return false;
     QueryWeights &w = slots_[free];
     std::memcpy(w.actor.data(), actor.data(), sizeof(float) * actor.size());
     for (int k = 0; k < 2; ++k) {

@@ -34,7 +34,6 @@ class WeightBoard {
     // Copies into a free slot and makes it current; false if every other slot is held.
     bool publish(const Floats &actor, const Floats critic[2], const Halves half[2],
                  const bool half_ok[2]);
-    uint64_t skipped() const { return skipped_; }
 
     // A reader's hold on the current slot, released at the end of its scope.
     class Hold {
@@ -54,7 +53,6 @@ class WeightBoard {
     QueryWeights slots_[kSlots];
     std::atomic<int> current_{0};
     mutable std::atomic<int> readers_[kSlots] = {};
-    uint64_t skipped_ = 0;
 };
 
 }  // namespace cac
