@@ -1,52 +1,55 @@
-foreach(name train_cartpole certify_cartpole certify_auv shield_cartpole shield_auv record_auv table2 auv_reactive
-             query_precision auv_certificate_check)
+# What a host would copy: training (train_cartpole, custom_env: a host-defined environment,
+# push_loop: the host's own loop), and the safety runtime (certify_* and shield_*). Each is a
+# C99 program on the public header alone.
+include(${PROJECT_SOURCE_DIR}/tests/examples/usage_test.cmake)
+
+foreach(name train_cartpole certify_cartpole certify_auv shield_cartpole shield_auv custom_env
+             push_loop)
   add_executable(${name} ${name}.c)
   set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${name} PRIVATE -Wall -Wextra -pedantic)
   target_link_libraries(${name} PRIVATE cac m)
 endforeach()
 
-# draw_auv (SVG of recorded auv_pool episodes) reads JSON with nlohmann/json; only this tool
-# uses it, the library does not.
-find_package(nlohmann_json 3 QUIET)
-if(nlohmann_json_FOUND)
-  add_executable(draw_auv draw_auv.cpp)
-  set_target_properties(draw_auv PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
-                        CXX_EXTENSIONS OFF)
-  target_compile_options(draw_auv PRIVATE -Wall -Wextra -pedantic)
-  target_link_libraries(draw_auv PRIVATE nlohmann_json::nlohmann_json)
-else()
-  message(STATUS "nlohmann_json 3 not found (Debian: nlohmann-json3-dev): skipping draw_auv")
-endif()
-
 if(CAC_BUILD_TESTS)
-  # The hand-written yardstick of Table II keeps its level on the evaluation layouts (82%).
-  add_test(NAME test_auv_reactive COMMAND auv_reactive --episodes 100 --seed 1001)
-  set_tests_properties(test_auv_reactive PROPERTIES PASS_REGULAR_EXPRESSION
-                       "success (7[5-9]|8[0-9]|9[0-9]|100)%  collision (1?[0-9]|2[0-5])%")
-  # The summary line's counts on a fresh agent: every episode and every state accounted for.
-  add_test(NAME test_auv_certificate_check
-           COMMAND auv_certificate_check --untrained --episodes 5 --seed 7)
-  set_tests_properties(test_auv_certificate_check PROPERTIES PASS_REGULAR_EXPRESSION
-                       "H 120: [0-9]+ doomed states.*\nepisodes 5  collisions [0-5]  states [1-9][0-9]*\n")
-  add_test(NAME test_table2
-           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_table2.sh
-                   $<TARGET_FILE:table2> ${CMAKE_CURRENT_BINARY_DIR}/test_table2)
-  set_tests_properties(test_table2 PROPERTIES TIMEOUT 120)
+  # The main job at tiny budgets, through certification, the shield and the half-precision
+  # comparison (experiments/query_precision).
   add_test(NAME test_train_cartpole
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_train_cartpole.sh
                    $<TARGET_FILE:train_cartpole> $<TARGET_FILE:certify_cartpole>
                    $<TARGET_FILE:shield_cartpole> $<TARGET_FILE:query_precision>
                    ${CMAKE_CURRENT_BINARY_DIR}/test_train_cartpole)
   set_tests_properties(test_train_cartpole PROPERTIES TIMEOUT 120)
-  find_package(Python3 COMPONENTS Interpreter QUIET)
-  if(TARGET draw_auv AND Python3_FOUND)
-    add_test(NAME test_draw_auv
-             COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_draw_auv.sh
-                     $<TARGET_FILE:record_auv> $<TARGET_FILE:draw_auv> ${Python3_EXECUTABLE}
-                     ${CMAKE_CURRENT_BINARY_DIR}/test_draw_auv)
-    set_tests_properties(test_draw_auv PROPERTIES TIMEOUT 60)
-  else()
-    message(STATUS "test_draw_auv skipped (needs draw_auv and a Python 3 interpreter)")
-  endif()
+  # The host-defined double integrator at its defaults (seed 1): unsafe untrained, safe after
+  # stage 1, at the goal after stage 2. Every seed of 1-5 reached 100% and 100% here.
+  add_test(NAME test_custom_env COMMAND custom_env --out ${CMAKE_CURRENT_BINARY_DIR}/custom/agent.cac)
+  set_tests_properties(test_custom_env PROPERTIES TIMEOUT 120 PASS_REGULAR_EXPRESSION
+                       "before training: safe rate [0-4]?[0-9]\\.[0-9]%.*\nafter stage 1: safe rate (9[5-9]|100)\\.[0-9]%.*\nafter stage 2: safe rate (9[5-9]|100)\\.[0-9]%, at the goal (9[0-9]|100)\\.[0-9]%.*\nsaved ")
+  # The push loop at its defaults: 6000 + 12000 transitions stored, a gradient step after each
+  # but the first 500 (the agent's own count agrees, else the program fails), and safe and at
+  # the goal after stage 2; then the count at another ratio.
+  add_test(NAME test_push_loop COMMAND push_loop)
+  set_tests_properties(test_push_loop PROPERTIES TIMEOUT 120 PASS_REGULAR_EXPRESSION
+                       "after stage 1: safe rate (9[5-9]|100)\\.[0-9]%.*\nafter stage 2: safe rate (9[5-9]|100)\\.[0-9]%, at the goal (9[0-9]|100)\\.[0-9]%.*\nstored 18000 transitions, took 17500 gradient steps \\(the agent counts 17500\\)\n")
+  add_test(NAME test_push_loop_ratio
+           COMMAND push_loop --stage1 1k --stage2 1k --warmup 200 --update-every 3 --episodes 5)
+  set_tests_properties(test_push_loop_ratio PROPERTIES TIMEOUT 60 PASS_REGULAR_EXPRESSION
+                       "stored 2000 transitions, took 600 gradient steps \\(the agent counts 600\\)\n")
+
+  # The helpers every program parses its arguments with.
+  add_executable(test_example_util ${PROJECT_SOURCE_DIR}/tests/examples/test_example_util.c)
+  set_target_properties(test_example_util PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+  target_compile_options(test_example_util PRIVATE -Wall -Wextra -pedantic)
+  target_link_libraries(test_example_util PRIVATE cac m)
+  add_test(NAME test_example_util
+           COMMAND test_example_util ${CMAKE_CURRENT_BINARY_DIR}/example_util_work)
+  set_tests_properties(test_example_util PROPERTIES TIMEOUT 30)
+
+  cac_usage_test(train_cartpole --stage1)
+  cac_usage_test(certify_cartpole --certify-steps agent.cac)
+  cac_usage_test(certify_auv --horizon agent.cac)
+  cac_usage_test(shield_cartpole --episodes certificate.cac)
+  cac_usage_test(shield_auv --layouts certificate.cac)
+  cac_usage_test(custom_env --stage2)
+  cac_usage_test(push_loop --update-every)
 endif()

@@ -122,6 +122,26 @@ done:
     return status;
 }
 
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: certify_auv [options] AGENT_FILE\n"
+            "  --certificate PATH          exported certificate file (default auv_pool.cac)\n"
+            "  --certify-steps N           rollout steps of cac_certify (default 2000000; 0 skips\n"
+            "                              certification, e.g. to calibrate for other outcomes)\n"
+            "  --calibration-states N      states of cac_calibrate (default 3000)\n"
+            "  --heldout N                 held-out states (default 1000)\n"
+            "  --horizon STEPS             calibration horizon (default 459)\n"
+            "  --seed N                    base seed of the environments (default 7)\n"
+            "  --epsilon E                 risk level of `certified` (default 0.01)\n"
+            "  --env-options TEXT          auv_pool options of every environment, e.g.\n"
+            "                              safety_distance=0.5 for a barrier at near-contact\n"
+            "  --calibration-options TEXT  other options for the calibration and held-out\n"
+            "                              environments (what counts as unsafe there)\n"
+            "  --help                      this text\n"
+            "AGENT_FILE (a full auv_pool agent) is certified, calibrated at confidence 0.95 and\n"
+            "saved again in place. Whole numbers take a k or M suffix (2M = 2000000).\n");
+}
+
 int main(int argc, char **argv) {
     static const struct option longopts[] = {{"certificate", required_argument, 0, 'o'},
                                              {"certify-steps", required_argument, 0, 's'},
@@ -144,74 +164,51 @@ int main(int argc, char **argv) {
     cac_calibration cal;
     double start = now_seconds();
     progress_clock timing = {0, -1, 0, 0};
-    char *end;
-    int opt, status = 1;
+    const char *prog = "certify_auv";
+    int opt, ok = 1, status = 1;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
-        unsigned long long v = 0;
-        if (opt == 'e') {
-            epsilon = strtod(optarg, &end);
-            if (*end || !(epsilon > 0 && epsilon < 1)) {
-                fprintf(stderr, "--epsilon: '%s' is not a number in (0, 1)\n", optarg);
-                return 2;
-            }
-            continue;
-        }
-        if (opt == 'E') {
-            env_options = optarg;
-            continue;
-        }
-        if (opt == 'K') {
-            calibration_options = optarg;
-            continue;
-        }
-        if (opt != 'o' && opt != 'h' && opt != '?') {
-            v = strtoull(optarg, &end, 10);
-            if (*end || end == optarg) {
-                fprintf(stderr, "%s: '%s' is not a whole number\n", argv[optind - 1], optarg);
-                return 2;
-            }
-        }
         switch (opt) {
             case 'o':
                 certificate = optarg;
                 break;
+            case 'E':
+                env_options = optarg;
+                break;
+            case 'K':
+                calibration_options = optarg;
+                break;
+            case 'e':
+                ok = parse_real(prog, "epsilon", optarg, 0, 1, &epsilon);
+                break;
             case 's':
-                steps = v;
+                ok = parse_count(prog, "certify-steps", optarg, 0, 1000000000000ULL, &steps);
                 break;
             case 'c':
-                states = (unsigned)v;
+                ok = parse_count_u(prog, "calibration-states", optarg, 100, 1000000, &states);
                 break;
             case 'H':
-                held = (unsigned)v;
+                ok = parse_count_u(prog, "heldout", optarg, 1, 10000000, &held);
                 break;
             case 'T':
-                horizon = (unsigned)v;
+                ok = parse_count_u(prog, "horizon", optarg, 1, 1000000, &horizon);
                 break;
             case 'S':
-                seed = v;
+                ok = parse_count(prog, "seed", optarg, 0, ~0ULL, &seed);
                 break;
             case 'h':
-                printf(
-                    "usage: %s [--certificate PATH (auv_pool.cac)] [--certify-steps N (2000000)]\n"
-                    "          [--calibration-states N (3000)] [--heldout N (1000)]\n"
-                    "          [--horizon STEPS (459)] [--seed N (7)] [--epsilon E (0.01)]\n"
-                    "          [--env-options TEXT] [--calibration-options TEXT] AGENT_FILE\n"
-                    "AGENT_FILE (a full auv_pool agent) is certified and calibrated (at\n"
-                    "confidence 0.95) on auv_pool environments made with TEXT, e.g.\n"
-                    "safety_distance=0.5 for a barrier at near-contact, and saved again.\n"
-                    "--calibration-options: other options for the calibration and held-out\n"
-                    "environments (what counts as unsafe there); --certify-steps 0 skips\n"
-                    "certification.\n",
-                    argv[0]);
+                usage(stdout);
                 return 0;
             default:
-                return 2;
+                usage(stderr);
+                return EXIT_USAGE;
         }
+        if (!ok) return EXIT_USAGE;
     }
     if (optind + 1 != argc) {
-        fprintf(stderr, "usage: %s [options] AGENT_FILE (see --help)\n", argv[0]);
-        return 2;
+        usage(stderr);
+        return EXIT_USAGE;
     }
+    if (make_parent_dirs(prog, certificate)) return 1;
     timing.start = start;
     if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
     if (check(cac_env_create("auv_pool", env_options, seed, &env), "cac_env_create")) goto done;

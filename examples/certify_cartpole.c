@@ -349,20 +349,10 @@ static void usage(FILE *f, const char *argv0) {
         "                           as JSON (tools/plot.py grid)\n"
         "  --grid N                 cells per side of that grid (default 12)\n"
         "  --grid-rollouts K        start states drawn in each cell (default 4)\n"
-        "  --help\n"
-        "AGENT_FILE is certified, calibrated and saved again in place.\n",
+        "  --help                   this text\n"
+        "AGENT_FILE is certified, calibrated and saved again in place. Whole numbers take a\n"
+        "k or M suffix (10M = 10000000).\n",
         argv0);
-}
-
-static int parse_number(const char *text, double lo, double hi, const char *name, double *out) {
-    char *end;
-    const double v = strtod(text, &end);
-    if (end == text || *end || !(v >= lo && v <= hi)) {
-        fprintf(stderr, "--%s: '%s' is not a number in [%g, %g]\n", name, text, lo, hi);
-        return 1;
-    }
-    *out = v;
-    return 0;
 }
 
 int main(int argc, char **argv) {
@@ -388,8 +378,9 @@ int main(int argc, char **argv) {
     cac_calibration cal;
     char eps_option[64];
     progress_clock timing = {0, -1, 0, 0};
-    double start = now_seconds(), v;
-    int opt, status = 1;
+    const char *prog = "certify_cartpole";
+    double start = now_seconds();
+    int opt, ok = 1, status = 1;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         switch (opt) {
             case 'o':
@@ -399,54 +390,54 @@ int main(int argc, char **argv) {
                 st.certify_options = optarg;
                 break;
             case 's':
-                if (parse_number(optarg, 1000, 1e12, "certify-steps", &v)) return 2;
-                st.certify_steps = (unsigned long long)v;
+                ok = parse_count(prog, "certify-steps", optarg, 1000, 1000000000000ULL,
+                                 &st.certify_steps);
                 break;
             case 'c':
-                if (parse_number(optarg, 100, 1e6, "calibration-states", &v)) return 2;
-                st.calibration_states = (unsigned)v;
+                ok = parse_count_u(prog, "calibration-states", optarg, 100, 1000000,
+                                   &st.calibration_states);
                 break;
             case 'H':
-                if (parse_number(optarg, 10, 1e7, "heldout", &v)) return 2;
-                st.heldout_states = (unsigned)v;
+                ok = parse_count_u(prog, "heldout", optarg, 10, 10000000, &st.heldout_states);
                 break;
             case 'e':
-                if (parse_number(optarg, 0, 1, "epsilon", &st.epsilon)) return 2;
+                ok = parse_real(prog, "epsilon", optarg, 0, 1, &st.epsilon);
                 break;
             case 'C':
-                if (parse_number(optarg, 0.5, 0.9999, "confidence", &st.confidence)) return 2;
+                ok = parse_real(prog, "confidence", optarg, 0.5, 0.9999, &st.confidence);
                 break;
             case 'S':
-                if (parse_number(optarg, 0, 1e15, "seed", &v)) return 2;
-                st.seed = (unsigned long long)v;
+                ok = parse_count(prog, "seed", optarg, 0, ~0ULL, &st.seed);
                 break;
             case 'g':
-                if (parse_number(optarg, 0.5, 0.9999, "gamma", &st.gamma)) return 2;
+                ok = parse_real(prog, "gamma", optarg, 0.5, 0.9999, &st.gamma);
                 break;
             case 'J':
                 st.grid_path = optarg;
                 break;
             case 'n':
-                if (parse_number(optarg, 1, 200, "grid", &v)) return 2;
-                st.grid_cells = (unsigned)v;
+                ok = parse_count_u(prog, "grid", optarg, 1, 200, &st.grid_cells);
                 break;
             case 'k':
-                if (parse_number(optarg, 1, 10000, "grid-rollouts", &v)) return 2;
-                st.grid_rollouts = (unsigned)v;
+                ok = parse_count_u(prog, "grid-rollouts", optarg, 1, 10000, &st.grid_rollouts);
                 break;
             case 'h':
                 usage(stdout, argv[0]);
                 return 0;
             default:
                 usage(stderr, argv[0]);
-                return 2;
+                return EXIT_USAGE;
         }
+        if (!ok) return EXIT_USAGE;
     }
     if (optind + 1 != argc) {
         usage(stderr, argv[0]);
-        return 2;
+        return EXIT_USAGE;
     }
     st.agent_path = argv[optind];
+    if (make_parent_dirs(prog, st.certificate_path) ||
+        (st.grid_path && make_parent_dirs(prog, st.grid_path)))
+        return 1;
     timing.start = start;
     if (check(cac_agent_load(st.agent_path, &agent), "cac_agent_load")) return 1;
 

@@ -1,12 +1,28 @@
-/* Small helpers the example programs share: a status check that prints the library's own
- * message, and a monotonic clock for progress lines. */
+/* Small helpers the programs of examples/, experiments/ and tools/ share (one copy, here):
+ * a status check that prints the library's own message, a monotonic clock for progress
+ * lines, the parsers of option values, and mkdir -p for the folders a program writes to.
+ *
+ * Every program parses its arguments with getopt_long, prints its usage with the defaults
+ * on --help (exit 0), and exits 2 on bad usage: an unknown option, a missing value, or a
+ * value these parsers reject, with a message that names the option. Whole numbers take an
+ * optional k (x 1000) or M (x 1000000) suffix, so `--stage1 10k` is 10000 steps.
+ *
+ * Include it after defining _POSIX_C_SOURCE 200809L (or _GNU_SOURCE): mkdir and
+ * clock_gettime are POSIX. C99 and C++. */
 #ifndef CAC_EXAMPLE_UTIL_H
 #define CAC_EXAMPLE_UTIL_H
 
+#include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 #include "cac/cac.h"
+
+/* The exit status of bad usage. */
+#define EXIT_USAGE 2
 
 /* Prints "<what> failed: <status> (<message>)" and returns 1 when s is not CAC_OK. */
 static inline int check(cac_status s, const char *what) {
@@ -21,6 +37,114 @@ static inline double now_seconds(void) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* A whole number in [lo, hi]: digits with an optional suffix k (x 1000) or M (x 1000000),
+ * nothing else ("10k" is 10000, "2M" 2000000; "1.5k", "-3", "10x" and "" are not). Returns 1
+ * with the value in *out, or prints "PROGRAM: --OPTION: ..." to stderr and returns 0. */
+static inline int parse_count(const char *program, const char *option, const char *text,
+                              unsigned long long lo, unsigned long long hi,
+                              unsigned long long *out) {
+    unsigned long long v = 0, scale = 1;
+    const char *p = text;
+    if (*p < '0' || *p > '9') goto bad;
+    for (; *p >= '0' && *p <= '9'; ++p) {
+        const unsigned digit = (unsigned)(*p - '0');
+        if (v > (~0ULL - digit) / 10) goto range;
+        v = 10 * v + digit;
+    }
+    if (*p == 'k')
+        scale = 1000, ++p;
+    else if (*p == 'M')
+        scale = 1000000, ++p;
+    if (*p) goto bad;
+    if (v > ~0ULL / scale) goto range;
+    v *= scale;
+    if (v < lo || v > hi) goto range;
+    *out = v;
+    return 1;
+bad:
+    fprintf(stderr, "%s: --%s: '%s' is not a whole number (digits, optionally k or M)\n", program,
+            option, text);
+    return 0;
+range:
+    fprintf(stderr, "%s: --%s: '%s' is outside [%llu, %llu]\n", program, option, text, lo, hi);
+    return 0;
+}
+
+/* The same for an unsigned int. */
+static inline int parse_count_u(const char *program, const char *option, const char *text,
+                                unsigned lo, unsigned hi, unsigned *out) {
+    unsigned long long v;
+    if (!parse_count(program, option, text, lo, hi, &v)) return 0;
+    *out = (unsigned)v;
+    return 1;
+}
+
+/* A finite real number in [lo, hi] (strtod's syntax, all of the text). Returns 1 with the
+ * value in *out, or prints "PROGRAM: --OPTION: ..." to stderr and returns 0. */
+static inline int parse_real(const char *program, const char *option, const char *text, double lo,
+                             double hi, double *out) {
+    char *end;
+    double v;
+    errno = 0;
+    v = strtod(text, &end);
+    if (end == text || *end || errno == ERANGE || v != v) {
+        fprintf(stderr, "%s: --%s: '%s' is not a number\n", program, option, text);
+        return 0;
+    }
+    if (!(v >= lo && v <= hi)) {
+        fprintf(stderr, "%s: --%s: '%s' is outside [%g, %g]\n", program, option, text, lo, hi);
+        return 0;
+    }
+    *out = v;
+    return 1;
+}
+
+/* mkdir -p: creates the folder `path` and the folders above it that are missing. Returns 0,
+ * or prints "PROGRAM: cannot create folder ...: <reason>" and returns -1. */
+static inline int make_dirs(const char *program, const char *path) {
+    char buf[4096];
+    size_t n = strlen(path), i;
+    struct stat st;
+    if (n == 0) return 0;
+    if (n >= sizeof buf) {
+        fprintf(stderr, "%s: cannot create folder %s: path too long\n", program, path);
+        return -1;
+    }
+    memcpy(buf, path, n + 1);
+    for (i = 1; i <= n; ++i) {
+        if (buf[i] != '/' && buf[i] != '\0') continue;
+        if (buf[i - 1] == '/') continue; /* "a//b" */
+        buf[i] = '\0';
+        if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
+            fprintf(stderr, "%s: cannot create folder %s: %s\n", program, buf, strerror(errno));
+            return -1;
+        }
+        if (stat(buf, &st) != 0 || !S_ISDIR(st.st_mode)) {
+            fprintf(stderr, "%s: cannot create folder %s: a file is in the way\n", program, buf);
+            return -1;
+        }
+        buf[i] = path[i];
+    }
+    return 0;
+}
+
+/* mkdir -p of the folder that will hold the file `path` (nothing for a bare file name).
+ * Returns 0 or -1 as make_dirs. */
+static inline int make_parent_dirs(const char *program, const char *path) {
+    char buf[4096];
+    const char *slash = strrchr(path, '/');
+    size_t n;
+    if (!slash || slash == path) return 0;
+    n = (size_t)(slash - path);
+    if (n >= sizeof buf) {
+        fprintf(stderr, "%s: cannot create the folder of %s: path too long\n", program, path);
+        return -1;
+    }
+    memcpy(buf, path, n);
+    buf[n] = '\0';
+    return make_dirs(program, buf);
 }
 
 #endif

@@ -1,5 +1,6 @@
-/* Rank statistics of examples/certificate_check.c, in a header of their own so that
- * tests/c/test_rank_stats.c checks them against hand-computed values. C99, no state. */
+/* Rank statistics of the certify examples and experiments/auv_certificate_check.c, in a
+ * header of their own so that tests/c/test_rank_stats.c checks them against hand-computed
+ * values. C99, no state. */
 #ifndef CAC_EXAMPLES_RANK_STATS_H
 #define CAC_EXAMPLES_RANK_STATS_H
 

@@ -66,6 +66,15 @@ fail:
     return 1;
 }
 
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: shield_auv [options] CERTIFICATE_FILE\n"
+            "  --layouts N   layouts, each run unshielded and shielded (default 200)\n"
+            "  --seed N      seed of the layouts (default 5001)\n"
+            "  --help        this text\n"
+            "CERTIFICATE_FILE: an agent of the default auv_pool, e.g. models/auv_pool.cac.\n");
+}
+
 int main(int argc, char **argv) {
     static const struct option longopts[] = {{"layouts", required_argument, 0, 'n'},
                                              {"seed", required_argument, 0, 's'},
@@ -76,36 +85,27 @@ int main(int argc, char **argv) {
     cac_agent *agent = NULL;
     size_t obs_dim, act_dim;
     tally bare, guarded;
-    char *end;
-    int opt;
+    int opt, ok = 1;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         switch (opt) {
             case 'n':
-                layouts = (unsigned)strtoul(optarg, &end, 10);
-                if (*end || layouts == 0) {
-                    fprintf(stderr, "--layouts: '%s' is not a positive integer\n", optarg);
-                    return 2;
-                }
+                ok = parse_count_u("shield_auv", "layouts", optarg, 1, 100000000, &layouts);
                 break;
             case 's':
-                seed = strtoull(optarg, &end, 10);
-                if (*end) {
-                    fprintf(stderr, "--seed: '%s' is not an integer\n", optarg);
-                    return 2;
-                }
+                ok = parse_count("shield_auv", "seed", optarg, 0, ~0ULL, &seed);
                 break;
             case 'h':
-                printf("usage: %s [--layouts N (200)] [--seed N (5001)] CERTIFICATE_FILE\n",
-                       argv[0]);
+                usage(stdout);
                 return 0;
             default:
-                fprintf(stderr, "usage: %s [--layouts N] [--seed N] CERTIFICATE_FILE\n", argv[0]);
-                return 2;
+                usage(stderr);
+                return EXIT_USAGE;
         }
+        if (!ok) return EXIT_USAGE;
     }
     if (optind + 1 != argc) {
-        fprintf(stderr, "usage: %s [--layouts N] [--seed N] CERTIFICATE_FILE\n", argv[0]);
-        return 2;
+        usage(stderr);
+        return EXIT_USAGE;
     }
     if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
     if (check(cac_agent_dims(agent, &obs_dim, &act_dim), "cac_agent_dims")) goto fail;

@@ -76,6 +76,16 @@ fail:
     return 1;
 }
 
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: shield_cartpole [options] CERTIFICATE_FILE\n"
+            "  --episodes N   episodes per controller, unshielded and shielded (default 500)\n"
+            "  --seed N       seed of the episodes' resets (default 3001)\n"
+            "  --help         this text\n"
+            "Exit status 3: a controller left the track in more than 1%% of its shielded\n"
+            "episodes.\n");
+}
+
 int main(int argc, char **argv) {
     static const struct option longopts[] = {{"episodes", required_argument, 0, 'e'},
                                              {"seed", required_argument, 0, 's'},
@@ -90,36 +100,27 @@ int main(int argc, char **argv) {
     unsigned long long seed = 3001;
     cac_agent *agent = NULL;
     cac_calibration cal;
-    char *end;
-    int opt, worst = 0;
+    int opt, ok = 1, worst = 0;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         switch (opt) {
             case 'e':
-                episodes = (unsigned)strtoul(optarg, &end, 10);
-                if (*end || episodes == 0) {
-                    fprintf(stderr, "--episodes: '%s' is not a positive integer\n", optarg);
-                    return 2;
-                }
+                ok = parse_count_u("shield_cartpole", "episodes", optarg, 1, 100000000, &episodes);
                 break;
             case 's':
-                seed = strtoull(optarg, &end, 10);
-                if (*end) {
-                    fprintf(stderr, "--seed: '%s' is not an integer\n", optarg);
-                    return 2;
-                }
+                ok = parse_count("shield_cartpole", "seed", optarg, 0, ~0ULL, &seed);
                 break;
             case 'h':
-                printf("usage: %s [--episodes N (500)] [--seed N (3001)] CERTIFICATE_FILE\n",
-                       argv[0]);
+                usage(stdout);
                 return 0;
             default:
-                fprintf(stderr, "usage: %s [--episodes N] [--seed N] CERTIFICATE_FILE\n", argv[0]);
-                return 2;
+                usage(stderr);
+                return EXIT_USAGE;
         }
+        if (!ok) return EXIT_USAGE;
     }
     if (optind + 1 != argc) {
-        fprintf(stderr, "usage: %s [--episodes N] [--seed N] CERTIFICATE_FILE\n", argv[0]);
-        return 2;
+        usage(stderr);
+        return EXIT_USAGE;
     }
     if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
     if (cac_agent_calibration(agent, &cal) == CAC_OK)

@@ -1,13 +1,7 @@
 /* The main job: train a certified cart-pole with CAC, stage 1 (safety) then stage 2
  * (drive the cart to x = 2 under the safety restriction), evaluate each stage over 100
- * episodes on a separately seeded environment, and save the agent.
- *
- * usage: train_cartpole [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]
- *                       [--options "key=value;..."] [--episodes N] [--quiet]
- *                       [--load PATH]   (continue from a saved agent; --stage1 0 skips it)
- *                       [--mid-eval]    (also evaluate halfway through stage 2, as Table I)
- *                       [--select-every STEPS]   (default 20000; 0: keep the last policy)
- *                       [--metrics PATH]  (CSV, one row per progress call of both stages)
+ * episodes on a separately seeded environment, and save the agent. `train_cartpole --help`
+ * lists the options and their defaults.
  *
  * Stage 2 keeps a snapshot every STEPS steps and evaluates it on a validation environment
  * (seed + 2000, apart from the evaluation seed + 1000); the job delivers the snapshot that
@@ -16,12 +10,13 @@
  * the last policy may have drifted from the target that an earlier one held.
  */
 #define _POSIX_C_SOURCE 200809L
+#include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "cac/cac.h"
+#include "example_util.h"
 
 /* The cart-pole defaults of this example: small networks suit a 4-dimensional state; the
  * pole angle (radians, within +-0.21) is scaled up to the range of the other inputs; an
@@ -34,12 +29,6 @@
 static const char *kDefaultOptions =
     "actor_hidden=64,64;critic_hidden=64,64;obs_scale=1,1,10,1;unsafe_terminal_lyapunov=20;"
     "lyapunov_power=0.5;lr_actor_stage2=3e-4";
-
-static double now_seconds(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 typedef struct progress_state {
     int stage;
@@ -86,14 +75,6 @@ static int on_progress(void *user, const cac_train_stats *s) {
     return 0;
 }
 
-static int check(cac_status s, const char *what) {
-    if (s != CAC_OK) {
-        fprintf(stderr, "%s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
-        return 1;
-    }
-    return 0;
-}
-
 /* Evaluates over `episodes` episodes of an environment seeded with `seed`; prints the result
  * under `label` unless it is NULL; stores it in *out if out is not NULL. */
 static int evaluate(cac_agent *agent, unsigned long long seed, unsigned episodes, const char *label,
@@ -118,53 +99,106 @@ static int evaluate(cac_agent *agent, unsigned long long seed, unsigned episodes
     return 0;
 }
 
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: train_cartpole [options]\n"
+            "  --stage1 STEPS        stage-1 (safety) environment steps (default 50000;\n"
+            "                        0 skips stage 1, e.g. with --load)\n"
+            "  --stage2 STEPS        stage-2 (target) environment steps (default 200000)\n"
+            "  --seed N              seed of the agent and the training environment (default 1);\n"
+            "                        evaluation uses seed + 1000, validation seed + 2000\n"
+            "  --episodes N          evaluation and validation episodes (default 100)\n"
+            "  --out PATH            the delivered agent (default cartpole_agent.cac)\n"
+            "  --options TEXT        agent options (default: this example's, see the source)\n"
+            "  --load PATH           continue from a saved agent instead of a new one\n"
+            "  --select-every STEPS  validate a stage-2 snapshot this often and deliver the best\n"
+            "                        (default 20000; 0: deliver the last policy)\n"
+            "  --mid-eval            also evaluate halfway through stage 2 (as Table I)\n"
+            "  --metrics PATH        CSV, one row per progress call of both stages\n"
+            "  --quiet               no progress lines\n"
+            "  --help                this text\n"
+            "STEPS and N take a k or M suffix (50k = 50000).\n");
+}
+
 int main(int argc, char **argv) {
+    static const struct option longopts[] = {{"stage1", required_argument, 0, '1'},
+                                             {"stage2", required_argument, 0, '2'},
+                                             {"seed", required_argument, 0, 's'},
+                                             {"out", required_argument, 0, 'o'},
+                                             {"options", required_argument, 0, 'O'},
+                                             {"episodes", required_argument, 0, 'e'},
+                                             {"load", required_argument, 0, 'l'},
+                                             {"select-every", required_argument, 0, 'S'},
+                                             {"metrics", required_argument, 0, 'm'},
+                                             {"quiet", no_argument, 0, 'q'},
+                                             {"mid-eval", no_argument, 0, 'M'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
+    const char *prog = "train_cartpole";
     unsigned long long stage1 = 50000, stage2 = 200000, seed = 1, select_every = 20000;
     unsigned episodes = 100;
     const char *out = "cartpole_agent.cac";
     const char *options = kDefaultOptions;
     const char *load = NULL;
-    int quiet = 0, mid_eval = 0, i;
+    int quiet = 0, mid_eval = 0, opt, ok = 1;
     const char *metrics_path = NULL;
     cac_env *env = NULL;
     cac_agent *agent = NULL;
     progress_state p = {0, 0.0, 0, NULL};
     char best_path[4096];
     int have_snapshot = 0; /* best_path exists and must not outlive the run */
-    for (i = 1; i < argc; ++i) {
-        if (!strcmp(argv[i], "--stage1") && i + 1 < argc)
-            stage1 = strtoull(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--stage2") && i + 1 < argc)
-            stage2 = strtoull(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--seed") && i + 1 < argc)
-            seed = strtoull(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--out") && i + 1 < argc)
-            out = argv[++i];
-        else if (!strcmp(argv[i], "--options") && i + 1 < argc)
-            options = argv[++i];
-        else if (!strcmp(argv[i], "--episodes") && i + 1 < argc)
-            episodes = (unsigned)atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--load") && i + 1 < argc)
-            load = argv[++i];
-        else if (!strcmp(argv[i], "--select-every") && i + 1 < argc)
-            select_every = strtoull(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--metrics") && i + 1 < argc)
-            metrics_path = argv[++i];
-        else if (!strcmp(argv[i], "--quiet"))
-            quiet = 1;
-        else if (!strcmp(argv[i], "--mid-eval"))
-            mid_eval = 1;
-        else {
-            fprintf(
-                stderr,
-                "usage: %s [--stage1 STEPS] [--stage2 STEPS] [--seed N] [--out PATH]\n"
-                "          [--options \"key=value;...\"] [--episodes N] [--quiet] [--load PATH]\n"
-                "          [--metrics CSV_PATH]\n"
-                "          [--mid-eval] [--select-every STEPS]\n",
-                argv[0]);
-            return 2;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        switch (opt) {
+            case '1':
+                ok = parse_count(prog, "stage1", optarg, 0, 1000000000000ULL, &stage1);
+                break;
+            case '2':
+                ok = parse_count(prog, "stage2", optarg, 0, 1000000000000ULL, &stage2);
+                break;
+            case 's':
+                ok = parse_count(prog, "seed", optarg, 0, ~0ULL, &seed);
+                break;
+            case 'e':
+                ok = parse_count_u(prog, "episodes", optarg, 1, 1000000, &episodes);
+                break;
+            case 'S':
+                ok = parse_count(prog, "select-every", optarg, 0, 1000000000000ULL, &select_every);
+                break;
+            case 'o':
+                out = optarg;
+                break;
+            case 'O':
+                options = optarg;
+                break;
+            case 'l':
+                load = optarg;
+                break;
+            case 'm':
+                metrics_path = optarg;
+                break;
+            case 'q':
+                quiet = 1;
+                break;
+            case 'M':
+                mid_eval = 1;
+                break;
+            case 'h':
+                usage(stdout);
+                return 0;
+            default:
+                usage(stderr);
+                return EXIT_USAGE;
         }
+        if (!ok) return EXIT_USAGE;
     }
+    if (optind != argc) {
+        fprintf(stderr, "%s: unexpected argument '%s'\n", prog, argv[optind]);
+        usage(stderr);
+        return EXIT_USAGE;
+    }
+    /* The folders of the files it writes, before any training that a failed save would lose. */
+    if (make_parent_dirs(prog, out) || (metrics_path && make_parent_dirs(prog, metrics_path)))
+        return 1;
     printf(
         "cac %s: CAC on cartpole, seed %llu, stage 1 %llu steps, stage 2 %llu steps\n"
         "agent options: %s\n",

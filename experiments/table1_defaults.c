@@ -8,7 +8,7 @@
  *   mean_initial_certificate,check_backtracks,check_rejected,seconds
  *
  *   table1_defaults --seed N --stage1 STEPS [--stage2 STEPS] [--episodes K]
- *                   [--options "key=value;..."] [--eval-seed E]
+ *                   [--options "key=value;..."] [--eval-seed E]      (--help: the defaults)
  *
  * Evaluation episodes come from an environment seeded E (default seed + 1000), apart from
  * the training environment's seed. experiments/table1_defaults.sh runs the grid.
@@ -30,74 +30,67 @@ typedef struct config {
 
 static void usage(FILE *to) {
     fprintf(to,
-            "usage: table1_defaults --seed N --stage1 STEPS [--stage2 STEPS] [--episodes K]\n"
-            "                       [--options \"key=value;...\"] [--eval-seed E]\n");
+            "usage: table1_defaults --seed N --stage1 STEPS [options]\n"
+            "  --seed N          seed of the agent and the training environment (required)\n"
+            "  --stage1 STEPS    stage-1 environment steps (required)\n"
+            "  --stage2 STEPS    stage-2 environment steps (default 200000)\n"
+            "  --episodes K      evaluation episodes (default 100)\n"
+            "  --options TEXT    agent options (default: the library's defaults)\n"
+            "  --eval-seed E     seed of the evaluation environment (default seed + 1000)\n"
+            "  --help            this text\n"
+            "Whole numbers take a k or M suffix (10k = 10000).\n");
 }
 
-/* A count with an optional k or M suffix (10k = 10000); 0 on anything else. */
-static int parse_count(const char *text, unsigned long long *out) {
-    char *end;
-    const unsigned long long v = strtoull(text, &end, 10);
-    unsigned long long scale = 1;
-    if (*end == 'k' || *end == 'K')
-        scale = 1000, ++end;
-    else if (*end == 'M')
-        scale = 1000000, ++end;
-    if (end == text || *end != '\0' || text[0] == '-') return 0;
-    *out = v * scale;
-    return 1;
-}
-
+/* 1 when the arguments are good, 0 after a message (bad usage), -1 for --help. */
 static int parse_args(int argc, char **argv, config *c) {
     static const struct option longs[] = {
         {"seed", required_argument, NULL, 's'},    {"stage1", required_argument, NULL, '1'},
         {"stage2", required_argument, NULL, '2'},  {"episodes", required_argument, NULL, 'e'},
         {"options", required_argument, NULL, 'o'}, {"eval-seed", required_argument, NULL, 'v'},
         {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0}};
-    int have_seed = 0, have_stage1 = 0, opt, index = 0;
-    unsigned long long episodes = 100;
+    const char *prog = "table1_defaults";
+    const unsigned long long kMaxSteps = 1000000000000ULL;
+    int have_seed = 0, have_stage1 = 0, opt;
     c->stage2 = 200000;
+    c->episodes = 100;
     c->options = NULL;
     c->eval_seed_set = 0;
-    while ((opt = getopt_long(argc, argv, "", longs, &index)) != -1) {
+    while ((opt = getopt_long(argc, argv, "h", longs, NULL)) != -1) {
         int ok = 1;
         switch (opt) {
             case 's':
-                ok = parse_count(optarg, &c->seed), have_seed = 1;
+                ok = parse_count(prog, "seed", optarg, 0, ~0ULL, &c->seed), have_seed = 1;
                 break;
             case '1':
-                ok = parse_count(optarg, &c->stage1), have_stage1 = 1;
+                ok = parse_count(prog, "stage1", optarg, 0, kMaxSteps, &c->stage1), have_stage1 = 1;
                 break;
             case '2':
-                ok = parse_count(optarg, &c->stage2);
+                ok = parse_count(prog, "stage2", optarg, 0, kMaxSteps, &c->stage2);
                 break;
             case 'e':
-                ok = parse_count(optarg, &episodes) && episodes > 0 && episodes < 100000;
+                ok = parse_count_u(prog, "episodes", optarg, 1, 99999, &c->episodes);
                 break;
             case 'o':
                 c->options = optarg;
                 break;
             case 'v':
-                ok = parse_count(optarg, &c->eval_seed), c->eval_seed_set = 1;
+                ok = parse_count(prog, "eval-seed", optarg, 0, ~0ULL, &c->eval_seed);
+                c->eval_seed_set = 1;
                 break;
             case 'h':
                 usage(stdout);
-                exit(0);
+                return -1;
             default:
                 usage(stderr);
                 return 0;
         }
-        if (!ok) {
-            fprintf(stderr, "table1_defaults: bad value '%s' for --%s\n", optarg,
-                    longs[index].name);
-            return 0;
-        }
+        if (!ok) return 0;
     }
     if (optind != argc || !have_seed || !have_stage1) {
+        if (optind == argc) fprintf(stderr, "%s: --seed and --stage1 are required\n", prog);
         usage(stderr);
         return 0;
     }
-    c->episodes = (unsigned)episodes;
     if (!c->eval_seed_set) c->eval_seed = c->seed + 1000;
     return 1;
 }
@@ -122,7 +115,8 @@ static int report(cac_agent *agent, const config *c, const char *phase,
 
 int main(int argc, char **argv) {
     config c;
-    if (!parse_args(argc, argv, &c)) return 2;
+    const int args = parse_args(argc, argv, &c);
+    if (args <= 0) return args < 0 ? 0 : EXIT_USAGE;
     if (cac_version() / 100 != CAC_VERSION_NUMBER / 100) {
         fprintf(stderr, "table1_defaults: built for cac %d.%d, runs with %s\n", CAC_VERSION_MAJOR,
                 CAC_VERSION_MINOR, cac_version_string());

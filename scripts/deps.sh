@@ -3,7 +3,7 @@
 # Usage: scripts/deps.sh [--bench]   (--bench adds PyTorch for the reference benchmarks)
 set -euo pipefail
 # libfcl-dev brings libccd-dev and liboctomap-dev; nlohmann-json3-dev is for the picture
-# tool only (examples/draw_auv), librsvg2-bin turns its SVG into PNG.
+# tool only (tools/draw_auv), librsvg2-bin turns its SVG into PNG.
 # clang and libclang-rt-14-dev are for the libFuzzer targets (scripts/fuzz.sh); numpy,
 # pytest, tqdm and venv for the Python package (python/cac) and its tests; matplotlib for the
 # PNG pictures (tools/plot.py); distributed (Dask) for the Table II sweeps

@@ -113,10 +113,14 @@ add_test(NAME format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_format.sh
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(format PROPERTIES TIMEOUT 300 LABELS format SKIP_RETURN_CODE 77)
 
-# The programs' own tests are registered beside them (examples/, experiments/); they get their
-# label from here, by directory, so those files need not repeat it.
-foreach(dir examples experiments)
-  if(CAC_BUILD_EXAMPLES AND EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+# The programs' own tests are registered beside them (examples/, experiments/, tools/); they
+# get their label from here, by directory, so those files need not repeat it.
+set(CAC_PROGRAM_DIRS tools)  # tools/ is built either way
+if(CAC_BUILD_EXAMPLES)
+  list(APPEND CAC_PROGRAM_DIRS examples experiments)
+endif()
+foreach(dir ${CAC_PROGRAM_DIRS})
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     set_property(DIRECTORY ${PROJECT_SOURCE_DIR}/${dir} APPEND PROPERTY LABELS examples)
   endif()
 endforeach()

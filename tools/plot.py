@@ -4,7 +4,7 @@
 
     plot.py curves METRICS.csv [MORE.csv ...] [--label L ...] -o curves.png    # Fig. 5 shape
     plot.py grid GRID.json -o grid.png              # Fig. 4, certify_cartpole --grid-json
-    plot.py auv EPISODE.json [...] -o auv.png       # Fig. 6-7, examples/record_auv
+    plot.py auv EPISODE.json [...] -o auv.png       # Fig. 6-7, tools/record_auv
     plot.py q1 models/auv_pool.cac -o q1.png        # Fig. 8, through the cac package
 
 docs/pictures.md has each figure's whole recipe. The figures live in tools/cacplot/."""

@@ -15,7 +15,7 @@ seed is evaluated on the same layouts (table2 --eval-seed, --episodes), so the i
 covers the spread of training, not the draw of those layouts. It is not clipped to [0, 1];
 with one seed there is none.
 
-The rules: FILE is what examples/auv_reactive printed ("... E episodes of seed S: success X%
+The rules: FILE is what experiments/auv_reactive printed ("... E episodes of seed S: success X%
 collision Y% ... mean successful length L") or what examples/shield_auv printed (the
 "unshielded:" line is the pursuit controller alone). By default DIR/reactive.txt and
 DIR/pursuit.txt, which table2_sweep.py writes, when present.

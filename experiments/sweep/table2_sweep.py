@@ -6,7 +6,7 @@
                     [--workers 2 | --scheduler tcp://HOST:PORT] [--table2 PATH]
                     [--no-baselines] [-- EXTRA TABLE2 FLAGS...]
 
-Every task is one `table2` process (examples/table2.c) with `--dir DIR/seed-S --variant V
+Every task is one `table2` process (experiments/table2.c) with `--dir DIR/seed-S --variant V
 --seed S --steps N` and the extra flags after `--`, its output appended to DIR/seed-S/V.log.
 For each seed, stage1 runs first and cac and unrestricted start from that seed's
 DIR/seed-S/stage1.final.cac (a dependency in the task graph); to0.5 and to0.25 depend on
@@ -23,10 +23,11 @@ thread each (one table2 at a time per worker); with --scheduler it connects to a
 scheduler (dask-scheduler / dask-worker, docs/experiments/sweeps.md), whose workers must see
 DIR and the table2 binary at the same absolute paths as this machine.
 
-Baselines, unless --no-baselines: the reactive rule (examples/auv_reactive) and the pursuit
+Baselines, unless --no-baselines: the reactive rule (experiments/auv_reactive) and the pursuit
 controller (the unshielded line of examples/shield_auv) on the same evaluation layouts
 (--eval-seed, --episodes of the extra flags, table2's defaults 1001 and 100) into
-DIR/reactive.txt and DIR/pursuit.txt, when those programs sit beside table2.
+DIR/reactive.txt and DIR/pursuit.txt, when those programs are built: auv_reactive beside
+table2, shield_auv beside it or in the build's examples/ next to its experiments/.
 
 At the end: `table2 --dir DIR/seed-S --report` for each seed and the table over seeds
 (table2_seeds.py) in DIR/table2_seeds.{md,csv} and DIR/table2_seeds_per_seed.csv. A task
@@ -187,7 +188,18 @@ def find_binary(name, given):
     if given:
         return os.path.abspath(given)
     for root in (REPO, os.getcwd()):
-        p = os.path.join(root, "build", "examples", name)
+        p = os.path.join(root, "build", "experiments", name)
+        if os.access(p, os.X_OK):
+            return p
+    return None
+
+
+def beside(binary, name):
+    """The program `name` of the same build as `binary` (build/experiments/table2): in the
+    same folder, else in the build's examples/ (where shield_auv is built), else None."""
+    here = os.path.dirname(binary)
+    for folder in (here, os.path.join(os.path.dirname(here), "examples")):
+        p = os.path.join(folder, name)
         if os.access(p, os.X_OK):
             return p
     return None
@@ -245,7 +257,7 @@ def main(argv=None):
     p.add_argument("--scheduler", default=None,
                    help="a running Dask scheduler (tcp://host:port) instead of a LocalCluster")
     p.add_argument("--table2", default=None,
-                   help="the table2 binary (default: build/examples/table2 of the repository "
+                   help="the table2 binary (default: build/experiments/table2 of the repository "
                    "or of the working directory)")
     p.add_argument("--no-baselines", action="store_true",
                    help="do not run auv_reactive and shield_auv's pursuit controller")
@@ -309,14 +321,13 @@ def main(argv=None):
 
     baselines = []
     if not a.no_baselines:
-        here = os.path.dirname(binary)  # beside table2
-        reactive, shield = os.path.join(here, "auv_reactive"), os.path.join(here, "shield_auv")
-        if os.access(reactive, os.X_OK):
+        reactive, shield = beside(binary, "auv_reactive"), beside(binary, "shield_auv")
+        if reactive:
             cmd = [reactive, "--episodes", episodes, "--seed", eval_seed]
             if env_options:
                 cmd += ["--env-options", env_options]
             baselines.append(("reactive", cmd, os.path.join(dir_, "reactive.txt")))
-        if os.access(shield, os.X_OK) and os.path.exists(a.pursuit_agent) and not env_options:
+        if shield and os.path.exists(a.pursuit_agent) and not env_options:
             cmd = [shield, "--seed", eval_seed, "--layouts", episodes,
                    os.path.abspath(a.pursuit_agent)]
             baselines.append(("pursuit", cmd, os.path.join(dir_, "pursuit.txt")))

@@ -1,4 +1,4 @@
-/* The rank statistics of examples/certificate_check.c against hand-computed values. */
+/* The rank statistics of examples/rank_stats.h against hand-computed values. */
 #include <math.h>
 #include <stdio.h>
 

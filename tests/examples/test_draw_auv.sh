@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Smoke test of examples/record_auv and examples/draw_auv: record one episode per start
+# Smoke test of tools/record_auv and tools/draw_auv: record one episode per start
 # corner with an untrained agent, draw them, check the JSON and the SVG, and check that
 # draw_auv rejects bad input with a message.
 #

@@ -53,6 +53,14 @@ def check(cond, what):
         raise Failure(what)
 
 
+def beside(table2, name):
+    """Whether the sweep finds `name` for its baselines (table2_sweep.py's rule): beside
+    table2, or in the build's examples/ next to its experiments/."""
+    here = os.path.dirname(table2)
+    return any(os.access(os.path.join(d, name), os.X_OK)
+               for d in (here, os.path.join(os.path.dirname(here), "examples")))
+
+
 def sweep_command(table2, work):
     return [sys.executable, SWEEP, "--dir", work, "--seeds", ",".join(map(str, SEEDS)),
             "--steps", str(STEPS), "--workers", "2", "--table2", table2, "--",
@@ -72,6 +80,13 @@ def processes_in(work):
         if "table2" in cmd and work in cmd and "--variant" in cmd:
             pids.append(int(os.path.basename(d)))
     return pids
+
+
+def signal_quietly(pid, sig):
+    try:
+        os.kill(pid, sig)
+    except ProcessLookupError:
+        pass
 
 
 def read_fields(path):
@@ -129,15 +144,24 @@ def run_sweep(table2, work):
         ckpt = os.path.join(work, "seed-1", "cac.ckpt.cac")
         deadline = time.time() + 150
         while not os.path.exists(ckpt) and proc.poll() is None and time.time() < deadline:
-            time.sleep(0.1)
+            time.sleep(0.01)
         check(proc.poll() is None, "the sweep ended before seed 1's CAC saved a checkpoint")
         check(os.path.exists(ckpt), "no CAC checkpoint after 150 s")
+        # On an idle machine the rest of a 2000-step run takes less than the stop needs to
+        # reach it, so the trainings are frozen first: the SIGTERM the sweep's stop sends
+        # them waits until they are let go, after the sweep has exited.
+        frozen = processes_in(work)
+        for pid in frozen:
+            signal_quietly(pid, signal.SIGSTOP)
         proc.send_signal(signal.SIGTERM)
         try:
             rc = proc.wait(timeout=60)
         except subprocess.TimeoutExpired:
             proc.kill()
             raise Failure("the sweep did not stop within 60 s of SIGTERM")
+        finally:
+            for pid in frozen:
+                signal_quietly(pid, signal.SIGCONT)
     check(rc == 130, "a stopped sweep exits 130, not %d" % rc)
     left = []
     for _ in range(50):  # the nanny kills its workers; their table2 get SIGTERM
@@ -175,10 +199,10 @@ def run_sweep(table2, work):
                       "%s.result: %r is not a count over %d episodes" % (base, x, EPISODES))
             check(success + collision <= 1 + 1e-9, "%s.result: success + collision > 1" % base)
             check(float(f[10]) > 0 and float(f[12]) >= 0, "%s.result: no episode length" % base)
-    if os.access(os.path.join(os.path.dirname(table2), "auv_reactive"), os.X_OK):
+    if beside(table2, "auv_reactive"):
         with open(os.path.join(work, "reactive.txt")) as f:
             check("%d episodes of seed 1001: success" % EPISODES in f.read(), "reactive.txt")
-    if os.access(os.path.join(os.path.dirname(table2), "shield_auv"), os.X_OK):
+    if beside(table2, "shield_auv"):
         with open(os.path.join(work, "pursuit.txt")) as f:
             check("unshielded: success" in f.read(), "pursuit.txt")
     # The dependency: within a run, a stage-2 task starts after its seed's stage 1 ended.
@@ -313,7 +337,7 @@ def run_all(table2, work):
 def test_table2_sweep(tmp_path):  # pytest
     import pytest
 
-    table2 = os.environ.get("CAC_TABLE2", os.path.join(ROOT, "build", "examples", "table2"))
+    table2 = os.environ.get("CAC_TABLE2", os.path.join(ROOT, "build", "experiments", "table2"))
     try:
         run_all(table2, str(tmp_path / "sweep"))
     except Skip as e:

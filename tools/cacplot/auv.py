@@ -1,4 +1,4 @@
-"""Fig. 6-7: auv_pool episodes recorded by examples/record_auv, one panel each: the pool and
+"""Fig. 6-7: auv_pool episodes recorded by tools/record_auv, one panel each: the pool and
 its walls, the obstacles, start and goal, the range-finder beams at chosen states, the hull
 at the start and the end, and the path coloured by the certificate V1(s) / V_max (one colour
 bar for all panels), with a legend and a metre scale. draw_layout() also serves q1.py."""
@@ -80,7 +80,7 @@ def load(path):
         raise InputError("%s: field 'poses' is empty" % path)
     if "certificates" not in data:
         raise InputError("%s: missing field 'certificates' (V1 along the path: record the "
-                         "episode with this version of examples/record_auv)" % path)
+                         "episode with this version of tools/record_auv)" % path)
     ep["certificates"] = f.numbers("certificates", (n,))
     beams = len(ep["layout"]["beam_angles"])
     ep["ranges"] = f.numbers("ranges", (n, beams)) if "ranges" in data else None

@@ -32,7 +32,7 @@ def parser():
 
     a = sub.add_parser("auv", help="auv_pool episodes with the path coloured by V1 "
                        "(Fig. 6-7)", description="One panel per episode file of "
-                       "examples/record_auv (or a bare cac_env_describe JSON).")
+                       "tools/record_auv (or a bare cac_env_describe JSON).")
     a.add_argument("json", nargs="+", help="episode JSON files")
     a.add_argument("--beams-every", type=int, default=0, metavar="N",
                    help="draw the beams every N steps (default 0: at the start, the lowest "

@@ -4,7 +4,7 @@
 # resumes: finished variants are skipped and unfinished ones continue from their last
 # checkpoint.
 #
-#   examples/table2.sh [BUILD_DIR] [DIR] [STEPS] [SEED]
+# usage: experiments/table2.sh [BUILD_DIR] [DIR] [STEPS] [SEED]
 #
 #   BUILD_DIR  default build;  DIR default table2-results;  STEPS environment steps per stage,
 #   default 100000 (the runner takes a gradient step after every 4th: table2 --steps-per-update);
@@ -15,11 +15,15 @@
 # 1's agent) and T-O(0.25) together, three processes on two cores, which keeps both cores
 # busy to the end (a second thread speeds a step up only 1.6x).
 set -euo pipefail
+if [[ ${1:-} == -h || ${1:-} == --help ]]; then
+    sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"
+    exit 0
+fi
 build=${1:-build}
 dir=${2:-table2-results}
 steps=${3:-100000}
 seed=${4:-1}
-bin="$build/examples/table2"
+bin="$build/experiments/table2"
 [[ -x "$bin" ]] || { echo "table2.sh: $bin is not built" >&2; exit 1; }
 mkdir -p "$dir"
 run() {  # variant threads

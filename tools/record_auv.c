@@ -13,29 +13,23 @@
  *    "threshold": T | null}        the agent's calibrated threshold of `certified`, if any
  * The poses and ranges are the describe JSON's own numbers, copied verbatim (shortest
  * round-trip form of the simulator's doubles). Files are written to OUT.tmp and renamed.
- * tools/plot.py auv draws them (Fig. 6-7), examples/draw_auv as SVG.
+ * tools/plot.py auv draws them (Fig. 6-7), tools/draw_auv as SVG. The folder of OUT_PREFIX
+ * is created when missing.
  *
- * usage: record_auv (AGENT.cac | --untrained) OUT_PREFIX [--seed N] [--corners]
- *                   [--episodes N] [--env-options "k=v;..."]
- *   --seed N         seed of the environment (and of an --untrained agent); default 1
- *   --corners        one environment per start corner (start_corner=0..3: (-,-), (+,-),
- *                    (+,+), (-,+)), each running the episodes; files are numbered
- *                    corner * episodes + episode, so with one episode file K is corner K
- *   --episodes N     episodes per environment (each reset draws a new layout); default 1
- *   --env-options S  more auv_pool options, composed with start_corner by ';'
- *   --untrained      instead of loading an agent, create a fresh one with
- *                    actor_hidden=16;critic_hidden=16 (for smoke tests: no training needed)
+ * usage: record_auv [--seed N] [--corners] [--episodes N] [--env-options "k=v;..."]
+ *                   (AGENT.cac | --untrained) OUT_PREFIX            (--help: the defaults)
  */
-#define _POSIX_C_SOURCE 200809L /* clock_gettime, for the progress figures */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime, mkdir */
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "../examples/example_util.h"
 #include "cac/cac.h"
-#include "example_util.h"
 
 #define MAX_OBS 64
 #define MAX_ACT 8
@@ -47,11 +41,20 @@ static int fail(cac_status s, const char *what) {
     return 1;
 }
 
-static void usage(const char *argv0) {
-    fprintf(stderr,
-            "usage: %s (AGENT.cac | --untrained) OUT_PREFIX [--seed N] [--corners] "
-            "[--episodes N] [--env-options \"k=v;...\"]\n",
-            argv0);
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: record_auv [options] (AGENT.cac | --untrained) OUT_PREFIX\n"
+            "  writes OUT_PREFIX-K.json, K = 0, 1, ..., one episode each\n"
+            "  --seed N            seed of the environment (and of an --untrained agent)\n"
+            "                      (default 1)\n"
+            "  --episodes N        episodes per environment, each on a new layout (default 1)\n"
+            "  --corners           one environment per start corner (start_corner=0..3:\n"
+            "                      (-,-), (+,-), (+,+), (-,+)), each running the episodes;\n"
+            "                      files are numbered corner * episodes + episode\n"
+            "  --env-options TEXT  more auv_pool options, joined to start_corner by ';'\n"
+            "  --untrained         a fresh agent (actor_hidden=16;critic_hidden=16) instead of\n"
+            "                      AGENT.cac, for smoke tests\n"
+            "  --help              this text\n");
 }
 
 /* ---- a minimal reader for the describe JSON ------------------------------------------ */
@@ -396,18 +399,17 @@ done:
 
 /* ---- main ----------------------------------------------------------------------------- */
 
-static int parse_count(const char *text, unsigned long long *out) {
-    char *end;
-    if (!text || !*text || *text == '-') return 0;
-    errno = 0;
-    *out = strtoull(text, &end, 10);
-    return errno == 0 && *end == '\0';
-}
-
 int main(int argc, char **argv) {
+    static const struct option longopts[] = {{"seed", required_argument, 0, 's'},
+                                             {"episodes", required_argument, 0, 'e'},
+                                             {"env-options", required_argument, 0, 'E'},
+                                             {"corners", no_argument, 0, 'c'},
+                                             {"untrained", no_argument, 0, 'u'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
     const char *positional[2] = {NULL, NULL}, *env_options = "";
-    unsigned long long seed = 1, episodes = 1, value;
-    int n_positional = 0, corners = 0, untrained = 0, i, rc = 0, first, last, c;
+    unsigned long long seed = 1, episodes = 1;
+    int n_positional = 0, corners = 0, untrained = 0, i, rc = 0, first, last, c, opt, ok = 1;
     size_t obs_dim = 0, act_dim = 0, agent_obs = 0, agent_act = 0;
     const char *agent_path, *prefix;
     cac_agent *agent = NULL;
@@ -417,50 +419,40 @@ int main(int argc, char **argv) {
     double start = now_seconds();
     cac_status s;
 
-    for (i = 1; i < argc; ++i) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--corners")) {
-            corners = 1;
-        } else if (!strcmp(a, "--untrained")) {
-            untrained = 1;
-        } else if (!strcmp(a, "--seed") || !strcmp(a, "--episodes") ||
-                   !strcmp(a, "--env-options")) {
-            if (i + 1 >= argc) {
-                fprintf(stderr, "record_auv: %s needs a value\n", a);
-                usage(argv[0]);
-                return 2;
-            }
-            if (!strcmp(a, "--env-options")) {
-                env_options = argv[++i];
-                continue;
-            }
-            if (!parse_count(argv[i + 1], &value) || (!strcmp(a, "--episodes") && value == 0)) {
-                fprintf(stderr, "record_auv: %s: invalid value '%s'\n", a, argv[i + 1]);
-                return 2;
-            }
-            if (!strcmp(a, "--seed"))
-                seed = value;
-            else
-                episodes = value;
-            ++i;
-        } else if (a[0] == '-' && a[1] == '-') {
-            fprintf(stderr, "record_auv: unknown option %s\n", a);
-            usage(argv[0]);
-            return 2;
-        } else if (n_positional < 2) {
-            positional[n_positional++] = a;
-        } else {
-            fprintf(stderr, "record_auv: unexpected argument %s\n", a);
-            usage(argv[0]);
-            return 2;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        switch (opt) {
+            case 's':
+                ok = parse_count("record_auv", "seed", optarg, 0, ~0ULL, &seed);
+                break;
+            case 'e':
+                ok = parse_count("record_auv", "episodes", optarg, 1, 1000000000, &episodes);
+                break;
+            case 'E':
+                env_options = optarg;
+                break;
+            case 'c':
+                corners = 1;
+                break;
+            case 'u':
+                untrained = 1;
+                break;
+            case 'h':
+                usage(stdout);
+                return 0;
+            default:
+                usage(stderr);
+                return EXIT_USAGE;
         }
+        if (!ok) return EXIT_USAGE;
     }
-    if (n_positional != (untrained ? 1 : 2)) {
-        usage(argv[0]);
-        return 2;
+    for (i = optind; i < argc && n_positional < 2; ++i) positional[n_positional++] = argv[i];
+    if (i != argc || n_positional != (untrained ? 1 : 2)) {
+        usage(stderr);
+        return EXIT_USAGE;
     }
     agent_path = untrained ? NULL : positional[0];
     prefix = positional[n_positional - 1];
+    if (make_parent_dirs("record_auv", prefix)) return 1;
     if (cac_version() / 10000 != CAC_VERSION_MAJOR) {
         fprintf(stderr, "record_auv: library %s does not match header %d.%d\n",
                 cac_version_string(), CAC_VERSION_MAJOR, CAC_VERSION_MINOR);

@@ -1,5 +1,5 @@
 /*
- * The paper's Table II on auv_pool (SPEC 1.5, 4): trains one variant and evaluates it, with
+ * The paper's Table II on auv_pool (docs/method.md): trains one variant and evaluates it, with
  * checkpoints as it goes, or assembles the table from the variants' results.
  *
  *   table2 --dir DIR --variant V [--steps N] [--seed S] [--eval-seed E] [--episodes K]
@@ -38,14 +38,16 @@
  * starts over ignores a DIR/V.best.cac left by an earlier one. Selection covers the
  * checkpoints validated while it was on.
  *
- * examples/table2.sh runs all five, two at a time, then the report.
+ * DIR and the folders above it are created when missing. experiments/table2.sh runs all
+ * five, two at a time, then the report. `table2 --help` lists the defaults.
  */
-#define _POSIX_C_SOURCE 200809L /* clock_gettime */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime, mkdir */
+#include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
+#include "../examples/example_util.h"
 #include "cac/cac.h"
 
 static const char *kNetworks = "critic_hidden=256,256,256;actor_hidden=256,256";
@@ -73,18 +75,6 @@ typedef struct run_config {
     unsigned episodes, threads, validation_episodes, steps_per_update;
     int report;
 } run_config;
-
-static double now_seconds(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int check(cac_status s, const char *what) {
-    if (s == CAC_OK) return 0;
-    fprintf(stderr, "table2: %s failed: %s (%s)\n", what, cac_status_string(s), cac_last_error());
-    return 1;
-}
 
 static void path_of(char *out, size_t cap, const char *dir, const char *name, const char *ext) {
     snprintf(out, cap, "%s/%s%s", dir, name, ext);
@@ -403,26 +393,50 @@ static int report(const run_config *c) {
     return 0;
 }
 
-static int parse_u64(const char *s, unsigned long long *out) {
-    char *end = NULL;
-    const unsigned long long v = strtoull(s, &end, 10);
-    if (!*s || *end || s[0] == '-') return 1;
-    *out = v;
-    return 0;
-}
-
-static int usage(void) {
-    fprintf(stderr,
-            "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25 [--steps N]\n"
-            "              [--seed S] [--eval-seed E] [--episodes K] [--checkpoint-every C]\n"
-            "              [--threads T] [--options \"k=v;...\"] [--env-options \"k=v;...\"]\n"
-            "              [--stage2-options \"k=v;...\"] [--validation-episodes K]\n"
-            "              [--validation-seed S] [--steps-per-update K]\n"
-            "       table2 --dir DIR --report\n");
-    return 2;
+static void usage(FILE *to) {
+    fprintf(
+        to,
+        "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25 [options]\n"
+        "       table2 --dir DIR --report\n"
+        "  --dir DIR                  results folder, created if missing (required)\n"
+        "  --variant V                the variant to train (stage1 before cac and unrestricted)\n"
+        "  --report                   write DIR/table2.md and DIR/table2.csv from the results\n"
+        "  --steps N                  environment steps of the variant's stage (default 100000)\n"
+        "  --seed S                   training seed (default 1)\n"
+        "  --eval-seed E              seed of the evaluation layouts (default 1001)\n"
+        "  --episodes K               evaluation episodes (default 100)\n"
+        "  --checkpoint-every C       steps between checkpoints (default 20000)\n"
+        "  --validation-episodes K    episodes of each snapshot's validation (default 100;\n"
+        "                             0: no snapshot selection)\n"
+        "  --validation-seed S        seed of the validation layouts (default 2001)\n"
+        "  --steps-per-update K       environment steps per gradient step (default 4)\n"
+        "  --threads T                threads of a gradient step (default 1)\n"
+        "  --options TEXT             agent options at creation (stage1, to0.5, to0.25)\n"
+        "  --env-options TEXT         auv_pool options of every environment\n"
+        "  --stage2-options TEXT      options set on stage 1's agent (cac, unrestricted)\n"
+        "  --help                     this text\n"
+        "Whole numbers take a k or M suffix (100k = 100000).\n");
 }
 
 int main(int argc, char **argv) {
+    static const struct option longopts[] = {{"dir", required_argument, 0, 'd'},
+                                             {"variant", required_argument, 0, 'v'},
+                                             {"report", no_argument, 0, 'r'},
+                                             {"options", required_argument, 0, 'o'},
+                                             {"env-options", required_argument, 0, 'E'},
+                                             {"stage2-options", required_argument, 0, '2'},
+                                             {"steps", required_argument, 0, 'n'},
+                                             {"seed", required_argument, 0, 's'},
+                                             {"eval-seed", required_argument, 0, 'S'},
+                                             {"episodes", required_argument, 0, 'e'},
+                                             {"validation-seed", required_argument, 0, 'V'},
+                                             {"validation-episodes", required_argument, 0, 'k'},
+                                             {"checkpoint-every", required_argument, 0, 'c'},
+                                             {"threads", required_argument, 0, 't'},
+                                             {"steps-per-update", required_argument, 0, 'u'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
+    const char *prog = "table2";
     run_config c = {.options = "",
                     .env_options = "",
                     .stage2_options = "",
@@ -435,53 +449,81 @@ int main(int argc, char **argv) {
                     .threads = 1,
                     .validation_episodes = 100,
                     .steps_per_update = 4};
-    for (int i = 1; i < argc; ++i) {
-        const char *a = argv[i], *next = i + 1 < argc ? argv[i + 1] : NULL;
-        unsigned long long v = 0;
-        if (!strcmp(a, "--report")) {
-            c.report = 1;
-            continue;
+    const unsigned long long kMaxSteps = 1000000000000ULL;
+    int opt, ok = 1;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        switch (opt) {
+            case 'd':
+                c.dir = optarg;
+                break;
+            case 'v':
+                c.variant = optarg;
+                break;
+            case 'r':
+                c.report = 1;
+                break;
+            case 'o':
+                c.options = optarg;
+                break;
+            case 'E':
+                c.env_options = optarg;
+                break;
+            case '2':
+                c.stage2_options = optarg;
+                break;
+            case 'n':
+                ok = parse_count(prog, "steps", optarg, 0, kMaxSteps, &c.steps);
+                break;
+            case 's':
+                ok = parse_count(prog, "seed", optarg, 0, ~0ULL, &c.seed);
+                break;
+            case 'S':
+                ok = parse_count(prog, "eval-seed", optarg, 0, ~0ULL, &c.eval_seed);
+                break;
+            case 'e':
+                ok = parse_count_u(prog, "episodes", optarg, 1, 999999, &c.episodes);
+                break;
+            case 'V':
+                ok = parse_count(prog, "validation-seed", optarg, 0, ~0ULL, &c.validation_seed);
+                break;
+            case 'k':
+                ok = parse_count_u(prog, "validation-episodes", optarg, 0, 999999,
+                                   &c.validation_episodes);
+                break;
+            case 'c':
+                ok = parse_count(prog, "checkpoint-every", optarg, 1, kMaxSteps,
+                                 &c.checkpoint_every);
+                break;
+            case 't':
+                ok = parse_count_u(prog, "threads", optarg, 1, 64, &c.threads);
+                break;
+            case 'u':
+                ok = parse_count_u(prog, "steps-per-update", optarg, 1, 1000, &c.steps_per_update);
+                break;
+            case 'h':
+                usage(stdout);
+                return 0;
+            default:
+                usage(stderr);
+                return EXIT_USAGE;
         }
-        if (!next) return usage();
-        ++i;
-        if (!strcmp(a, "--dir"))
-            c.dir = next;
-        else if (!strcmp(a, "--variant"))
-            c.variant = next;
-        else if (!strcmp(a, "--options"))
-            c.options = next;
-        else if (!strcmp(a, "--env-options"))
-            c.env_options = next;
-        else if (!strcmp(a, "--stage2-options"))
-            c.stage2_options = next;
-        else if (parse_u64(next, &v))
-            return usage();
-        else if (!strcmp(a, "--steps"))
-            c.steps = v;
-        else if (!strcmp(a, "--seed"))
-            c.seed = v;
-        else if (!strcmp(a, "--eval-seed"))
-            c.eval_seed = v;
-        else if (!strcmp(a, "--episodes") && v > 0 && v < 1000000)
-            c.episodes = (unsigned)v;
-        else if (!strcmp(a, "--validation-seed"))
-            c.validation_seed = v;
-        else if (!strcmp(a, "--validation-episodes") && v < 1000000)
-            c.validation_episodes = (unsigned)v;
-        else if (!strcmp(a, "--checkpoint-every") && v > 0)
-            c.checkpoint_every = v;
-        else if (!strcmp(a, "--threads") && v > 0 && v <= 64)
-            c.threads = (unsigned)v;
-        else if (!strcmp(a, "--steps-per-update") && v > 0 && v <= 1000)
-            c.steps_per_update = (unsigned)v;
-        else
-            return usage();
+        if (!ok) return EXIT_USAGE;
     }
-    if (!c.dir) return usage();
+    if (optind != argc) {
+        fprintf(stderr, "%s: unexpected argument '%s'\n", prog, argv[optind]);
+        usage(stderr);
+        return EXIT_USAGE;
+    }
+    if (!c.dir || (!c.report && !c.variant)) {
+        fprintf(stderr, "%s: --dir and one of --variant or --report are required\n", prog);
+        usage(stderr);
+        return EXIT_USAGE;
+    }
     if (c.report) return report(&c);
-    if (!c.variant) return usage();
     for (int i = 0; i < kNumVariants; ++i)
         if (!strcmp(c.variant, kVariants[i].name)) {
+            /* Before any training: a checkpoint that cannot be written loses what led to it. */
+            if (make_dirs(prog, c.dir)) return 1;
             printf(
                 "table2 %s: variant %s, %llu steps, seed %llu, eval seed %llu, %u episodes, "
                 "threads %u, steps per update %u (at creation), networks %s, options '%s', env "
@@ -491,6 +533,8 @@ int main(int argc, char **argv) {
                 c.stage2_options);
             return run_variant(&c, &kVariants[i]);
         }
-    fprintf(stderr, "table2: unknown variant '%s'\n", c.variant);
-    return usage();
+    fprintf(stderr,
+            "%s: --variant: unknown variant '%s' (stage1, cac, unrestricted, to0.5, to0.25)\n",
+            prog, c.variant);
+    return EXIT_USAGE;
 }

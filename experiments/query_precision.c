@@ -8,16 +8,17 @@
  * difference of the value, the largest difference of the certificate, and how many
  * answers disagree on `certified`.
  *
- * usage: query_precision AGENT.cac ENV [--episodes N] [--seed S] [--env-options "k=v;..."]
- *   ENV              cartpole or auv_pool
- *   --episodes N     episodes to run; default 20
- *   --seed S         seed of the environment; default 1
+ * usage: query_precision [--episodes N] [--seed S] [--env-options "k=v;..."] AGENT.cac ENV
+ *   (ENV: cartpole or auv_pool; --help: the defaults)
  */
+#define _POSIX_C_SOURCE 200809L
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "../examples/example_util.h"
 #include "cac/cac.h"
 
 #define MAX_OBS 64
@@ -44,40 +45,59 @@ static void compare(stats *st, const cac_safety *full, const cac_safety *half) {
     if (full->certified != half->certified) ++st->disagreements;
 }
 
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: query_precision [options] AGENT.cac ENV\n"
+            "  ENV                 the environment the agent was trained on: cartpole or auv_pool\n"
+            "  --episodes N        episodes of the agent's deterministic policy (default 20)\n"
+            "  --seed S            seed of the environment (default 1)\n"
+            "  --env-options TEXT  options of the environment (default none)\n"
+            "  --help              this text\n");
+}
+
 int main(int argc, char **argv) {
-    const char *env_options = "";
-    unsigned long episodes = 20, seed = 1, e;
+    static const struct option longopts[] = {{"episodes", required_argument, 0, 'e'},
+                                             {"seed", required_argument, 0, 's'},
+                                             {"env-options", required_argument, 0, 'E'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
+    const char *prog = "query_precision", *env_options = "", *agent_path, *env_name;
+    unsigned long long episodes = 20, seed = 1, e;
     cac_agent *full = NULL, *half = NULL;
     cac_env *env = NULL;
     size_t obs_dim, act_dim, aobs, aact;
     float obs[MAX_OBS], action[MAX_ACT];
     stats st = {0, 0, 0.0, 0.0, 0.0};
     cac_status s;
-    int i, rc = 1;
-    if (argc < 3) {
-        fprintf(stderr,
-                "usage: %s AGENT.cac ENV [--episodes N] [--seed S] [--env-options \"k=v;...\"]\n",
-                argv[0]);
-        return 2;
-    }
-    for (i = 3; i + 1 < argc; i += 2) {
-        char *end = NULL;
-        if (!strcmp(argv[i], "--env-options")) {
-            env_options = argv[i + 1];
-            continue;
+    int opt, ok = 1, rc = 1;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        switch (opt) {
+            case 'e':
+                ok = parse_count(prog, "episodes", optarg, 1, 100000000, &episodes);
+                break;
+            case 's':
+                ok = parse_count(prog, "seed", optarg, 0, ~0ULL, &seed);
+                break;
+            case 'E':
+                env_options = optarg;
+                break;
+            case 'h':
+                usage(stdout);
+                return 0;
+            default:
+                usage(stderr);
+                return EXIT_USAGE;
         }
-        if (!strcmp(argv[i], "--episodes"))
-            episodes = strtoul(argv[i + 1], &end, 10);
-        else if (!strcmp(argv[i], "--seed"))
-            seed = strtoul(argv[i + 1], &end, 10);
-        if (!end || *end || end == argv[i + 1]) break;
+        if (!ok) return EXIT_USAGE;
     }
-    if (i < argc) {
-        fprintf(stderr, "query_precision: bad argument '%s'\n", argv[i]);
-        return 2;
+    if (optind + 2 != argc) {
+        usage(stderr);
+        return EXIT_USAGE;
     }
-    if ((s = cac_agent_load(argv[1], &full)) != CAC_OK) return fail(s, "cac_agent_load");
-    if ((s = cac_agent_load(argv[1], &half)) != CAC_OK) {
+    agent_path = argv[optind];
+    env_name = argv[optind + 1];
+    if ((s = cac_agent_load(agent_path, &full)) != CAC_OK) return fail(s, "cac_agent_load");
+    if ((s = cac_agent_load(agent_path, &half)) != CAC_OK) {
         rc = fail(s, "cac_agent_load");
         goto done;
     }
@@ -86,7 +106,7 @@ int main(int argc, char **argv) {
         rc = fail(s, "cac_agent_set_options");
         goto done;
     }
-    if ((s = cac_env_create(argv[2], env_options, seed, &env)) != CAC_OK) {
+    if ((s = cac_env_create(env_name, env_options, seed, &env)) != CAC_OK) {
         rc = fail(s, "cac_env_create");
         goto done;
     }
@@ -94,7 +114,7 @@ int main(int argc, char **argv) {
     cac_agent_dims(full, &aobs, &aact);
     if (obs_dim != aobs || act_dim != aact || obs_dim > MAX_OBS || act_dim > MAX_ACT) {
         fprintf(stderr, "query_precision: agent (%zu, %zu) and %s (%zu, %zu) do not match\n", aobs,
-                aact, argv[2], obs_dim, act_dim);
+                aact, env_name, obs_dim, act_dim);
         goto done;
     }
     for (e = 0; e < episodes; ++e) {
@@ -122,9 +142,9 @@ int main(int argc, char **argv) {
         } while (!info.terminated && !info.truncated);
     }
     printf(
-        "%s on %s, %lu episodes, seed %lu: %lu queries (V and Q), |value half - float| "
+        "%s on %s, %llu episodes, seed %llu: %lu queries (V and Q), |value half - float| "
         "max %.3g mean %.3g, |certificate| max %.3g, certified disagrees %lu\n",
-        argv[1], argv[2], episodes, seed, st.queries, st.max_value,
+        agent_path, env_name, episodes, seed, st.queries, st.max_value,
         st.queries ? st.sum_value / (double)st.queries : 0.0, st.max_certificate, st.disagreements);
     rc = 0;
 done:

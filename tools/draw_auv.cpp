@@ -6,8 +6,12 @@
 //
 // usage: draw_auv OUT.svg EPISODE.json [EPISODE.json ...]
 //
-// The SVG is written to OUT.svg.tmp and renamed. Invalid input (unreadable file, bad JSON,
-// a missing or mistyped field) is reported with the file and the field, exit status 1.
+// The SVG is written to OUT.svg.tmp and renamed; the folder of OUT.svg is created when
+// missing. Invalid input (unreadable file, bad JSON, a missing or mistyped field) is reported
+// with the file and the field, exit status 1; bad usage exits 2. It takes no number, so it
+// needs none of examples/example_util.h, and does not link the library.
+#include <getopt.h>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -391,16 +395,34 @@ bool write_atomically(const std::string &path, const std::string &text) {
     return true;
 }
 
+void usage(std::ostream &to) {
+    to << "usage: draw_auv [--help] OUT.svg EPISODE.json [EPISODE.json ...]\n"
+          "  EPISODE.json  written by tools/record_auv, or a bare cac_env_describe JSON;\n"
+          "                one panel each, in a grid\n"
+          "  --help        this text\n";
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
-    if (argc < 3) {
-        std::cerr << "usage: " << argv[0] << " OUT.svg EPISODE.json [EPISODE.json ...]\n"
-                  << "  EPISODE.json: written by record_auv, or a bare cac_env_describe JSON\n";
+    static const option longopts[] = {{"help", no_argument, nullptr, 'h'},
+                                      {nullptr, 0, nullptr, 0}};
+    int opt;
+    while ((opt = getopt_long(argc, argv, "h", longopts, nullptr)) != -1) {
+        if (opt == 'h') {
+            usage(std::cout);
+            return 0;
+        }
+        usage(std::cerr);
         return 2;
     }
+    if (argc - optind < 2) {
+        usage(std::cerr);
+        return 2;
+    }
+    const std::string out = argv[optind];
     std::vector<Panel> panels;
-    for (int i = 2; i < argc; ++i) {
+    for (int i = optind + 1; i < argc; ++i) {
         try {
             panels.push_back(read_panel(argv[i]));
         } catch (const json::exception &e) {  // parse errors, type errors
@@ -412,12 +434,19 @@ int main(int argc, char **argv) {
         }
     }
     try {
-        if (!write_atomically(argv[1], draw(panels))) return 1;
+        const std::filesystem::path folder = std::filesystem::path(out).parent_path();
+        std::error_code ec;
+        if (!folder.empty() && !std::filesystem::create_directories(folder, ec) && ec) {
+            std::cerr << "draw_auv: cannot create folder " << folder.string() << ": "
+                      << ec.message() << "\n";
+            return 1;
+        }
+        if (!write_atomically(out, draw(panels))) return 1;
     } catch (const std::exception &e) {
         std::cerr << "draw_auv: " << e.what() << "\n";
         return 1;
     }
-    std::cout << "wrote " << argv[1] << " (" << panels.size() << " panel"
+    std::cout << "wrote " << out << " (" << panels.size() << " panel"
               << (panels.size() == 1 ? "" : "s") << ")\n";
     return 0;
 }

@@ -8,16 +8,19 @@
  * reads under --near metres.
  *
  * usage: auv_reactive [--episodes N] [--seed N] [--goal-gain G] [--beam-gain K]
- *                     [--near METRES] [--env-options "key=value;..."]
+ *                     [--near METRES] [--env-options "key=value;..."]   (--help: defaults)
  *
  * Prints success, collision and time-limit rates over the episodes and the mean length of
  * the successful ones, as table2's report counts them.
  */
+#define _POSIX_C_SOURCE 200809L
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "../examples/example_util.h"
 #include "cac/cac.h"
 
 #define OBS 17
@@ -40,48 +43,78 @@ static float command(const float *o, double goal_gain, double beam_gain, double 
     return (float)(a > 1 ? 1 : (a < -1 ? -1 : a));
 }
 
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: auv_reactive [options]\n"
+            "  --episodes N        episodes (default 100)\n"
+            "  --seed N            seed of the layouts (default 1001, Table II's evaluation)\n"
+            "  --goal-gain G       gain on the bearing error to the goal (default 1)\n"
+            "  --beam-gain K       gain on the left - right beam sums (default 1)\n"
+            "  --near METRES       front range under which it turns fully (default 2)\n"
+            "  --env-options TEXT  auv_pool options (default none)\n"
+            "  --help              this text\n");
+}
+
 int main(int argc, char **argv) {
-    unsigned long episodes = 100, seed = 1001;
+    static const struct option longopts[] = {{"episodes", required_argument, 0, 'e'},
+                                             {"seed", required_argument, 0, 's'},
+                                             {"goal-gain", required_argument, 0, 'g'},
+                                             {"beam-gain", required_argument, 0, 'b'},
+                                             {"near", required_argument, 0, 'n'},
+                                             {"env-options", required_argument, 0, 'E'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
+    const char *prog = "auv_reactive";
+    unsigned long long episodes = 100, seed = 1001;
     double goal_gain = 1.0, beam_gain = 1.0, near = 2.0;
     const char *env_options = "";
-    for (int i = 1; i < argc; ++i) {
-        const char *a = argv[i], *next = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!next) {
-            fprintf(stderr, "auv_reactive: %s needs a value\n", a);
-            return 2;
+    int opt, ok = 1;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        switch (opt) {
+            case 'e':
+                ok = parse_count(prog, "episodes", optarg, 1, 100000000, &episodes);
+                break;
+            case 's':
+                ok = parse_count(prog, "seed", optarg, 0, ~0ULL, &seed);
+                break;
+            case 'g':
+                ok = parse_real(prog, "goal-gain", optarg, -1e6, 1e6, &goal_gain);
+                break;
+            case 'b':
+                ok = parse_real(prog, "beam-gain", optarg, -1e6, 1e6, &beam_gain);
+                break;
+            case 'n':
+                ok = parse_real(prog, "near", optarg, 0, 1e6, &near);
+                break;
+            case 'E':
+                env_options = optarg;
+                break;
+            case 'h':
+                usage(stdout);
+                return 0;
+            default:
+                usage(stderr);
+                return EXIT_USAGE;
         }
-        ++i;
-        if (!strcmp(a, "--episodes"))
-            episodes = strtoul(next, NULL, 10);
-        else if (!strcmp(a, "--seed"))
-            seed = strtoul(next, NULL, 10);
-        else if (!strcmp(a, "--goal-gain"))
-            goal_gain = atof(next);
-        else if (!strcmp(a, "--beam-gain"))
-            beam_gain = atof(next);
-        else if (!strcmp(a, "--near"))
-            near = atof(next);
-        else if (!strcmp(a, "--env-options"))
-            env_options = next;
-        else {
-            fprintf(stderr, "auv_reactive: unknown argument %s\n", a);
-            return 2;
-        }
+        if (!ok) return EXIT_USAGE;
+    }
+    if (optind != argc) {
+        usage(stderr);
+        return EXIT_USAGE;
     }
     cac_env *env = NULL;
     size_t obs_dim = 0, act_dim = 0;
     if (cac_env_create("auv_pool", env_options, seed, &env) != CAC_OK ||
-        cac_env_dims(env, &obs_dim, &act_dim) != CAC_OK || obs_dim != OBS || act_dim != 1 ||
-        episodes == 0) {
+        cac_env_dims(env, &obs_dim, &act_dim) != CAC_OK || obs_dim != OBS || act_dim != 1) {
         fprintf(stderr, "auv_reactive: cannot set up auv_pool: %s\n", cac_last_error());
         cac_env_destroy(env);
         return 1;
     }
-    unsigned long goals = 0, collisions = 0, timeouts = 0, goal_steps = 0;
-    for (unsigned long ep = 0; ep < episodes; ++ep) {
+    unsigned long long goals = 0, collisions = 0, timeouts = 0, goal_steps = 0;
+    for (unsigned long long ep = 0; ep < episodes; ++ep) {
         float o[OBS], a[1];
         cac_step_info info;
-        unsigned long steps = 0;
+        unsigned long long steps = 0;
         if (cac_env_reset(env, o, OBS) != CAC_OK) {
             fprintf(stderr, "auv_reactive: reset failed: %s\n", cac_last_error());
             cac_env_destroy(env);
@@ -106,7 +139,7 @@ int main(int argc, char **argv) {
         }
     }
     printf(
-        "auv_reactive (goal gain %.2f, beam gain %.2f, near %.2f m), %lu episodes of seed %lu:"
+        "auv_reactive (goal gain %.2f, beam gain %.2f, near %.2f m), %llu episodes of seed %llu:"
         " success %.0f%%  collision %.0f%%  time limit %.0f%%  mean successful length %.0f\n",
         goal_gain, beam_gain, near, episodes, seed, 100.0 * goals / episodes,
         100.0 * collisions / episodes, 100.0 * timeouts / episodes,

@@ -6,8 +6,14 @@
 # stage-2 snapshot chosen on a validation environment (see train_cartpole.c); the last
 # column is the policy at the end of stage 2.
 #
-#   examples/table1.sh [BUILD_DIR] [SEED]      (about 8 minutes on 2 cores)
+# usage: experiments/table1.sh [BUILD_DIR] [SEED]      (about 8 minutes on 2 cores)
+#
+#   BUILD_DIR  default build;  SEED the training seed, default 1.
 set -euo pipefail
+if [[ ${1:-} == -h || ${1:-} == --help ]]; then
+    sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"
+    exit 0
+fi
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$repo/build}"
 seed="${2:-1}"

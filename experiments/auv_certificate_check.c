@@ -6,19 +6,20 @@
  * Also the AUROC of the initial certificate V1(s0) for a collision-free episode.
  *
  * usage: auv_certificate_check (AGENT.cac | --untrained) [--episodes N] [--seed S]
- *                              [--env-options "k=v;..."]
- *   --episodes N   default 100;  --seed S  the layouts' seed, default 1001
- *   --untrained    a fresh agent (actor_hidden=16;critic_hidden=16), for smoke tests
+ *                              [--env-options "k=v;..."]         (--help: the defaults)
  * Prints one line per horizon H = 10, 30, 60, 120 and a summary line
  *   "episodes E  collisions C  states N".
  */
+#define _POSIX_C_SOURCE 200809L
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "../examples/example_util.h"
+#include "../examples/rank_stats.h"
 #include "cac/cac.h"
-#include "rank_stats.h"
 
 #define OBS 17
 
@@ -82,29 +83,54 @@ static int episode(cac_agent *agent, cac_env *env, states *st, double *cert0) {
     return info.collided != 0;
 }
 
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: auv_certificate_check [options] (AGENT.cac | --untrained)\n"
+            "  --episodes N        episodes of the deterministic policy (default 100)\n"
+            "  --seed S            seed of the layouts (default 1001, Table II's evaluation)\n"
+            "  --env-options TEXT  auv_pool options (default none)\n"
+            "  --untrained         a fresh agent (actor_hidden=16;critic_hidden=16) instead of\n"
+            "                      AGENT.cac, for smoke tests\n"
+            "  --help              this text\n");
+}
+
 int main(int argc, char **argv) {
-    const char *agent_path = NULL, *env_options = "";
-    unsigned long episodes = 100, seed = 1001;
-    int untrained = 0, bad = 0;
-    for (int i = 1; i < argc && !bad; ++i) {
-        if (!strcmp(argv[i], "--untrained"))
-            untrained = 1;
-        else if (!strcmp(argv[i], "--episodes") && i + 1 < argc)
-            episodes = strtoul(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--seed") && i + 1 < argc)
-            seed = strtoul(argv[++i], NULL, 10);
-        else if (!strcmp(argv[i], "--env-options") && i + 1 < argc)
-            env_options = argv[++i];
-        else if (argv[i][0] != '-' && !agent_path)
-            agent_path = argv[i];
-        else
-            bad = 1;
+    static const struct option longopts[] = {{"episodes", required_argument, 0, 'e'},
+                                             {"seed", required_argument, 0, 's'},
+                                             {"env-options", required_argument, 0, 'E'},
+                                             {"untrained", no_argument, 0, 'u'},
+                                             {"help", no_argument, 0, 'h'},
+                                             {0, 0, 0, 0}};
+    const char *prog = "auv_certificate_check", *agent_path = NULL, *env_options = "";
+    unsigned long long episodes = 100, seed = 1001;
+    int untrained = 0, opt, ok = 1;
+    while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        switch (opt) {
+            case 'e':
+                ok = parse_count(prog, "episodes", optarg, 1, 100000, &episodes);
+                break;
+            case 's':
+                ok = parse_count(prog, "seed", optarg, 0, ~0ULL, &seed);
+                break;
+            case 'E':
+                env_options = optarg;
+                break;
+            case 'u':
+                untrained = 1;
+                break;
+            case 'h':
+                usage(stdout);
+                return 0;
+            default:
+                usage(stderr);
+                return EXIT_USAGE;
+        }
+        if (!ok) return EXIT_USAGE;
     }
-    if (bad || (!agent_path && !untrained) || episodes == 0 || episodes > 100000) {
-        fprintf(stderr,
-                "usage: auv_certificate_check (AGENT.cac | --untrained) [--episodes N] "
-                "[--seed S] [--env-options \"k=v;...\"]\n");
-        return 2;
+    if (optind < argc) agent_path = argv[optind++];
+    if (optind != argc || (agent_path != NULL) == (untrained != 0)) {
+        usage(stderr);
+        return EXIT_USAGE;
     }
     cac_agent *agent = NULL;
     cac_env *env = NULL;
@@ -120,15 +146,15 @@ int main(int argc, char **argv) {
     states st = {0};
     double *cert0 = malloc(episodes * sizeof *cert0);
     int *clean = malloc(episodes * sizeof *clean), *label = NULL, status = 1;
-    unsigned long collisions = 0;
+    unsigned long long collisions = 0;
     if (!cert0 || !clean) {
         fprintf(stderr, "auv_certificate_check: out of memory\n");
         goto done;
     }
-    for (unsigned long e = 0; e < episodes; ++e) {
+    for (unsigned long long e = 0; e < episodes; ++e) {
         const int r = episode(agent, env, &st, &cert0[e]);
         if (r < 0) goto done;
-        collisions += (unsigned long)r;
+        collisions += (unsigned long long)r;
         clean[e] = !r;
     }
     label = malloc((st.n ? st.n : 1) * sizeof *label);
@@ -156,7 +182,7 @@ int main(int argc, char **argv) {
     }
     printf("initial certificate V1(s0) for a collision-free episode: AUROC %.3f\n",
            auroc(cert0, clean, episodes));
-    printf("episodes %lu  collisions %lu  states %zu\n", episodes, collisions, st.n);
+    printf("episodes %llu  collisions %llu  states %zu\n", episodes, collisions, st.n);
     status = 0;
 done:
     free(st.cert);

@@ -1,0 +1,105 @@
+/* The helpers of examples/example_util.h that every program of examples/, experiments/ and
+ * tools/ parses its arguments with: counts with k and M suffixes, real numbers, ranges, and
+ * mkdir -p.
+ *
+ *   test_example_util WORK_DIR      (the folders it makes stay there)
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "../../examples/example_util.h"
+
+static int failures = 0;
+
+#define EXPECT(cond)                                                           \
+    do {                                                                       \
+        if (!(cond)) {                                                         \
+            fprintf(stderr, "%s:%d: FAILED: %s\n", __FILE__, __LINE__, #cond); \
+            ++failures;                                                        \
+        }                                                                      \
+    } while (0)
+
+static int count(const char *text, unsigned long long *out) {
+    return parse_count("test", "n", text, 0, ~0ULL, out);
+}
+
+static int is_dir(const char *path) {
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+int main(int argc, char **argv) {
+    unsigned long long v = 7;
+    unsigned u = 7;
+    double d = 7;
+    char path[4096], file[4096];
+    FILE *f;
+    if (argc != 2) {
+        fprintf(stderr, "usage: test_example_util WORK_DIR\n");
+        return 2;
+    }
+
+    /* counts: digits, then at most one k or M */
+    EXPECT(count("0", &v) && v == 0);
+    EXPECT(count("10", &v) && v == 10);
+    EXPECT(count("10k", &v) && v == 10000);
+    EXPECT(count("2M", &v) && v == 2000000);
+    EXPECT(count("18446744073709551615", &v) && v == 18446744073709551615ULL);
+    v = 7;
+    EXPECT(!count("", &v) && v == 7);
+    EXPECT(!count("10x", &v) && v == 7);
+    EXPECT(!count("1.5k", &v) && v == 7);
+    EXPECT(!count("-3", &v) && v == 7);
+    EXPECT(!count("+3", &v) && v == 7);
+    EXPECT(!count(" 3", &v) && v == 7);
+    EXPECT(!count("3 ", &v) && v == 7);
+    EXPECT(!count("10kk", &v) && v == 7);
+    EXPECT(!count("10K", &v) && v == 7);
+    EXPECT(!count("k", &v) && v == 7);
+    EXPECT(!count("1e6", &v) && v == 7);
+    EXPECT(!count("18446744073709551616", &v) && v == 7); /* 2^64 */
+    EXPECT(!count("18446744073709552k", &v) && v == 7);   /* overflows only with the suffix */
+    /* ranges */
+    EXPECT(parse_count("test", "n", "1k", 1, 1000, &v) && v == 1000);
+    EXPECT(!parse_count("test", "n", "1001", 1, 1000, &v) && v == 1000);
+    EXPECT(!parse_count("test", "n", "0", 1, 1000, &v) && v == 1000);
+    EXPECT(parse_count_u("test", "n", "64", 64, 100, &u) && u == 64);
+    EXPECT(parse_count_u("test", "n", "4M", 0, 4000000000u, &u) && u == 4000000);
+    EXPECT(!parse_count_u("test", "n", "5M", 0, 100, &u) && u == 4000000);
+    /* reals */
+    EXPECT(parse_real("test", "x", "0.25", 0, 1, &d) && d == 0.25);
+    EXPECT(parse_real("test", "x", "1e-3", 0, 1, &d) && d == 1e-3);
+    EXPECT(!parse_real("test", "x", "2", 0, 1, &d) && d == 1e-3);
+    EXPECT(!parse_real("test", "x", "0.5x", 0, 1, &d) && d == 1e-3);
+    EXPECT(!parse_real("test", "x", "", 0, 1, &d) && d == 1e-3);
+    EXPECT(!parse_real("test", "x", "nan", 0, 1, &d) && d == 1e-3);
+    EXPECT(!parse_real("test", "x", "1e999", 0, 1, &d) && d == 1e-3);
+
+    /* mkdir -p: nested, repeated, with a trailing and a doubled slash; a file in the way */
+    snprintf(path, sizeof path, "%s/a/b//c/", argv[1]);
+    EXPECT(make_dirs("test", path) == 0);
+    snprintf(path, sizeof path, "%s/a/b/c", argv[1]);
+    EXPECT(is_dir(path));
+    EXPECT(make_dirs("test", path) == 0);
+    snprintf(file, sizeof file, "%s/a/b/c/d/e/agent.cac", argv[1]);
+    EXPECT(make_parent_dirs("test", file) == 0);
+    snprintf(path, sizeof path, "%s/a/b/c/d/e", argv[1]);
+    EXPECT(is_dir(path));
+    EXPECT(make_parent_dirs("test", "agent.cac") == 0); /* the working folder */
+    snprintf(file, sizeof file, "%s/a/plain", argv[1]);
+    f = fopen(file, "w");
+    EXPECT(f != NULL);
+    if (f) fclose(f);
+    snprintf(path, sizeof path, "%s/a/plain/sub", argv[1]);
+    EXPECT(make_dirs("test", path) != 0);
+    remove(file);
+
+    if (failures) {
+        fprintf(stderr, "test_example_util: %d failures\n", failures);
+        return 1;
+    }
+    printf("test_example_util: ok\n");
+    return 0;
+}
