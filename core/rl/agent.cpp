@@ -150,7 +150,7 @@ void Agent::resolve_env_defaults(const std::vector<double> &scale, double max_ly
 }
 
 void Agent::refresh_query_weights() {
-    if (config_.query_half)
+    if (config_.query_half())
         for (int k = 0; k < 2; ++k) critic_[0].convert_to_half(k);
     publish_now();
 }

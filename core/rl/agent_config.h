@@ -13,6 +13,11 @@
 namespace cac {
 
 enum class RestrictCheck { None, Step, Stage1 };
+enum class RestrictSpace { Step, Gradient };
+enum class SafetyTargetAction { Mean, Sample };
+enum class SafetyGradient { Loss, Critic };
+// query_precision=auto resolves to one of these at parsing.
+enum class QueryPrecision { Float, Half };
 
 // The defaults live in the option table (core/rl/agent_options.cpp), which fills every field.
 struct AgentConfig {
@@ -52,9 +57,9 @@ struct AgentConfig {
     double navigation_lyapunov(double l) const;
     RestrictConfig restrict {};
     // Where the stage-2 restriction acts: on the Adam step of the navigation gradient
-    // (true, default), so the first-order guarantee e.g1 >= c holds for the step actually
-    // taken, or on the raw gradients with e* fed to Adam (false).
-    bool restrict_step{};
+    // (Step, default), so the first-order guarantee e.g1 >= c holds for the step actually
+    // taken, or on the raw gradients with e* fed to Adam (Gradient).
+    RestrictSpace restrict_space{};
     // What an actor step of stage 2 must keep, checked on the batch it was computed from
     // (core/rl/agent_step_check.cpp). The first-order rule e.g1 >= c guards J1 only for small
     // steps; the check backtracks the step (halving it up to restrict_backtracks times, else
@@ -85,21 +90,22 @@ struct AgentConfig {
     // stage 1 and the restricted update would both steer away from the goal.
     bool safe_termination_bootstraps{};
     // g1 of the restricted update: the gradient of J1 (with its entropy term, as the paper
-    // writes it) or of the safety critic term alone, E[-min Q1] (safety_gradient=critic): J1
-    // and J2 share the entropy term, which otherwise dominates g1 once Q1 is flat.
-    bool g1_critic_only{};
-    // Next action in the safety critic's target: a sample of the policy (false, SAC's) or its
-    // deterministic action (true), so that Q1 estimates the deterministic policy whose
+    // writes it: Loss) or of the safety critic term alone, E[-min Q1] (Critic): J1 and J2
+    // share the entropy term, which otherwise dominates g1 once Q1 is flat.
+    SafetyGradient safety_gradient{};
+    // Next action in the safety critic's target: a sample of the policy (Sample, SAC's) or
+    // its deterministic action (Mean), so that Q1 estimates the deterministic policy whose
     // certificate V1(s) = Q1(s, pi_det(s)) reports.
-    bool safety_target_mean{};
+    SafetyTargetAction safety_target_action{};
     // Keep the entropy temperature that stage 1 ended with through stage 2.
     bool stage2_fixed_alpha{};
     bool tradeoff{};  // reward=tradeoff:X
     double tradeoff_x{};
     double epsilon{};
     // Safety queries read the safety critic's inner weights stored as half (core/nn/half.h)
-    // instead of float: query_precision=half, or auto where that pays (agent_config.cpp).
-    bool query_half{};
+    // instead of float: query_precision=half, or auto where that pays (agent_options.cpp).
+    QueryPrecision query_precision{};
+    bool query_half() const { return query_precision == QueryPrecision::Half; }
     bool backup_entropy{};
     bool timelimit_terminal{};
     int64_t max_steps{};

@@ -141,7 +141,10 @@ std::vector<AgentOption> build_table() {
          [](R r) { r.c.restrict = parse_restrict(r, r.text()); }},
         {"restrict_space", "step", "step|gradient", 0, 0, true, true, 1, nullptr,
          "the restriction acts on the Adam step of g2 (step) or on the raw gradients",
-         [](R r) { r.c.restrict_step = choice(r, "step|gradient") == "step"; }},
+         [](R r) {
+             r.c.restrict_space = choice(r, "step|gradient") == "step" ? RestrictSpace::Step
+                                                                       : RestrictSpace::Gradient;
+         }},
         {"restrict_check", "stage1", "stage1|step|none", 0, 0, true, false, 3, "none",
          "what a stage-2 step keeps on its batch (docs/stage2-step.md); none: the first-order "
          "rule alone",
@@ -183,10 +186,17 @@ std::vector<AgentOption> build_table() {
          [](R r) { r.c.stage2_fixed_alpha = r.flag(); }},
         {"safety_target_action", "mean", "mean|sample", 0, 0, false, true, 1, nullptr,
          "next action of the safety critic's target: deterministic (mean) or sampled (SAC's)",
-         [](R r) { r.c.safety_target_mean = choice(r, "sample|mean") == "mean"; }},
+         [](R r) {
+             r.c.safety_target_action = choice(r, "sample|mean") == "mean"
+                                            ? SafetyTargetAction::Mean
+                                            : SafetyTargetAction::Sample;
+         }},
         {"safety_gradient", "loss", "loss|critic", 0, 0, true, true, 1, nullptr,
          "g1 of the restriction: grad J1 (loss) or grad E[-min Q1] without the entropy term",
-         [](R r) { r.c.g1_critic_only = choice(r, "loss|critic") == "critic"; }},
+         [](R r) {
+             r.c.safety_gradient = choice(r, "loss|critic") == "critic" ? SafetyGradient::Critic
+                                                                        : SafetyGradient::Loss;
+         }},
         {"reward", "cac", "cac|tradeoff:X", 0, 1, false, false, 1, nullptr,
          "two critics (cac) or one on X r1 + (1 - X) r2 (the trade-off baseline)",
          [](R r) {
@@ -211,7 +221,8 @@ std::vector<AgentOption> build_table() {
          "how safety queries read the critic's inner weights; auto: half where that pays",
          [](R r) {
              const std::string v = choice(r, "float|half|auto");
-             r.c.query_half = v == "half" || (v == "auto" && half_pays(r.c.critic_hidden));
+             const bool half = v == "half" || (v == "auto" && half_pays(r.c.critic_hidden));
+             r.c.query_precision = half ? QueryPrecision::Half : QueryPrecision::Float;
          }},
         {"backup_entropy", "0", "0/1", 0, 1, false, true, 1, nullptr,
          "the safety critic's target keeps SAC's entropy term",

@@ -93,7 +93,7 @@ void Agent::safety_twins(const QueryWeights &w, size_t n, const float *obs, cons
         float *q[2] = {q0 + start, q1 + start};
         for (int k : {first, 1 - first})
             mlp_forward_scratch(c.layout, w.critic[k].data(), input, m, scratch_a, scratch_b, q[k],
-                                w.query_half(k, config_.query_half));
+                                w.query_half(k, config_.query_half()));
     }
 }
 

@@ -121,7 +121,7 @@ void Agent::fit_twin(int, int twin) {
     if (c.refused[twin]) return;
     fit_adam_[twin].step(c.params[twin].data(), c.grad[twin].data(), fit_lr_);
     c.transposed_fresh[twin] = false;
-    if (config_.query_half) c.convert_to_half(twin);
+    if (config_.query_half()) c.convert_to_half(twin);
 }
 
 void Agent::finish_safety_fit() {

@@ -64,7 +64,8 @@ void Agent::run_twins(int families, void (Agent::*fn)(int, int)) {
 void Agent::critic_targets(int family, int twin) {
     TwinCritic &c = critic_[family];
     const int B = config_.batch;
-    const bool mean = family == 0 && !config_.tradeoff && config_.safety_target_mean;
+    const bool mean = family == 0 && !config_.tradeoff &&
+                      config_.safety_target_action == SafetyTargetAction::Mean;
     fill_critic_input(c.ws[twin].input(), b_next_obs_.data(),
                       mean ? next_act_mean_.data() : next_act_.data(), obs_dim_, act_dim_, B);
     mlp_forward(c.layout, c.target[twin].data(), c.ws[twin], B);
@@ -112,7 +113,7 @@ void Agent::critic_update(int family, int twin) {
         c.adam[twin].step_and_average(c.params[twin].data(), c.grad[twin].data(),
                                       c.target[twin].data(), tau);
     c.transposed_fresh[twin] = c.transposed_fresh[twin] && c.refused[twin];
-    if (family == 0 && config_.query_half && !c.refused[twin]) c.convert_to_half(twin);
+    if (family == 0 && config_.query_half() && !c.refused[twin]) c.convert_to_half(twin);
 }
 
 void Agent::actor_critic_grad(int family, int twin) {
@@ -182,7 +183,7 @@ void Agent::gradient_step() {
     } else if (families == 2) {
         copy_floats(actor_start_.data(), actor_params_.data(), actor_params_.size());
         RestrictBranch branch;
-        if (config_.restrict_step) {
+        if (config_.restrict_space == RestrictSpace::Step) {
             actor_adam2_.direction(g2_.data(), d2_.data());
             branch =
                 restrict_direction(config_.restrict, g1_.data(), d2_.data(), e_.data(), e_.size());
@@ -263,7 +264,9 @@ void Agent::actor_gradients(int families, float alpha) {
     run_twins(families, &Agent::critic_action_grad);
     for (int f = 0; f < families; ++f) {
         // With safety_gradient=critic, g1 leaves out the entropy term J1 shares with J2.
-        const float alpha_f = (f == 0 && families == 2 && config_.g1_critic_only) ? 0.0f : alpha;
+        const float alpha_f =
+            (f == 0 && families == 2 && config_.safety_gradient == SafetyGradient::Critic) ? 0.0f
+                                                                                           : alpha;
         for (int j = 0; j < B; ++j) {
             float *col = &dout_actor_[size_t(j) * 2 * A];
             for (int k = 0; k < A; ++k) {

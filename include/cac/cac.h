@@ -213,7 +213,8 @@ typedef struct cac_eval_result {
 typedef struct cac_train_stats { /* what a progress callback sees; grows at its end */
     uint64_t env_steps, gradient_steps, episodes;
     double recent_safe_rate, recent_return_safety, recent_return_navigation;
-    double critic_loss_safety, critic_loss_navigation, actor_loss, alpha;
+    double critic_loss_safety, critic_loss_navigation, actor_loss;
+    double alpha; /* the entropy temperature (SAC's alpha; the barrier rate is alpha0) */
     uint64_t restrict_unconstrained, restrict_projected, restrict_fallback;
     uint64_t refused_steps; /* gradient steps refused because a parameter became non-finite */
     /* ---- added in 0.2 (a host built against 0.1 does not see them) ---- */

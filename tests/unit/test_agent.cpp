@@ -704,8 +704,8 @@ TEST(AgentConfigTest, QueryPrecisionAutoIsHalfOnlyForLargeTwins) {
         const bool half = c.half && (half_products_vectorized() ||
                                      std::strstr(c.options, "query_precision=half") != nullptr);
         const AgentConfig config = parse_agent_config(c.options, 17, 1);
-        EXPECT_EQ(config.query_half, half) << c.options;
-        EXPECT_EQ(parse_agent_config(config.canonical.c_str(), 17, 1).query_half, half)
+        EXPECT_EQ(config.query_half(), half) << c.options;
+        EXPECT_EQ(parse_agent_config(config.canonical.c_str(), 17, 1).query_half(), half)
             << config.canonical;
     }
     EXPECT_NE(parse_agent_config("", 17, 1).canonical.find("query_precision=auto"),
@@ -717,11 +717,11 @@ TEST(AgentConfigTest, QueryPrecisionAutoIsHalfOnlyForLargeTwins) {
 TEST(AgentQueryHalf, CheckpointsWithoutTheKeyQueryInFloat) {
     const char *opts = "actor_hidden=8;critic_hidden=300,300,300;batch=6;buffer=50;warmup=0";
     auto a = make_agent(opts, 6);
-    EXPECT_EQ(a->config().query_half, half_products_vectorized());
-    EXPECT_EQ(round_trip(*a)->config().query_half, half_products_vectorized());
+    EXPECT_EQ(a->config().query_half(), half_products_vectorized());
+    EXPECT_EQ(round_trip(*a)->config().query_half(), half_products_vectorized());
     const std::vector<uint8_t> old = payload_without_key(*a, "query_precision");
     auto b = Agent::load(old.data(), old.size(), 2);
-    EXPECT_FALSE(b->config().query_half);
+    EXPECT_FALSE(b->config().query_half());
     EXPECT_NE(b->config().canonical.find("query_precision=float"), std::string::npos);
 }
 
