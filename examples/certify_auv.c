@@ -17,46 +17,6 @@
 
 /* What the progress callback keeps between calls: the fit phase's rate is measured from its
  * first report, since the stats' elapsed time includes the rollouts. */
-typedef struct progress_clock {
-    double start;     /* of the program, for the elapsed column */
-    double fit_since; /* elapsed_seconds at the first fit report, or -1 */
-    unsigned long long fit_first;
-    unsigned long long next_line; /* rollout steps at which the next rollout line is due */
-} progress_clock;
-
-static int on_progress(void *user, const cac_train_stats *s) {
-    progress_clock *c = (progress_clock *)user;
-    /* The rollout phase knows its total (call_steps_total); the fit phase's length depends
-     * on the samples collected and is not in the stats, so it shows its rate only. */
-    if (s->gradient_steps == 0) {
-        if (s->env_steps >= c->next_line) {
-            const double rate =
-                s->elapsed_seconds > 0 ? (double)s->call_steps / s->elapsed_seconds : 0;
-            const double eta = rate > 0 ? (double)(s->call_steps_total - s->call_steps) / rate : 0;
-            printf(
-                "  certify: %llu rollout steps, %llu rollouts, %.0f steps/s, ETA %.0f s, "
-                "%.0f s\n",
-                (unsigned long long)s->env_steps, (unsigned long long)s->episodes, rate, eta,
-                now_seconds() - c->start);
-            c->next_line = (s->env_steps / 250000 + 1) * 250000;
-        }
-    } else {
-        if (c->fit_since < 0) {
-            c->fit_since = s->elapsed_seconds;
-            c->fit_first = (unsigned long long)s->gradient_steps;
-        }
-        if (s->gradient_steps % 5000 == 0) {
-            const double dt = s->elapsed_seconds - c->fit_since;
-            printf("  certify: fit step %llu, loss %.4f, %.0f fit steps/s, %.0f s\n",
-                   (unsigned long long)s->gradient_steps, s->critic_loss_safety,
-                   dt > 0 ? (double)(s->gradient_steps - c->fit_first) / dt : 0.0,
-                   now_seconds() - c->start);
-        }
-    }
-    fflush(stdout);
-    return 0;
-}
-
 /* Held-out: states of fresh layouts (every other one a reset, the rest after a uniform
  * number of policy steps), each rolled `horizon` steps under the exported agent's policy. */
 static int heldout(cac_agent *agent, const char *env_options, unsigned n, unsigned horizon,
@@ -163,7 +123,7 @@ int main(int argc, char **argv) {
     cac_env *env = NULL;
     cac_calibration cal;
     double start = now_seconds();
-    progress_clock timing = {0, -1, 0, 0};
+    certify_clock timing = certify_clock_start(250000);
     const char *prog = "certify_auv";
     int opt, ok = 1, status = 1;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
@@ -216,7 +176,7 @@ int main(int argc, char **argv) {
            argv[optind], steps, seed, env_options ? env_options : "");
     /* --certify-steps 0: calibrate an agent certified before, e.g. for other outcomes. */
     if (steps > 0 &&
-        check(cac_certify(agent, env, steps, NULL, on_progress, &timing), "cac_certify"))
+        check(cac_certify(agent, env, steps, NULL, certify_progress, &timing), "cac_certify"))
         goto done;
     snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", epsilon);
     if (check(cac_agent_set_options(agent, eps_option), "cac_agent_set_options")) goto done;

@@ -37,46 +37,6 @@ typedef struct settings {
 
 /* What the progress callback keeps between calls: the fit phase's rate is measured from its
  * first report, since the stats' elapsed time includes the rollouts. */
-typedef struct progress_clock {
-    double start;     /* of the program, for the elapsed column */
-    double fit_since; /* elapsed_seconds at the first fit report, or -1 */
-    unsigned long long fit_first;
-    unsigned long long next_line; /* rollout steps at which the next rollout line is due */
-} progress_clock;
-
-static int on_progress(void *user, const cac_train_stats *s) {
-    progress_clock *c = (progress_clock *)user;
-    /* The rollout phase knows its total (call_steps_total); the fit phase's length depends
-     * on the samples collected and is not in the stats, so it shows its rate only. */
-    if (s->gradient_steps == 0) {
-        if (s->env_steps >= c->next_line) {
-            const double rate =
-                s->elapsed_seconds > 0 ? (double)s->call_steps / s->elapsed_seconds : 0;
-            const double eta = rate > 0 ? (double)(s->call_steps_total - s->call_steps) / rate : 0;
-            printf(
-                "  certify: %llu rollout steps, %llu rollouts, %.0f steps/s, ETA %.0f s, "
-                "%.1f s\n",
-                (unsigned long long)s->env_steps, (unsigned long long)s->episodes, rate, eta,
-                now_seconds() - c->start);
-            c->next_line = (s->env_steps / 500000 + 1) * 500000;
-        }
-    } else {
-        if (c->fit_since < 0) {
-            c->fit_since = s->elapsed_seconds;
-            c->fit_first = (unsigned long long)s->gradient_steps;
-        }
-        if (s->gradient_steps % 5000 == 0) {
-            const double dt = s->elapsed_seconds - c->fit_since;
-            printf("  certify: fit step %llu, loss %.4f, %.0f fit steps/s, %.1f s\n",
-                   (unsigned long long)s->gradient_steps, s->critic_loss_safety,
-                   dt > 0 ? (double)(s->gradient_steps - c->fit_first) / dt : 0.0,
-                   now_seconds() - c->start);
-        }
-    }
-    fflush(stdout);
-    return 0;
-}
-
 /* P(X <= k), X ~ Binomial(n, p), and the one-sided upper Clopper-Pearson bound, for the
  * interval of the held-out false-certified rate. */
 static double binomial_cdf(unsigned k, unsigned n, double p) {
@@ -377,7 +337,7 @@ int main(int argc, char **argv) {
     cac_env *env = NULL;
     cac_calibration cal;
     char eps_option[64];
-    progress_clock timing = {0, -1, 0, 0};
+    certify_clock timing = certify_clock_start(500000);
     const char *prog = "certify_cartpole";
     double start = now_seconds();
     int opt, ok = 1, status = 1;
@@ -447,7 +407,8 @@ int main(int argc, char **argv) {
         goto done;
     printf("certifying %s: %llu rollout steps over the whole track\n", st.agent_path,
            st.certify_steps);
-    if (check(cac_certify(agent, env, st.certify_steps, st.certify_options, on_progress, &timing),
+    if (check(cac_certify(agent, env, st.certify_steps, st.certify_options, certify_progress,
+                          &timing),
               "cac_certify"))
         goto done;
     snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", st.epsilon);

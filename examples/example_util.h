@@ -147,4 +147,54 @@ static inline int make_parent_dirs(const char *program, const char *path) {
     return make_dirs(program, buf);
 }
 
+/* Progress lines of cac_certify: a rollout line every `line_every` rollout steps with rate
+ * and ETA, then a fit line every 5000 fit steps. The rollout phase knows its total
+ * (call_steps_total); the fit phase's length depends on the samples collected and is not in
+ * the stats, so it shows its rate only. Pass a certify_clock as cac_certify's user pointer. */
+typedef struct certify_clock {
+    double start;     /* of the program, for the elapsed column */
+    double fit_since; /* elapsed_seconds at the first fit report, or -1 */
+    unsigned long long fit_first;
+    unsigned long long next_line;  /* rollout steps at which the next rollout line is due */
+    unsigned long long line_every; /* rollout steps between rollout lines */
+} certify_clock;
+
+static inline certify_clock certify_clock_start(unsigned long long line_every) {
+    certify_clock c = {0, -1, 0, 0, 0};
+    c.start = now_seconds();
+    c.line_every = line_every;
+    return c;
+}
+
+static inline int certify_progress(void *user, const cac_train_stats *s) {
+    certify_clock *c = (certify_clock *)user;
+    if (s->gradient_steps == 0) {
+        if (s->env_steps >= c->next_line) {
+            const double rate =
+                s->elapsed_seconds > 0 ? (double)s->call_steps / s->elapsed_seconds : 0;
+            const double eta = rate > 0 ? (double)(s->call_steps_total - s->call_steps) / rate : 0;
+            printf(
+                "  certify: %llu rollout steps, %llu rollouts, %.0f steps/s, ETA %.0f s, "
+                "%.1f s\n",
+                (unsigned long long)s->env_steps, (unsigned long long)s->episodes, rate, eta,
+                now_seconds() - c->start);
+            c->next_line = (s->env_steps / c->line_every + 1) * c->line_every;
+        }
+    } else {
+        if (c->fit_since < 0) {
+            c->fit_since = s->elapsed_seconds;
+            c->fit_first = (unsigned long long)s->gradient_steps;
+        }
+        if (s->gradient_steps % 5000 == 0) {
+            const double dt = s->elapsed_seconds - c->fit_since;
+            printf("  certify: fit step %llu, loss %.4f, %.0f fit steps/s, %.1f s\n",
+                   (unsigned long long)s->gradient_steps, s->critic_loss_safety,
+                   dt > 0 ? (double)(s->gradient_steps - c->fit_first) / dt : 0.0,
+                   now_seconds() - c->start);
+        }
+    }
+    fflush(stdout);
+    return 0;
+}
+
 #endif
