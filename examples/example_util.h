@@ -147,6 +147,42 @@ static inline int make_parent_dirs(const char *program, const char *path) {
     return make_dirs(program, buf);
 }
 
+/* The metrics CSV (train_cartpole --metrics, table2 --metrics, and the Python package's
+ * train(metrics=...) with the same columns): one row per progress call. tools/plot.py curves
+ * draws it. */
+static const char *const kMetricsHeader =
+    "stage,env_steps,gradient_steps,episodes,recent_safe_rate,recent_return_safety,"
+    "recent_return_navigation,critic_loss_safety,critic_loss_navigation,actor_loss,alpha,"
+    "restrict_unconstrained,restrict_projected,restrict_fallback,refused_steps,"
+    "elapsed_seconds,check_backtracks,check_rejected\n";
+
+/* Opens PATH for metrics rows: anew ("w") or appending to an earlier run ("a", a resumed
+ * training); the header goes in when the file is empty. NULL with a message on failure. */
+static inline FILE *open_metrics(const char *program, const char *path, const char *mode) {
+    FILE *f = fopen(path, mode);
+    if (!f) {
+        fprintf(stderr, "%s: --metrics: cannot write '%s': %s\n", program, path, strerror(errno));
+        return NULL;
+    }
+    fseek(f, 0, SEEK_END);
+    if (ftell(f) == 0) fputs(kMetricsHeader, f);
+    return f;
+}
+
+static inline void write_metrics(FILE *f, int stage, const cac_train_stats *s, double elapsed) {
+    fprintf(f,
+            "%d,%llu,%llu,%llu,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%llu,%llu,%llu,%llu,%.3f,%llu,"
+            "%llu\n",
+            stage, (unsigned long long)s->env_steps, (unsigned long long)s->gradient_steps,
+            (unsigned long long)s->episodes, s->recent_safe_rate, s->recent_return_safety,
+            s->recent_return_navigation, s->critic_loss_safety, s->critic_loss_navigation,
+            s->actor_loss, s->alpha, (unsigned long long)s->restrict_unconstrained,
+            (unsigned long long)s->restrict_projected, (unsigned long long)s->restrict_fallback,
+            (unsigned long long)s->refused_steps, elapsed, (unsigned long long)s->check_backtracks,
+            (unsigned long long)s->check_rejected);
+    fflush(f);
+}
+
 /* Progress lines of cac_certify: a rollout line every `line_every` rollout steps with rate
  * and ETA, then a fit line every 5000 fit steps. The rollout phase knows its total
  * (call_steps_total); the fit phase's length depends on the samples collected and is not in

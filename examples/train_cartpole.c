@@ -37,23 +37,6 @@ typedef struct progress_state {
     FILE *metrics; /* --metrics: one CSV row per progress call, or NULL */
 } progress_state;
 
-static const char *kMetricsHeader =
-    "stage,env_steps,gradient_steps,episodes,recent_safe_rate,recent_return_safety,"
-    "recent_return_navigation,critic_loss_safety,critic_loss_navigation,actor_loss,alpha,"
-    "restrict_unconstrained,restrict_projected,restrict_fallback,refused_steps,"
-    "elapsed_seconds\n";
-
-static void write_metrics(FILE *f, int stage, const cac_train_stats *s, double elapsed) {
-    fprintf(f, "%d,%llu,%llu,%llu,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%llu,%llu,%llu,%llu,%.3f\n",
-            stage, (unsigned long long)s->env_steps, (unsigned long long)s->gradient_steps,
-            (unsigned long long)s->episodes, s->recent_safe_rate, s->recent_return_safety,
-            s->recent_return_navigation, s->critic_loss_safety, s->critic_loss_navigation,
-            s->actor_loss, s->alpha, (unsigned long long)s->restrict_unconstrained,
-            (unsigned long long)s->restrict_projected, (unsigned long long)s->restrict_fallback,
-            (unsigned long long)s->refused_steps, elapsed);
-    fflush(f);
-}
-
 static int on_progress(void *user, const cac_train_stats *s) {
     progress_state *p = (progress_state *)user;
     if (p->metrics) write_metrics(p->metrics, p->stage, s, now_seconds() - p->start);
@@ -216,12 +199,8 @@ int main(int argc, char **argv) {
     p.start = now_seconds();
     p.metrics = NULL;
     if (metrics_path) {
-        p.metrics = fopen(metrics_path, "w");
-        if (!p.metrics) {
-            fprintf(stderr, "--metrics: cannot write '%s'\n", metrics_path);
-            goto fail;
-        }
-        fputs(kMetricsHeader, p.metrics);
+        p.metrics = open_metrics(prog, metrics_path, "w");
+        if (!p.metrics) goto fail;
     }
     p.stage = 1;
     if (stage1 > 0) {

@@ -38,6 +38,10 @@
  * starts over ignores a DIR/V.best.cac left by an earlier one. Selection covers the
  * checkpoints validated while it was on.
  *
+ * DIR/V.metrics.csv gets one row per progress call (examples/example_util.h has the columns;
+ * tools/plot.py curves draws it), each chunk's rows once its checkpoint is saved, so a
+ * resumed run's curve holds each step once.
+ *
  * DIR and the folders above it are created when missing. experiments/table2.sh runs all
  * five, two at a time, then the report. `table2 --help` lists the defaults.
  */
@@ -106,21 +110,50 @@ static int write_atomic(const char *path, const char *text) {
 
 typedef struct progress_state {
     const char *name;
+    int stage;
     unsigned long long offset; /* env steps of the agent before this variant's stage */
+    unsigned long long first;  /* the variant's steps when this run (or resume) began */
+    unsigned long long total;  /* the variant's budget, --steps */
     double started;
+    FILE *metrics; /* DIR/V.metrics.part: this chunk's rows until its checkpoint is saved */
 } progress_state;
 
 static int on_progress(void *user, const cac_train_stats *s) {
     const progress_state *p = (const progress_state *)user;
+    const unsigned long long done = s->env_steps - p->offset;
+    const double elapsed = now_seconds() - p->started;
+    const double rate = elapsed > 0 ? (double)(done - p->first) / elapsed : 0;
+    const double eta = rate > 0 && p->total > done ? (double)(p->total - done) / rate : 0;
     printf(
-        "[%s] %llu steps  %.0f s  episodes %llu  recent safe %.2f  return r1 %.1f  r2 %.1f"
-        "  alpha %.4f  restrict %llu/%llu/%llu\n",
-        p->name, (unsigned long long)s->env_steps - p->offset, now_seconds() - p->started,
-        (unsigned long long)s->episodes, s->recent_safe_rate, s->recent_return_safety,
-        s->recent_return_navigation, s->alpha, (unsigned long long)s->restrict_unconstrained,
-        (unsigned long long)s->restrict_projected, (unsigned long long)s->restrict_fallback);
+        "[%s] %llu steps  %.0f s  %.0f steps/s  ETA %.0f s  episodes %llu  recent safe %.2f"
+        "  return r1 %.1f  r2 %.1f  alpha %.4f  restrict %llu/%llu/%llu\n",
+        p->name, done, elapsed, rate, eta, (unsigned long long)s->episodes, s->recent_safe_rate,
+        s->recent_return_safety, s->recent_return_navigation, s->alpha,
+        (unsigned long long)s->restrict_unconstrained, (unsigned long long)s->restrict_projected,
+        (unsigned long long)s->restrict_fallback);
     fflush(stdout);
+    if (p->metrics) write_metrics(p->metrics, p->stage, s, elapsed);
     return 0;
+}
+
+/* Moves the rows of the chunk whose checkpoint was just saved from PART to the end of
+ * METRICS, so that after a resume the curve holds each step once: rows of a chunk that was
+ * cut off are dropped with it (a resume starts PART anew). */
+static int commit_metrics(FILE *part, const char *metrics_path) {
+    char buf[8192];
+    size_t n;
+    FILE *out = open_metrics("table2", metrics_path, "a");
+    int rc = out ? 0 : 1;
+    if (!out) return 1;
+    fflush(part);
+    rewind(part);
+    while ((n = fread(buf, 1, sizeof buf, part)) > 0)
+        if (fwrite(buf, 1, n, out) != n) rc = 1;
+    if (fclose(out) != 0 || ferror(part)) rc = 1;
+    if (rc) fprintf(stderr, "table2: cannot append to %s\n", metrics_path);
+    /* Empty it for the next chunk. */
+    if (!freopen(NULL, "w+", part)) rc = 1;
+    return rc;
 }
 
 /* The agent to continue: the checkpoint if there is one, else a new agent (stage 1 and
@@ -246,7 +279,10 @@ static int evaluate_selected(const run_config *c, const variant *v, const char *
 
 static int run_variant(const run_config *c, const variant *v) {
     char ckpt[1024], final_path[1024], result_path[1024], best_path[1024], line[1024];
+    char metrics_path[1024], part_path[1024];
     path_of(ckpt, sizeof ckpt, c->dir, v->name, ".ckpt.cac");
+    path_of(metrics_path, sizeof metrics_path, c->dir, v->name, ".metrics.csv");
+    path_of(part_path, sizeof part_path, c->dir, v->name, ".metrics.part");
     path_of(final_path, sizeof final_path, c->dir, v->name, ".final.cac");
     path_of(result_path, sizeof result_path, c->dir, v->name, ".result");
     path_of(best_path, sizeof best_path, c->dir, v->name, ".best.cac");
@@ -258,6 +294,7 @@ static int run_variant(const run_config *c, const variant *v) {
     cac_env *env = NULL;
     unsigned long long offset = 0;
     int rc = 1;
+    FILE *part = NULL;
     selection sel = {0};
     cac_train_stats st;
     if (start_agent(c, v, &agent, &offset) || check(cac_agent_stats(agent, &st), "cac_agent_stats"))
@@ -276,7 +313,15 @@ static int run_variant(const run_config *c, const variant *v) {
     if (check(cac_env_create("auv_pool", c->env_options, c->seed * 1000003ULL + st.env_steps, &env),
               "cac_env_create"))
         goto done;
-    progress_state p = {v->name, offset, now_seconds()};
+    progress_state p = {v->name,  v->stage,      offset, st.env_steps - offset,
+                        c->steps, now_seconds(), NULL};
+    /* A run that starts over starts its curve over too. */
+    if (!resumed) remove(metrics_path);
+    p.metrics = part = fopen(part_path, "w+");
+    if (!part) {
+        fprintf(stderr, "table2: cannot write %s\n", part_path);
+        goto done;
+    }
     for (;;) {
         if (check(cac_agent_stats(agent, &st), "cac_agent_stats")) goto done;
         const unsigned long long done_steps = st.env_steps - offset;
@@ -285,6 +330,7 @@ static int run_variant(const run_config *c, const variant *v) {
         if (chunk > c->checkpoint_every) chunk = c->checkpoint_every;
         if (check(cac_train(agent, env, v->stage, chunk, on_progress, &p), "cac_train") ||
             check(cac_agent_save(agent, ckpt), "saving the checkpoint") ||
+            commit_metrics(p.metrics, metrics_path) ||
             select_snapshot(c, v, agent, done_steps + chunk, best_path, &sel))
             goto done;
     }
@@ -307,6 +353,10 @@ static int run_variant(const run_config *c, const variant *v) {
            train_seconds);
     rc = 0;
 done:
+    if (part) {
+        fclose(part);
+        remove(part_path);
+    }
     cac_env_destroy(env);
     cac_agent_destroy(agent);
     return rc;

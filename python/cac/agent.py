@@ -393,12 +393,14 @@ class Agent:
 
 
 class MetricsCsv:
-    """Appends one CSV row per progress call, the same columns as train_cartpole --metrics."""
+    """Appends one CSV row per progress call, the columns of train_cartpole --metrics
+    (examples/example_util.h)."""
 
     COLUMNS = ("env_steps", "gradient_steps", "episodes", "recent_safe_rate",
                "recent_return_safety", "recent_return_navigation", "critic_loss_safety",
                "critic_loss_navigation", "actor_loss", "alpha", "restrict_unconstrained",
-               "restrict_projected", "restrict_fallback", "refused_steps", "elapsed_seconds")
+               "restrict_projected", "restrict_fallback", "refused_steps", "elapsed_seconds",
+               "check_backtracks", "check_rejected")
 
     def __init__(self, path, stage):
         import os

@@ -69,6 +69,14 @@ grep -q "^cac,CAC,450," "$dir/cac.result" || fail "the resumed result is not for
 grep -q "^\[cac\] best snapshot so far: validation" "$dir/cac2.out" || fail "kept snapshot not rescored"
 grep -q "validation at 300 steps" "$dir/cac2.out" || fail "the resumed checkpoint not validated"
 grep -q "validation at 450 steps" "$dir/cac2.out" || fail "the resumed run did not validate"
+# The metrics: a row at the end of each 150-step chunk, its steps rising once through the
+# resume (150, 300, then 450 past stage 1's 300), the columns of example_util.h.
+head -1 "$dir/cac.metrics.csv" | grep -q "^stage,env_steps,.*,check_backtracks,check_rejected$" ||
+    fail "cac.metrics.csv has no header"
+awk -F, 'NR > 1 { if ($1 != 2 || NF != 18 || $2 <= last) exit 1; last = $2; n++ }
+         END { exit !(n == 3 && last == 750) }' "$dir/cac.metrics.csv" ||
+    fail "cac.metrics.csv rows are not 3 rising stage-2 rows to 750: $(cat "$dir/cac.metrics.csv")"
+ls "$dir"/*.metrics.part 2>/dev/null && fail "a metrics part file left behind"
 
 # Validation does not disturb training: without it, the same run saves the same agent; and a
 # result without a selected snapshot still makes a table (empty fields, "-").

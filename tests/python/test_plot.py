@@ -28,7 +28,8 @@ from cacplot import auv, cli, common, curves, grid, q1  # noqa: E402
 METRICS_HEADER = ("stage,env_steps,gradient_steps,episodes,recent_safe_rate,"
                   "recent_return_safety,recent_return_navigation,critic_loss_safety,"
                   "critic_loss_navigation,actor_loss,alpha,restrict_unconstrained,"
-                  "restrict_projected,restrict_fallback,refused_steps,elapsed_seconds")
+                  "restrict_projected,restrict_fallback,refused_steps,elapsed_seconds,"
+                  "check_backtracks,check_rejected")
 
 
 def png_size(path):
@@ -70,7 +71,7 @@ def write_metrics(path, stage1=5, stage2=5, every=1000, offset=0, stages=(1, 2))
         for k in range(n):
             step += every
             safe = min(1.0, 0.2 * k + (0.5 if stage == 2 else 0.0))
-            rows.append("%d,%d,%d,%d,%.3f,%.1f,%.1f,0.1,0.2,-0.5,0.1,3,1,0,0,%.1f"
+            rows.append("%d,%d,%d,%d,%.3f,%.1f,%.1f,0.1,0.2,-0.5,0.1,3,1,0,0,%.1f,0,0"
                         % (stage, step, step, k * 3, safe, 100 + 10 * k, -50 + 5 * k, step / 300))
     with open(path, "w") as f:
         f.write("\n".join(rows) + "\n")
