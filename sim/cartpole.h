@@ -48,6 +48,9 @@ class CartPole : public Env {
     std::vector<double> observation_scale() const override;
     // l = (x - target)^2 is largest at the wall farther from the target.
     double max_safe_lyapunov() const override;
+    // 0.5: l is the squared distance to the target, and the rewards see the distance, since
+    // near the target a square is below what the critics resolve (docs/design.md).
+    double lyapunov_power() const override { return 0.5; }
 
     // The restorable state is (x, v, theta, omega); a state beyond the thresholds (one that
     // terminates) is outside the world.

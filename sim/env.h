@@ -44,10 +44,11 @@ class Env {
 
     // What the environment knows of its own scales, for the agent keys left at auto
     // (core/rl/agent_config.h): a factor per observation entry that brings the entries to
-    // comparable ranges (empty: none known), and the largest Lyapunov value over the safe
-    // set (negative: not known).
+    // comparable ranges (empty: none known), the largest Lyapunov value over the safe set
+    // (negative: not known), and the power of l the navigation rewards should see (1: l).
     virtual std::vector<double> observation_scale() const { return {}; }
     virtual double max_safe_lyapunov() const { return -1.0; }
+    virtual double lyapunov_power() const { return 1.0; }
 
     // The environment's own state as doubles (pose, velocities, layout, goal, whatever its
     // step depends on): state_size() values, 0 when it has none (a host environment without

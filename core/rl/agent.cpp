@@ -131,20 +131,25 @@ void Agent::set_options(const char *overrides) {
     refresh_query_weights();
 }
 
-void Agent::resolve_env_defaults(const std::vector<double> &scale, double max_lyapunov) {
-    if (!config_.obs_scale_auto && !config_.unsafe_terminal_lyapunov_auto) return;
+void Agent::resolve_env_defaults(const EnvDefaults &env) {
+    if (!config_.obs_scale_auto && !config_.unsafe_terminal_lyapunov_auto &&
+        !config_.lyapunov_power_auto)
+        return;
+    // The networks' inputs and the stored rewards cannot change under data already learned
+    // from.
+    const bool fresh = buffer_.size() == 0 && counters_.env_steps == 0;
     std::string text;
     if (config_.obs_scale_auto) {
-        // The networks' inputs cannot change scale under data already learned from.
-        const bool fresh = buffer_.size() == 0 && counters_.env_steps == 0;
         std::string list;
-        if (fresh && scale.size() == size_t(obs_dim_))
-            for (double v : scale) list += (list.empty() ? "" : ",") + format_double(v);
+        if (fresh && env.obs_scale.size() == size_t(obs_dim_))
+            for (double v : env.obs_scale) list += (list.empty() ? "" : ",") + format_double(v);
         text = "obs_scale=" + (list.empty() ? std::string("none") : list);
     }
+    if (config_.lyapunov_power_auto)
+        text += ";lyapunov_power=" + format_double(fresh ? env.lyapunov_power : 1.0);
     if (config_.unsafe_terminal_lyapunov_auto)
-        text +=
-            ";unsafe_terminal_lyapunov=" + format_double(max_lyapunov >= 0 ? max_lyapunov : -1.0);
+        text += ";unsafe_terminal_lyapunov=" +
+                format_double(env.max_safe_lyapunov >= 0 ? env.max_safe_lyapunov : -1.0);
     config_ = parse_agent_config(Options::merged(config_.canonical, text.c_str()).c_str(), obs_dim_,
                                  act_dim_);
 }
@@ -233,7 +238,7 @@ void Agent::observe(const Transition &t) {
     require_finite(&t.next_lyapunov, 1, "transition->next_lyapunov");
     // Data that does not come from cac_train brings no environment to take defaults from.
     if (config_.obs_scale_auto || config_.unsafe_terminal_lyapunov_auto)
-        resolve_env_defaults({}, -1.0);
+        resolve_env_defaults(EnvDefaults{});
     buffer_.set_barriers(int(nb));
     const ReplayBuffer::Ending ending =
         t.terminated ? ReplayBuffer::kTerminated

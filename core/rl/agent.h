@@ -87,6 +87,13 @@ struct StepCheckCounters {
     uint64_t backtracks = 0, rejected = 0;
 };
 
+// What an environment knows of its own scales (sim/env.h), for the keys left at auto.
+struct EnvDefaults {
+    std::vector<double> obs_scale;    // empty: none known
+    double max_safe_lyapunov = -1.0;  // negative: not known
+    double lyapunov_power = 1.0;
+};
+
 class Agent {
   public:
     // serving: only the actor and the safety critic, for an agent read from an exported
@@ -112,9 +119,10 @@ class Agent {
     // Changes the keys of changed_agent_config (core/rl/agent_config.h); all or nothing.
     void set_options(const char *overrides);
     // Resolves the keys left at auto from what an environment knows of itself (sim/env.h):
-    // obs_scale takes `scale` if the agent has learned from nothing yet (else none),
-    // unsafe_terminal_lyapunov takes max_lyapunov (-1 when negative: l(s') itself).
-    void resolve_env_defaults(const std::vector<double> &scale, double max_lyapunov);
+    // obs_scale and lyapunov_power take the environment's if the agent has learned from
+    // nothing yet (else none and 1, what its data was learned with), unsafe_terminal_lyapunov
+    // takes max_safe_lyapunov (-1 when negative: l(s') itself).
+    void resolve_env_defaults(const EnvDefaults &env);
 
     // One action for one observation (allocation-free). Stochastic draws use the agent's RNG.
     void act(const float *obs, bool deterministic, float *action);

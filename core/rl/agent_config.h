@@ -53,6 +53,8 @@ struct AgentConfig {
     // power 0.5 prices a cart resting 0.2 from its target at 0.2 rather than 0.04 per unit
     // of beta0. Still a Lyapunov function: the power is increasing and keeps l = 0 at the goal.
     double lyapunov_power{};
+    // lyapunov_power=auto (default): the environment's, resolved like obs_scale=auto.
+    bool lyapunov_power_auto{};
     // l^lyapunov_power.
     double navigation_lyapunov(double l) const;
     RestrictConfig restrict {};

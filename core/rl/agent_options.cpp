@@ -132,9 +132,17 @@ std::vector<AgentOption> build_table() {
          "Lyapunov decay rate of the navigation reward (paper Eq. 5)",
          [](R r) { r.c.beta0 = r.number(); }},
         // At most 4, so that l^POWER stays finite in float for any l below 1e9.
-        {"lyapunov_power", "1", "number", 0.05, 4.0, false, true, 1, nullptr,
-         "the navigation rewards see l^POWER instead of l",
-         [](R r) { r.c.lyapunov_power = r.number(); }},
+        {"lyapunov_power", "auto", "auto or number", 0.05, 4.0, false, true, 1, nullptr,
+         "the navigation rewards see l^POWER instead of l; auto: the built-in environment's "
+         "(cartpole 0.5, auv_pool 1), taken like obs_scale",
+         [](R r) {
+             const std::string v = r.text();
+             r.c.lyapunov_power_auto = v == "auto";
+             r.c.lyapunov_power = 1.0;
+             if (v == "auto") return;
+             Options value(("lyapunov_power=" + v).c_str());
+             r.c.lyapunov_power = value.get_double("lyapunov_power", 1.0, r.spec.lo, r.spec.hi);
+         }},
         {"restrict", "zero", "zero|none|dot:DELTA|cos:DELTA", 0, 0, true, false, 1, nullptr,
          "stage-2 actor direction: e.g1 >= 0 (paper Eq. 10), unrestricted, e.g1 >= DELTA, or "
          "cos(e, g1) >= DELTA",

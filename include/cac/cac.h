@@ -44,7 +44,8 @@
  *   target_entropy=-act_dim    target entropy of the automatic temperature
  *   alpha0=0.1                 barrier decay rate of the safety reward (paper Eq. 4)
  *   beta0=0.1                  Lyapunov decay rate of the navigation reward (paper Eq. 5)
- *   lyapunov_power=1           the navigation rewards see l^POWER instead of l (experimental)
+ *   lyapunov_power=auto        the navigation rewards see l^POWER instead of l; auto: the
+ *                              environment's (cartpole 0.5, else 1) (experimental)
  *   restrict=zero              stage-2 actor direction: e.g1 >= 0 (paper Eq. 10),
  *                              unrestricted, e.g1 >= DELTA, or cos(e, g1) >= DELTA
  *   restrict_space=step        the restriction acts on the Adam step of g2 (step) or on the

@@ -1,5 +1,5 @@
 // The agent keys left at auto take what the environment knows of itself at the first
-// cac_train (core/loop/trainer.cpp): obs_scale and unsafe_terminal_lyapunov.
+// cac_train (core/loop/trainer.cpp): obs_scale, lyapunov_power and unsafe_terminal_lyapunov.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -81,9 +81,38 @@ TEST(EnvDefaults, ExplicitValuesAndDataFromElsewhereAreKept) {
     EXPECT_TRUE(p->config().obs_scale.empty());
 }
 
+// The cart-pole's navigation rewards see the distance to the target (l^0.5); auv_pool keeps
+// the paper's quadratic l. The rewards stored in the buffer are those of the resolved power:
+// r2 = -max(l'^p + (beta0 - 1) l^p, 0) recomputed here from the stored l.
+TEST(EnvDefaults, LyapunovPowerComesFromTheEnvironment) {
+    auto a = make_agent(kTiny);
+    EXPECT_TRUE(a->config().lyapunov_power_auto);
+    train_a_little(*a);
+    EXPECT_FALSE(a->config().lyapunov_power_auto);
+    EXPECT_EQ(a->config().lyapunov_power, 0.5);
+    EXPECT_NE(a->config().canonical.find("lyapunov_power=0.5"), std::string::npos);
+    EXPECT_NEAR(a->config().navigation_lyapunov(16.0), 4.0, 1e-12);
+
+    auto u = std::make_unique<Agent>(17, 1, parse_agent_config(kTiny, 17, 1), 3);
+    auto pool = sim::make_builtin("auv_pool", "", 5);
+    train(*u, *pool, 1, 20, nullptr, nullptr);
+    EXPECT_EQ(u->config().lyapunov_power, 1.0);
+
+    // An explicit power stays; data from elsewhere first: the paper's l.
+    auto e = make_agent(std::string(kTiny) + ";lyapunov_power=2");
+    train_a_little(*e);
+    EXPECT_EQ(e->config().lyapunov_power, 2.0);
+    auto p = make_agent(kTiny);
+    const float o[4] = {0, 0, 0, 0}, act[1] = {0}, h[2] = {1, 1};
+    p->observe(Transition{o, act, o, h, h, 2, 9.0f, 4.0f, false});
+    train_a_little(*p);
+    EXPECT_EQ(p->config().lyapunov_power, 1.0);
+}
+
 TEST(EnvDefaults, BadValuesNameTheKey) {
     for (const char *bad : {"obs_scale=1,2", "obs_scale=fast", "unsafe_terminal_lyapunov=-3",
-                            "unsafe_terminal_lyapunov=soon"}) {
+                            "unsafe_terminal_lyapunov=soon", "lyapunov_power=0", "lyapunov_power=5",
+                            "lyapunov_power=sqrt"}) {
         try {
             parse_agent_config(bad, 4, 1);
             ADD_FAILURE() << bad << " was accepted";
