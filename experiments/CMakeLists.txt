@@ -1,4 +1,4 @@
-# Experiment runners: programs that train and measure for docs/experiments.md, through the
+# Experiment runners: programs that train and measure for docs/experiments/README.md, through the
 # public header as a host would (table2.sh, table1.sh and sweep/ drive them).
 include(${PROJECT_SOURCE_DIR}/tests/examples/usage_test.cmake)
 

@@ -22,7 +22,7 @@
  * variants keep stage 1's; --options may not name the key again). Simulating auv_pool costs
  * microseconds and a gradient step at these shapes about 10 ms, so the budget is compute: at
  * the same compute, four times the environment steps made every variant safer here
- * (docs/experiments.md). N counts environment steps.
+ * (docs/experiments/README.md). N counts environment steps.
  * --options apply when an agent is created (stage1, to0.5, to0.25); --stage2-options are set
  * on stage 1's agent after the variant's own (cac, unrestricted), from the keys that
  * cac_agent_set_options accepts, e.g. "safety_gradient=critic".
