@@ -83,6 +83,7 @@ AuvPoolParams auv_pool_params(Options &o) {
         fail(CAC_ERR_INVALID_ARG,
              "auv_pool option 'barrier': '" + barrier + "' is not beams or clearance");
     p.clearance_barrier = barrier == "clearance";
+    p.previous_scan = uint32_t(o.get_int("previous_scan", 0, 0, 1000));
     p.max_steps = uint32_t(o.get_int("max_steps", 2000, 1, 1000000000));
     p.max_layout_draws = uint32_t(o.get_int("max_layout_draws", 100000, 1, 100000000));
     // A start corner outside the pool or a goal square of no area would make reset loop.
@@ -102,7 +103,8 @@ AuvPool::AuvPool(const AuvPoolParams &params)
       world_(params.half_size, params.wall_thickness, params.obstacles, params.hull_length,
              params.hull_width),
       beam_angles_(params.beams),
-      ranges_(params.beams) {
+      ranges_(params.beams),
+      past_(size_t(params.previous_scan) * params.beams) {
     const double spread = params.beam_spread_deg * kPi / 180.0;
     for (uint32_t k = 0; k < params.beams; ++k)
         beam_angles_[k] = params.beams == 1 ? 0.0 : -0.5 * spread + spread * k / (params.beams - 1);
@@ -163,7 +165,21 @@ void AuvPool::reset(uint64_t seed, float *obs, float *barrier, float *lyapunov) 
     Rng rng(seed);
     sample_layout(rng);
     steps_ = 0;
+    fill_past();
     observe(obs, barrier, lyapunov);
+}
+
+void AuvPool::fill_past() {
+    const size_t B = ranges_.size();
+    for (size_t i = 0; i < past_.size(); i += B)
+        std::copy(ranges_.begin(), ranges_.end(), &past_[i]);
+    past_head_ = 0;
+}
+
+void AuvPool::push_past() {
+    if (past_.empty()) return;
+    std::copy(ranges_.begin(), ranges_.end(), &past_[past_head_]);
+    past_head_ = (past_head_ + ranges_.size()) % past_.size();
 }
 
 void AuvPool::set_layout(const std::vector<Box2> &obstacles, double goal_x, double goal_y) {
@@ -203,6 +219,8 @@ void AuvPool::get_state(double *state) const {
         const double box[5] = {b.x, b.y, b.length, b.width, b.yaw};
         v = std::copy(box, box + 5, v);
     }
+    v = std::copy(past_.begin() + std::ptrdiff_t(past_head_), past_.end(), v);
+    std::copy(past_.begin(), past_.begin() + std::ptrdiff_t(past_head_), v);
 }
 
 void AuvPool::check_state_values(const double *v) const {
@@ -228,6 +246,12 @@ void AuvPool::check_state_values(const double *v) const {
                                       " is not this environment's obstacle count (" +
                                       std::to_string(params_.obstacles) + ")");
     check_obstacles(v + kStateHead);
+    const double *past = v + kStateHead + 5 * size_t(params_.obstacles);
+    for (size_t i = 0; i < past_.size(); ++i)
+        if (!(past[i] >= 0 && past[i] <= params_.max_range))
+            fail(CAC_ERR_INVALID_ARG, "state previous scan[" + std::to_string(i) +
+                                          "]: " + json_number(past[i]) +
+                                          " is not a range in [0, max_range]");
 }
 
 void AuvPool::check_obstacles(const double *v) const {
@@ -268,6 +292,9 @@ void AuvPool::set_state(const double *state, float *obs, float *barrier, float *
     start_y_ = state[10];
     goal_x_ = state[11];
     goal_y_ = state[12];
+    const double *past = state + kStateHead + 5 * size_t(params_.obstacles);
+    std::copy(past, past + past_.size(), past_.begin());
+    past_head_ = 0;
     observe(obs, barrier, lyapunov);
 }
 
@@ -292,6 +319,10 @@ void AuvPool::observe(float *obs, float *barrier, float *lyapunov) const {
     obs[B + 5] = float(s_.yaw / kPi);
     obs[B + 6] = float(goal_x_ / p.half_size);
     obs[B + 7] = float(goal_y_ / p.half_size);
+    if (!past_.empty()) {
+        const double *oldest = &past_[past_head_];  // the scan of previous_scan steps before
+        for (size_t k = 0; k < B; ++k) obs[B + 8 + k] = float(oldest[k] / p.max_range);
+    }
     if (p.clearance_barrier) dmin = world_.hull_clearance();
     // In contact the distance to the obstacle is 0, whatever the beams see (a side contact
     // can lie between beams): the barrier must call every collision unsafe.
@@ -320,6 +351,7 @@ StepOutcome AuvPool::step(const float *action, float *next_obs, float *barrier, 
     n.yaw = wrap_angle(n.yaw + n.yaw_rate * p.dt);
     n.x += n.speed * std::cos(n.yaw) * p.dt;
     n.y += n.speed * std::sin(n.yaw) * p.dt;
+    push_past();
     set_state(n);
     ++steps_;
     observe(next_obs, barrier, lyapunov);

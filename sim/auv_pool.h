@@ -47,6 +47,10 @@ struct AuvPoolParams {
     // to every obstacle and wall (true), which also sees obstacles beside the vehicle,
     // outside the beams. A training signal only: the observation is the same.
     bool clearance_barrier = false;
+    // If K > 0 the observation also carries the scan of K steps before (the first scan of
+    // the episode until there is one), so that obstacles that left the beams' spread stay in
+    // view for a while (an ablation; 0, the paper's observation).
+    uint32_t previous_scan = 0;
     double barrier_scale = 5.0;
     uint32_t max_steps = 2000;
     uint32_t max_layout_draws = 100000;  // rejection-sampling draws per obstacle
@@ -63,7 +67,9 @@ class AuvPool : public Env {
   public:
     explicit AuvPool(const AuvPoolParams &params);
 
-    size_t obs_dim() const override { return 8 + params_.beams; }
+    size_t obs_dim() const override {
+        return 8 + size_t(params_.beams) * (params_.previous_scan > 0 ? 2 : 1);
+    }
     size_t act_dim() const override { return 1; }
     size_t n_barriers() const override { return 1; }
     uint32_t max_episode_steps() const override { return params_.max_steps; }
@@ -75,9 +81,13 @@ class AuvPool : public Env {
 
     // The restorable state: the AuvState fields in their order, the step count, the
     // collided flag, start (x, y), goal (x, y), the obstacle count, then each obstacle's
-    // x, y, length, width, yaw. Outside the world: a position outside the pool, a hull in
-    // contact, a wrong obstacle count or an obstacle of no size.
-    size_t state_size() const override { return kStateHead + 5 * size_t(params_.obstacles); }
+    // x, y, length, width, yaw; with previous_scan=K, the K last scans (oldest first, beams
+    // ranges each, in metres). Outside the world: a position outside the pool, a hull in
+    // contact, a wrong obstacle count, an obstacle of no size or a range outside
+    // [0, max_range].
+    size_t state_size() const override {
+        return kStateHead + 5 * size_t(params_.obstacles) + past_.size();
+    }
     void get_state(double *state) const override;
     void set_state(const double *state, float *obs, float *barrier, float *lyapunov) override;
 
@@ -113,6 +123,11 @@ class AuvPool : public Env {
     AuvState s_;
     double start_x_ = 0, start_y_ = 0, goal_x_ = 0, goal_y_ = 0;
     std::vector<double> beam_angles_, ranges_;
+    // previous_scan=K: the last K scans, a ring whose oldest entry starts at past_head_.
+    std::vector<double> past_;
+    size_t past_head_ = 0;
+    void fill_past();
+    void push_past();
     uint32_t steps_ = 0;
     bool collided_ = false;
 };

@@ -111,10 +111,13 @@
  *             d = 0 while the hull is in contact), barrier=beams (d is the shortest beam;
  *             clearance: the hull's true distance to every obstacle and wall, which also
  *             sees obstacles beside the vehicle; an ablation, the observation is the same),
- *             max_steps=2000. Observation (beams + 8): ranges / max_range, yaw rate,
- *             world velocity / speed_ref (x, y), x / half_size, y / half_size, yaw / pi,
- *             goal x / half_size, goal y / half_size. Collision (FCL contact of the hull
- *             with an obstacle or wall) and the goal terminate the episode.
+ *             previous_scan=0 (K > 0: the observation ends with the ranges / max_range of
+ *             K steps before, the first scan until then; an ablation), max_steps=2000.
+ *             Observation (beams + 8, then beams more with previous_scan): ranges /
+ *             max_range, yaw rate, world velocity / speed_ref (x, y), x / half_size,
+ *             y / half_size, yaw / pi, goal x / half_size, goal y / half_size.
+ *             Collision (FCL contact of the hull with an obstacle or wall) and the goal
+ *             terminate the episode.
  *   every environment: alpha0=0.1, beta0=0.1, the decay rates of the r1 and r2 reported in
  *             cac_step_info (an agent computes its own rewards from the stored barrier and
  *             Lyapunov values with its own alpha0 and beta0)

@@ -1,5 +1,6 @@
-// auv_pool's barrier=clearance ablation: the barrier follows the hull's true clearance, the
-// observation stays the beams' own, and the default keeps the shortest beam.
+// auv_pool's ablations of the blind side. barrier=clearance: the barrier follows the hull's
+// true clearance, the observation stays the beams' own, and the default keeps the shortest
+// beam. previous_scan=K: the observation also carries the scan of K steps before.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -54,6 +55,65 @@ TEST(AuvBarrier, ClearanceBarrierFollowsTheHullAndLeavesTheObservation) {
     }
     EXPECT_GT(compared, 400);
     EXPECT_GT(differ, compared / 2);
+}
+
+// Against a record of the default pool's own scans: entries 17..25 are the ranges of K steps
+// before (the first scan for the first K steps), the first 17 are the default's, and the
+// barrier is unchanged.
+TEST(AuvPreviousScan, CarriesTheScanOfKStepsBefore) {
+    for (uint32_t K : {1u, 15u}) {
+        AuvPool plain = make_pool(""), memo = make_pool("previous_scan=" + std::to_string(K));
+        ASSERT_EQ(memo.obs_dim(), 26u);
+        std::vector<float> op(17), om(26);
+        float hp, hm, lp, lm;
+        int checked = 0;
+        for (uint64_t seed = 1; seed <= 3; ++seed) {
+            plain.reset(seed, op.data(), &hp, &lp);
+            memo.reset(seed, om.data(), &hm, &lm);
+            std::vector<std::vector<float>> scans{std::vector<float>(op.begin(), op.begin() + 9)};
+            for (size_t t = 0;; ++t) {
+                ASSERT_TRUE(std::equal(op.begin(), op.end(), om.begin())) << "step " << t;
+                EXPECT_EQ(hp, hm);
+                const std::vector<float> &past = scans[t >= K ? t - K : 0];
+                ASSERT_TRUE(std::equal(past.begin(), past.end(), om.begin() + 17))
+                    << "K " << K << " seed " << seed << " step " << t;
+                ++checked;
+                const float a[1] = {0.5f};
+                const StepOutcome sp = plain.step(a, op.data(), &hp, &lp);
+                memo.step(a, om.data(), &hm, &lm);
+                scans.emplace_back(op.begin(), op.begin() + 9);
+                if (sp.terminated || t > 300) break;
+            }
+        }
+        EXPECT_GT(checked, 3 * int(K) + 10);
+    }
+}
+
+TEST(AuvPreviousScan, BadStateRangeIsRefusedAndChangesNothing) {
+    AuvPool memo = make_pool("previous_scan=3");
+    std::vector<float> obs(26), before(26);
+    float h, l;
+    memo.reset(4, obs.data(), &h, &l);
+    std::vector<double> state(memo.state_size());
+    ASSERT_EQ(state.size(), 14u + 5 * 9 + 3 * 9);
+    memo.get_state(state.data());
+    const std::vector<double> good = state;
+    memo.observe(before.data(), &h, &l);
+    for (double bad : {-0.5, 11.0}) {
+        state = good;
+        state.back() = bad;
+        try {
+            memo.set_state(state.data(), obs.data(), &h, &l);
+            ADD_FAILURE() << bad << " accepted";
+        } catch (const Error &e) {
+            EXPECT_EQ(e.code(), CAC_ERR_INVALID_ARG);
+            EXPECT_NE(std::string(e.what()).find("previous scan[26]"), std::string::npos)
+                << e.what();
+        }
+        std::vector<double> now(memo.state_size());
+        memo.get_state(now.data());
+        EXPECT_EQ(now, good);
+    }
 }
 
 TEST(AuvBarrier, BadValueNamesTheOption) {

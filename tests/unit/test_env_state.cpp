@@ -274,6 +274,12 @@ TEST(EnvStateReplay, AuvPoolBitIdenticalAcrossTruncationAndReset) {
     check_replay("auv_pool", kAuv, 17, 90);
 }
 
+// The scans previous_scan keeps are part of the state: a replay from the middle of an
+// episode sees the same delayed ranges.
+TEST(EnvStateReplay, AuvPoolWithPreviousScanBitIdentical) {
+    check_replay("auv_pool", "max_steps=25;previous_scan=7", 17, 90);
+}
+
 TEST(EnvStateReplay, StateOfAnEndedEpisodeRestoresTheNextReset) {
     for (const char *name : {"cartpole", "auv_pool"}) {
         const char *options = name[0] == 'c' ? kCartpole : kAuv;
