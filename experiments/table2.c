@@ -186,7 +186,14 @@ static int start_agent(const run_config *c, const variant *v, cac_agent **agent,
     if (file_exists(ckpt)) return check(cac_agent_load(ckpt, agent), "loading the checkpoint");
     snprintf(options, sizeof options, "%s;%s;threads=%u;steps_per_update=%u;%s", kNetworks,
              v->options, c->threads, c->steps_per_update, c->options);
-    return check(cac_agent_create(17, 1, options, c->seed, agent), "cac_agent_create");
+    /* The environment's dimensions: env options such as previous_scan change them. */
+    cac_env *probe = NULL;
+    size_t obs_dim = 0, act_dim = 0;
+    const int rc = check(cac_env_create("auv_pool", c->env_options, 0, &probe), "cac_env_create") ||
+                   check(cac_env_dims(probe, &obs_dim, &act_dim), "cac_env_dims");
+    cac_env_destroy(probe);
+    return rc ||
+           check(cac_agent_create(obs_dim, act_dim, options, c->seed, agent), "cac_agent_create");
 }
 
 /* ---- snapshot selection (see the top) ---- */
