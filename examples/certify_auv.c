@@ -13,8 +13,6 @@
 #include "example_util.h"
 #include "rank_stats.h"
 
-#define OBS 17
-
 /* What the progress callback keeps between calls: the fit phase's rate is measured from its
  * first report, since the stats' elapsed time includes the rollouts. */
 /* Held-out: states of fresh layouts (every other one a reset, the rest after a uniform
@@ -28,33 +26,36 @@ static int heldout(cac_agent *agent, const char *env_options, unsigned n, unsign
     unsigned rng = (unsigned)seed;
     if (!cert || !stays) goto done;
     if (check(cac_env_create("auv_pool", env_options, seed, &env), "cac_env_create")) goto done;
+    size_t obs_dim, act_dim;
+    if (check(cac_env_dims(env, &obs_dim, &act_dim), "cac_env_dims")) goto done;
     for (i = 0; i < n; ++i) {
-        float obs[OBS], act;
+        float obs[CAC_MAX_OBS_DIM], act;
         cac_safety s;
         cac_step_info info;
         unsigned t, walk = 0, unsafe = 0, ended = 0;
-        if (check(cac_env_reset(env, obs, OBS), "cac_env_reset")) goto done;
+        if (check(cac_env_reset(env, obs, obs_dim), "cac_env_reset")) goto done;
         if (i % 2) {
             rng = rng * 1664525u + 1013904223u;
             walk = 1 + (rng >> 8) % horizon;
         }
         for (t = 0; t < walk && !ended; ++t) {
-            if (check(cac_agent_act(agent, obs, OBS, 1, &act, 1), "cac_agent_act")) goto done;
-            float next[OBS];
-            if (check(cac_env_step(env, &act, 1, next, OBS, &info), "cac_env_step")) goto done;
+            if (check(cac_agent_act(agent, obs, obs_dim, 1, &act, 1), "cac_agent_act")) goto done;
+            float next[CAC_MAX_OBS_DIM];
+            if (check(cac_env_step(env, &act, 1, next, obs_dim, &info), "cac_env_step")) goto done;
             if (info.terminated || info.truncated)
                 ended = 1;
             else
-                memcpy(obs, next, sizeof obs);
+                memcpy(obs, next, obs_dim * sizeof *obs);
         }
         if (ended) { /* the walk ended the episode: draw this state again from a reset */
             --i;
             continue;
         }
-        if (check(cac_query_safety(agent, obs, OBS, NULL, 0, &s), "cac_query_safety")) goto done;
+        if (check(cac_query_safety(agent, obs, obs_dim, NULL, 0, &s), "cac_query_safety"))
+            goto done;
         for (t = 0; t < horizon; ++t) {
-            if (check(cac_agent_act(agent, obs, OBS, 1, &act, 1), "cac_agent_act")) goto done;
-            if (check(cac_env_step(env, &act, 1, obs, OBS, &info), "cac_env_step")) goto done;
+            if (check(cac_agent_act(agent, obs, obs_dim, 1, &act, 1), "cac_agent_act")) goto done;
+            if (check(cac_env_step(env, &act, 1, obs, obs_dim, &info), "cac_env_step")) goto done;
             if (info.unsafe || info.collided) unsafe = 1;
             if (info.terminated || info.truncated) break;
         }

@@ -12,14 +12,16 @@
 #include "cac/cac.h"
 #include "example_util.h"
 
-#define OBS 17 /* the default auv_pool: 9 beams + 8 */
+/* The pursuit controller reads the pose and goal entries 12..16 of the observation, where
+ * every auv_pool puts them with the default 9 beams. */
+#define POSE 12
 
 static const double kPi = 3.14159265358979323846;
 
 /* Yaw-rate command toward the goal: the bearing error, wrapped, with gain 2 (saturating). */
 static float pursuit(const float *obs) {
-    const double x = 5.0 * obs[12], y = 5.0 * obs[13], yaw = kPi * obs[14];
-    const double gx = 5.0 * obs[15], gy = 5.0 * obs[16];
+    const double x = 5.0 * obs[POSE], y = 5.0 * obs[POSE + 1], yaw = kPi * obs[POSE + 2];
+    const double gx = 5.0 * obs[POSE + 3], gy = 5.0 * obs[POSE + 4];
     double err = atan2(gy - y, gx - x) - yaw;
     while (err > kPi) err -= 2 * kPi;
     while (err < -kPi) err += 2 * kPi;
@@ -33,26 +35,27 @@ typedef struct tally {
 } tally;
 
 static int run(const cac_agent *agent, int shielded, unsigned layouts, unsigned long long seed,
-               tally *t) {
+               const char *env_options, size_t obs_dim, tally *t) {
     cac_env *env = NULL;
     unsigned e;
     t->success = t->collision = 0;
     t->steps = t->interventions = 0;
-    if (check(cac_env_create("auv_pool", NULL, seed, &env), "cac_env_create")) return 1;
+    if (check(cac_env_create("auv_pool", env_options, seed, &env), "cac_env_create")) return 1;
     for (e = 0; e < layouts; ++e) {
-        float obs[OBS];
+        float obs[CAC_MAX_OBS_DIM];
         cac_step_info info;
         int collided = 0;
-        if (check(cac_env_reset(env, obs, OBS), "cac_env_reset")) goto fail;
+        if (check(cac_env_reset(env, obs, obs_dim), "cac_env_reset")) goto fail;
         do {
             float nominal = pursuit(obs), action = nominal;
             if (shielded) {
                 cac_shield_info si;
-                if (check(cac_shield(agent, obs, OBS, &nominal, 1, &action, &si), "cac_shield"))
+                if (check(cac_shield(agent, obs, obs_dim, &nominal, 1, &action, &si), "cac_shield"))
                     goto fail;
                 t->interventions += (unsigned long long)si.intervened;
             }
-            if (check(cac_env_step(env, &action, 1, obs, OBS, &info), "cac_env_step")) goto fail;
+            if (check(cac_env_step(env, &action, 1, obs, obs_dim, &info), "cac_env_step"))
+                goto fail;
             collided |= info.collided;
             ++t->steps;
         } while (!info.terminated && !info.truncated);
@@ -71,17 +74,24 @@ static void usage(FILE *to) {
             "usage: shield_auv [options] CERTIFICATE_FILE\n"
             "  --layouts N   layouts, each run unshielded and shielded (default 200)\n"
             "  --seed N      seed of the layouts (default 5001)\n"
+            "  --env-options TEXT  auv_pool options (default none), those the agent was\n"
+            "                trained with, e.g. previous_scan=15\n"
             "  --help        this text\n"
-            "CERTIFICATE_FILE: an agent of the default auv_pool, e.g. models/auv_pool.cac.\n");
+            "CERTIFICATE_FILE: an agent of that auv_pool with 9 beams, e.g.\n"
+            "models/auv_pool.cac.\n");
 }
 
 int main(int argc, char **argv) {
     static const struct option longopts[] = {{"layouts", required_argument, 0, 'n'},
                                              {"seed", required_argument, 0, 's'},
+                                             {"env-options", required_argument, 0, 'E'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
     unsigned layouts = 200;
     unsigned long long seed = 5001;
+    const char *env_options = NULL;
+    cac_env *probe = NULL;
+    size_t env_obs = 0, env_act = 0;
     cac_agent *agent = NULL;
     size_t obs_dim, act_dim;
     tally bare, guarded;
@@ -93,6 +103,9 @@ int main(int argc, char **argv) {
                 break;
             case 's':
                 ok = parse_count("shield_auv", "seed", optarg, 0, ~0ULL, &seed);
+                break;
+            case 'E':
+                env_options = optarg;
                 break;
             case 'h':
                 usage(stdout);
@@ -109,12 +122,18 @@ int main(int argc, char **argv) {
     }
     if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
     if (check(cac_agent_dims(agent, &obs_dim, &act_dim), "cac_agent_dims")) goto fail;
-    if (obs_dim != OBS || act_dim != 1) {
-        fprintf(stderr, "%s: not an agent of the default auv_pool (obs %zu, act %zu)\n",
-                argv[optind], obs_dim, act_dim);
+    if (check(cac_env_create("auv_pool", env_options, seed, &probe), "cac_env_create")) goto fail;
+    if (check(cac_env_dims(probe, &env_obs, &env_act), "cac_env_dims")) goto fail;
+    if (obs_dim != env_obs || act_dim != env_act || obs_dim < POSE + 5) {
+        fprintf(stderr,
+                "%s: not an agent of this auv_pool (agent obs %zu, act %zu; environment obs "
+                "%zu, act %zu)\n",
+                argv[optind], obs_dim, act_dim, env_obs, env_act);
         goto fail;
     }
-    if (run(agent, 0, layouts, seed, &bare) || run(agent, 1, layouts, seed, &guarded)) goto fail;
+    if (run(agent, 0, layouts, seed, env_options, obs_dim, &bare) ||
+        run(agent, 1, layouts, seed, env_options, obs_dim, &guarded))
+        goto fail;
     printf("pursuit on %u auv_pool layouts (seed %llu):\n", layouts, seed);
     printf("  unshielded: success %.1f%%  collision %.1f%%\n", 100.0 * bare.success / layouts,
            100.0 * bare.collision / layouts);
@@ -123,9 +142,11 @@ int main(int argc, char **argv) {
         "commands)\n",
         100.0 * guarded.success / layouts, 100.0 * guarded.collision / layouts,
         100.0 * (double)guarded.interventions / (double)guarded.steps);
+    cac_env_destroy(probe);
     cac_agent_destroy(agent);
     return 0;
 fail:
+    cac_env_destroy(probe);
     cac_agent_destroy(agent);
     return 1;
 }
