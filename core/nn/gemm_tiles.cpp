@@ -7,7 +7,9 @@
 // _mm512_undefined_ps of the casts and shuffles, a known false positive); silenced here only.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
+#if !defined(__clang__)  // clang (the fuzz build) has no such warning and warns about the name
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <immintrin.h>
 #endif
 
