@@ -62,7 +62,8 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
             if (f == 0) c.half[k].resize(c.params[k].size());
         }
     }
-    board_.resize(actor_params_.size(), critic_[0].params[0].size(), !critic_[0].half[0].empty());
+    board_.resize(actor_params_.size(), critic_[0].params[0].size(), !critic_[0].half[0].empty(),
+                  size_t(obs_dim_));
     if (serving) {
         refresh_query_weights();
         return;
@@ -150,8 +151,19 @@ void Agent::resolve_env_defaults(const EnvDefaults &env) {
     if (config_.unsafe_terminal_lyapunov_auto)
         text += ";unsafe_terminal_lyapunov=" +
                 format_double(env.max_safe_lyapunov >= 0 ? env.max_safe_lyapunov : -1.0);
-    config_ = parse_agent_config(Options::merged(config_.canonical, text.c_str()).c_str(), obs_dim_,
-                                 act_dim_);
+    // Only the resolved keys are written: queries on other threads read the rest of the
+    // config meanwhile (the observation scale they read from the published snapshot, which
+    // publish_now() brings up to date).
+    AgentConfig next = parse_agent_config(Options::merged(config_.canonical, text.c_str()).c_str(),
+                                          obs_dim_, act_dim_);
+    config_.obs_scale = std::move(next.obs_scale);
+    config_.obs_scale_auto = next.obs_scale_auto;
+    config_.lyapunov_power = next.lyapunov_power;
+    config_.lyapunov_power_auto = next.lyapunov_power_auto;
+    config_.unsafe_terminal_lyapunov = next.unsafe_terminal_lyapunov;
+    config_.unsafe_terminal_lyapunov_auto = next.unsafe_terminal_lyapunov_auto;
+    config_.canonical = std::move(next.canonical);
+    publish_now();
 }
 
 void Agent::refresh_query_weights() {
@@ -162,14 +174,16 @@ void Agent::refresh_query_weights() {
 
 void Agent::publish_now() {
     const TwinCritic &c = critic_[0];
-    while (!board_.publish(actor_params_, c.params, c.half, c.half_ok)) std::this_thread::yield();
+    while (!board_.publish(actor_params_, c.params, c.half, c.half_ok, config_.obs_scale))
+        std::this_thread::yield();
     steps_since_publish_ = 0;
 }
 
 void Agent::publish_after_step() {
     if (++steps_since_publish_ < config_.publish_every) return;
     const TwinCritic &c = critic_[0];
-    if (board_.publish(actor_params_, c.params, c.half, c.half_ok)) steps_since_publish_ = 0;
+    if (board_.publish(actor_params_, c.params, c.half, c.half_ok, config_.obs_scale))
+        steps_since_publish_ = 0;
 }
 
 void Agent::set_stage(int stage) {
@@ -210,6 +224,12 @@ void Agent::scale_obs(const float *in, float *out, size_t rows) const {
     }
     for (size_t r = 0; r < rows; ++r)
         for (size_t k = 0; k < O; ++k) out[r * O + k] = in[r * O + k] * float(config_.obs_scale[k]);
+}
+
+void Agent::scale_rows(const QueryWeights &w, const float *in, float *out, size_t rows) const {
+    const size_t O = size_t(obs_dim_);
+    for (size_t r = 0; r < rows; ++r)
+        for (size_t k = 0; k < O; ++k) out[r * O + k] = in[r * O + k] * w.obs_scale[k];
 }
 
 // ---- replay ----------------------------------------------------------------------------

@@ -242,6 +242,8 @@ class Agent {
     void refresh_query_weights();
     // Copies rows observations (row-major) into out, scaled by obs_scale.
     void scale_obs(const float *in, float *out, size_t rows) const;
+    // The same with a snapshot's scale (the query path; w.scaled must hold).
+    void scale_rows(const QueryWeights &w, const float *in, float *out, size_t rows) const;
 
     int obs_dim_, act_dim_;
     AgentConfig config_;

@@ -68,8 +68,8 @@ void Agent::safety_twins(const QueryWeights &w, size_t n, const float *obs, cons
         const int m = int(std::min(size_t(chunk), n - start));
         // Row-major n x O is column-major O x n: the rows are the network input as they are.
         const float *obs_rows = obs + start * O;
-        if (!config_.obs_scale.empty()) {
-            scale_obs(obs_rows, scaled, size_t(m));
+        if (w.scaled) {
+            scale_rows(w, obs_rows, scaled, size_t(m));
             obs_rows = scaled;
         }
         const float *act_rows;

@@ -29,8 +29,8 @@ void Agent::policy_action(const QueryWeights &w, const float *obs, float *action
     float scratch_a[CAC_MAX_HIDDEN_WIDTH], scratch_b[CAC_MAX_HIDDEN_WIDTH];
     float scaled[CAC_MAX_OBS_DIM], out[2 * CAC_MAX_ACT_DIM];
     const float *in = obs;
-    if (!config_.obs_scale.empty()) {
-        scale_obs(obs, scaled, 1);
+    if (w.scaled) {
+        scale_rows(w, obs, scaled, 1);
         in = scaled;
     }
     mlp_forward_scratch(actor_layout_, w.actor.data(), in, 1, scratch_a, scratch_b, out);

@@ -4,9 +4,10 @@
 
 namespace cac {
 
-void WeightBoard::resize(size_t actor, size_t critic, bool with_half) {
+void WeightBoard::resize(size_t actor, size_t critic, bool with_half, size_t obs_dim) {
     for (QueryWeights &w : slots_) {
         w.actor.resize(actor);
+        w.obs_scale.resize(obs_dim);
         for (int k = 0; k < 2; ++k) {
             w.critic[k].resize(critic);
             w.half[k].resize(with_half ? critic : 0);
@@ -15,7 +16,7 @@ void WeightBoard::resize(size_t actor, size_t critic, bool with_half) {
 }
 
 bool WeightBoard::publish(const Floats &actor, const Floats critic[2], const Halves half[2],
-                          const bool half_ok[2]) {
+                          const bool half_ok[2], const std::vector<double> &obs_scale) {
     // Sequentially consistent throughout: a slot whose count the writer saw at 0 can only be
     // taken by a reader that then sees another slot current and lets go before reading.
     const int now = current_.load();
@@ -31,6 +32,9 @@ bool WeightBoard::publish(const Floats &actor, const Floats critic[2], const Hal
         if (w.half_ok[k])
             std::memcpy(w.half[k].data(), half[k].data(), sizeof(uint16_t) * half[k].size());
     }
+    w.scaled = !obs_scale.empty() && obs_scale.size() == w.obs_scale.size();
+    if (w.scaled)
+        for (size_t k = 0; k < obs_scale.size(); ++k) w.obs_scale[k] = float(obs_scale[k]);
     current_.store(free);
     return true;
 }

@@ -21,6 +21,11 @@ struct QueryWeights {
     Floats critic[2];  // the safety twins
     Halves half[2];    // their half copies (query_precision=half), when half_ok
     bool half_ok[2] = {false, false};
+    // The observation scale the networks were trained with (obs_scale), as float factors;
+    // empty slots when there is none. Part of the snapshot because the first cac_train of an
+    // agent at obs_scale=auto sets it while queries may run.
+    Floats obs_scale;
+    bool scaled = false;
     const uint16_t *query_half(int twin, bool wanted) const {
         return wanted && half_ok[twin] ? half[twin].data() : nullptr;
     }
@@ -30,10 +35,10 @@ class WeightBoard {
   public:
     static constexpr int kSlots = 3;
     // Sizes every slot (allocation happens here only).
-    void resize(size_t actor, size_t critic, bool with_half);
+    void resize(size_t actor, size_t critic, bool with_half, size_t obs_dim);
     // Copies into a free slot and makes it current; false if every other slot is held.
     bool publish(const Floats &actor, const Floats critic[2], const Halves half[2],
-                 const bool half_ok[2]);
+                 const bool half_ok[2], const std::vector<double> &obs_scale);
 
     // A reader's hold on the current slot, released at the end of its scope.
     class Hold {
