@@ -36,6 +36,14 @@ if(CAC_BUILD_TESTS)
   set_tests_properties(test_push_loop_ratio PROPERTIES TIMEOUT 60 PASS_REGULAR_EXPRESSION
                        "stored 2000 transitions, took 600 gradient steps \\(the agent counts 600\\)\n")
 
+  # The shipped certificate in front of the pursuit controller on 200 layouts: at least half
+  # of the unshielded collisions (57.0%) go (models/README.md).
+  add_test(NAME test_shield_auv_model
+           COMMAND shield_auv ${PROJECT_SOURCE_DIR}/models/auv_pool_previous_scan.cac
+                   --env-options previous_scan=15)
+  set_tests_properties(test_shield_auv_model PROPERTIES TIMEOUT 60 PASS_REGULAR_EXPRESSION
+                       "unshielded: success [0-9.]+%  collision 57\\.0%\n  shielded:   success [0-9.]+%  collision (1?[0-9]|2[0-8])\\.[0-9]%")
+
   # The helpers every program parses its arguments with.
   add_executable(test_example_util ${PROJECT_SOURCE_DIR}/tests/examples/test_example_util.c)
   set_target_properties(test_example_util PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)

@@ -89,6 +89,7 @@ static void usage(FILE *to) {
             "  --certificate PATH          exported certificate file (default auv_pool.cac)\n"
             "  --certify-steps N           rollout steps of cac_certify (default 2000000; 0 skips\n"
             "                              certification, e.g. to calibrate for other outcomes)\n"
+            "  --certify-options TEXT      options of cac_certify (default: its defaults)\n"
             "  --calibration-states N      states of cac_calibrate (default 3000)\n"
             "  --heldout N                 held-out states (default 1000)\n"
             "  --horizon STEPS             calibration horizon (default 459)\n"
@@ -106,6 +107,7 @@ static void usage(FILE *to) {
 int main(int argc, char **argv) {
     static const struct option longopts[] = {{"certificate", required_argument, 0, 'o'},
                                              {"certify-steps", required_argument, 0, 's'},
+                                             {"certify-options", required_argument, 0, 'O'},
                                              {"calibration-states", required_argument, 0, 'c'},
                                              {"heldout", required_argument, 0, 'H'},
                                              {"horizon", required_argument, 0, 'T'},
@@ -116,6 +118,7 @@ int main(int argc, char **argv) {
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
     const char *certificate = "auv_pool.cac", *env_options = NULL, *calibration_options = NULL;
+    const char *certify_options = NULL;
     double epsilon = 0.01;
     char eps_option[64];
     unsigned long long steps = 2000000, seed = 7;
@@ -134,6 +137,9 @@ int main(int argc, char **argv) {
                 break;
             case 'E':
                 env_options = optarg;
+                break;
+            case 'O':
+                certify_options = optarg;
                 break;
             case 'K':
                 calibration_options = optarg;
@@ -177,7 +183,8 @@ int main(int argc, char **argv) {
            argv[optind], steps, seed, env_options ? env_options : "");
     /* --certify-steps 0: calibrate an agent certified before, e.g. for other outcomes. */
     if (steps > 0 &&
-        check(cac_certify(agent, env, steps, NULL, certify_progress, &timing), "cac_certify"))
+        check(cac_certify(agent, env, steps, certify_options, certify_progress, &timing),
+              "cac_certify"))
         goto done;
     snprintf(eps_option, sizeof eps_option, "epsilon=%.17g", epsilon);
     if (check(cac_agent_set_options(agent, eps_option), "cac_agent_set_options")) goto done;

@@ -78,7 +78,7 @@ static void usage(FILE *to) {
             "                trained with, e.g. previous_scan=15\n"
             "  --help        this text\n"
             "CERTIFICATE_FILE: an agent of that auv_pool with 9 beams, e.g.\n"
-            "models/auv_pool.cac.\n");
+            "models/auv_pool_previous_scan.cac with --env-options previous_scan=15.\n");
 }
 
 int main(int argc, char **argv) {
