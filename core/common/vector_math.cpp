@@ -6,7 +6,9 @@
 #define CAC_VECTOR_MATH 1
 // GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics (a known false
 // positive); silenced for this file only.
+#if !defined(__clang__)  // clang (the fuzz build) has no such warning
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <immintrin.h>
 
 // glibc's libmvec, in the vector-function ABI's names: "e" for AVX-512, N16 / N8 lanes, one
