@@ -25,7 +25,8 @@
  * track next to the target never looks cheaper than staying on it; the navigation rewards
  * see |x - 2| = sqrt(l) (lyapunov_power=0.5), whose cost does not flatten out next to the
  * target as (x - 2)^2 does; and the stage-2 actor rate starts at 3e-4 and decays to 0 over
- * stage 2 (set in main). Seeds 1-4 with the snapshot selection below: docs/experiments/README.md. */
+ * stage 2 (set in main). Seeds 1-4 with the snapshot selection below: docs/experiments/README.md.
+ */
 static const char *kDefaultOptions =
     "actor_hidden=64,64;critic_hidden=64,64;obs_scale=1,1,10,1;unsafe_terminal_lyapunov=20;"
     "lyapunov_power=0.5;lr_actor_stage2=3e-4";
