@@ -3,12 +3,13 @@
 #include "core/common/aligned.h"
 #include "core/nn/gemm_tiles.h"
 
-// GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics as Eigen
+// GCC 12 reports -W(maybe-)uninitialized inside its own AVX-512 intrinsics as Eigen
 // instantiates them (a known false positive); it is silenced for this file only.
 #pragma GCC diagnostic push
 #if !defined(__clang__)  // clang has no such warning and would warn about the name
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #include <Eigen/Core>
 #include <algorithm>
 #include <vector>

@@ -3,8 +3,9 @@
 // list all agree with it.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <fstream>
-#include <regex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -49,6 +50,21 @@ TEST(AgentOptions, DocsAreTheTable) {
         << "docs/options.md is out of date: build/tools/options_doc > docs/options.md";
 }
 
+// A key line of the header's list, " *   key=default  text": the key and its default.
+std::optional<std::pair<std::string, std::string>> key_and_default(const std::string &line) {
+    const std::string lead = " *   ";
+    if (line.compare(0, lead.size(), lead) != 0) return std::nullopt;
+    size_t k = lead.size();
+    while (k < line.size() && (std::islower(static_cast<unsigned char>(line[k])) ||
+                               std::isdigit(static_cast<unsigned char>(line[k])) || line[k] == '_'))
+        ++k;
+    if (k == lead.size() || k >= line.size() || line[k] != '=') return std::nullopt;
+    const size_t end = line.find_first_of(" \t", k + 1);
+    const std::string value = line.substr(k + 1, end == std::string::npos ? end : end - k - 1);
+    if (value.empty()) return std::nullopt;
+    return std::make_pair(line.substr(lead.size(), k - lead.size()), value);
+}
+
 TEST(AgentOptions, HeaderListsEachKeyOnceWithItsDefault) {
     const std::string header = read_text(source_path("include/cac/cac.h"));
     const size_t from = header.find(" * Agent keys (cac_agent_create)");
@@ -56,12 +72,9 @@ TEST(AgentOptions, HeaderListsEachKeyOnceWithItsDefault) {
     ASSERT_NE(from, std::string::npos);
     ASSERT_NE(to, std::string::npos);
     std::stringstream section(header.substr(from, to - from));
-    const std::regex entry(R"(^ \*   ([a-z0-9_]+)=(\S+))");
     std::vector<std::pair<std::string, std::string>> listed, table;
-    for (std::string line; std::getline(section, line);) {
-        std::smatch m;
-        if (std::regex_search(line, m, entry)) listed.emplace_back(m[1], m[2]);
-    }
+    for (std::string line; std::getline(section, line);)
+        if (auto entry = key_and_default(line)) listed.push_back(*entry);
     for (const AgentOption &o : agent_options()) table.emplace_back(o.key, o.def);
     EXPECT_EQ(listed, table);
 }
