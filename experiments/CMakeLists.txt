@@ -1,5 +1,5 @@
 # Experiment runners: programs that train and measure for docs/experiments/README.md, through the
-# public header as a host would (table2.sh, table1.sh and sweep/ drive them).
+# public header as a host would (table2.sh, table1.sh, table1_defaults.sh and sweep/ drive them).
 include(${PROJECT_SOURCE_DIR}/tests/examples/usage_test.cmake)
 
 foreach(name table1_defaults table2 auv_reactive auv_certificate_check query_precision)
@@ -25,7 +25,14 @@ if(CAC_BUILD_TESTS)
                    $<TARGET_FILE:table2> ${CMAKE_CURRENT_BINARY_DIR}/test_table2)
   set_tests_properties(test_table2 PROPERTIES TIMEOUT 120)
 
+  # The Table I grid runner at a tiny budget: the table, and a resume that trains nothing.
+  add_test(NAME test_table1_defaults
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_table1_defaults.sh
+                   ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test_table1_defaults)
+  set_tests_properties(test_table1_defaults PROPERTIES TIMEOUT 120)
+
   cac_usage_test(table1_defaults --stage2)
+  cac_usage_test_script(table1_defaults.sh ${CMAKE_CURRENT_SOURCE_DIR}/table1_defaults.sh)
   cac_usage_test(table2 --checkpoint-every --dir unused --variant stage1)
   cac_usage_test(auv_reactive --episodes)
   cac_usage_test(auv_certificate_check --episodes --untrained)

@@ -11,7 +11,8 @@
  *                   [--options "key=value;..."] [--eval-seed E]      (--help: the defaults)
  *
  * Evaluation episodes come from an environment seeded E (default seed + 1000), apart from
- * the training environment's seed. experiments/table1_defaults.sh runs the grid.
+ * the training environment's seed. experiments/table1_defaults.sh runs the grid over seeds and
+ * rows.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
