@@ -6,8 +6,9 @@ include(GoogleTest)
 # about ten seconds on two cores carry `slow` as well (the end of this file), so `ctest -LE slow`
 # runs all the others.
 
-# Unit tests of the core (internal API), one binary.
-file(GLOB CAC_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+# Unit tests of the core (internal API), one binary; unit/ has a folder per layer of the
+# library (common, nn, rl, loop, sim), as docs/design.md cuts it.
+file(GLOB CAC_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*/*.cpp)
 add_executable(cac_unit_tests ${CAC_UNIT_TESTS})
 target_link_libraries(cac_unit_tests PRIVATE cac_core GTest::gtest_main)
 target_compile_options(cac_unit_tests PRIVATE ${CAC_WARNINGS})
@@ -15,7 +16,7 @@ gtest_discover_tests(cac_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 
 
 # core/nn/half.cpp once more for each instruction set it has a path for (x86-64-v3: AVX2, F16C
 # and FMA; the x86-64 baseline: scalar), each in a namespace of its own, so that the unit
-# tests check every path whatever this build's -march (tests/unit/test_half.cpp).
+# tests check every path whatever this build's -march (tests/unit/nn/test_half.cpp).
 foreach(variant "v3;x86-64-v3" "base;x86-64")
   list(GET variant 0 tag)
   list(GET variant 1 march)

@@ -7,7 +7,7 @@
 // with g1 = grad J1 and g2 = grad J2 over the flattened actor parameters. The problem is a
 // linear objective over a convex set, so it has closed forms; they are implemented here, in
 // one place, because the naive "project g2 onto the constraint, then clip to ||g2||" is not
-// the optimum once the threshold is positive (see tests/unit/test_restrict.cpp).
+// the optimum once the threshold is positive (see tests/unit/rl/test_restrict.cpp).
 #ifndef CAC_CORE_RESTRICT_H
 #define CAC_CORE_RESTRICT_H
 

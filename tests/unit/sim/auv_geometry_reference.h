@@ -1,4 +1,4 @@
-// Planar geometry written from scratch for tests/unit/test_auv_*.cpp, the reference the
+// Planar geometry written from scratch for tests/unit/sim/test_auv_*.cpp, the reference the
 // auv_pool range finder, contact test and clearances are checked against. It computes each
 // answer another way than sim/auv_world does (rays against every rectangle edge instead of
 // the slab method, edge crossings plus vertex containment instead of FCL's contact, point to
