@@ -106,6 +106,13 @@ target_link_libraries(test_no_alloc PRIVATE cac)
 target_compile_options(test_no_alloc PRIVATE ${CAC_WARNINGS})
 add_test(NAME test_no_alloc COMMAND test_no_alloc)
 set_tests_properties(test_no_alloc PROPERTIES TIMEOUT 300 LABELS abi)
+# The README's host programs compile as written, against the header and the library.
+add_test(NAME readme_program
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/examples/test_readme_program.sh
+                 ${CMAKE_C_COMPILER} ${PROJECT_SOURCE_DIR} $<TARGET_FILE_DIR:cac>
+                 ${CMAKE_CURRENT_BINARY_DIR}/readme_program)
+set_tests_properties(readme_program PROPERTIES TIMEOUT 120 LABELS examples)
+
 add_subdirectory(experiments)  # the Table II sweep (tests/experiments/CMakeLists.txt)
 
 # The one .clang-format over every C and C++ file of the repository; the test names the files
