@@ -81,6 +81,17 @@ struct AgentCounters {
     double actor_loss = 0;
 };
 
+// The references one stage-2 step check compares with, on the step's batch: the safety of
+// the stage-1 policy and of the step's start, and the start's distance from stage 1.
+struct StepCheckRefs {
+    bool stage1 = false, trust = false;
+    double safety_stage1 = 0.0;
+    bool have_safety_start = false;
+    double safety_start = 0.0;
+    bool have_distance_start = false;
+    double distance_start = 0.0;
+};
+
 // What the stage-2 step check did (restrict_check): halvings of steps and steps refused
 // outright because no halving passed.
 struct StepCheckCounters {
@@ -218,8 +229,15 @@ class Agent {
     // The stage-2 step check (core/rl/agent_step_check.cpp). actor_params_ holds the step just
     // taken from actor_start_; backtracks it until the batch's safety passes restrict_check.
     void check_actor_step();
-    // -mean over the batch of min_k Q1_k(s, pi_det(s)) with actor parameters `params`.
-    double batch_safety_loss(const float *params);
+    // pi_det(s) on the batch with actor parameters `params`, into `act` (batch x act_dim).
+    void batch_actions(const float *params, float *act);
+    // -mean over the batch of min_k Q1_k(s, a) for the actions in chk_act_.
+    double batch_safety_loss_of_actions();
+    // RMS distance of the actions in chk_act_ from the stage-1 policy's in chk_ref_act_.
+    double batch_distance_from_stage1() const;
+    // Whether the step in actor_params_ passes the check (restrict_check, restrict_trust);
+    // fills the references at the step's start in `refs` when it needs them.
+    bool step_passes(StepCheckRefs &refs);
     void check_forward(int family, int twin);  // a thread-pool task: family is always 0
     float transition_reward(int family, size_t index) const;
     // Fills reward_ for buffer slots [first, last) from the stored values.
@@ -267,8 +285,9 @@ class Agent {
     Floats d2_;
     Floats actor_stage1_;  // the actor when stage 2 began (restrict_check=stage1)
     Floats actor_start_;   // the actor before the current stage-2 step
-    // Scratch of the step check: the deterministic actions and the safety twins' values.
-    Floats chk_act_, chk_q_[2];
+    // Scratch of the step check: the deterministic actions, those of the stage-1 policy
+    // (restrict_trust) and the safety twins' values.
+    Floats chk_act_, chk_ref_act_, chk_q_[2];
     StepCheckCounters check_counters_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch

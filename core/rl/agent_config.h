@@ -73,6 +73,12 @@ struct AgentConfig {
     // the unrestricted baseline, checks nothing.
     RestrictCheck restrict_check{};
     double restrict_tolerance{};
+    // If > 0, a trust region around the stage-1 policy: a stage-2 step is also halved until
+    // the RMS, over the batch and the action's entries, of pi_det(s) - pi_stage1(s) is at
+    // most this (actions in [-1, 1]). The safety check compares Q1 values, and Q1 is
+    // optimistic about states the new policy has not yet visited; this bound does not
+    // depend on the critic. 0: off (the paper's setting).
+    double restrict_trust{};
     int restrict_backtracks{};
     int64_t stage2_critic_warmup{};  // first stage-2 steps: critics only, actor and alpha hold
     // At a termination in an unsafe state, the navigation target adds the return of staying

@@ -165,6 +165,10 @@ std::vector<AgentOption> build_table() {
         {"restrict_tolerance", "0.001", "number", 0, 1, true, true, 3, "0.001",
          "allowed fall of the batch's safety in a stage-2 step, as a fraction of V_max",
          [](R r) { r.c.restrict_tolerance = r.number(); }},
+        {"restrict_trust", "0", "number", 0, 2, true, true, 3, "0",
+         "if > 0, a stage-2 step is also halved until the batch's RMS distance of pi_det from "
+         "the stage-1 policy is at most this (docs/stage2-step.md); 0: off",
+         [](R r) { r.c.restrict_trust = r.number(); }},
         {"restrict_backtracks", "6", "int", 0, 30, true, true, 3, "6",
          "halvings of a stage-2 step before it is not taken",
          [](R r) { r.c.restrict_backtracks = int(r.integer()); }},

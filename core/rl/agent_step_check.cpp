@@ -3,7 +3,9 @@
 // still lower the batch's safety a lot. The check measures the safety of the deterministic
 // policy on the step's batch, -mean min_k Q1_k(s, pi_det(s)), the certificate's own value,
 // after the step, and halves the step until it passes. Not J1 with its entropy term: a
-// policy could otherwise buy a lower Q1 with more entropy.
+// policy could otherwise buy a lower Q1 with more entropy. With restrict_trust the step must
+// also keep the policy's actions on the batch near the stage-1 policy's, a bound that does
+// not rely on Q1 being right about states the new policy leads to.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -22,40 +24,78 @@ void Agent::check_forward(int, int twin) {
     std::memcpy(chk_q_[twin].data(), c.ws[twin].output(), sizeof(float) * B);
 }
 
-double Agent::batch_safety_loss(const float *params) {
+void Agent::batch_actions(const float *params, float *act) {
     const int B = config_.batch, O = obs_dim_, A = act_dim_;
     std::memcpy(actor_ws_.input(), b_obs_.data(), sizeof(float) * O * B);
     mlp_forward(actor_layout_, params, actor_ws_, B);
     const float *out = actor_ws_.output();
     for (int j = 0; j < B; ++j)
-        for (int k = 0; k < A; ++k)
-            chk_act_[size_t(j) * A + k] = std::tanh(out[size_t(j) * 2 * A + k]);
+        for (int k = 0; k < A; ++k) act[size_t(j) * A + k] = std::tanh(out[size_t(j) * 2 * A + k]);
+}
+
+double Agent::batch_safety_loss_of_actions() {
+    const int B = config_.batch;
     run_twins(1, &Agent::check_forward);
     double loss = 0;
     for (int j = 0; j < B; ++j) loss -= std::min(chk_q_[0][j], chk_q_[1][j]);
     return loss / B;
 }
 
-void Agent::check_actor_step() {
+double Agent::batch_distance_from_stage1() const {
+    double sq = 0;
+    for (size_t i = 0; i < chk_act_.size(); ++i) {
+        const double d = double(chk_act_[i]) - chk_ref_act_[i];
+        sq += d * d;
+    }
+    return std::sqrt(sq / double(chk_act_.size()));
+}
+
+bool Agent::step_passes(StepCheckRefs &refs) {
+    batch_actions(actor_params_.data(), chk_act_.data());
+    if (refs.trust) {
+        // Inside the radius, or no farther out than the step's start: a policy that another
+        // batch shows outside may still move back or along the boundary. Written so that a
+        // NaN action fails.
+        const double d = batch_distance_from_stage1();
+        if (!(d <= config_.restrict_trust)) {
+            if (!refs.have_distance_start) {
+                batch_actions(actor_start_.data(), chk_act_.data());
+                refs.distance_start = batch_distance_from_stage1();
+                refs.have_distance_start = true;
+                batch_actions(actor_params_.data(), chk_act_.data());
+            }
+            if (!(d <= refs.distance_start)) return false;
+        }
+    }
+    if (config_.restrict_check == RestrictCheck::None) return true;
     const double tol = config_.restrict_tolerance * config_.v_max();
+    const double loss = batch_safety_loss_of_actions();
+    // A non-finite loss fails every comparison: such a step is never kept.
+    if (refs.stage1 && loss <= refs.safety_stage1 + tol) return true;
+    if (!refs.have_safety_start) {
+        batch_actions(actor_start_.data(), chk_act_.data());
+        refs.safety_start = batch_safety_loss_of_actions();
+        refs.have_safety_start = true;
+    }
+    return loss <= refs.safety_start + tol;
+}
+
+void Agent::check_actor_step() {
     const size_t n = actor_params_.size();
     float *p = actor_params_.data();
     const float *start = actor_start_.data();
-    // The stage-1 reference alone often admits the step; J1 at the step's start is only
-    // needed when it does not.
-    const bool stage1 = config_.restrict_check == RestrictCheck::Stage1 && !actor_stage1_.empty();
-    const double ref1 = stage1 ? batch_safety_loss(actor_stage1_.data()) : 0.0;
-    bool have_start = false;
-    double ref_start = 0.0;
+    StepCheckRefs refs;
+    // The stage-1 reference alone often admits the step; the values at the step's start are
+    // only needed when it does not.
+    refs.stage1 = config_.restrict_check == RestrictCheck::Stage1 && !actor_stage1_.empty();
+    refs.trust = config_.restrict_trust > 0 && !actor_stage1_.empty();
+    if (refs.trust) batch_actions(actor_stage1_.data(), chk_ref_act_.data());
+    if (refs.stage1) {
+        batch_actions(actor_stage1_.data(), chk_act_.data());
+        refs.safety_stage1 = batch_safety_loss_of_actions();
+    }
     for (int k = 0;; ++k) {
-        const double loss = batch_safety_loss(p);
-        // A non-finite loss fails every comparison: such a step is never kept.
-        if (stage1 && loss <= ref1 + tol) return;
-        if (!have_start) {
-            ref_start = batch_safety_loss(start);
-            have_start = true;
-        }
-        if (loss <= ref_start + tol) return;
+        if (step_passes(refs)) return;
         if (k == config_.restrict_backtracks) break;
         for (size_t i = 0; i < n; ++i) p[i] = start[i] + 0.5f * (p[i] - start[i]);
         ++check_counters_.backtracks;

@@ -202,7 +202,7 @@ void Agent::gradient_step() {
             else
                 ++counters_.refused_steps;
         }
-        if (config_.restrict_check != RestrictCheck::None &&
+        if ((config_.restrict_check != RestrictCheck::None || config_.restrict_trust > 0) &&
             config_.restrict.mode != RestrictMode::None)
             check_actor_step();
         switch (branch) {

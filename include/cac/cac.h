@@ -54,6 +54,9 @@
  *                              none: the first-order rule alone
  *   restrict_tolerance=0.001   allowed fall of the batch's safety in a stage-2 step, as a
  *                              fraction of V_max (experimental)
+ *   restrict_trust=0           if > 0, a stage-2 step is also halved until the batch's RMS
+ *                              distance of the policy's actions from the stage-1 policy's is
+ *                              at most this; 0: off (experimental)
  *   restrict_backtracks=6      halvings of a stage-2 step before it is not taken
  *                              (experimental)
  *   stage2_critic_warmup=0     first stage-2 gradient steps that train only the critics

@@ -287,6 +287,73 @@ TEST(AgentStepCheck, AcceptedStepsKeepTheBatchSafety) {
     }
 }
 
+// RMS over the batch and the action's entries of pi_det(s) under `x` minus under `y`.
+double batch_action_distance(const Agent &a, const Floats &x, const Floats &y, const Floats &obs) {
+    const int B = int(obs.size() / kObs);
+    std::vector<float> act[2];
+    const Floats *params[2] = {&x, &y};
+    for (int i = 0; i < 2; ++i) {
+        MlpWorkspace aw(a.actor_layout(), B);
+        std::memcpy(aw.input(), obs.data(), sizeof(float) * obs.size());
+        mlp_forward(a.actor_layout(), params[i]->data(), aw, B);
+        for (int j = 0; j < B; ++j)
+            for (int k = 0; k < kAct; ++k)
+                act[i].push_back(std::tanh(aw.output()[j * 2 * kAct + k]));
+    }
+    double sq = 0;
+    for (size_t i = 0; i < act[0].size(); ++i)
+        sq += double(act[0][i] - act[1][i]) * (act[0][i] - act[1][i]);
+    return std::sqrt(sq / double(act[0].size()));
+}
+
+// restrict_trust, recomputed from outside: no stage-2 step takes the deterministic policy's
+// actions on its batch beyond the radius from the stage-1 policy's, unless it leaves them
+// no farther than they were (another batch may have shown the start outside), with the
+// safety check on or off; and the policy stays near the radius on a batch it never stepped
+// on. Without it the same large steps go far out, so the bound is the trust region's doing;
+// steps are still taken.
+TEST(AgentStepCheck, TrustRegionKeepsThePolicyNearStageOne) {
+    const double radius = 0.05;
+    for (const char *trust : {"0.05", "0"}) {
+        for (const char *check : {"none", "stage1"}) {
+            const std::string opts =
+                std::string(kSmall) +
+                ";lr_actor_stage2=0.05;restrict_backtracks=12;restrict_check=" + check +
+                ";restrict_trust=" + trust;
+            auto a = make_agent(opts.c_str(), 23);
+            fill(*a, 120, 9);
+            for (int i = 0; i < 20; ++i) a->gradient_step();
+            a->set_stage(2);
+            const Floats stage1 = a->actor_params();
+            const Floats held_out = a->last_batch_obs();
+            int outside = 0, moved = 0;
+            for (int i = 0; i < 150; ++i) {
+                const Floats before = a->actor_params();
+                a->gradient_step();
+                const Floats &after = a->actor_params();
+                const Floats &obs = a->last_batch_obs();
+                const double limit =
+                    std::max(radius, batch_action_distance(*a, before, stage1, obs));
+                // 1e-6: float actions, compared in double in another order.
+                if (batch_action_distance(*a, after, stage1, obs) > limit + 1e-6) ++outside;
+                moved += after != before;
+            }
+            const double drift = batch_action_distance(*a, a->actor_params(), stage1, held_out);
+            if (std::string(trust) == "0") {
+                EXPECT_GT(outside, 10) << check << ": the test's steps are too small to tell";
+                EXPECT_GT(drift, 3 * radius) << check;
+            } else {
+                EXPECT_EQ(outside, 0) << check;
+                EXPECT_LT(drift, 2 * radius) << check;
+                // The navigation gradient keeps pushing outward, so once at the radius most
+                // steps are refused; the first ones are taken.
+                EXPECT_GT(moved, 5) << check << ": the trust region should not refuse every step";
+                EXPECT_GT(a->check_counters().backtracks, 0u) << check;
+            }
+        }
+    }
+}
+
 // The unrestricted baseline checks nothing, and the reference policy and the counters
 // survive a checkpoint.
 TEST(AgentStepCheck, UnrestrictedIsNotCheckedAndStateRoundTrips) {
