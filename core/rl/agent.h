@@ -291,6 +291,7 @@ class Agent {
     StepCheckCounters check_counters_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch
+    MlpWorkspace actor_ref_ws_;  // the stage-1 actor on the training batch (restrict_anchor)
     MlpWorkspace actor_ws_one_;  // act()
     TwinCritic critic_[2];       // 0 safety (or the trade-off critic), 1 navigation
     float log_alpha_ = 0;

@@ -79,6 +79,11 @@ struct AgentConfig {
     // optimistic about states the new policy has not yet visited; this bound does not
     // depend on the critic. 0: off (the paper's setting).
     double restrict_trust{};
+    // If > 0, the stage-2 actor loss J2 adds this times the batch's mean, over rows and the
+    // action's entries, of (pi_det(s) - pi_stage1(s))^2: a pull back toward the stage-1
+    // policy that a large enough navigation gain overcomes, where restrict_trust's hard
+    // bound stops the policy at its radius. 0: off (the paper's setting).
+    double restrict_anchor{};
     int restrict_backtracks{};
     int64_t stage2_critic_warmup{};  // first stage-2 steps: critics only, actor and alpha hold
     // At a termination in an unsafe state, the navigation target adds the return of staying

@@ -169,6 +169,10 @@ std::vector<AgentOption> build_table() {
          "if > 0, a stage-2 step is also halved until the batch's RMS distance of pi_det from "
          "the stage-1 policy is at most this (docs/stage2-step.md); 0: off",
          [](R r) { r.c.restrict_trust = r.number(); }},
+        {"restrict_anchor", "0", "number", 0, 1e9, true, true, 3, "0",
+         "if > 0, the stage-2 actor loss adds this times the batch's mean squared distance of "
+         "pi_det from the stage-1 policy (docs/stage2-step.md); 0: off",
+         [](R r) { r.c.restrict_anchor = r.number(); }},
         {"restrict_backtracks", "6", "int", 0, 30, true, true, 3, "6",
          "halvings of a stage-2 step before it is not taken",
          [](R r) { r.c.restrict_backtracks = int(r.integer()); }},

@@ -249,6 +249,14 @@ void Agent::actor_gradients(int families, float alpha) {
     squashed_sample_n(actor_ws_.output(), A, B, eps_.data(), samples_.data(), logp_.data());
     for (size_t i = 0; i < samples_.size(); ++i) pi_act_[i] = samples_[i].action;
     run_twins(families, &Agent::actor_critic_grad);
+    // restrict_anchor: J2 += anchor * mean over rows and entries of (tanh(mu) - tanh(mu_1))^2,
+    // with mu_1 the stage-1 actor's mean on the same batch.
+    const bool anchor = families == 2 && config_.restrict_anchor > 0 && !actor_stage1_.empty();
+    if (anchor) {
+        std::memcpy(actor_ref_ws_.input(), b_obs_.data(), sizeof(float) * O * B);
+        mlp_forward(actor_layout_, actor_stage1_.data(), actor_ref_ws_, B);
+    }
+    const float anchor_scale = float(config_.restrict_anchor / (double(B) * A));
     // dJ/dQ_min = -1/B on the twin that is the minimum for each sample, 0 on the other.
     for (int f = 0; f < families; ++f) {
         TwinCritic &c = critic_[f];
@@ -260,6 +268,17 @@ void Agent::actor_gradients(int families, float alpha) {
             loss += double(alpha) * logp_[j] - (first ? c.q[0][j] : c.q[1][j]);
         }
         actor_loss_[f] = loss / B;
+    }
+    if (anchor) {
+        double sq = 0;
+        for (int j = 0; j < B; ++j)
+            for (int k = 0; k < A; ++k) {
+                const size_t at = size_t(j) * 2 * A + k;
+                const double d = std::tanh(double(actor_ws_.output()[at])) -
+                                 std::tanh(double(actor_ref_ws_.output()[at]));
+                sq += d * d;
+            }
+        actor_loss_[1] += double(anchor_scale) * sq;
     }
     run_twins(families, &Agent::critic_action_grad);
     for (int f = 0; f < families; ++f) {
@@ -274,6 +293,12 @@ void Agent::actor_gradients(int families, float alpha) {
                 const float dl_da = dl_da_[f][0][i] + dl_da_[f][1][i];
                 squashed_backward(samples_[i], eps_[i], alpha_f / float(B), dl_da, &col[k],
                                   &col[A + k]);
+                if (anchor && f == 1) {
+                    const size_t at = size_t(j) * 2 * A + k;
+                    const float t = std::tanh(actor_ws_.output()[at]);
+                    const float d = t - std::tanh(actor_ref_ws_.output()[at]);
+                    col[k] += anchor_scale * 2.0f * d * (1.0f - t * t);
+                }
             }
         }
         mlp_backward(actor_layout_, actor_params_.data(), actor_ws_, B, dout_actor_.data(),

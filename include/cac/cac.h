@@ -57,6 +57,9 @@
  *   restrict_trust=0           if > 0, a stage-2 step is also halved until the batch's RMS
  *                              distance of the policy's actions from the stage-1 policy's is
  *                              at most this; 0: off (experimental)
+ *   restrict_anchor=0          if > 0, the stage-2 actor loss adds this times the batch's
+ *                              mean squared distance of the policy's actions from the
+ *                              stage-1 policy's; 0: off (experimental)
  *   restrict_backtracks=6      halvings of a stage-2 step before it is not taken
  *                              (experimental)
  *   stage2_critic_warmup=0     first stage-2 gradient steps that train only the critics

@@ -93,6 +93,51 @@ TEST(AgentGradient, ActorGradientMatchesFiniteDifferences) {
     }
 }
 
+// restrict_anchor's term in J2, against finite differences, with the actor moved well away
+// from the stage-1 policy so that the term dominates; and the term is really there: the
+// gradient differs from the one without it by more than the check's tolerance.
+TEST(AgentGradient, AnchorGradientMatchesFiniteDifferences) {
+    Floats plain;
+    for (const char *anchor : {"0", "1000"}) {
+        const std::string opts = std::string(kSmall) + ";restrict_anchor=" + anchor;
+        auto a = make_agent(opts.c_str(), 7);
+        fill(*a, 50, 1);
+        a->set_stage(2);
+        Floats &p = a->actor_params_for_test();
+        Rng move(5);
+        for (auto &v : p) v += float(0.2 * move.normal());
+        Rng rng(11);
+        std::vector<float> obs(6 * kObs), eps(6 * kAct);
+        for (auto &v : obs) v = float(rng.uniform(-1, 1));
+        for (auto &v : eps) v = float(rng.normal());
+        Floats grad;
+        a->actor_objective(obs.data(), eps.data(), 1, &grad);
+        const float h = 1e-3f;
+        int close = 0;
+        for (size_t i = 0; i < p.size(); ++i) {
+            const float keep = p[i];
+            p[i] = keep + h;
+            const double lp = a->actor_objective(obs.data(), eps.data(), 1, nullptr);
+            p[i] = keep - h;
+            const double lm = a->actor_objective(obs.data(), eps.data(), 1, nullptr);
+            p[i] = keep;
+            const double fd = (lp - lm) / (2 * h);
+            if (std::fabs(fd - grad[i]) <= 2e-3 * (1 + std::fabs(fd))) ++close;
+        }
+        EXPECT_GE(close, int(p.size() * 95 / 100)) << "restrict_anchor=" << anchor;
+        if (std::string(anchor) == "0") {
+            plain = grad;
+        } else {
+            double diff = 0, norm = 0;
+            for (size_t i = 0; i < grad.size(); ++i) {
+                diff += double(grad[i] - plain[i]) * (grad[i] - plain[i]);
+                norm += double(plain[i]) * plain[i];
+            }
+            EXPECT_GT(diff, norm) << "the anchor's term should dominate here";
+        }
+    }
+}
+
 TEST(Agent, SameSeedSameBits) {
     auto a = make_agent(kSmall, 3), b = make_agent(kSmall, 3), c = make_agent(kSmall, 4);
     EXPECT_TRUE(a->same_state(*b));
