@@ -59,37 +59,41 @@ std::unique_ptr<Agent> round_trip(const Agent &a) {
 
 const char *kSmall = "actor_hidden=8,8;critic_hidden=8,8;batch=6;buffer=500;warmup=0";
 
+// How many of the actor's parameters have a gradient of J_family (actor_objective) within
+// 2e-3 (relative) of the central difference quotient; the gradient goes to `grad`.
+int actor_gradient_close_count(Agent &a, int family, Floats &grad) {
+    Rng rng(11);
+    std::vector<float> obs(6 * kObs), eps(6 * kAct);
+    for (auto &v : obs) v = float(rng.uniform(-1, 1));
+    for (auto &v : eps) v = float(rng.normal());
+    a.actor_objective(obs.data(), eps.data(), family, &grad);
+    Floats &p = a.actor_params_for_test();
+    const float h = 1e-3f;
+    int close = 0;
+    for (size_t i = 0; i < p.size(); ++i) {
+        const float keep = p[i];
+        p[i] = keep + h;
+        const double lp = a.actor_objective(obs.data(), eps.data(), family, nullptr);
+        p[i] = keep - h;
+        const double lm = a.actor_objective(obs.data(), eps.data(), family, nullptr);
+        p[i] = keep;
+        const double fd = (lp - lm) / (2 * h);
+        if (std::fabs(fd - grad[i]) <= 2e-3 * (1 + std::fabs(fd))) ++close;
+    }
+    return close;
+}
+
 TEST(AgentGradient, ActorGradientMatchesFiniteDifferences) {
     for (int family = 0; family < 2; ++family) {
         auto a = make_agent(kSmall, 7);
         fill(*a, 50, 1);
         a->set_stage(2);
         for (int i = 0; i < 5; ++i) a->gradient_step();  // move away from the initialisation
-        Rng rng(11);
-        std::vector<float> obs(6 * kObs), eps(6 * kAct);
-        for (auto &v : obs) v = float(rng.uniform(-1, 1));
-        for (auto &v : eps) v = float(rng.normal());
         Floats grad;
-        a->actor_objective(obs.data(), eps.data(), family, &grad);
-        Floats &p = a->actor_params_for_test();
-        const float h = 1e-3f;
-        int close = 0;
-        double worst = 0;
-        for (size_t i = 0; i < p.size(); ++i) {
-            const float keep = p[i];
-            p[i] = keep + h;
-            const double lp = a->actor_objective(obs.data(), eps.data(), family, nullptr);
-            p[i] = keep - h;
-            const double lm = a->actor_objective(obs.data(), eps.data(), family, nullptr);
-            p[i] = keep;
-            const double fd = (lp - lm) / (2 * h);
-            const double err = std::fabs(fd - grad[i]);
-            if (err <= 2e-3 * (1 + std::fabs(fd))) ++close;
-            worst = std::max(worst, err);
-        }
+        const int close = actor_gradient_close_count(*a, family, grad);
         // ReLU kinks and the switch between the twins make a few difference quotients lie;
         // everything else must agree.
-        EXPECT_GE(close, int(p.size() * 95 / 100)) << "family " << family << " worst " << worst;
+        EXPECT_GE(close, int(grad.size() * 95 / 100)) << "family " << family;
     }
 }
 
@@ -103,28 +107,11 @@ TEST(AgentGradient, AnchorGradientMatchesFiniteDifferences) {
         auto a = make_agent(opts.c_str(), 7);
         fill(*a, 50, 1);
         a->set_stage(2);
-        Floats &p = a->actor_params_for_test();
         Rng move(5);
-        for (auto &v : p) v += float(0.2 * move.normal());
-        Rng rng(11);
-        std::vector<float> obs(6 * kObs), eps(6 * kAct);
-        for (auto &v : obs) v = float(rng.uniform(-1, 1));
-        for (auto &v : eps) v = float(rng.normal());
+        for (auto &v : a->actor_params_for_test()) v += float(0.2 * move.normal());
         Floats grad;
-        a->actor_objective(obs.data(), eps.data(), 1, &grad);
-        const float h = 1e-3f;
-        int close = 0;
-        for (size_t i = 0; i < p.size(); ++i) {
-            const float keep = p[i];
-            p[i] = keep + h;
-            const double lp = a->actor_objective(obs.data(), eps.data(), 1, nullptr);
-            p[i] = keep - h;
-            const double lm = a->actor_objective(obs.data(), eps.data(), 1, nullptr);
-            p[i] = keep;
-            const double fd = (lp - lm) / (2 * h);
-            if (std::fabs(fd - grad[i]) <= 2e-3 * (1 + std::fabs(fd))) ++close;
-        }
-        EXPECT_GE(close, int(p.size() * 95 / 100)) << "restrict_anchor=" << anchor;
+        const int close = actor_gradient_close_count(*a, 1, grad);
+        EXPECT_GE(close, int(grad.size() * 95 / 100)) << "restrict_anchor=" << anchor;
         if (std::string(anchor) == "0") {
             plain = grad;
         } else {
@@ -269,9 +256,8 @@ TEST(AgentRestrict, StageTwoStepRespectsTheSafetyGradient) {
     }
 }
 
-// The step check's quantity recomputed here from the networks themselves: -mean over the
-// rows of (scaled) obs of min_k Q1_k(s, tanh(mu(s))) with the actor at `actor`.
-double batch_safety_loss_of(const Agent &a, const Floats &actor, const Floats &obs) {
+// tanh(mu(s)) for the rows of (scaled) obs with the actor at `actor`, from the networks.
+std::vector<float> deterministic_actions(const Agent &a, const Floats &actor, const Floats &obs) {
     const int B = int(obs.size() / kObs);
     MlpWorkspace aw(a.actor_layout(), B);
     std::memcpy(aw.input(), obs.data(), sizeof(float) * obs.size());
@@ -280,6 +266,14 @@ double batch_safety_loss_of(const Agent &a, const Floats &actor, const Floats &o
     for (int j = 0; j < B; ++j)
         for (int k = 0; k < kAct; ++k)
             act[size_t(j) * kAct + k] = std::tanh(aw.output()[j * 2 * kAct + k]);
+    return act;
+}
+
+// The step check's quantity recomputed here from the networks themselves: -mean over the
+// rows of (scaled) obs of min_k Q1_k(s, tanh(mu(s))) with the actor at `actor`.
+double batch_safety_loss_of(const Agent &a, const Floats &actor, const Floats &obs) {
+    const int B = int(obs.size() / kObs);
+    const std::vector<float> act = deterministic_actions(a, actor, obs);
     const TwinCritic &c = a.safety_critic();
     std::vector<float> q[2];
     for (int twin = 0; twin < 2; ++twin) {
@@ -334,21 +328,11 @@ TEST(AgentStepCheck, AcceptedStepsKeepTheBatchSafety) {
 
 // RMS over the batch and the action's entries of pi_det(s) under `x` minus under `y`.
 double batch_action_distance(const Agent &a, const Floats &x, const Floats &y, const Floats &obs) {
-    const int B = int(obs.size() / kObs);
-    std::vector<float> act[2];
-    const Floats *params[2] = {&x, &y};
-    for (int i = 0; i < 2; ++i) {
-        MlpWorkspace aw(a.actor_layout(), B);
-        std::memcpy(aw.input(), obs.data(), sizeof(float) * obs.size());
-        mlp_forward(a.actor_layout(), params[i]->data(), aw, B);
-        for (int j = 0; j < B; ++j)
-            for (int k = 0; k < kAct; ++k)
-                act[i].push_back(std::tanh(aw.output()[j * 2 * kAct + k]));
-    }
+    const std::vector<float> ax = deterministic_actions(a, x, obs),
+                             ay = deterministic_actions(a, y, obs);
     double sq = 0;
-    for (size_t i = 0; i < act[0].size(); ++i)
-        sq += double(act[0][i] - act[1][i]) * (act[0][i] - act[1][i]);
-    return std::sqrt(sq / double(act[0].size()));
+    for (size_t i = 0; i < ax.size(); ++i) sq += double(ax[i] - ay[i]) * (ax[i] - ay[i]);
+    return std::sqrt(sq / double(ax.size()));
 }
 
 // restrict_trust, recomputed from outside: no stage-2 step takes the deterministic policy's
