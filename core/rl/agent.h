@@ -178,6 +178,9 @@ class Agent {
     void set_calibration(const Calibration &c) { calibration_ = c; }
     // Whether a certificate counts as certified: the calibrated threshold, else 1 - epsilon.
     bool is_certified(float certificate) const;
+    // Whether cac_shield may apply an action other than the policy's with this certificate:
+    // certified, and at least shield_margin above the threshold.
+    bool shield_accepts(const Safety &s) const;
     // pi_det(obs) on this call's stack (const, reentrant, allocation-free).
     void deterministic_action(const float *obs, float *action) const;
     // The action to apply instead of a host's nominal one (cac_shield; const, reentrant).

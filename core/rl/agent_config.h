@@ -115,6 +115,11 @@ struct AgentConfig {
     bool tradeoff{};  // reward=tradeoff:X
     double tradeoff_x{};
     double epsilon{};
+    // cac_shield keeps the host's action, or a point toward it, only when its certificate
+    // clears the certified threshold by this much; the policy's own action needs the
+    // threshold alone. The calibration speaks for the policy's states and actions, and a
+    // shield that rides the threshold with other actions visits states it never drew.
+    double shield_margin{};
     // Safety queries read the safety critic's inner weights stored as half (core/nn/half.h)
     // instead of float: query_precision=half, or auto where that pays (agent_options.cpp).
     QueryPrecision query_precision{};

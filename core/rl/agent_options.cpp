@@ -233,6 +233,10 @@ std::vector<AgentOption> build_table() {
         {"epsilon", "0.05", "number", 0, 1, true, false, 1, nullptr,
          "certified means certificate >= 1 - epsilon until cac_calibrate sets a threshold",
          [](R r) { r.c.epsilon = r.number(); }},
+        {"shield_margin", "0", "number", 0, 1, true, true, 3, "0",
+         "cac_shield applies an action other than the policy's only when its certificate is at "
+         "least the certified threshold plus this; 0: the threshold",
+         [](R r) { r.c.shield_margin = r.number(); }},
         {"query_precision", "auto", "auto|float|half", 0, 0, true, false, 3, "float",
          "how safety queries read the critic's inner weights; auto: half where that pays",
          [](R r) {

@@ -18,6 +18,13 @@ bool Agent::is_certified(float certificate) const {
     return certificate >= float(1.0 - config_.epsilon);
 }
 
+bool Agent::shield_accepts(const Safety &s) const {
+    if (!s.certified) return false;
+    if (config_.shield_margin <= 0) return true;
+    const double threshold = calibration_.present ? calibration_.threshold : 1.0 - config_.epsilon;
+    return double(s.certificate) >= threshold + config_.shield_margin;
+}
+
 void Agent::deterministic_action(const float *obs, float *action) const {
     const WeightBoard::Hold hold(board_);
     policy_action(hold.weights(), obs, action);
@@ -47,7 +54,7 @@ void Agent::shield(const float *obs, const float *nominal, float *action, Shield
     Safety s;
     query_with(w, 1, obs, nom, &s);
     r->nominal_certificate = s.certificate;
-    if (s.certified) {
+    if (shield_accepts(s)) {
         copy_floats(action, nom, size_t(A));
         r->intervened = false;
         r->applied_certificate = s.certificate;
@@ -66,7 +73,7 @@ void Agent::shield(const float *obs, const float *nominal, float *action, Shield
             for (int k = 0; k < A; ++k) trial[k] = float(pi[k] + mid * (double(nom[k]) - pi[k]));
             Safety t;
             query_with(w, 1, obs, trial, &t);
-            if (t.certified) {
+            if (shield_accepts(t)) {
                 lo = mid;
                 best = t;
             } else {

@@ -80,6 +80,9 @@
  *                              baseline)
  *   epsilon=0.05               certified means certificate >= 1 - epsilon until cac_calibrate
  *                              sets a threshold
+ *   shield_margin=0            cac_shield applies an action other than the policy's only
+ *                              when its certificate is at least the certified threshold plus
+ *                              this (experimental)
  *   query_precision=auto       how safety queries read the critic's inner weights; auto: half
  *                              where that pays
  *   backup_entropy=0           the safety critic's target keeps SAC's entropy term
@@ -366,12 +369,10 @@ CAC_API cac_status cac_agent_create(size_t obs_dim, size_t act_dim, const char *
  * (reward=tradeoff:X) has one stage and accepts only 1. */
 CAC_API cac_status cac_agent_set_stage(cac_agent *agent, int stage);
 /* Changes options of a live agent, e.g. between stage 1 and stage 2 (a stage-1 agent saved
- * once can be continued with restrict=zero and with restrict=none). Only these keys may
- * change: restrict, lr_actor_stage2, lr_actor_stage2_decay, restrict_space,
- * stage2_critic_warmup, stage2_fixed_alpha, safety_gradient, unsafe_terminal_value,
- * unsafe_terminal_lyapunov, safe_termination_bootstraps, epsilon, query_precision,
- * updates_per_step, steps_per_update, progress_every; any other key is CAC_ERR_INVALID_ARG naming
- * it. All or nothing; the new values are saved with the agent. Not while another thread queries it.
+ * once can be continued with restrict=zero and with restrict=none). Only the keys that
+ * docs/options.md marks live may change; any other key is CAC_ERR_INVALID_ARG naming it.
+ * All or nothing; the new values are saved with the agent. Not while another thread queries
+ * it.
  */
 CAC_API cac_status cac_agent_set_options(cac_agent *agent, const char *options);
 CAC_API cac_status cac_agent_get_stage(const cac_agent *agent, int *stage);

@@ -224,6 +224,41 @@ TEST(SafetyShield, NearestCertifiedPointOnTheSegment) {
     EXPECT_GE(fell_back, 0);
 }
 
+// shield_margin: an applied action other than the policy's always clears the threshold by
+// the margin, and some nominal actions the threshold alone would keep are changed; with the
+// policy's own action certified but not by the margin, the shield falls back to it.
+TEST(SafetyShield, MarginKeepsOtherActionsAboveTheThreshold) {
+    auto a = trained_agent(kSmall);
+    const size_t n = 400;
+    const std::vector<float> obs = random_rows(n, kObs, 7), nom = random_rows(n, kAct, 8);
+    std::vector<Safety> s(n);
+    a->query_safety(n, obs.data(), nom.data(), s.data());
+    std::vector<float> certs;
+    for (const Safety &x : s) certs.push_back(x.certificate);
+    std::sort(certs.begin(), certs.end());
+    const double threshold = certs[n / 2], margin = (certs[3 * n / 4] - certs[n / 2]);
+    ASSERT_GT(margin, 0.0);
+    a->set_calibration(threshold_at(threshold));
+    a->set_options(("shield_margin=" + std::to_string(margin)).c_str());
+    int changed_by_margin = 0;
+    for (size_t i = 0; i < n; ++i) {
+        const float *o = &obs[i * kObs];
+        float nominal[kAct], out[kAct], pi[kAct];
+        for (int k = 0; k < kAct; ++k) nominal[k] = std::clamp(nom[i * kAct + k], -1.0f, 1.0f);
+        ShieldResult r;
+        a->shield(o, &nom[i * kAct], out, &r);
+        a->deterministic_action(o, pi);
+        Safety so, sn;
+        a->query_safety(1, o, out, &so);
+        a->query_safety(1, o, nominal, &sn);
+        if (std::memcmp(out, pi, sizeof out) != 0) {
+            EXPECT_GE(double(so.certificate), threshold + margin - 1e-7) << "row " << i;
+        }
+        changed_by_margin += sn.certified && r.intervened;
+    }
+    EXPECT_GT(changed_by_margin, 20);
+}
+
 // Discounted r1 of pi_det from the env's current state, 800 steps (tail weight 3e-4).
 double mc_return(Agent &a, sim::Episode &env, float *obs) {
     double g = 0, w = 1;
