@@ -81,6 +81,8 @@ static void usage(FILE *to) {
             "usage: shield_cartpole [options] CERTIFICATE_FILE\n"
             "  --episodes N   episodes per controller, unshielded and shielded (default 500)\n"
             "  --seed N       seed of the episodes' resets (default 3001)\n"
+            "  --options TEXT live agent options set on the loaded certificate first\n"
+            "                 (e.g. shield_margin=0.006; default none)\n"
             "  --help         this text\n"
             "Exit status 3: a controller left the track in more than 1%% of its shielded\n"
             "episodes.\n");
@@ -89,6 +91,7 @@ static void usage(FILE *to) {
 int main(int argc, char **argv) {
     static const struct option longopts[] = {{"episodes", required_argument, 0, 'e'},
                                              {"seed", required_argument, 0, 's'},
+                                             {"options", required_argument, 0, 'o'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
     static const struct {
@@ -98,6 +101,7 @@ int main(int argc, char **argv) {
         {"wall", wall}, {"beyond", beyond}, {"random", random_push}, {"sweep", sweep}};
     unsigned episodes = 500, i;
     unsigned long long seed = 3001;
+    const char *options = NULL;
     cac_agent *agent = NULL;
     cac_calibration cal;
     int opt, ok = 1, worst = 0;
@@ -108,6 +112,9 @@ int main(int argc, char **argv) {
                 break;
             case 's':
                 ok = parse_count("shield_cartpole", "seed", optarg, 0, ~0ULL, &seed);
+                break;
+            case 'o':
+                options = optarg;
                 break;
             case 'h':
                 usage(stdout);
@@ -123,6 +130,10 @@ int main(int argc, char **argv) {
         return EXIT_USAGE;
     }
     if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
+    if (options && check(cac_agent_set_options(agent, options), "cac_agent_set_options")) {
+        cac_agent_destroy(agent);
+        return 1;
+    }
     if (cac_agent_calibration(agent, &cal) == CAC_OK)
         printf("shield on %s: certified means certificate >= %.6f (epsilon %g)\n", argv[optind],
                cal.threshold, cal.epsilon);
