@@ -173,16 +173,27 @@ TEST(SafetyCalibration, SavedWithCheckpointsAndDecidesCertified) {
     }
 }
 
-TEST(SafetyShield, NearestCertifiedPointOnTheSegment) {
-    auto a = trained_agent(kSmall);
-    const size_t n = 400;
-    const std::vector<float> obs = random_rows(n, kObs, 7), nom = random_rows(n, kAct, 8);
-    std::vector<Safety> s(n);
-    a->query_safety(n, obs.data(), nom.data(), s.data());
+// The shield tests' setting: a small trained agent, 400 random states and nominal actions,
+// and the sorted certificates of those pairs (to place thresholds among them).
+struct ShieldCase {
+    static constexpr size_t n = 400;
+    std::unique_ptr<Agent> a = trained_agent(kSmall);
+    std::vector<float> obs = random_rows(n, kObs, 7), nom = random_rows(n, kAct, 8);
     std::vector<float> certs;
-    for (const Safety &x : s) certs.push_back(x.certificate);
-    std::sort(certs.begin(), certs.end());
-    a->set_calibration(threshold_at(certs[n / 2]));
+    ShieldCase() {
+        std::vector<Safety> s(n);
+        a->query_safety(n, obs.data(), nom.data(), s.data());
+        for (const Safety &x : s) certs.push_back(x.certificate);
+        std::sort(certs.begin(), certs.end());
+    }
+};
+
+TEST(SafetyShield, NearestCertifiedPointOnTheSegment) {
+    ShieldCase c;
+    auto &a = c.a;
+    const size_t n = c.n;
+    const std::vector<float> &obs = c.obs, &nom = c.nom;
+    a->set_calibration(threshold_at(c.certs[n / 2]));
     int kept = 0, bisected = 0, fell_back = 0;
     for (size_t i = 0; i < n; ++i) {
         const float *o = &obs[i * kObs];
@@ -225,17 +236,12 @@ TEST(SafetyShield, NearestCertifiedPointOnTheSegment) {
 }
 
 // shield_margin: an applied action other than the policy's always clears the threshold by
-// the margin, and some nominal actions the threshold alone would keep are changed; with the
-// policy's own action certified but not by the margin, the shield falls back to it.
+// the margin, and some nominal actions the threshold alone would keep are changed.
 TEST(SafetyShield, MarginKeepsOtherActionsAboveTheThreshold) {
-    auto a = trained_agent(kSmall);
-    const size_t n = 400;
-    const std::vector<float> obs = random_rows(n, kObs, 7), nom = random_rows(n, kAct, 8);
-    std::vector<Safety> s(n);
-    a->query_safety(n, obs.data(), nom.data(), s.data());
-    std::vector<float> certs;
-    for (const Safety &x : s) certs.push_back(x.certificate);
-    std::sort(certs.begin(), certs.end());
+    ShieldCase c;
+    auto &a = c.a;
+    const size_t n = c.n;
+    const std::vector<float> &obs = c.obs, &nom = c.nom, &certs = c.certs;
     const double threshold = certs[n / 2], margin = (certs[3 * n / 4] - certs[n / 2]);
     ASSERT_GT(margin, 0.0);
     a->set_calibration(threshold_at(threshold));
