@@ -176,7 +176,9 @@ class Agent {
     // ---- the safety runtime (core/rl/agent_safety.cpp) ----
     const Calibration &calibration() const { return calibration_; }
     void set_calibration(const Calibration &c) { calibration_ = c; }
-    // Whether a certificate counts as certified: the calibrated threshold, else 1 - epsilon.
+    // The calibrated threshold, else 1 - epsilon.
+    double certified_threshold() const;
+    // Whether a certificate counts as certified: at least certified_threshold().
     bool is_certified(float certificate) const;
     // Whether cac_shield may apply an action other than the policy's with this certificate:
     // certified, and at least shield_margin above the threshold.

@@ -13,16 +13,19 @@
 
 namespace cac {
 
+double Agent::certified_threshold() const {
+    return calibration_.present ? calibration_.threshold : 1.0 - config_.epsilon;
+}
+
 bool Agent::is_certified(float certificate) const {
-    if (calibration_.present) return double(certificate) >= calibration_.threshold;
-    return certificate >= float(1.0 - config_.epsilon);
+    if (calibration_.present) return double(certificate) >= certified_threshold();
+    return certificate >= float(certified_threshold());
 }
 
 bool Agent::shield_accepts(const Safety &s) const {
     if (!s.certified) return false;
     if (config_.shield_margin <= 0) return true;
-    const double threshold = calibration_.present ? calibration_.threshold : 1.0 - config_.epsilon;
-    return double(s.certificate) >= threshold + config_.shield_margin;
+    return double(s.certificate) >= certified_threshold() + config_.shield_margin;
 }
 
 void Agent::deterministic_action(const float *obs, float *action) const {
