@@ -79,7 +79,6 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
     chk_ref_act_.resize(size_t(act_dim) * B);
     for (auto &q : chk_q_) q.resize(B);
     actor_ws_ = MlpWorkspace(actor_layout_, B);
-    actor_ref_ws_ = MlpWorkspace(actor_layout_, B);
     alpha_adam_ = Adam(1, AdamConfig{config_.lr_alpha});
     for (int f = 0; f < families; ++f) {
         TwinCritic &c = critic_[f];

@@ -290,13 +290,12 @@ class Agent {
     Floats d2_;
     Floats actor_stage1_;  // the actor when stage 2 began (restrict_check=stage1)
     Floats actor_start_;   // the actor before the current stage-2 step
-    // Scratch of the step check: the deterministic actions, those of the stage-1 policy
-    // (restrict_trust) and the safety twins' values.
+    // Scratch of the step check and restrict_anchor: the deterministic actions, those of the
+    // stage-1 policy and the safety twins' values.
     Floats chk_act_, chk_ref_act_, chk_q_[2];
     StepCheckCounters check_counters_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch
-    MlpWorkspace actor_ref_ws_;  // the stage-1 actor on the training batch (restrict_anchor)
     MlpWorkspace actor_ws_one_;  // act()
     TwinCritic critic_[2];       // 0 safety (or the trade-off critic), 1 navigation
     float log_alpha_ = 0;

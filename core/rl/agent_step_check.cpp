@@ -89,9 +89,9 @@ void Agent::check_actor_step() {
     // only needed when it does not.
     refs.stage1 = config_.restrict_check == RestrictCheck::Stage1 && !actor_stage1_.empty();
     refs.trust = config_.restrict_trust > 0 && !actor_stage1_.empty();
-    if (refs.trust) batch_actions(actor_stage1_.data(), chk_ref_act_.data());
+    if (refs.trust || refs.stage1) batch_actions(actor_stage1_.data(), chk_ref_act_.data());
     if (refs.stage1) {
-        batch_actions(actor_stage1_.data(), chk_act_.data());
+        copy_floats(chk_act_.data(), chk_ref_act_.data(), chk_act_.size());
         refs.safety_stage1 = batch_safety_loss_of_actions();
     }
     for (int k = 0;; ++k) {

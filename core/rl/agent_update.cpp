@@ -244,19 +244,16 @@ void Agent::gradient_step() {
 
 void Agent::actor_gradients(int families, float alpha) {
     const int B = config_.batch, O = obs_dim_, A = act_dim_;
+    // restrict_anchor: J2 += anchor * mean over rows and entries of (pi_det - pi_stage1)^2 on
+    // the batch. The stage-1 actions go first: batch_actions runs in actor_ws_.
+    const bool anchor = families == 2 && config_.restrict_anchor > 0 && !actor_stage1_.empty();
+    if (anchor) batch_actions(actor_stage1_.data(), chk_ref_act_.data());
+    const float anchor_scale = float(config_.restrict_anchor / (double(B) * A));
     std::memcpy(actor_ws_.input(), b_obs_.data(), sizeof(float) * O * B);
     mlp_forward(actor_layout_, actor_params_.data(), actor_ws_, B);
     squashed_sample_n(actor_ws_.output(), A, B, eps_.data(), samples_.data(), logp_.data());
     for (size_t i = 0; i < samples_.size(); ++i) pi_act_[i] = samples_[i].action;
     run_twins(families, &Agent::actor_critic_grad);
-    // restrict_anchor: J2 += anchor * mean over rows and entries of (tanh(mu) - tanh(mu_1))^2,
-    // with mu_1 the stage-1 actor's mean on the same batch.
-    const bool anchor = families == 2 && config_.restrict_anchor > 0 && !actor_stage1_.empty();
-    if (anchor) {
-        std::memcpy(actor_ref_ws_.input(), b_obs_.data(), sizeof(float) * O * B);
-        mlp_forward(actor_layout_, actor_stage1_.data(), actor_ref_ws_, B);
-    }
-    const float anchor_scale = float(config_.restrict_anchor / (double(B) * A));
     // dJ/dQ_min = -1/B on the twin that is the minimum for each sample, 0 on the other.
     for (int f = 0; f < families; ++f) {
         TwinCritic &c = critic_[f];
@@ -273,9 +270,8 @@ void Agent::actor_gradients(int families, float alpha) {
         double sq = 0;
         for (int j = 0; j < B; ++j)
             for (int k = 0; k < A; ++k) {
-                const size_t at = size_t(j) * 2 * A + k;
-                const double d = std::tanh(double(actor_ws_.output()[at])) -
-                                 std::tanh(double(actor_ref_ws_.output()[at]));
+                const double d = std::tanh(double(actor_ws_.output()[size_t(j) * 2 * A + k])) -
+                                 double(chk_ref_act_[size_t(j) * A + k]);
                 sq += d * d;
             }
         actor_loss_[1] += double(anchor_scale) * sq;
@@ -294,9 +290,8 @@ void Agent::actor_gradients(int families, float alpha) {
                 squashed_backward(samples_[i], eps_[i], alpha_f / float(B), dl_da, &col[k],
                                   &col[A + k]);
                 if (anchor && f == 1) {
-                    const size_t at = size_t(j) * 2 * A + k;
-                    const float t = std::tanh(actor_ws_.output()[at]);
-                    const float d = t - std::tanh(actor_ref_ws_.output()[at]);
+                    const float t = std::tanh(actor_ws_.output()[size_t(j) * 2 * A + k]);
+                    const float d = t - chk_ref_act_[i];
                     col[k] += anchor_scale * 2.0f * d * (1.0f - t * t);
                 }
             }
