@@ -186,22 +186,28 @@ struct ShieldCase {
         for (const Safety &x : s) certs.push_back(x.certificate);
         std::sort(certs.begin(), certs.end());
     }
+    // Row i through the shield: the clamped nominal action, the shield's answer and the
+    // policy's own action at that state.
+    void shield_row(size_t i, float *nominal, float *out, float *pi, ShieldResult *r) const {
+        const float *o = &obs[i * kObs];
+        for (int k = 0; k < kAct; ++k) nominal[k] = std::clamp(nom[i * kAct + k], -1.0f, 1.0f);
+        a->shield(o, &nom[i * kAct], out, r);
+        a->deterministic_action(o, pi);
+    }
 };
 
 TEST(SafetyShield, NearestCertifiedPointOnTheSegment) {
     ShieldCase c;
     auto &a = c.a;
     const size_t n = c.n;
-    const std::vector<float> &obs = c.obs, &nom = c.nom;
+    const std::vector<float> &obs = c.obs;
     a->set_calibration(threshold_at(c.certs[n / 2]));
     int kept = 0, bisected = 0, fell_back = 0;
     for (size_t i = 0; i < n; ++i) {
         const float *o = &obs[i * kObs];
         float nominal[kAct], out[kAct], pi[kAct];
-        for (int k = 0; k < kAct; ++k) nominal[k] = std::clamp(nom[i * kAct + k], -1.0f, 1.0f);
         ShieldResult r;
-        a->shield(o, &nom[i * kAct], out, &r);
-        a->deterministic_action(o, pi);
+        c.shield_row(i, nominal, out, pi, &r);
         Safety sn, so, sp;
         a->query_safety(1, o, nominal, &sn);
         a->query_safety(1, o, out, &so);
@@ -241,7 +247,7 @@ TEST(SafetyShield, MarginKeepsOtherActionsAboveTheThreshold) {
     ShieldCase c;
     auto &a = c.a;
     const size_t n = c.n;
-    const std::vector<float> &obs = c.obs, &nom = c.nom, &certs = c.certs;
+    const std::vector<float> &obs = c.obs, &certs = c.certs;
     const double threshold = certs[n / 2], margin = (certs[3 * n / 4] - certs[n / 2]);
     ASSERT_GT(margin, 0.0);
     a->set_calibration(threshold_at(threshold));
@@ -250,10 +256,8 @@ TEST(SafetyShield, MarginKeepsOtherActionsAboveTheThreshold) {
     for (size_t i = 0; i < n; ++i) {
         const float *o = &obs[i * kObs];
         float nominal[kAct], out[kAct], pi[kAct];
-        for (int k = 0; k < kAct; ++k) nominal[k] = std::clamp(nom[i * kAct + k], -1.0f, 1.0f);
         ShieldResult r;
-        a->shield(o, &nom[i * kAct], out, &r);
-        a->deterministic_action(o, pi);
+        c.shield_row(i, nominal, out, pi, &r);
         Safety so, sn;
         a->query_safety(1, o, out, &so);
         a->query_safety(1, o, nominal, &sn);
