@@ -76,6 +76,8 @@ static void usage(FILE *to) {
             "  --seed N      seed of the layouts (default 5001)\n"
             "  --env-options TEXT  auv_pool options (default none), those the agent was\n"
             "                trained with, e.g. previous_scan=15\n"
+            "  --options TEXT  live agent options set on the loaded certificate first\n"
+            "                (e.g. shield_margin=0.006; default none)\n"
             "  --help        this text\n"
             "CERTIFICATE_FILE: an agent of that auv_pool with 9 beams, e.g.\n"
             "models/auv_pool_previous_scan.cac with --env-options previous_scan=15.\n");
@@ -85,11 +87,12 @@ int main(int argc, char **argv) {
     static const struct option longopts[] = {{"layouts", required_argument, 0, 'n'},
                                              {"seed", required_argument, 0, 's'},
                                              {"env-options", required_argument, 0, 'E'},
+                                             {"options", required_argument, 0, 'o'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
     unsigned layouts = 200;
     unsigned long long seed = 5001;
-    const char *env_options = NULL;
+    const char *env_options = NULL, *options = NULL;
     cac_env *probe = NULL;
     size_t env_obs = 0, env_act = 0;
     cac_agent *agent = NULL;
@@ -107,6 +110,9 @@ int main(int argc, char **argv) {
             case 'E':
                 env_options = optarg;
                 break;
+            case 'o':
+                options = optarg;
+                break;
             case 'h':
                 usage(stdout);
                 return 0;
@@ -121,6 +127,7 @@ int main(int argc, char **argv) {
         return EXIT_USAGE;
     }
     if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
+    if (options && check(cac_agent_set_options(agent, options), "cac_agent_set_options")) goto fail;
     if (check(cac_agent_dims(agent, &obs_dim, &act_dim), "cac_agent_dims")) goto fail;
     if (check(cac_env_create("auv_pool", env_options, seed, &probe), "cac_env_create")) goto fail;
     if (check(cac_env_dims(probe, &env_obs, &env_act), "cac_env_dims")) goto fail;
