@@ -32,7 +32,7 @@ typedef struct settings {
     const char *agent_path, *certificate_path, *certify_options, *grid_path;
     unsigned long long certify_steps, seed;
     unsigned calibration_states, heldout_states, grid_cells, grid_rollouts;
-    double epsilon, confidence, gamma;
+    double epsilon, confidence, gamma, cover_velocity;
 } settings;
 
 /* What the progress callback keeps between calls: the fit phase's rate is measured from its
@@ -304,6 +304,8 @@ static void usage(FILE *f, const char *argv0) {
         "  --confidence C           confidence of the bound (default 0.95)\n"
         "  --seed N                 base seed of the environments (default 7)\n"
         "  --gamma G                the agent's discount (default 0.99)\n"
+        "  --cover-velocity V       certification and calibration start states have cart and\n"
+        "                           pole velocities up to +-V (default 0.5)\n"
         "  --grid-json FILE         also write the certificate, Monte Carlo safe rate and\n"
         "                           discounted safety return over a grid of initial (x, theta)\n"
         "                           as JSON (tools/plot.py grid)\n"
@@ -325,18 +327,23 @@ int main(int argc, char **argv) {
                                              {"confidence", required_argument, 0, 'C'},
                                              {"seed", required_argument, 0, 'S'},
                                              {"gamma", required_argument, 0, 'g'},
+                                             {"cover-velocity", required_argument, 0, 'V'},
                                              {"grid-json", required_argument, 0, 'J'},
                                              {"grid", required_argument, 0, 'n'},
                                              {"grid-rollouts", required_argument, 0, 'k'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
-    settings st = {
-        NULL, "cartpole_certificate.cac", NULL, NULL, 10000000, 7, 6000, 3000, 12, 4, 0.01, 0.95,
-        0.99};
+    settings st = {NULL,     "cartpole_certificate.cac",
+                   NULL,     NULL,
+                   10000000, 7,
+                   6000,     3000,
+                   12,       4,
+                   0.01,     0.95,
+                   0.99,     0.5};
     cac_agent *agent = NULL, *exported = NULL;
     cac_env *env = NULL;
     cac_calibration cal;
-    char eps_option[64];
+    char eps_option[64], cover_options[96];
     certify_clock timing = certify_clock_start(500000);
     const char *prog = "certify_cartpole";
     double start = now_seconds();
@@ -372,6 +379,9 @@ int main(int argc, char **argv) {
             case 'g':
                 ok = parse_real(prog, "gamma", optarg, 0.5, 0.9999, &st.gamma);
                 break;
+            case 'V':
+                ok = parse_real(prog, "cover-velocity", optarg, 0, 100, &st.cover_velocity);
+                break;
             case 'J':
                 st.grid_path = optarg;
                 break;
@@ -401,12 +411,13 @@ int main(int argc, char **argv) {
     timing.start = start;
     if (check(cac_agent_load(st.agent_path, &agent), "cac_agent_load")) return 1;
 
-    /* Certification and calibration see the whole track, and velocities up to +-0.5. */
-    if (check(cac_env_create("cartpole", "reset_scale=1;reset_velocity=0.5", st.seed, &env),
-              "cac_env_create"))
+    /* Certification and calibration see the whole track, and velocities up to +-V. */
+    snprintf(cover_options, sizeof cover_options, "reset_scale=1;reset_velocity=%.17g",
+             st.cover_velocity);
+    if (check(cac_env_create("cartpole", cover_options, st.seed, &env), "cac_env_create"))
         goto done;
-    printf("certifying %s: %llu rollout steps over the whole track\n", st.agent_path,
-           st.certify_steps);
+    printf("certifying %s: %llu rollout steps over the whole track, velocities up to +-%g\n",
+           st.agent_path, st.certify_steps, st.cover_velocity);
     if (check(cac_certify(agent, env, st.certify_steps, st.certify_options, certify_progress,
                           &timing),
               "cac_certify"))
@@ -415,8 +426,7 @@ int main(int argc, char **argv) {
     if (check(cac_agent_set_options(agent, eps_option), "cac_agent_set_options")) goto done;
     cac_env_destroy(env);
     env = NULL;
-    if (check(cac_env_create("cartpole", "reset_scale=1;reset_velocity=0.5", st.seed + 1, &env),
-              "cac_env_create"))
+    if (check(cac_env_create("cartpole", cover_options, st.seed + 1, &env), "cac_env_create"))
         goto done;
     if (check(cac_calibrate(agent, env, st.calibration_states, HORIZON, st.confidence, &cal),
               "cac_calibrate"))
