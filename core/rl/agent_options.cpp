@@ -237,6 +237,13 @@ std::vector<AgentOption> build_table() {
          "cac_shield applies an action other than the policy's only when its certificate is at "
          "least the certified threshold plus this; 0: the threshold",
          [](R r) { r.c.shield_margin = r.number(); }},
+        {"shield_gate", "action", "action|state", 0, 0, true, true, 3, "action",
+         "cac_shield keeps an action other than the policy's when its Q1 is certified (action) "
+         "or only where the state's V1 is certified too (state)",
+         [](R r) {
+             r.c.shield_gate =
+                 choice(r, "action|state") == "state" ? ShieldGate::State : ShieldGate::Action;
+         }},
         {"query_precision", "auto", "auto|float|half", 0, 0, true, false, 3, "float",
          "how safety queries read the critic's inner weights; auto: half where that pays",
          [](R r) {

@@ -57,7 +57,15 @@ void Agent::shield(const float *obs, const float *nominal, float *action, Shield
     Safety s;
     query_with(w, 1, obs, nom, &s);
     r->nominal_certificate = s.certificate;
-    if (shield_accepts(s)) {
+    // With shield_gate=state the nominal action also needs a certified state: the policy's
+    // own certificate, which is what the calibration tested.
+    const bool keep = shield_accepts(s), gated = config_.shield_gate == ShieldGate::State;
+    Safety best{};
+    if (!keep || gated) {
+        policy_action(w, obs, pi);
+        query_with(w, 1, obs, pi, &best);
+    }
+    if (keep && (!gated || best.certified)) {
         copy_floats(action, nom, size_t(A));
         r->intervened = false;
         r->applied_certificate = s.certificate;
@@ -65,9 +73,6 @@ void Agent::shield(const float *obs, const float *nominal, float *action, Shield
     }
     // The policy's action is the one the certificate speaks for: if even it is not
     // certified, nothing on the segment is known to be better.
-    policy_action(w, obs, pi);
-    Safety best;
-    query_with(w, 1, obs, pi, &best);
     double lo = 0.0;  // the largest step toward the nominal action known to be certified
     if (best.certified) {
         double hi = 1.0;

@@ -83,6 +83,9 @@
  *   shield_margin=0            cac_shield applies an action other than the policy's only
  *                              when its certificate is at least the certified threshold plus
  *                              this (experimental)
+ *   shield_gate=action         cac_shield keeps an action other than the policy's when its Q1
+ *                              is certified (action) or only where the state's V1 is
+ *                              certified too (state) (experimental)
  *   query_precision=auto       how safety queries read the critic's inner weights; auto: half
  *                              where that pays
  *   backup_entropy=0           the safety critic's target keeps SAC's entropy term
@@ -488,7 +491,9 @@ typedef struct cac_shield_info {
  * else the point nearest the nominal action on the segment from the policy's deterministic
  * action to it whose Q1 is certified (bisection, CAC_SHIELD_BISECTIONS queries); else the
  * policy's action (the action the certificate speaks for). The nominal action is clipped to
- * [-1, 1] first. Const, allocation-free and thread-safe like the queries. info may be NULL. */
+ * [-1, 1] first. With shield_gate=state, at a state whose V1 is not certified the answer is
+ * the policy's action. Const, allocation-free and thread-safe like the queries. info may be
+ * NULL. */
 #define CAC_SHIELD_BISECTIONS 10
 CAC_API cac_status cac_shield(const cac_agent *agent, const float *obs, size_t obs_len,
                               const float *nominal, size_t act_len, float *action,

@@ -269,6 +269,43 @@ TEST(SafetyShield, MarginKeepsOtherActionsAboveTheThreshold) {
     EXPECT_GT(changed_by_margin, 20);
 }
 
+// shield_gate=state: at a state whose V1 is not certified the answer is the policy's action
+// whatever the nominal action's Q1; at a certified state the rule is the default one. Some
+// rows must be ones where the default keeps a certified nominal action at an uncertified
+// state, or the test could not tell the gate from the default.
+TEST(SafetyShield, StateGateKeepsThePolicyAtUncertifiedStates) {
+    ShieldCase c;
+    auto &a = c.a;
+    const size_t n = c.n;
+    a->set_calibration(threshold_at(c.certs[n / 2]));
+    std::vector<float> ungated(n * kAct);
+    for (size_t i = 0; i < n; ++i) {
+        float nominal[kAct], pi[kAct];
+        ShieldResult r;
+        c.shield_row(i, nominal, &ungated[i * kAct], pi, &r);
+    }
+    a->set_options("shield_gate=state");
+    int gated = 0, same = 0;
+    for (size_t i = 0; i < n; ++i) {
+        const float *o = &c.obs[i * kObs];
+        float nominal[kAct], out[kAct], pi[kAct];
+        ShieldResult r;
+        c.shield_row(i, nominal, out, pi, &r);
+        Safety sp, sn;
+        a->query_safety(1, o, pi, &sp);
+        a->query_safety(1, o, nominal, &sn);
+        if (!sp.certified) {
+            EXPECT_EQ(std::memcmp(out, pi, sizeof out), 0) << "row " << i;
+            gated += sn.certified;
+        } else {
+            EXPECT_EQ(std::memcmp(out, &ungated[i * kAct], sizeof out), 0) << "row " << i;
+            ++same;
+        }
+    }
+    EXPECT_GT(gated, 10);
+    EXPECT_GT(same, 10);
+}
+
 // Discounted r1 of pi_det from the env's current state, 800 steps (tail weight 3e-4).
 double mc_return(Agent &a, sim::Episode &env, float *obs) {
     double g = 0, w = 1;
