@@ -29,7 +29,7 @@
 #define HORIZON 500 /* the calibration horizon: one cart-pole episode */
 
 typedef struct settings {
-    const char *agent_path, *certificate_path, *certify_options, *grid_path;
+    const char *agent_path, *certificate_path, *certify_options, *grid_path, *shield_options;
     unsigned long long certify_steps, seed;
     unsigned calibration_states, heldout_states, grid_cells, grid_rollouts;
     double epsilon, confidence, gamma, cover_velocity;
@@ -305,7 +305,11 @@ static void usage(FILE *f, const char *argv0) {
         "  --seed N                 base seed of the environments (default 7)\n"
         "  --gamma G                the agent's discount (default 0.99)\n"
         "  --cover-velocity V       certification and calibration start states have cart and\n"
-        "                           pole velocities up to +-V (default 0.5)\n"
+        "                           pole velocities up to +-V (default 2.5: a shield drives\n"
+        "                           the cart that fast)\n"
+        "  --shield-options TEXT    live agent options saved with the agent and the certificate\n"
+        "                           for cac_shield (default shield_gate=state;\n"
+        "                           shield_margin=0.006; \"\" keeps the agent's)\n"
         "  --grid-json FILE         also write the certificate, Monte Carlo safe rate and\n"
         "                           discounted safety return over a grid of initial (x, theta)\n"
         "                           as JSON (tools/plot.py grid)\n"
@@ -328,18 +332,24 @@ int main(int argc, char **argv) {
                                              {"seed", required_argument, 0, 'S'},
                                              {"gamma", required_argument, 0, 'g'},
                                              {"cover-velocity", required_argument, 0, 'V'},
+                                             {"shield-options", required_argument, 0, 'G'},
                                              {"grid-json", required_argument, 0, 'J'},
                                              {"grid", required_argument, 0, 'n'},
                                              {"grid-rollouts", required_argument, 0, 'k'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
-    settings st = {NULL,     "cartpole_certificate.cac",
-                   NULL,     NULL,
-                   10000000, 7,
-                   6000,     3000,
-                   12,       4,
-                   0.01,     0.95,
-                   0.99,     0.5};
+    settings st = {.certificate_path = "cartpole_certificate.cac",
+                   .shield_options = "shield_gate=state;shield_margin=0.006",
+                   .certify_steps = 10000000,
+                   .seed = 7,
+                   .calibration_states = 6000,
+                   .heldout_states = 3000,
+                   .grid_cells = 12,
+                   .grid_rollouts = 4,
+                   .epsilon = 0.01,
+                   .confidence = 0.95,
+                   .gamma = 0.99,
+                   .cover_velocity = 2.5};
     cac_agent *agent = NULL, *exported = NULL;
     cac_env *env = NULL;
     cac_calibration cal;
@@ -381,6 +391,9 @@ int main(int argc, char **argv) {
                 break;
             case 'V':
                 ok = parse_real(prog, "cover-velocity", optarg, 0, 100, &st.cover_velocity);
+                break;
+            case 'G':
+                st.shield_options = optarg;
                 break;
             case 'J':
                 st.grid_path = optarg;
@@ -437,11 +450,17 @@ int main(int argc, char **argv) {
         "%g); AUROC %.3f (%.1f s)\n",
         cal.states, cal.unsafe, cal.horizon, cal.threshold, cal.certified, cal.certified_unsafe,
         cal.risk_bound, 100 * cal.confidence, cal.epsilon, cal.auroc, now_seconds() - start);
+    /* The shield's setting travels with the file, so a host that loads the certificate
+     * shields as measured here (docs/safety-runtime.md). */
+    if (st.shield_options[0] &&
+        check(cac_agent_set_options(agent, st.shield_options), "cac_agent_set_options"))
+        goto done;
     if (check(cac_agent_save(agent, st.agent_path), "cac_agent_save")) goto done;
     if (check(cac_agent_export(agent, st.certificate_path), "cac_agent_export")) goto done;
     if (check(cac_agent_load(st.certificate_path, &exported), "cac_agent_load (certificate)"))
         goto done;
-    printf("saved %s and exported %s\n", st.agent_path, st.certificate_path);
+    printf("saved %s and exported %s (shield options: %s)\n", st.agent_path, st.certificate_path,
+           st.shield_options[0] ? st.shield_options : "the agent's");
     printf(
         "what `certified` promises: from states drawn like the calibration states, the "
         "policy leaves the track within %u steps with probability at most %g (confidence "

@@ -3,7 +3,7 @@
 # (stage 1 then stage 2), certifies and calibrates its safety critic, exports the certificate
 # file, checks it on held-out Monte Carlo states, draws the training curves and the
 # certificate against Monte Carlo over initial states (when matplotlib is there), and runs
-# the shield in front of four poor nominal controllers.
+# the shield in front of four poor nominal controllers, as delivered and with the plain rule.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/deps.sh
@@ -32,10 +32,19 @@ else
 fi
 # shield_cartpole exits with 3 when a controller left the track in more than 1% of its
 # shielded episodes: a finding about the certificate to report, not a failure of the job.
-status=0
-"$build"/examples/shield_cartpole cartpole_certificate.cac || status=$?
-case $status in
-    0) ;;
-    3) echo "shield_cartpole: more than 1% of shielded episodes left the track" ;;
-    *) exit "$status" ;;
-esac
+# First the shield as the certificate file carries it (certify_cartpole's --shield-options),
+# then SPEC's plain rule on the same file, side by side (docs/safety-runtime.md).
+shield_run() {  # LABEL [shield_cartpole options...]
+    local label=$1 status=0
+    shift
+    echo "shield, $label:"
+    "$build"/examples/shield_cartpole cartpole_certificate.cac "$@" || status=$?
+    case $status in
+        0) ;;
+        3) echo "shield_cartpole: more than 1% of shielded episodes left the track ($label)" ;;
+        *) exit "$status" ;;
+    esac
+}
+shield_run "the certificate's setting (shield_gate=state;shield_margin=0.006)"
+shield_run "the plain rule (shield_gate=action;shield_margin=0)" \
+    --options "shield_gate=action;shield_margin=0"

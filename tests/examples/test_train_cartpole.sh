@@ -52,6 +52,9 @@ grep -qE '^calibrated on 400 states \([0-9]+ unsafe within 500 steps\): threshol
     fail "no calibration line"
 [ "$(grep -c 'exported and full agent answered alike on 60 of 60 states' certify.out)" -eq 2 ] ||
     fail "the exported certificate answered unlike the full agent"
+grep -q 'over the whole track, velocities up to +-2.5$' certify.out || fail "not covered to +-2.5"
+grep -q '(shield options: shield_gate=state;shield_margin=0.006)$' certify.out ||
+    fail "the certificate does not carry the shield's setting"
 [ -f certificate.cac ] || fail "certificate.cac not exported"
 [ "$(stat -c %s certificate.cac)" -lt "$(stat -c %s agent.cac)" ] || fail "export not smaller"
 status=0
