@@ -175,6 +175,14 @@ TEST(SafetyCalibration, SavedWithCheckpointsAndDecidesCertified) {
 
 // The shield tests' setting: a small trained agent, 400 random states and nominal actions,
 // and the sorted certificates of those pairs (to place thresholds among them).
+// One row through the shield: the clamped nominal action, the shield's answer, the policy's
+// own action at that state, and the certificate of each.
+struct ShieldRow {
+    float nominal[kAct], out[kAct], pi[kAct];
+    ShieldResult r;
+    Safety nominal_s, out_s, pi_s;
+};
+
 struct ShieldCase {
     static constexpr size_t n = 400;
     std::unique_ptr<Agent> a = trained_agent(kSmall);
@@ -186,54 +194,51 @@ struct ShieldCase {
         for (const Safety &x : s) certs.push_back(x.certificate);
         std::sort(certs.begin(), certs.end());
     }
-    // Row i through the shield: the clamped nominal action, the shield's answer and the
-    // policy's own action at that state.
-    void shield_row(size_t i, float *nominal, float *out, float *pi, ShieldResult *r) const {
+    ShieldRow row(size_t i) const {
         const float *o = &obs[i * kObs];
-        for (int k = 0; k < kAct; ++k) nominal[k] = std::clamp(nom[i * kAct + k], -1.0f, 1.0f);
-        a->shield(o, &nom[i * kAct], out, r);
-        a->deterministic_action(o, pi);
+        ShieldRow x;
+        for (int k = 0; k < kAct; ++k) x.nominal[k] = std::clamp(nom[i * kAct + k], -1.0f, 1.0f);
+        a->shield(o, &nom[i * kAct], x.out, &x.r);
+        a->deterministic_action(o, x.pi);
+        a->query_safety(1, o, x.nominal, &x.nominal_s);
+        a->query_safety(1, o, x.out, &x.out_s);
+        a->query_safety(1, o, x.pi, &x.pi_s);
+        return x;
     }
 };
 
+bool same_action(const float *x, const float *y) {
+    return std::memcmp(x, y, sizeof(float) * kAct) == 0;
+}
+
 TEST(SafetyShield, NearestCertifiedPointOnTheSegment) {
     ShieldCase c;
-    auto &a = c.a;
-    const size_t n = c.n;
-    const std::vector<float> &obs = c.obs;
-    a->set_calibration(threshold_at(c.certs[n / 2]));
+    c.a->set_calibration(threshold_at(c.certs[c.n / 2]));
     int kept = 0, bisected = 0, fell_back = 0;
-    for (size_t i = 0; i < n; ++i) {
-        const float *o = &obs[i * kObs];
-        float nominal[kAct], out[kAct], pi[kAct];
-        ShieldResult r;
-        c.shield_row(i, nominal, out, pi, &r);
-        Safety sn, so, sp;
-        a->query_safety(1, o, nominal, &sn);
-        a->query_safety(1, o, out, &so);
-        a->query_safety(1, o, pi, &sp);
-        EXPECT_EQ(r.nominal_certificate, sn.certificate);
-        if (sn.certified) {
+    for (size_t i = 0; i < c.n; ++i) {
+        const ShieldRow x = c.row(i);
+        EXPECT_EQ(x.r.nominal_certificate, x.nominal_s.certificate);
+        if (x.nominal_s.certified) {
             ++kept;
-            EXPECT_FALSE(r.intervened);
-            EXPECT_EQ(std::memcmp(out, nominal, sizeof out), 0);
-        } else if (!sp.certified) {
+            EXPECT_FALSE(x.r.intervened);
+            EXPECT_TRUE(same_action(x.out, x.nominal));
+        } else if (!x.pi_s.certified) {
             ++fell_back;
-            EXPECT_EQ(std::memcmp(out, pi, sizeof out), 0);
+            EXPECT_TRUE(same_action(x.out, x.pi));
         } else {
             ++bisected;
-            EXPECT_TRUE(r.intervened);
-            EXPECT_TRUE(so.certified);
-            EXPECT_EQ(r.applied_certificate, so.certificate);
+            EXPECT_TRUE(x.r.intervened);
+            EXPECT_TRUE(x.out_s.certified);
+            EXPECT_EQ(x.r.applied_certificate, x.out_s.certificate);
             // out lies on the segment from pi to the nominal action...
             double lambda = -1;
             for (int k = 0; k < kAct; ++k)
-                if (std::abs(nominal[k] - pi[k]) > 1e-3f)
-                    lambda = (out[k] - pi[k]) / (nominal[k] - pi[k]);
+                if (std::abs(x.nominal[k] - x.pi[k]) > 1e-3f)
+                    lambda = (x.out[k] - x.pi[k]) / (x.nominal[k] - x.pi[k]);
             ASSERT_GE(lambda, -1e-4);
             ASSERT_LE(lambda, 1.0);
             for (int k = 0; k < kAct; ++k)
-                EXPECT_NEAR(out[k], pi[k] + lambda * (nominal[k] - pi[k]), 1e-4);
+                EXPECT_NEAR(x.out[k], x.pi[k] + lambda * (x.nominal[k] - x.pi[k]), 1e-4);
         }
     }
     EXPECT_GT(kept, 20);
@@ -245,26 +250,17 @@ TEST(SafetyShield, NearestCertifiedPointOnTheSegment) {
 // the margin, and some nominal actions the threshold alone would keep are changed.
 TEST(SafetyShield, MarginKeepsOtherActionsAboveTheThreshold) {
     ShieldCase c;
-    auto &a = c.a;
-    const size_t n = c.n;
-    const std::vector<float> &obs = c.obs, &certs = c.certs;
-    const double threshold = certs[n / 2], margin = (certs[3 * n / 4] - certs[n / 2]);
+    const double threshold = c.certs[c.n / 2], margin = c.certs[3 * c.n / 4] - threshold;
     ASSERT_GT(margin, 0.0);
-    a->set_calibration(threshold_at(threshold));
-    a->set_options(("shield_margin=" + std::to_string(margin)).c_str());
+    c.a->set_calibration(threshold_at(threshold));
+    c.a->set_options(("shield_margin=" + std::to_string(margin)).c_str());
     int changed_by_margin = 0;
-    for (size_t i = 0; i < n; ++i) {
-        const float *o = &obs[i * kObs];
-        float nominal[kAct], out[kAct], pi[kAct];
-        ShieldResult r;
-        c.shield_row(i, nominal, out, pi, &r);
-        Safety so, sn;
-        a->query_safety(1, o, out, &so);
-        a->query_safety(1, o, nominal, &sn);
-        if (std::memcmp(out, pi, sizeof out) != 0) {
-            EXPECT_GE(double(so.certificate), threshold + margin - 1e-7) << "row " << i;
+    for (size_t i = 0; i < c.n; ++i) {
+        const ShieldRow x = c.row(i);
+        if (!same_action(x.out, x.pi)) {
+            EXPECT_GE(double(x.out_s.certificate), threshold + margin - 1e-7) << "row " << i;
         }
-        changed_by_margin += sn.certified && r.intervened;
+        changed_by_margin += x.nominal_s.certified && x.r.intervened;
     }
     EXPECT_GT(changed_by_margin, 20);
 }
@@ -275,30 +271,18 @@ TEST(SafetyShield, MarginKeepsOtherActionsAboveTheThreshold) {
 // state, or the test could not tell the gate from the default.
 TEST(SafetyShield, StateGateKeepsThePolicyAtUncertifiedStates) {
     ShieldCase c;
-    auto &a = c.a;
-    const size_t n = c.n;
-    a->set_calibration(threshold_at(c.certs[n / 2]));
-    std::vector<float> ungated(n * kAct);
-    for (size_t i = 0; i < n; ++i) {
-        float nominal[kAct], pi[kAct];
-        ShieldResult r;
-        c.shield_row(i, nominal, &ungated[i * kAct], pi, &r);
-    }
-    a->set_options("shield_gate=state");
+    c.a->set_calibration(threshold_at(c.certs[c.n / 2]));
+    std::vector<ShieldRow> ungated;
+    for (size_t i = 0; i < c.n; ++i) ungated.push_back(c.row(i));
+    c.a->set_options("shield_gate=state");
     int gated = 0, same = 0;
-    for (size_t i = 0; i < n; ++i) {
-        const float *o = &c.obs[i * kObs];
-        float nominal[kAct], out[kAct], pi[kAct];
-        ShieldResult r;
-        c.shield_row(i, nominal, out, pi, &r);
-        Safety sp, sn;
-        a->query_safety(1, o, pi, &sp);
-        a->query_safety(1, o, nominal, &sn);
-        if (!sp.certified) {
-            EXPECT_EQ(std::memcmp(out, pi, sizeof out), 0) << "row " << i;
-            gated += sn.certified;
+    for (size_t i = 0; i < c.n; ++i) {
+        const ShieldRow x = c.row(i);
+        if (!x.pi_s.certified) {
+            EXPECT_TRUE(same_action(x.out, x.pi)) << "row " << i;
+            gated += x.nominal_s.certified;
         } else {
-            EXPECT_EQ(std::memcmp(out, &ungated[i * kAct], sizeof out), 0) << "row " << i;
+            EXPECT_TRUE(same_action(x.out, ungated[i].out)) << "row " << i;
             ++same;
         }
     }
