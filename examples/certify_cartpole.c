@@ -3,11 +3,11 @@
  * file, then check both on held-out Monte Carlo states over the whole track.
  *
  * Certification and calibration draw states over the whole track (|x| <= 2.4, |theta| <= 12
- * degrees, velocities up to +-0.5) and along the policy's trajectories from them. The
- * held-out check draws fresh states over the whole track twice, with velocities up to +-0.05
- * and up to +-0.5, runs the exported agent's deterministic policy 1000 steps from each, and
- * compares the certificate with what happened: unsafe within the calibration horizon, and the
- * discounted safety return G / V_max that the certificate estimates.
+ * degrees, velocities up to +-V, --cover-velocity) and along the policy's trajectories from
+ * them. The held-out check draws fresh states over the whole track with velocities up to
+ * +-0.05, +-0.5 and +-V (when V is larger), runs the exported agent's deterministic policy 1000
+ * steps from each, and compares the certificate with what happened: unsafe within the calibration
+ * horizon, and the discounted safety return G / V_max that the certificate estimates.
  *
  * --grid-json FILE also writes the data of the paper's Fig. 4 (tools/plot.py grid): over a
  * grid of initial (x, theta) with the cart and pole at rest, each cell's mean certificate,
@@ -305,8 +305,8 @@ static void usage(FILE *f, const char *argv0) {
         "  --seed N                 base seed of the environments (default 7)\n"
         "  --gamma G                the agent's discount (default 0.99)\n"
         "  --cover-velocity V       certification and calibration start states have cart and\n"
-        "                           pole velocities up to +-V (default 2.5: a shield drives\n"
-        "                           the cart that fast)\n"
+        "                           pole velocities up to +-V (default 2.5; see\n"
+        "                           docs/safety-runtime.md)\n"
         "  --shield-options TEXT    live agent options saved with the agent and the certificate\n"
         "                           for cac_shield (default shield_gate=state;\n"
         "                           shield_margin=0.006; \"\" keeps the agent's)\n"
@@ -423,6 +423,14 @@ int main(int argc, char **argv) {
         return 1;
     timing.start = start;
     if (check(cac_agent_load(st.agent_path, &agent), "cac_agent_load")) return 1;
+    /* The shield's setting travels with the file, so a host that loads the certificate
+     * shields as measured (docs/safety-runtime.md). Set first: a bad text stops the program
+     * before the certification, and no shield key changes what certify or calibrate do. */
+    if (st.shield_options[0] && cac_agent_set_options(agent, st.shield_options) != CAC_OK) {
+        fprintf(stderr, "%s: --shield-options: %s\n", prog, cac_last_error());
+        cac_agent_destroy(agent);
+        return EXIT_USAGE;
+    }
 
     /* Certification and calibration see the whole track, and velocities up to +-V. */
     snprintf(cover_options, sizeof cover_options, "reset_scale=1;reset_velocity=%.17g",
@@ -450,11 +458,6 @@ int main(int argc, char **argv) {
         "%g); AUROC %.3f (%.1f s)\n",
         cal.states, cal.unsafe, cal.horizon, cal.threshold, cal.certified, cal.certified_unsafe,
         cal.risk_bound, 100 * cal.confidence, cal.epsilon, cal.auroc, now_seconds() - start);
-    /* The shield's setting travels with the file, so a host that loads the certificate
-     * shields as measured here (docs/safety-runtime.md). */
-    if (st.shield_options[0] &&
-        check(cac_agent_set_options(agent, st.shield_options), "cac_agent_set_options"))
-        goto done;
     if (check(cac_agent_save(agent, st.agent_path), "cac_agent_save")) goto done;
     if (check(cac_agent_export(agent, st.certificate_path), "cac_agent_export")) goto done;
     if (check(cac_agent_load(st.certificate_path, &exported), "cac_agent_load (certificate)"))
@@ -468,6 +471,8 @@ int main(int argc, char **argv) {
         cal.horizon, cal.epsilon, cal.confidence);
     if (heldout(&st, agent, exported, 0.05, st.seed + 100)) goto done;
     if (heldout(&st, agent, exported, 0.5, st.seed + 200)) goto done;
+    if (st.cover_velocity > 0.5 && heldout(&st, agent, exported, st.cover_velocity, st.seed + 400))
+        goto done;
     if (st.grid_path && grid(&st, exported, st.grid_path)) goto done;
     printf("certification, calibration and the held-out check took %.1f s\n",
            now_seconds() - start);

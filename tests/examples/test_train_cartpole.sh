@@ -50,10 +50,11 @@ again=$(sed -nE 's/^delivered agent on validation seed [0-9]+: (safe [0-9.]+%, t
 cat certify.out
 grep -qE '^calibrated on 400 states \([0-9]+ unsafe within 500 steps\): threshold [0-9.]+' certify.out ||
     fail "no calibration line"
-[ "$(grep -c 'exported and full agent answered alike on 60 of 60 states' certify.out)" -eq 2 ] ||
+[ "$(grep -c 'exported and full agent answered alike on 60 of 60 states' certify.out)" -eq 3 ] ||
     fail "the exported certificate answered unlike the full agent"
 grep -q 'over the whole track, velocities up to +-2.5$' certify.out || fail "not covered to +-2.5"
-grep -q '(shield options: shield_gate=state;shield_margin=0.006)$' certify.out ||
+grep -q '^held-out, velocities up to +-2.5 ' certify.out || fail "no held-out check at +-2.5"
+grep -aq 'shield_gate=state' certificate.cac && grep -aq 'shield_margin=0.006' certificate.cac ||
     fail "the certificate does not carry the shield's setting"
 [ -f certificate.cac ] || fail "certificate.cac not exported"
 [ "$(stat -c %s certificate.cac)" -lt "$(stat -c %s agent.cac)" ] || fail "export not smaller"
@@ -75,6 +76,14 @@ if "$certify" agent.cac --grid 0 2> certify.err; then fail "--grid 0 accepted"; 
 grep -q -- '--grid' certify.err || fail "no message naming --grid"
 if "$certify" agent.cac --calibration-states 12x 2> certify.err; then fail "12x accepted"; fi
 grep -q 'calibration-states' certify.err || fail "no message naming --calibration-states"
+before=$(md5sum < agent.cac)
+if "$certify" agent.cac --shield-options 'shield_gate=maybe' 2> certify.err; then
+    fail "shield_gate=maybe accepted"
+fi
+grep -q -- '--shield-options' certify.err || fail "no message naming --shield-options"
+[ "$(md5sum < agent.cac)" = "$before" ] || fail "a rejected --shield-options changed agent.cac"
+if "$certify" agent.cac --cover-velocity -1 2> certify.err; then fail "-1 accepted"; fi
+grep -q 'cover-velocity' certify.err || fail "no message naming --cover-velocity"
 "$shield" --help | grep -q 'usage' || fail "shield_cartpole --help printed no usage"
 
 # Half-precision queries answer within 1e-3 of the float certificate on visited states.

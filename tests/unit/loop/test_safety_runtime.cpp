@@ -173,8 +173,6 @@ TEST(SafetyCalibration, SavedWithCheckpointsAndDecidesCertified) {
     }
 }
 
-// The shield tests' setting: a small trained agent, 400 random states and nominal actions,
-// and the sorted certificates of those pairs (to place thresholds among them).
 // One row through the shield: the clamped nominal action, the shield's answer, the policy's
 // own action at that state, and the certificate of each.
 struct ShieldRow {
@@ -183,6 +181,8 @@ struct ShieldRow {
     Safety nominal_s, out_s, pi_s;
 };
 
+// The shield tests' setting: a small trained agent, 400 random states and nominal actions,
+// and the sorted certificates of those pairs (to place thresholds among them).
 struct ShieldCase {
     static constexpr size_t n = 400;
     std::unique_ptr<Agent> a = trained_agent(kSmall);
@@ -278,9 +278,12 @@ TEST(SafetyShield, StateGateKeepsThePolicyAtUncertifiedStates) {
     int gated = 0, same = 0;
     for (size_t i = 0; i < c.n; ++i) {
         const ShieldRow x = c.row(i);
+        EXPECT_EQ(x.r.nominal_certificate, x.nominal_s.certificate);
         if (!x.pi_s.certified) {
             EXPECT_TRUE(same_action(x.out, x.pi)) << "row " << i;
-            gated += x.nominal_s.certified;
+            EXPECT_EQ(x.r.applied_certificate, x.pi_s.certificate);
+            EXPECT_EQ(x.r.intervened, !same_action(x.pi, x.nominal));
+            gated += !same_action(ungated[i].out, x.pi);
         } else {
             EXPECT_TRUE(same_action(x.out, ungated[i].out)) << "row " << i;
             ++same;
