@@ -33,7 +33,7 @@ fi
 # shield_cartpole exits with 3 when a controller left the track in more than 1% of its
 # shielded episodes: a finding about the certificate to report, not a failure of the job.
 # First the shield as the certificate file carries it (certify_cartpole's --shield-options),
-# then SPEC's plain rule on the same file, side by side (docs/safety-runtime.md).
+# then the library's default rule on the same file, side by side (docs/safety-runtime.md).
 shield_run() {  # LABEL [shield_cartpole options...]
     local label=$1 status=0
     shift
@@ -45,6 +45,6 @@ shield_run() {  # LABEL [shield_cartpole options...]
         *) exit "$status" ;;
     esac
 }
-shield_run "the certificate's setting (shield_gate=state;shield_margin=0.006)"
-shield_run "the plain rule (shield_gate=action;shield_margin=0)" \
+shield_run "the setting the certificate carries"
+shield_run "the library's default rule (shield_gate=action;shield_margin=0)" \
     --options "shield_gate=action;shield_margin=0"

@@ -121,11 +121,8 @@ struct AgentConfig {
     // threshold alone. The calibration speaks for the policy's states and actions, and a
     // shield that rides the threshold with other actions visits states it never drew.
     double shield_margin{};
-    // shield_gate=state: cac_shield applies an action other than the policy's only where the
-    // state itself is certified (V1 = Q1(s, pi_det(s)) certified). The calibration tested
-    // the policy's value at states; Q1 of another action at a state the policy cannot hold
-    // is the critic's extrapolation, and a shield that trusts it follows the host out of
-    // the certified set.
+    // shield_gate=state: other actions only where V1 itself is certified, since the
+    // calibration tested the policy's value at states (docs/safety-runtime.md).
     ShieldGate shield_gate{};
     // Safety queries read the safety critic's inner weights stored as half (core/nn/half.h)
     // instead of float: query_precision=half, or auto where that pays (agent_options.cpp).
