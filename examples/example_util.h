@@ -33,6 +33,18 @@ static inline int check(cac_status s, const char *what) {
     return 0;
 }
 
+/* cac_agent_load, then the live options (NULL: none) set on the loaded agent, as the shield
+ * programs' --options do. Returns 1, having printed why and left *agent NULL, on failure. */
+static inline int load_with_options(const char *path, const char *options, cac_agent **agent) {
+    if (check(cac_agent_load(path, agent), "cac_agent_load")) return 1;
+    if (options && check(cac_agent_set_options(*agent, options), "cac_agent_set_options")) {
+        cac_agent_destroy(*agent);
+        *agent = NULL;
+        return 1;
+    }
+    return 0;
+}
+
 static inline double now_seconds(void) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);

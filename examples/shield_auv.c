@@ -126,8 +126,7 @@ int main(int argc, char **argv) {
         usage(stderr);
         return EXIT_USAGE;
     }
-    if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
-    if (options && check(cac_agent_set_options(agent, options), "cac_agent_set_options")) goto fail;
+    if (load_with_options(argv[optind], options, &agent)) return 1;
     if (check(cac_agent_dims(agent, &obs_dim, &act_dim), "cac_agent_dims")) goto fail;
     if (check(cac_env_create("auv_pool", env_options, seed, &probe), "cac_env_create")) goto fail;
     if (check(cac_env_dims(probe, &env_obs, &env_act), "cac_env_dims")) goto fail;

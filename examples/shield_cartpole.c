@@ -129,11 +129,7 @@ int main(int argc, char **argv) {
         usage(stderr);
         return EXIT_USAGE;
     }
-    if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
-    if (options && check(cac_agent_set_options(agent, options), "cac_agent_set_options")) {
-        cac_agent_destroy(agent);
-        return 1;
-    }
+    if (load_with_options(argv[optind], options, &agent)) return 1;
     if (cac_agent_calibration(agent, &cal) == CAC_OK)
         printf("shield on %s: certified means certificate >= %.6f (epsilon %g)\n", argv[optind],
                cal.threshold, cal.epsilon);
