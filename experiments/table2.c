@@ -10,12 +10,14 @@
  *
  * Variants: stage1 (CAC stage 1: pi_safe, reported as "stage 1 only"), cac (stage 2 with the
  * restricted update, from stage1's final agent), unrestricted (stage 2 with e = g2, from the
- * same agent), to0.5 and to0.25 (plain SAC on x r1 + (1 - x) r2). N is the budget in
- * environment steps of the variant's own stage (default 100000); stage 2 starts from
- * DIR/stage1.final.cac, so stage1 must be done first. Networks: the paper's critics 3x256 and
- * actor 2x256. Every C steps (default 20000) the agent is saved to DIR/V.ckpt.cac (atomically);
- * a rerun resumes from it (with a fresh episode: the environment's state is not in the
- * checkpoint). The result goes to DIR/V.result (one CSV line), the agent to DIR/V.final.cac.
+ * same agent), to0.5 and to0.25 (plain SAC on x r1 + (1 - x) r2): the paper's five. Beside
+ * them, cac_anchor: cac with restrict_anchor=10 (docs/stage2-step.md), from the same agent.
+ * N is the budget in environment steps of the variant's own stage (default 100000); stage 2
+ * starts from DIR/stage1.final.cac, so stage1 must be done first. Networks: the paper's
+ * critics 3x256 and actor 2x256. Every C steps (default 20000) the agent is saved to
+ * DIR/V.ckpt.cac (atomically); a rerun resumes from it (with a fresh episode: the
+ * environment's state is not in the checkpoint). The result goes to DIR/V.result (one CSV
+ * line), the agent to DIR/V.final.cac.
  * --report writes DIR/table2.md and DIR/table2.csv from the results present.
  * Gradient steps: the agent takes one after every K-th environment step (steps_per_update=K,
  * --steps-per-update, default 4, set when stage 1 or a trade-off agent is created; the stage-2
@@ -70,6 +72,8 @@ static const variant kVariants[] = {
     {"stage1", "stage 1 only", 1, "", NULL, 1},
     {"unrestricted", "unrestricted", 2, NULL, "restrict=none", 0},
     {"cac", "CAC", 2, NULL, "restrict=zero", 0},
+    /* Not the paper's: the soft pull toward stage 1's policy, measured beside CAC. */
+    {"cac_anchor", "CAC + anchor 10", 2, NULL, "restrict=zero;restrict_anchor=10", 0},
 };
 enum { kNumVariants = sizeof kVariants / sizeof kVariants[0] };
 
@@ -453,10 +457,12 @@ static int report(const run_config *c) {
 static void usage(FILE *to) {
     fprintf(
         to,
-        "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25 [options]\n"
+        "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25|cac_anchor\n"
+        "              [options]\n"
         "       table2 --dir DIR --report\n"
         "  --dir DIR                  results folder, created if missing (required)\n"
-        "  --variant V                the variant to train (stage1 before cac and unrestricted)\n"
+        "  --variant V                the variant to train (stage1 before cac, unrestricted\n"
+        "                             and cac_anchor)\n"
         "  --report                   write DIR/table2.md and DIR/table2.csv from the results\n"
         "  --steps N                  environment steps of the variant's stage (default 100000)\n"
         "  --seed S                   training seed (default 1)\n"
@@ -591,7 +597,8 @@ int main(int argc, char **argv) {
             return run_variant(&c, &kVariants[i]);
         }
     fprintf(stderr,
-            "%s: --variant: unknown variant '%s' (stage1, cac, unrestricted, to0.5, to0.25)\n",
+            "%s: --variant: unknown variant '%s' (stage1, cac, unrestricted, to0.5, to0.25, "
+            "cac_anchor)\n",
             prog, c.variant);
     return EXIT_USAGE;
 }

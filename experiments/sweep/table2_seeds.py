@@ -43,10 +43,11 @@ PAPER = {
     "cac": (86, 11, 625),
 }
 PAPER_STEPS = 5000000
-ORDER = ("to0.5", "to0.25", "stage1", "unrestricted", "cac")  # the paper's rows
+# The paper's rows, then ours (table2.c's cac_anchor).
+ORDER = ("to0.5", "to0.25", "stage1", "unrestricted", "cac", "cac_anchor")
 LABELS = {"to0.5": "T-O(0.5)", "to0.25": "T-O(0.25)", "stage1": "stage 1 only",
-          "unrestricted": "unrestricted", "cac": "CAC"}
-STAGE2 = ("cac", "unrestricted")
+          "unrestricted": "unrestricted", "cac": "CAC", "cac_anchor": "CAC + anchor 10"}
+STAGE2 = ("cac", "unrestricted", "cac_anchor")
 # table2.c's result line: the first 13 always, the last 7 with a selected snapshot.
 FIELDS = ("variant", "label", "steps", "seed", "eval_seed", "episodes", "success", "collision",
           "safe", "mean_success_length", "mean_length", "initial_certificate", "train_seconds",
@@ -222,7 +223,7 @@ def summarize(rows):
              "length": interval([r["mean_success_length"] for r in g if r["success"] > 0]),
              "selected_success": interval([r["selected_success"] for r in sel]),
              "selected_collision": interval([r["selected_collision"] for r in sel]),
-             "paper": PAPER.get(v, (None, None, None))}
+             "paper": PAPER.get(v)}
         out.append(e)
     return out
 
@@ -253,6 +254,8 @@ def budget(e):
 
 
 def paper_cell(p):
+    if p is None:
+        return "not in the paper"
     f = lambda x, u: "n/a" if x is None else "%d%s" % (x, u)  # noqa: E731
     return "%s / %s / %s" % (f(p[0], "%"), f(p[1], "%"), f(p[2], ""))
 
@@ -317,7 +320,7 @@ def summary_csv(summary, rules):
     w.writerow(SUMMARY_COLUMNS)
     for e in summary:
         s, c = e["success"], e["collision"]
-        p = e["paper"]
+        p = e["paper"] or (None, None, None)
         row = [e["variant"], e["label"], e["steps"], e["stage1_steps"] or "",
                e["steps_per_update"] or "", e["gradient_steps"] or "", e["eval_seed"],
                e["episodes"], len(e["rows"]), " ".join(map(str, e["seeds"])), f4(s["t"])]
@@ -328,7 +331,7 @@ def summary_csv(summary, rules):
                 f4(e["selected_success"]["mean"]), f4(e["selected_success"]["half"]),
                 f4(e["selected_collision"]["mean"]), f4(e["selected_collision"]["half"]),
                 f4(None if p[0] is None else p[0] / 100), f4(None if p[1] is None else p[1] / 100),
-                "" if p[2] is None else p[2], PAPER_STEPS]
+                "" if p[2] is None else p[2], PAPER_STEPS if e["paper"] else ""]
         w.writerow(row)
     for name, r in rules:
         row = {k: "" for k in SUMMARY_COLUMNS}

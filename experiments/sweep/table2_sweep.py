@@ -2,13 +2,13 @@
 """Table II's variants x training seeds through Dask distributed.
 
     table2_sweep.py --dir DIR [--seeds 1,2,3] [--steps N] [--stage1-steps N]
-                    [--variants stage1,cac,unrestricted,to0.5,to0.25]
+                    [--variants stage1,cac,unrestricted,to0.5,to0.25[,cac_anchor]]
                     [--workers 2 | --scheduler tcp://HOST:PORT] [--table2 PATH]
                     [--no-baselines] [-- EXTRA TABLE2 FLAGS...]
 
 Every task is one `table2` process (experiments/table2.c) with `--dir DIR/seed-S --variant V
 --seed S --steps N` and the extra flags after `--`, its output appended to DIR/seed-S/V.log.
-For each seed, stage1 runs first and cac and unrestricted start from that seed's
+For each seed, stage1 runs first and cac, unrestricted and cac_anchor start from that seed's
 DIR/seed-S/stage1.final.cac (a dependency in the task graph); to0.5 and to0.25 depend on
 nothing. Two tasks never train the same variant of the same seed at once (an flock on
 DIR/seed-S/V.lock), so a second sweep on the same DIR waits for the first.
@@ -51,12 +51,14 @@ import sys
 import tempfile
 import time
 
-VARIANTS = ("stage1", "cac", "unrestricted", "to0.5", "to0.25")
-STAGE2 = ("cac", "unrestricted")
+VARIANTS = ("stage1", "cac", "unrestricted", "to0.5", "to0.25", "cac_anchor")
+DEFAULT_VARIANTS = VARIANTS[:5]  # the paper's five; cac_anchor is ours, on request
+STAGE2 = ("cac", "unrestricted", "cac_anchor")
 # Set by the sweep per task; the extra flags may not name them.
 RESERVED = ("--dir", "--variant", "--seed", "--steps", "--report")
 # The first tasks of a seed's longest chain go first (Dask runs higher priorities first).
-PRIORITY = {"stage1": 30, "cac": 20, "unrestricted": 20, "to0.5": 10, "to0.25": 10}
+PRIORITY = {"stage1": 30, "cac": 20, "unrestricted": 20, "cac_anchor": 20, "to0.5": 10,
+            "to0.25": 10}
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 
@@ -249,9 +251,9 @@ def main(argv=None):
                    help="environment steps per stage (table2 --steps; default 100000)")
     p.add_argument("--stage1-steps", type=int, default=None,
                    help="stage 1's budget if not --steps (stage 2 and trade-offs keep --steps)")
-    p.add_argument("--variants", default=",".join(VARIANTS),
-                   help="a subset of %s (stage1 is added when cac or unrestricted is named)"
-                   % ",".join(VARIANTS))
+    p.add_argument("--variants", default=",".join(DEFAULT_VARIANTS),
+                   help="a subset of %s (default: the first five; stage1 is added when a "
+                   "stage-2 variant is named)" % ",".join(VARIANTS))
     p.add_argument("--workers", type=int, default=2,
                    help="LocalCluster worker processes, one thread each (default 2)")
     p.add_argument("--scheduler", default=None,

@@ -104,6 +104,16 @@ if run --variant unrestricted --steps 150 --stage2-options "gamma=0.5" >/dev/nul
 fi
 grep -q "gamma" "$dir/err3.txt" || fail "the message does not name the key"
 
+# cac_anchor continues the same stage 1 with the anchor on top of cac's restriction, and the
+# report gives it its own row.
+run --variant cac_anchor --steps 150 >/dev/null
+grep -aq "restrict=zero;" "$dir/cac_anchor.final.cac" || fail "cac_anchor is not restricted"
+grep -aq "restrict_anchor=10;" "$dir/cac_anchor.final.cac" || fail "cac_anchor has no anchor"
+grep -aq "restrict_anchor=0;" "$dir/cac.final.cac" || fail "cac has an anchor"
+"$bin" --dir "$dir" --report >/dev/null
+grep -q "^| CAC + anchor 10 | " "$dir/table2.md" || fail "no cac_anchor row in table2.md"
+rm -f "$dir/cac_anchor".*
+
 # A run that starts over ignores a snapshot an earlier run left: its first is kept.
 mkdir -p "$dir/stale"
 cp "$dir/stage1.best.cac" "$dir/stale/"

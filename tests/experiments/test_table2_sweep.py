@@ -285,6 +285,10 @@ def check_aggregate_by_hand(work):
         with open(os.path.join(d, "seed-%d" % s, "stage1.result"), "w") as f:
             f.write("stage1,stage 1 only,7000,%d,1001,100,0.5000,0.4000,0.3000,300.0,310.0,"
                     "0.6000,10\n" % s)
+    # Ours beside the paper's: after CAC, continuing seed 1's stage 1.
+    with open(os.path.join(d, "seed-1", "cac_anchor.result"), "w") as f:
+        f.write("cac_anchor,CAC + anchor 10,5000,1,1001,100,0.8500,0.1200,0.5000,250.0,260.0,"
+                "0.5000,10\n")
     with open(os.path.join(d, "reactive.txt"), "w") as f:
         f.write("auv_reactive (goal gain 1.00, beam gain 1.00, near 2.00 m), 100 episodes of "
                 "seed 1001: success 82%  collision 18%  time limit 0%  mean successful length "
@@ -324,6 +328,9 @@ def check_aggregate_by_hand(work):
     check("1: 80 / 15, 2: 70 / 25, 3: 90 / 10" in md, "the per-seed cell:\n" + md)
     check("| reactive rule | no training | - | 82% | 18% | 277 |" in md, "the rule's row")
     check("| pursuit | no training | - | 32% | 68% |" in md, "pursuit's row")
+    check(md.find("| CAC + anchor 10 | 5000 env / ? grad, after stage 1's 7000 env") >
+          md.find("| CAC | 5000 env"), "the anchor's row after CAC's:\n" + md)
+    check(rows["cac_anchor"]["n_seeds"] == "1", "the anchor's one seed")
 
 
 def run_all(table2, work):
