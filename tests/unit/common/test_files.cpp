@@ -11,6 +11,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <thread>
 #include <vector>
@@ -22,14 +23,27 @@
 namespace cac {
 namespace {
 
-std::string fresh_dir(const char *name) {
-    const std::string d =
-        std::string("/tmp/cac_test_files_") + name + "_" + std::to_string(getpid());
-    std::string cmd = "rm -rf '" + d + "'";
-    if (std::system(cmd.c_str()) != 0) ADD_FAILURE() << cmd;
-    ::mkdir(d.c_str(), 0755);
-    return d;
-}
+// A folder of the test's own under the test temporary directory, removed with what it holds
+// when the test ends, so that runs leave nothing behind.
+class ScratchDir {
+  public:
+    explicit ScratchDir(const char *name)
+        : path_(testing::TempDir() + "cac_test_files_" + name + "_" + std::to_string(getpid())) {
+        std::error_code ec;
+        std::filesystem::remove_all(path_, ec);
+        EXPECT_TRUE(std::filesystem::create_directory(path_, ec)) << path_ << ": " << ec.message();
+    }
+    ScratchDir(const ScratchDir &) = delete;
+    ScratchDir &operator=(const ScratchDir &) = delete;
+    ~ScratchDir() {
+        std::error_code ec;
+        std::filesystem::remove_all(path_, ec);
+    }
+    const std::string &path() const { return path_; }
+
+  private:
+    std::string path_;
+};
 
 std::vector<std::string> entries(const std::string &dir) {
     std::vector<std::string> out;
@@ -49,7 +63,9 @@ std::vector<uint8_t> file_of(uint8_t fill, size_t n) {
 }
 
 TEST(Files, TwoWritersLeaveOneWholeFileAndReadersNeverSeeAPartialOne) {
-    const std::string dir = fresh_dir("race"), path = dir + "/agent.cac";
+    const ScratchDir scratch("race");
+    const std::string &dir = scratch.path();
+    const std::string path = dir + "/agent.cac";
     const std::vector<uint8_t> a = file_of(0xAA, 300000), b = file_of(0x55, 200000);
     write_file_atomic(path, a);
     std::atomic<bool> stop{false};
@@ -89,14 +105,21 @@ TEST(Files, TwoWritersLeaveOneWholeFileAndReadersNeverSeeAPartialOne) {
 // A process killed in the middle of saves leaves its temporary file; the next save to the
 // same target removes it, and the target is always a whole file.
 TEST(Files, SavesKilledMidwayLeaveNoTemporaryAfterTheNextSave) {
-    const std::string dir = fresh_dir("kill"), path = dir + "/agent.cac";
+    const ScratchDir scratch("kill");
+    const std::string &dir = scratch.path();
+    const std::string path = dir + "/agent.cac";
     const std::vector<uint8_t> big = file_of(0x3C, 8 << 20);
     write_file_atomic(path, big);
     int killed = 0;
     for (int round = 0; round < 40; ++round) {
         const pid_t child = fork();
         if (child == 0) {
-            for (;;) write_file_atomic(path, big);
+            // The child never returns into the test (it would run the rest of the suite).
+            try {
+                for (;;) write_file_atomic(path, big);
+            } catch (...) {
+                ::_exit(1);
+            }
         }
         ::usleep(useconds_t(2000 + 1500 * (round % 7)));
         ::kill(child, SIGKILL);
@@ -112,7 +135,9 @@ TEST(Files, SavesKilledMidwayLeaveNoTemporaryAfterTheNextSave) {
 }
 
 TEST(Files, APlantedLinkIsReplacedNotWrittenThrough) {
-    const std::string dir = fresh_dir("link"), victim = dir + "/victim", path = dir + "/a.cac";
+    const ScratchDir scratch("link");
+    const std::string &dir = scratch.path();
+    const std::string victim = dir + "/victim", path = dir + "/a.cac";
     {
         FILE *f = std::fopen(victim.c_str(), "w");
         ASSERT_NE(f, nullptr);
@@ -128,14 +153,18 @@ TEST(Files, APlantedLinkIsReplacedNotWrittenThrough) {
 }
 
 TEST(Files, LongNamesSave) {
-    const std::string dir = fresh_dir("long"), path = dir + "/" + std::string(250, 'n');
+    const ScratchDir scratch("long");
+    const std::string &dir = scratch.path();
+    const std::string path = dir + "/" + std::string(250, 'n');
     write_file_atomic(path, file_of(2, 10));
     EXPECT_EQ(read_file(path), file_of(2, 10));
     EXPECT_EQ(entries(dir).size(), 1u);
 }
 
 TEST(Files, WhatIsNotARegularFileIsRefusedAtOnce) {
-    const std::string dir = fresh_dir("fifo"), fifo = dir + "/fifo";
+    const ScratchDir scratch("fifo");
+    const std::string &dir = scratch.path();
+    const std::string fifo = dir + "/fifo";
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
     for (const std::string &p : {fifo, std::string("/dev/zero"), dir}) {
         const auto t0 = std::chrono::steady_clock::now();
