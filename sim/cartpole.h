@@ -51,6 +51,9 @@ class CartPole : public Env {
     // 0.5: l is the squared distance to the target, and the rewards see the distance, since
     // near the target a square is below what the critics resolve (docs/design.md).
     double lyapunov_power() const override { return 0.5; }
+    // Table I's 200k stage-2 steps: at a constant rate the policy goes on moving with the
+    // critics' noise after it reaches the target and can leave the band late (docs/stage2-step.md).
+    int64_t stage2_rate_decay() const override { return 200000; }
 
     // The restorable state is (x, v, theta, omega); a state beyond the thresholds (one that
     // terminates) is outside the world.

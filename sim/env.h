@@ -45,10 +45,14 @@ class Env {
     // What the environment knows of its own scales, for the agent keys left at auto
     // (core/rl/agent_config.h): a factor per observation entry that brings the entries to
     // comparable ranges (empty: none known), the largest Lyapunov value over the safe set
-    // (negative: not known), and the power of l the navigation rewards should see (1: l).
+    // (negative: not known), the power of l the navigation rewards should see (1: l), and
+    // the stage-2 rate's schedule.
     virtual std::vector<double> observation_scale() const { return {}; }
     virtual double max_safe_lyapunov() const { return -1.0; }
     virtual double lyapunov_power() const { return 1.0; }
+    // The stage-2 gradient steps over which the actor's rate should fall to 0 (0: keep it
+    // constant, the paper's).
+    virtual int64_t stage2_rate_decay() const { return 0; }
 
     // The environment's own state as doubles (pose, velocities, layout, goal, whatever its
     // step depends on): state_size() values, 0 when it has none (a host environment without

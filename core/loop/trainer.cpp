@@ -79,8 +79,9 @@ void fill_stats(const Agent &agent, cac_train_stats *s) {
 void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_progress_fn progress,
            void *user) {
     check_dims(agent, env);
-    agent.resolve_env_defaults(EnvDefaults{
-        env.env().observation_scale(), env.env().max_safe_lyapunov(), env.env().lyapunov_power()});
+    agent.resolve_env_defaults(
+        EnvDefaults{env.env().observation_scale(), env.env().max_safe_lyapunov(),
+                    env.env().lyapunov_power(), env.env().stage2_rate_decay()});
     agent.set_stage(stage);
     const size_t O = env.obs_dim(), A = env.act_dim();
     std::vector<float> obs(O), next_obs(O), action(A);

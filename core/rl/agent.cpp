@@ -135,7 +135,7 @@ void Agent::set_options(const char *overrides) {
 
 void Agent::resolve_env_defaults(const EnvDefaults &env) {
     if (!config_.obs_scale_auto && !config_.unsafe_terminal_lyapunov_auto &&
-        !config_.lyapunov_power_auto)
+        !config_.lyapunov_power_auto && !config_.lr_actor_stage2_decay_auto)
         return;
     // The networks' inputs and the stored rewards cannot change under data already learned
     // from.
@@ -152,6 +152,9 @@ void Agent::resolve_env_defaults(const EnvDefaults &env) {
     if (config_.unsafe_terminal_lyapunov_auto)
         text += ";unsafe_terminal_lyapunov=" +
                 format_double(env.max_safe_lyapunov >= 0 ? env.max_safe_lyapunov : -1.0);
+    // A schedule changes no stored data, so it resolves whenever it is still auto.
+    if (config_.lr_actor_stage2_decay_auto)
+        text += ";lr_actor_stage2_decay=" + std::to_string(env.lr_actor_stage2_decay);
     // Only the resolved keys are written: queries on other threads read the rest of the
     // config meanwhile (the observation scale they read from the published snapshot, which
     // publish_now() brings up to date).
@@ -163,6 +166,8 @@ void Agent::resolve_env_defaults(const EnvDefaults &env) {
     config_.lyapunov_power_auto = next.lyapunov_power_auto;
     config_.unsafe_terminal_lyapunov = next.unsafe_terminal_lyapunov;
     config_.unsafe_terminal_lyapunov_auto = next.unsafe_terminal_lyapunov_auto;
+    config_.lr_actor_stage2_decay = next.lr_actor_stage2_decay;
+    config_.lr_actor_stage2_decay_auto = next.lr_actor_stage2_decay_auto;
     config_.canonical = std::move(next.canonical);
     publish_now();
 }
@@ -258,7 +263,8 @@ void Agent::observe(const Transition &t) {
     require_finite(&t.lyapunov, 1, "transition->lyapunov");
     require_finite(&t.next_lyapunov, 1, "transition->next_lyapunov");
     // Data that does not come from cac_train brings no environment to take defaults from.
-    if (config_.obs_scale_auto || config_.unsafe_terminal_lyapunov_auto)
+    if (config_.obs_scale_auto || config_.unsafe_terminal_lyapunov_auto ||
+        config_.lr_actor_stage2_decay_auto)
         resolve_env_defaults(EnvDefaults{});
     buffer_.set_barriers(int(nb));
     const ReplayBuffer::Ending ending =

@@ -103,6 +103,7 @@ struct EnvDefaults {
     std::vector<double> obs_scale;    // empty: none known
     double max_safe_lyapunov = -1.0;  // negative: not known
     double lyapunov_power = 1.0;
+    int64_t lr_actor_stage2_decay = 0;  // 0: a constant stage-2 rate
 };
 
 class Agent {

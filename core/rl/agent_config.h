@@ -44,6 +44,9 @@ struct AgentConfig {
     // stage2_critic_warmup included) and then stays there, so the policy settles instead of
     // wandering with the critics' noise.
     int64_t lr_actor_stage2_decay{};
+    // lr_actor_stage2_decay=auto (default): the environment's, resolved at each cac_train
+    // while still auto (0, a constant rate, when it has none).
+    bool lr_actor_stage2_decay_auto{};
     // The stage-2 actor rate after `stage2_steps` stage-2 gradient steps.
     double stage2_actor_rate(uint64_t stage2_steps) const;
     double alpha_init{};

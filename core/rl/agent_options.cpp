@@ -113,9 +113,18 @@ std::vector<AgentOption> build_table() {
         {"lr_actor_stage2", "lr_actor", "number", 0, 1, true, false, 1, nullptr,
          "Adam rate of the actor in stage 2 (its own moments)",
          [](R r) { r.c.lr_actor_stage2 = r.number(r.c.lr_actor); }},
-        {"lr_actor_stage2_decay", "0", "int", 0, kSteps, true, true, 1, nullptr,
-         "if > 0, the stage-2 rate falls linearly to 0 over this many stage-2 gradient steps",
-         [](R r) { r.c.lr_actor_stage2_decay = r.integer(); }},
+        {"lr_actor_stage2_decay", "auto", "auto or int", 0, kSteps, true, true, 1, nullptr,
+         "if > 0, the stage-2 rate falls linearly to 0 over this many stage-2 gradient steps; "
+         "auto: the built-in environment's (cartpole 200000, else 0), taken at cac_train",
+         [](R r) {
+             const std::string v = r.text();
+             r.c.lr_actor_stage2_decay_auto = v == "auto";
+             r.c.lr_actor_stage2_decay = 0;
+             if (v == "auto") return;
+             Options value(("lr_actor_stage2_decay=" + v).c_str());
+             r.c.lr_actor_stage2_decay =
+                 value.get_int("lr_actor_stage2_decay", 0, int64_t(r.spec.lo), int64_t(r.spec.hi));
+         }},
         {"lr_critic", "0.0003", "number", 0, 1, false, false, 1, nullptr,
          "Adam rate of the critics", [](R r) { r.c.lr_critic = r.number(); }},
         {"lr_alpha", "0.0003", "number", 0, 1, false, false, 1, nullptr,

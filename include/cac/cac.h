@@ -36,8 +36,9 @@
  *                              agent's life)
  *   lr_actor=0.0003            Adam rate of the actor
  *   lr_actor_stage2=lr_actor   Adam rate of the actor in stage 2 (its own moments)
- *   lr_actor_stage2_decay=0    if > 0, the stage-2 rate falls linearly to 0 over this many
- *                              stage-2 gradient steps (experimental)
+ *   lr_actor_stage2_decay=auto if > 0, the stage-2 rate falls linearly to 0 over this many
+ *                              stage-2 gradient steps; auto: the environment's (cartpole
+ *                              200000, else 0) (experimental)
  *   lr_critic=0.0003           Adam rate of the critics
  *   lr_alpha=0.0003            Adam rate of the entropy temperature
  *   alpha_init=1               initial entropy temperature

@@ -1,5 +1,6 @@
 // The agent keys left at auto take what the environment knows of itself at the first
-// cac_train (core/loop/trainer.cpp): obs_scale, lyapunov_power and unsafe_terminal_lyapunov.
+// cac_train (core/loop/trainer.cpp): obs_scale, lyapunov_power, unsafe_terminal_lyapunov and
+// lr_actor_stage2_decay.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -109,10 +110,53 @@ TEST(EnvDefaults, LyapunovPowerComesFromTheEnvironment) {
     EXPECT_EQ(p->config().lyapunov_power, 1.0);
 }
 
+// The cart-pole's stage-2 rate falls to 0 over Table I's 200k stage-2 steps; auv_pool keeps
+// the paper's constant rate, and so does an agent whose data came from elsewhere first. The
+// resolved schedule is what stage 2 then uses.
+TEST(EnvDefaults, StageTwoRateScheduleComesFromTheEnvironment) {
+    auto a = make_agent(kTiny);
+    EXPECT_TRUE(a->config().lr_actor_stage2_decay_auto);
+    EXPECT_EQ(a->config().lr_actor_stage2_decay, 0);
+    train_a_little(*a);
+    EXPECT_FALSE(a->config().lr_actor_stage2_decay_auto);
+    EXPECT_EQ(a->config().lr_actor_stage2_decay, 200000);
+    EXPECT_NE(a->config().canonical.find("lr_actor_stage2_decay=200000;"), std::string::npos);
+    EXPECT_DOUBLE_EQ(a->config().stage2_actor_rate(50000), 0.75 * 3e-4);
+    EXPECT_EQ(a->config().stage2_actor_rate(200000), 0.0);
+    std::vector<uint8_t> file;
+    a->save(file);
+    EXPECT_EQ(Agent::load_file(file)->config().lr_actor_stage2_decay, 200000);
+
+    auto u = std::make_unique<Agent>(17, 1, parse_agent_config(kTiny, 17, 1), 3);
+    auto pool = sim::make_builtin("auv_pool", "", 5);
+    train(*u, *pool, 1, 20, nullptr, nullptr);
+    EXPECT_FALSE(u->config().lr_actor_stage2_decay_auto);
+    EXPECT_EQ(u->config().lr_actor_stage2_decay, 0);
+    EXPECT_EQ(u->config().stage2_actor_rate(50000), 3e-4);
+
+    // An explicit schedule stays, 0 included; set back to auto on a live agent, the next
+    // training call takes the environment's again.
+    for (const char *given : {"lr_actor_stage2_decay=0", "lr_actor_stage2_decay=5000"}) {
+        auto e = make_agent(std::string(kTiny) + ";" + given);
+        train_a_little(*e);
+        EXPECT_EQ(e->config().lr_actor_stage2_decay, std::stoll(std::string(given).substr(22)));
+        e->set_options("lr_actor_stage2_decay=auto");
+        EXPECT_TRUE(e->config().lr_actor_stage2_decay_auto);
+        train_a_little(*e);
+        EXPECT_EQ(e->config().lr_actor_stage2_decay, 200000) << given;
+    }
+    auto p = make_agent(kTiny);
+    const float o[4] = {0, 0, 0, 0}, act[1] = {0}, h[2] = {1, 1};
+    p->observe(Transition{o, act, o, h, h, 2, 9.0f, 4.0f, false});
+    EXPECT_FALSE(p->config().lr_actor_stage2_decay_auto);
+    EXPECT_EQ(p->config().lr_actor_stage2_decay, 0);
+}
+
 TEST(EnvDefaults, BadValuesNameTheKey) {
     for (const char *bad : {"obs_scale=1,2", "obs_scale=fast", "unsafe_terminal_lyapunov=-3",
                             "unsafe_terminal_lyapunov=soon", "lyapunov_power=0", "lyapunov_power=5",
-                            "lyapunov_power=sqrt"}) {
+                            "lyapunov_power=sqrt", "lr_actor_stage2_decay=soon",
+                            "lr_actor_stage2_decay=-1", "lr_actor_stage2_decay=1.5"}) {
         try {
             parse_agent_config(bad, 4, 1);
             ADD_FAILURE() << bad << " was accepted";
