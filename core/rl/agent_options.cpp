@@ -117,13 +117,7 @@ std::vector<AgentOption> build_table() {
          "if > 0, the stage-2 rate falls linearly to 0 over this many stage-2 gradient steps; "
          "auto: the built-in environment's (cartpole 200000, else 0), taken at cac_train",
          [](R r) {
-             const std::string v = r.text();
-             r.c.lr_actor_stage2_decay_auto = v == "auto";
-             r.c.lr_actor_stage2_decay = 0;
-             if (v == "auto") return;
-             Options value(("lr_actor_stage2_decay=" + v).c_str());
-             r.c.lr_actor_stage2_decay =
-                 value.get_int("lr_actor_stage2_decay", 0, int64_t(r.spec.lo), int64_t(r.spec.hi));
+             r.c.lr_actor_stage2_decay_auto = r.integer_or_auto(0, &r.c.lr_actor_stage2_decay);
          }},
         {"lr_critic", "0.0003", "number", 0, 1, false, false, 1, nullptr,
          "Adam rate of the critics", [](R r) { r.c.lr_critic = r.number(); }},
@@ -144,14 +138,7 @@ std::vector<AgentOption> build_table() {
         {"lyapunov_power", "auto", "auto or number", 0.05, 4.0, false, true, 1, nullptr,
          "the navigation rewards see l^POWER instead of l; auto: the built-in environment's "
          "(cartpole 0.5, auv_pool 1), taken like obs_scale",
-         [](R r) {
-             const std::string v = r.text();
-             r.c.lyapunov_power_auto = v == "auto";
-             r.c.lyapunov_power = 1.0;
-             if (v == "auto") return;
-             Options value(("lyapunov_power=" + v).c_str());
-             r.c.lyapunov_power = value.get_double("lyapunov_power", 1.0, r.spec.lo, r.spec.hi);
-         }},
+         [](R r) { r.c.lyapunov_power_auto = r.number_or_auto(1.0, &r.c.lyapunov_power); }},
         {"restrict", "zero", "zero|none|dot:DELTA|cos:DELTA", 0, 0, true, false, 1, nullptr,
          "stage-2 actor direction: e.g1 >= 0 (paper Eq. 10), unrestricted, e.g1 >= DELTA, or "
          "cos(e, g1) >= DELTA",
@@ -195,13 +182,8 @@ std::vector<AgentOption> build_table() {
          "the l of that return: -1 l(s'), >= 0 this value, auto the environment's largest l "
          "over its safe set",
          [](R r) {
-             const std::string v = r.text();
-             r.c.unsafe_terminal_lyapunov_auto = v == "auto";
-             r.c.unsafe_terminal_lyapunov = -1.0;
-             if (v == "auto") return;
-             Options value(("unsafe_terminal_lyapunov=" + v).c_str());
-             r.c.unsafe_terminal_lyapunov =
-                 value.get_double("unsafe_terminal_lyapunov", -1.0, r.spec.lo, r.spec.hi);
+             r.c.unsafe_terminal_lyapunov_auto =
+                 r.number_or_auto(-1.0, &r.c.unsafe_terminal_lyapunov);
          }},
         {"safe_termination_bootstraps", "1", "0/1", 0, 1, true, true, 3, "0",
          "the safety critic bootstraps at a termination in a safe state (a goal)",
@@ -316,6 +298,24 @@ bool OptionReader::flag() const {
 
 std::string OptionReader::text() const {
     return o.get_string(spec.key, spec.def);
+}
+
+bool OptionReader::number_or_auto(double fallback, double *value) const {
+    const std::string v = text();
+    *value = fallback;
+    if (v == "auto") return true;
+    Options one((std::string(spec.key) + "=" + v).c_str());
+    *value = one.get_double(spec.key, fallback, spec.lo, spec.hi);
+    return false;
+}
+
+bool OptionReader::integer_or_auto(int64_t fallback, int64_t *value) const {
+    const std::string v = text();
+    *value = fallback;
+    if (v == "auto") return true;
+    Options one((std::string(spec.key) + "=" + v).c_str());
+    *value = one.get_int(spec.key, fallback, int64_t(spec.lo), int64_t(spec.hi));
+    return false;
 }
 
 std::vector<int> OptionReader::int_list() const {

@@ -29,6 +29,10 @@ struct OptionReader {
     bool flag() const;                  // 0 or 1
     std::string text() const;           // the raw value (the row's default if unset)
     std::vector<int> int_list() const;  // 1..8 entries in [lo, hi]
+    // A key that takes "auto" or a value in [lo, hi]: true for auto (with *value = fallback,
+    // until the environment resolves it), else false and the value.
+    bool number_or_auto(double fallback, double *value) const;
+    bool integer_or_auto(int64_t fallback, int64_t *value) const;
     [[noreturn]] void bad(const std::string &value, const char *expected) const;
 };
 
