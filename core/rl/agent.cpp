@@ -134,9 +134,7 @@ void Agent::set_options(const char *overrides) {
 }
 
 void Agent::resolve_env_defaults(const EnvDefaults &env) {
-    if (!config_.obs_scale_auto && !config_.unsafe_terminal_lyapunov_auto &&
-        !config_.lyapunov_power_auto && !config_.lr_actor_stage2_decay_auto)
-        return;
+    if (!config_.has_auto_keys()) return;
     // The networks' inputs and the stored rewards cannot change under data already learned
     // from.
     const bool fresh = buffer_.size() == 0 && counters_.env_steps == 0;
@@ -263,9 +261,7 @@ void Agent::observe(const Transition &t) {
     require_finite(&t.lyapunov, 1, "transition->lyapunov");
     require_finite(&t.next_lyapunov, 1, "transition->next_lyapunov");
     // Data that does not come from cac_train brings no environment to take defaults from.
-    if (config_.obs_scale_auto || config_.unsafe_terminal_lyapunov_auto ||
-        config_.lr_actor_stage2_decay_auto)
-        resolve_env_defaults(EnvDefaults{});
+    if (config_.has_auto_keys()) resolve_env_defaults(EnvDefaults{});
     buffer_.set_barriers(int(nb));
     const ReplayBuffer::Ending ending =
         t.terminated ? ReplayBuffer::kTerminated

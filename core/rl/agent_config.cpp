@@ -20,6 +20,11 @@ double AgentConfig::navigation_lyapunov(double l) const {
     return l > 0.0 ? std::pow(l, lyapunov_power) : 0.0;
 }
 
+bool AgentConfig::has_auto_keys() const {
+    return obs_scale_auto || unsafe_terminal_lyapunov_auto || lyapunov_power_auto ||
+           lr_actor_stage2_decay_auto;
+}
+
 double AgentConfig::stage2_actor_rate(uint64_t stage2_steps) const {
     if (lr_actor_stage2_decay <= 0) return lr_actor_stage2;
     const double left = 1.0 - double(stage2_steps) / double(lr_actor_stage2_decay);

@@ -61,6 +61,8 @@ struct AgentConfig {
     bool lyapunov_power_auto{};
     // l^lyapunov_power.
     double navigation_lyapunov(double l) const;
+    // Whether a key is still at auto, waiting for an environment (Agent::resolve_env_defaults).
+    bool has_auto_keys() const;
     RestrictConfig restrict {};
     // Where the stage-2 restriction acts: on the Adam step of the navigation gradient
     // (Step, default), so the first-order guarantee e.g1 >= c holds for the step actually
