@@ -1,6 +1,7 @@
 /* Small helpers the programs of examples/, experiments/ and tools/ share (one copy, here):
- * a status check that prints the library's own message, a monotonic clock for progress
- * lines, the parsers of option values, and mkdir -p for the folders a program writes to.
+ * a status check that prints the library's own message, a test for a file to continue from, a
+ * monotonic clock for progress lines, the parsers of option values, and mkdir -p for the
+ * folders a program writes to.
  *
  * Every program parses its arguments with getopt_long, prints its usage with the defaults
  * on --help (exit 0), and exits 2 on bad usage: an unknown option, a missing value, or a
@@ -43,6 +44,13 @@ static inline int load_with_options(const char *path, const char *options, cac_a
         return 1;
     }
     return 0;
+}
+
+/* 1 when path can be opened for reading: a file to continue from, or an input to skip. */
+static inline int file_exists(const char *path) {
+    FILE *f = fopen(path, "rb");
+    if (f) fclose(f);
+    return f != NULL;
 }
 
 static inline double now_seconds(void) {

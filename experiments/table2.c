@@ -88,12 +88,6 @@ static void path_of(char *out, size_t cap, const char *dir, const char *name, co
     snprintf(out, cap, "%s/%s%s", dir, name, ext);
 }
 
-static int file_exists(const char *path) {
-    FILE *f = fopen(path, "rb");
-    if (f) fclose(f);
-    return f != NULL;
-}
-
 /* Writes text to path through a temporary file and a rename, so a reader never sees half. */
 static int write_atomic(const char *path, const char *text) {
     char tmp[1024];
