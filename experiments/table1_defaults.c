@@ -8,11 +8,22 @@
  *   mean_initial_certificate,check_backtracks,check_rejected,seconds
  *
  *   table1_defaults --seed N --stage1 STEPS [--stage2 STEPS] [--episodes K]
- *                   [--options "key=value;..."] [--eval-seed E]      (--help: the defaults)
+ *                   [--options "key=value;..."] [--eval-seed E]
+ *                   [--checkpoint FILE [--checkpoint-every C]]      (--help: the defaults)
  *
  * Evaluation episodes come from an environment seeded E (default seed + 1000), apart from
  * the training environment's seed. experiments/table1_defaults.sh runs the grid over seeds and
  * rows.
+ *
+ * With --checkpoint the agent is saved to FILE (atomically) every C environment steps and
+ * before each evaluation, and a run started with an existing FILE continues from it, printing
+ * only the lines still to come. Each chunk is a cac_train call, which starts a fresh
+ * episode, so a run with checkpoints is not the run without them. The environment's state is
+ * not in the file: a resumed run trains on an environment seeded seed * 1000003 + the steps
+ * done, so it does not replay the episodes it trained on. A run stopped just after an
+ * evaluation prints its line again when resumed, with the same figures (the file holds the
+ * agent it evaluated); one stopped between the save and the line prints the line it missed.
+ * `seconds` counts from the start of the process.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
@@ -23,11 +34,18 @@
 #include "../examples/example_util.h"
 
 typedef struct config {
-    unsigned long long seed, stage1, stage2, eval_seed;
+    unsigned long long seed, stage1, stage2, eval_seed, checkpoint_every;
     unsigned episodes;
-    const char *options;
+    const char *options, *checkpoint;
     int eval_seed_set;
 } config;
+
+/* The evaluations, in order: after `steps` environment steps in all, of `stage`. */
+typedef struct phase {
+    const char *name;
+    int stage;
+    unsigned long long steps, stage2_done;
+} phase;
 
 static void usage(FILE *to) {
     fprintf(to,
@@ -38,23 +56,33 @@ static void usage(FILE *to) {
             "  --episodes K      evaluation episodes (default 100)\n"
             "  --options TEXT    agent options (default: the library's defaults)\n"
             "  --eval-seed E     seed of the evaluation environment (default seed + 1000)\n"
+            "  --checkpoint FILE save the agent to FILE as it goes; continue from it if it\n"
+            "                    exists (default: no checkpoint)\n"
+            "  --checkpoint-every C  environment steps between saves (default 10000)\n"
             "  --help            this text\n"
             "Whole numbers take a k or M suffix (10k = 10000).\n");
 }
 
 /* 1 when the arguments are good, 0 after a message (bad usage), -1 for --help. */
 static int parse_args(int argc, char **argv, config *c) {
-    static const struct option longs[] = {
-        {"seed", required_argument, NULL, 's'},    {"stage1", required_argument, NULL, '1'},
-        {"stage2", required_argument, NULL, '2'},  {"episodes", required_argument, NULL, 'e'},
-        {"options", required_argument, NULL, 'o'}, {"eval-seed", required_argument, NULL, 'v'},
-        {"help", no_argument, NULL, 'h'},          {NULL, 0, NULL, 0}};
+    static const struct option longs[] = {{"seed", required_argument, NULL, 's'},
+                                          {"stage1", required_argument, NULL, '1'},
+                                          {"stage2", required_argument, NULL, '2'},
+                                          {"episodes", required_argument, NULL, 'e'},
+                                          {"options", required_argument, NULL, 'o'},
+                                          {"eval-seed", required_argument, NULL, 'v'},
+                                          {"checkpoint", required_argument, NULL, 'c'},
+                                          {"checkpoint-every", required_argument, NULL, 'C'},
+                                          {"help", no_argument, NULL, 'h'},
+                                          {NULL, 0, NULL, 0}};
     const char *prog = "table1_defaults";
     const unsigned long long kMaxSteps = 1000000000000ULL;
     int have_seed = 0, have_stage1 = 0, opt;
     c->stage2 = 200000;
     c->episodes = 100;
     c->options = NULL;
+    c->checkpoint = NULL;
+    c->checkpoint_every = 10000;
     c->eval_seed_set = 0;
     while ((opt = getopt_long(argc, argv, "h", longs, NULL)) != -1) {
         int ok = 1;
@@ -77,6 +105,13 @@ static int parse_args(int argc, char **argv, config *c) {
             case 'v':
                 ok = parse_count(prog, "eval-seed", optarg, 0, ~0ULL, &c->eval_seed);
                 c->eval_seed_set = 1;
+                break;
+            case 'c':
+                c->checkpoint = optarg;
+                break;
+            case 'C':
+                ok = parse_count(prog, "checkpoint-every", optarg, 1, kMaxSteps,
+                                 &c->checkpoint_every);
                 break;
             case 'h':
                 usage(stdout);
@@ -114,6 +149,56 @@ static int report(cac_agent *agent, const config *c, const char *phase,
     return 0;
 }
 
+/* The agent to continue: FILE's if there is one, else a new one. */
+static int start_agent(const config *c, cac_agent **agent) {
+    if (c->checkpoint && file_exists(c->checkpoint))
+        return check(cac_agent_load(c->checkpoint, agent), "loading the checkpoint");
+    return check(cac_agent_create(4, 1, c->options, c->seed, agent), "cac_agent_create");
+}
+
+static int save_checkpoint(const config *c, const cac_agent *agent) {
+    return c->checkpoint && check(cac_agent_save(agent, c->checkpoint), "saving the checkpoint");
+}
+
+/* Trains to each phase's step count in chunks of at most --checkpoint-every (one chunk
+ * without --checkpoint), saving after each, and reports the phases not yet reported. */
+static int run(const config *c, cac_agent *agent, double started) {
+    const unsigned long long half = c->stage2 / 2;
+    const phase phases[] = {{"stage1", 1, c->stage1, 0},
+                            {"stage2_mid", 2, c->stage1 + half, half},
+                            {"stage2_end", 2, c->stage1 + c->stage2, c->stage2}};
+    cac_train_stats st;
+    if (check(cac_agent_stats_sized(agent, &st, sizeof st), "cac_agent_stats")) return 1;
+    const int resumed = st.env_steps > 0;
+    if (resumed)
+        fprintf(stderr, "table1_defaults: resuming from %s at %llu steps\n", c->checkpoint,
+                (unsigned long long)st.env_steps);
+    cac_env *env = NULL;
+    if (check(cac_env_create("cartpole", NULL,
+                             resumed ? c->seed * 1000003ULL + st.env_steps : c->seed, &env),
+              "cac_env_create"))
+        return 1;
+    int rc = 1;
+    for (size_t k = 0; k < sizeof phases / sizeof phases[0]; ++k) {
+        const phase *ph = &phases[k];
+        /* A resumed run has reported every phase its checkpoint got past. */
+        if (resumed && st.env_steps > ph->steps) continue;
+        while (st.env_steps < ph->steps) {
+            unsigned long long chunk = ph->steps - st.env_steps;
+            if (c->checkpoint && chunk > c->checkpoint_every) chunk = c->checkpoint_every;
+            if (check(cac_train(agent, env, ph->stage, chunk, NULL, NULL), "cac_train") ||
+                save_checkpoint(c, agent) ||
+                check(cac_agent_stats_sized(agent, &st, sizeof st), "cac_agent_stats"))
+                goto done;
+        }
+        if (report(agent, c, ph->name, ph->stage2_done, started)) goto done;
+    }
+    rc = 0;
+done:
+    cac_env_destroy(env);
+    return rc;
+}
+
 int main(int argc, char **argv) {
     config c;
     const int args = parse_args(argc, argv, &c);
@@ -124,24 +209,8 @@ int main(int argc, char **argv) {
         return 1;
     }
     const double started = now_seconds();
-    cac_env *env = NULL;
     cac_agent *agent = NULL;
-    int rc = 1;
-    if (check(cac_env_create("cartpole", NULL, c.seed, &env), "cac_env_create") ||
-        check(cac_agent_create(4, 1, c.options, c.seed, &agent), "cac_agent_create"))
-        goto done;
-    if (check(cac_train(agent, env, 1, c.stage1, NULL, NULL), "cac_train (stage 1)") ||
-        report(agent, &c, "stage1", 0, started))
-        goto done;
-    const unsigned long long half = c.stage2 / 2;
-    if (check(cac_train(agent, env, 2, half, NULL, NULL), "cac_train (stage 2)") ||
-        report(agent, &c, "stage2_mid", half, started) ||
-        check(cac_train(agent, env, 2, c.stage2 - half, NULL, NULL), "cac_train (stage 2)") ||
-        report(agent, &c, "stage2_end", c.stage2, started))
-        goto done;
-    rc = 0;
-done:
+    const int rc = start_agent(&c, &agent) || run(&c, agent, started);
     cac_agent_destroy(agent);
-    cac_env_destroy(env);
     return rc;
 }

@@ -11,6 +11,10 @@
 #   SEEDS="1 2 3 4", ROWS="10k 30k 50k", STAGE2=200k, JOBS=2 and OPTIONS (agent options,
 #   default none) come from the environment. One run of the 50k row takes 10-40 minutes on
 #   one core of the development machine.
+#   CHECKPOINT_EVERY=C (default unset) saves each run's agent to OUT/s<SEED>_<ROW>.ckpt.cac
+#   every C environment steps, and a run stopped part way continues from there. Each chunk
+#   is a training call of its own that starts a fresh episode, so these runs' figures are not
+#   those of the runs without checkpoints (docs/experiments/README.md's grids).
 set -euo pipefail
 if [[ ${1:-} == -h || ${1:-} == --help ]]; then
     sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"
@@ -28,10 +32,21 @@ run_one() {  # SEED ROW: one training into OUT/sSEED_ROW.csv, atomically
     if [[ -f $file ]] && grep -q ',stage2_end,' "$file"; then return 0; fi
     local args=(--seed "$1" --stage1 "$2" --stage2 "${STAGE2:-200k}")
     if [[ -n ${OPTIONS:-} ]]; then args+=(--options "$OPTIONS"); fi
-    "$build/experiments/table1_defaults" "${args[@]}" > "$file.part" && mv "$file.part" "$file"
+    if [[ -z ${CHECKPOINT_EVERY:-} ]]; then
+        "$build/experiments/table1_defaults" "${args[@]}" > "$file.part" && mv "$file.part" "$file"
+        return
+    fi
+    # A resumed run prints the lines still to come (and may repeat the last one): append,
+    # then keep each phase's last line.
+    local ckpt="$out/s$1_$2.ckpt.cac"
+    [[ -f $ckpt ]] || : > "$file.part"
+    "$build/experiments/table1_defaults" "${args[@]}" --checkpoint "$ckpt" \
+        --checkpoint-every "$CHECKPOINT_EVERY" >> "$file.part" || return
+    tac "$file.part" | awk -F, '!seen[$3]++' | tac > "$file.tmp" && mv "$file.tmp" "$file" &&
+        rm -f "$file.part" "$ckpt"
 }
 export -f run_one
-export build out
+export build out CHECKPOINT_EVERY
 for r in $rows; do for s in $seeds; do echo "$s $r"; done; done |
     xargs -P "${JOBS:-2}" -n 2 bash -c 'run_one "$0" "$1"'
 
