@@ -1,7 +1,7 @@
 /* Small helpers the programs of examples/, experiments/ and tools/ share (one copy, here):
- * a status check that prints the library's own message, a test for a file to continue from, a
- * monotonic clock for progress lines, the parsers of option values, and mkdir -p for the
- * folders a program writes to.
+ * a status check that prints the library's own message, a test for a file to continue from,
+ * atomic writes and whole reads of small text files, a monotonic clock for progress lines,
+ * the parsers of option values, and mkdir -p for the folders a program writes to.
  *
  * Every program parses its arguments with getopt_long, prints its usage with the defaults
  * on --help (exit 0), and exits 2 on bad usage: an unknown option, a missing value, or a
@@ -51,6 +51,40 @@ static inline int file_exists(const char *path) {
     FILE *f = fopen(path, "rb");
     if (f) fclose(f);
     return f != NULL;
+}
+
+/* Writes text to path through a temporary file and a rename, so a reader never sees half.
+ * Returns 0, or prints "PROGRAM: cannot write ..." and returns 1. */
+static inline int write_atomic(const char *program, const char *path, const char *text) {
+    char tmp[4096];
+    if ((size_t)snprintf(tmp, sizeof tmp, "%s.tmp", path) >= sizeof tmp) {
+        fprintf(stderr, "%s: cannot write %s: path too long\n", program, path);
+        return 1;
+    }
+    FILE *f = fopen(tmp, "wb");
+    if (!f) {
+        fprintf(stderr, "%s: cannot write %s: %s\n", program, tmp, strerror(errno));
+        return 1;
+    }
+    const int bad = fputs(text, f) < 0;
+    if (fclose(f) != 0 || bad || rename(tmp, path) != 0) {
+        fprintf(stderr, "%s: cannot write %s\n", program, path);
+        remove(tmp);
+        return 1;
+    }
+    return 0;
+}
+
+/* Reads a small text file whole into buf (cap bytes with the final NUL). Returns 1, or 0 when
+ * it cannot be opened or does not fit. */
+static inline int read_small_file(const char *path, char *buf, size_t cap) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return 0;
+    const size_t n = fread(buf, 1, cap, f);
+    const int ok = !ferror(f) && n < cap;
+    fclose(f);
+    if (ok) buf[n] = '\0';
+    return ok;
 }
 
 static inline double now_seconds(void) {

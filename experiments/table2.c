@@ -88,24 +88,6 @@ static void path_of(char *out, size_t cap, const char *dir, const char *name, co
     snprintf(out, cap, "%s/%s%s", dir, name, ext);
 }
 
-/* Writes text to path through a temporary file and a rename, so a reader never sees half. */
-static int write_atomic(const char *path, const char *text) {
-    char tmp[1024];
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
-    FILE *f = fopen(tmp, "wb");
-    if (!f) {
-        fprintf(stderr, "table2: cannot write %s\n", tmp);
-        return 1;
-    }
-    const int bad = fputs(text, f) < 0;
-    if (fclose(f) != 0 || bad || rename(tmp, path) != 0) {
-        fprintf(stderr, "table2: cannot write %s\n", path);
-        remove(tmp);
-        return 1;
-    }
-    return 0;
-}
-
 typedef struct progress_state {
     const char *name;
     int stage;
@@ -352,7 +334,7 @@ static int run_variant(const run_config *c, const variant *v) {
              r.mean_initial_certificate, train_seconds);
     if (sel.have && evaluate_selected(c, v, best_path, offset, line, sizeof line)) goto done;
     strncat(line, "\n", sizeof line - strlen(line) - 1);
-    if (write_atomic(result_path, line)) goto done;
+    if (write_atomic("table2", result_path, line)) goto done;
     printf("[%s] done: success %.0f%%  collision %.0f%%  mean successful length %.0f  (%.0f s)\n",
            v->name, 100 * r.goal_rate, 100 * r.collision_rate, r.mean_success_length,
            train_seconds);
@@ -443,7 +425,7 @@ static int report(const run_config *c) {
     char md_path[1024], csv_path[1024];
     path_of(md_path, sizeof md_path, c->dir, "table2", ".md");
     path_of(csv_path, sizeof csv_path, c->dir, "table2", ".csv");
-    if (write_atomic(md_path, md) || write_atomic(csv_path, csv)) return 1;
+    if (write_atomic("table2", md_path, md) || write_atomic("table2", csv_path, csv)) return 1;
     fputs(md, stdout);
     return 0;
 }
