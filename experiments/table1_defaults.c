@@ -17,13 +17,14 @@
  *
  * With --checkpoint the agent is saved to FILE (atomically) every C environment steps and
  * before each evaluation, and a run started with an existing FILE continues from it, printing
- * only the lines still to come. Each chunk is a cac_train call, which starts a fresh
- * episode, so a run with checkpoints is not the run without them. The environment's state is
- * not in the file: a resumed run trains on an environment seeded seed * 1000003 + the steps
- * done, so it does not replay the episodes it trained on. A run stopped just after an
- * evaluation prints its line again when resumed, with the same figures (the file holds the
- * agent it evaluated); one stopped between the save and the line prints the line it missed.
- * `seconds` counts from the start of the process.
+ * only the lines still to come. FILE.run records the arguments that shape the lines (seed,
+ * budgets, episodes, evaluation seed, options); a run with other arguments refuses FILE. Each chunk
+ * is a cac_train call, which starts a fresh episode, so a run with checkpoints is not the run
+ * without them. The environment's state is not in the file: a resumed run trains on an environment
+ * seeded seed * 1000003 + the steps done, so it does not replay the episodes it trained on. A run
+ * stopped just after an evaluation prints its line again when resumed, with the same figures (the
+ * file holds the agent it evaluated); one stopped between the save and the line prints the line it
+ * missed. `seconds` counts from the start of the process.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>
@@ -149,11 +150,37 @@ static int report(cac_agent *agent, const config *c, const char *phase,
     return 0;
 }
 
-/* The agent to continue: FILE's if there is one, else a new one. */
+/* What a checkpoint was written for, kept beside it in FILE.run: a file continued by another
+ * run would mix two runs' lines under one name. */
+static void run_identity(const config *c, char *out, size_t cap) {
+    snprintf(out, cap, "seed=%llu stage1=%llu stage2=%llu episodes=%u eval_seed=%llu options=%s\n",
+             c->seed, c->stage1, c->stage2, c->episodes, c->eval_seed,
+             c->options ? c->options : "(none)");
+}
+
+/* The agent to continue: FILE's if there is one and it was written by this run, else a new
+ * one (FILE.run written before any training). */
 static int start_agent(const config *c, cac_agent **agent) {
-    if (c->checkpoint && file_exists(c->checkpoint))
-        return check(cac_agent_load(c->checkpoint, agent), "loading the checkpoint");
-    return check(cac_agent_create(4, 1, c->options, c->seed, agent), "cac_agent_create");
+    char sidecar[4096], want[8192], have[8192];
+    if (!c->checkpoint)
+        return check(cac_agent_create(4, 1, c->options, c->seed, agent), "cac_agent_create");
+    if ((size_t)snprintf(sidecar, sizeof sidecar, "%s.run", c->checkpoint) >= sizeof sidecar) {
+        fprintf(stderr, "table1_defaults: --checkpoint: path too long\n");
+        return 1;
+    }
+    run_identity(c, want, sizeof want);
+    if (!file_exists(c->checkpoint))
+        return check(cac_agent_create(4, 1, c->options, c->seed, agent), "cac_agent_create") ||
+               write_atomic("table1_defaults", sidecar, want);
+    if (!read_small_file(sidecar, have, sizeof have) || strcmp(have, want) != 0) {
+        fprintf(stderr,
+                "table1_defaults: --checkpoint: %s was not written by this run (%s %s; this run: "
+                "%.*s); remove both files to start over\n",
+                c->checkpoint, sidecar, file_exists(sidecar) ? "describes another" : "is missing",
+                (int)strlen(want) - 1, want);
+        return 1;
+    }
+    return check(cac_agent_load(c->checkpoint, agent), "loading the checkpoint");
 }
 
 static int save_checkpoint(const config *c, const cac_agent *agent) {
@@ -161,7 +188,10 @@ static int save_checkpoint(const config *c, const cac_agent *agent) {
 }
 
 /* Trains to each phase's step count in chunks of at most --checkpoint-every (one chunk
- * without --checkpoint), saving after each, and reports the phases not yet reported. */
+ * without --checkpoint), saving after each, and reports the phases not yet reported. Each
+ * phase makes at least one cac_train call, of 0 steps if need be, as the runs without
+ * checkpoints always did: the first resolves the environment's defaults before stage 1's
+ * evaluation. */
 static int run(const config *c, cac_agent *agent, double started) {
     const unsigned long long half = c->stage2 / 2;
     const phase phases[] = {{"stage1", 1, c->stage1, 0},
@@ -174,23 +204,21 @@ static int run(const config *c, cac_agent *agent, double started) {
         fprintf(stderr, "table1_defaults: resuming from %s at %llu steps\n", c->checkpoint,
                 (unsigned long long)st.env_steps);
     cac_env *env = NULL;
-    if (check(cac_env_create("cartpole", NULL,
-                             resumed ? c->seed * 1000003ULL + st.env_steps : c->seed, &env),
-              "cac_env_create"))
-        return 1;
+    const unsigned long long env_seed = resumed ? c->seed * 1000003ULL + st.env_steps : c->seed;
+    if (check(cac_env_create("cartpole", NULL, env_seed, &env), "cac_env_create")) return 1;
     int rc = 1;
     for (size_t k = 0; k < sizeof phases / sizeof phases[0]; ++k) {
         const phase *ph = &phases[k];
         /* A resumed run has reported every phase its checkpoint got past. */
-        if (resumed && st.env_steps > ph->steps) continue;
-        while (st.env_steps < ph->steps) {
+        if (st.env_steps > ph->steps) continue;
+        do {
             unsigned long long chunk = ph->steps - st.env_steps;
             if (c->checkpoint && chunk > c->checkpoint_every) chunk = c->checkpoint_every;
             if (check(cac_train(agent, env, ph->stage, chunk, NULL, NULL), "cac_train") ||
                 save_checkpoint(c, agent) ||
                 check(cac_agent_stats_sized(agent, &st, sizeof st), "cac_agent_stats"))
                 goto done;
-        }
+        } while (st.env_steps < ph->steps);
         if (report(agent, c, ph->name, ph->stage2_done, started)) goto done;
     }
     rc = 0;

@@ -12,7 +12,8 @@
 #   default none) come from the environment. One run of the 50k row takes 10-40 minutes on
 #   one core of the development machine.
 #   CHECKPOINT_EVERY=C (default unset) saves each run's agent to OUT/s<SEED>_<ROW>.ckpt.cac
-#   every C environment steps, and a run stopped part way continues from there. Each chunk
+#   every C environment steps, and a run stopped part way continues from there (with the
+#   same SEEDS, STAGE2 and OPTIONS: table1_defaults refuses another run's checkpoint). Each chunk
 #   is a training call of its own that starts a fresh episode, so these runs' figures are not
 #   those of the runs without checkpoints (docs/experiments/README.md's grids).
 set -euo pipefail
@@ -32,18 +33,20 @@ run_one() {  # SEED ROW: one training into OUT/sSEED_ROW.csv, atomically
     if [[ -f $file ]] && grep -q ',stage2_end,' "$file"; then return 0; fi
     local args=(--seed "$1" --stage1 "$2" --stage2 "${STAGE2:-200k}")
     if [[ -n ${OPTIONS:-} ]]; then args+=(--options "$OPTIONS"); fi
+    local ckpt="$out/s$1_$2.ckpt.cac"
     if [[ -z ${CHECKPOINT_EVERY:-} ]]; then
+        # A checkpoint left from a run with CHECKPOINT_EVERY is not this run's.
+        rm -f "$ckpt" "$ckpt.run"
         "$build/experiments/table1_defaults" "${args[@]}" > "$file.part" && mv "$file.part" "$file"
         return
     fi
     # A resumed run prints the lines still to come (and may repeat the last one): append,
     # then keep each phase's last line.
-    local ckpt="$out/s$1_$2.ckpt.cac"
     [[ -f $ckpt ]] || : > "$file.part"
     "$build/experiments/table1_defaults" "${args[@]}" --checkpoint "$ckpt" \
         --checkpoint-every "$CHECKPOINT_EVERY" >> "$file.part" || return
     tac "$file.part" | awk -F, '!seen[$3]++' | tac > "$file.tmp" && mv "$file.tmp" "$file" &&
-        rm -f "$file.part" "$ckpt"
+        rm -f "$file.part" "$ckpt" "$ckpt.run"
 }
 export -f run_one
 export build out CHECKPOINT_EVERY

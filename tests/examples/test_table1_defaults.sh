@@ -25,43 +25,78 @@ bash "$script" "$build" "$dir/grid" >"$dir/second.out"
 [[ $(stat -c %Y.%s "$dir/grid/s1_300.csv") == "$before" ]] || fail "a finished run ran again"
 cmp -s "$dir/first.out" "$dir/second.out" || fail "the table changed on resume"
 
-# --checkpoint: a run of stage 1 alone, then the same run with its stage 2, continued from the
-# first's file. The resumed run prints stage 1's line again with the same figures (the file
-# holds the agent it evaluated), then stage 2's two lines, and says where it resumed.
+# --checkpoint, with small networks so that a run lasts a few seconds: a run killed part
+# way, then the same command, which continues from the file. Wherever the kill landed, the
+# second run prints exactly the phases at or after the step it resumed at (the checkpoint is
+# saved before each evaluation), and a phase it repeats has the same figures.
 prog="$build/experiments/table1_defaults"
+fast="warmup=100;batch=16;actor_hidden=32,32;critic_hidden=32,32"
+# Starts PROG ARGS... with stdout to $1 and kills it once stage 1's line is out and another
+# chunk had time to finish; fails if the run ended before that.
+kill_after_stage1() {
+    local out=$1
+    shift
+    "$@" >"$out" 2>/dev/null &
+    local pid=$!
+    for _ in $(seq 600); do
+        [[ -s $out ]] && break
+        sleep 0.05
+    done
+    sleep 0.3
+    kill -9 "$pid" 2>/dev/null || fail "the run ended before it could be stopped"
+    wait "$pid" 2>/dev/null || true
+    [[ $(wc -l <"$out") -ge 1 ]] || fail "the stopped run printed no line"
+}
+phases_from() {  # STEP: the phases a run resumed at STEP prints (stage1 300, mid 20300, end 40300)
+    local p=""
+    (($1 <= 300)) && p+="stage1 "
+    (($1 <= 20300)) && p+="stage2_mid "
+    echo "${p}stage2_end "
+}
 ck="$dir/ck.cac"
-args=(--seed 3 --stage1 300 --episodes 2 --options "warmup=100;batch=16" --checkpoint "$ck"
-      --checkpoint-every 100)
-"$prog" "${args[@]}" --stage2 0 >"$dir/ck1.csv"
-[[ -f $ck ]] || fail "no checkpoint was written"
-"$prog" "${args[@]}" --stage2 400 >"$dir/ck2.csv" 2>"$dir/ck2.err"
-grep -q "resuming from $ck at 300 steps" "$dir/ck2.err" || fail "the run did not resume at 300"
-[[ $(wc -l <"$dir/ck2.csv") -eq 3 ]] || fail "the resumed run printed $(wc -l <"$dir/ck2.csv") lines"
-[[ $(head -1 "$dir/ck1.csv" | cut -d, -f1-10) == $(head -1 "$dir/ck2.csv" | cut -d, -f1-10) ]] ||
-    fail "stage 1's line changed on resume"
-grep -q "^3,300,stage2_mid,200,.*" "$dir/ck2.csv" || fail "no stage2_mid line"
-grep -q "^3,300,stage2_end,400,.*" "$dir/ck2.csv" || fail "no stage2_end line"
-# A finished file: nothing left to train, the last line again.
-"$prog" "${args[@]}" --stage2 400 >"$dir/ck3.csv"
-[[ $(cat "$dir/ck3.csv" | cut -d, -f1-10) == $(tail -1 "$dir/ck2.csv" | cut -d, -f1-10) ]] ||
+args=(--seed 3 --stage1 300 --stage2 40000 --episodes 2 --options "$fast" --checkpoint "$ck"
+      --checkpoint-every 1000)
+kill_after_stage1 "$dir/ck1.csv" "$prog" "${args[@]}"
+[[ -f $ck && -f $ck.run ]] || fail "no checkpoint or no $ck.run was written"
+cp "$ck" "$dir/ck_stopped.cac"
+# Another run's arguments are refused, and the file is left as it was.
+if "$prog" "${args[@]}" --seed 4 >/dev/null 2>"$dir/other.err"; then
+    fail "a run with another seed continued the checkpoint"
+fi
+grep -q "was not written by this run" "$dir/other.err" || fail "no message for another run's file"
+cmp -s "$ck" "$dir/ck_stopped.cac" || fail "a refused run changed the checkpoint"
+"$prog" "${args[@]}" >"$dir/ck2.csv" 2>"$dir/ck2.err"
+at=$(sed -n 's/.*resuming from .* at \([0-9]*\) steps$/\1/p' "$dir/ck2.err")
+[[ -n $at ]] || fail "the second run did not resume: $(cat "$dir/ck2.err")"
+((at >= 300 && at < 40300)) || fail "resumed at $at steps, outside the run"
+[[ $(cut -d, -f3 "$dir/ck2.csv" | tr '\n' ' ') == $(phases_from "$at") ]] ||
+    fail "resumed at $at, the run printed $(cut -d, -f3 "$dir/ck2.csv" | tr '\n' ' ')"
+if ((at == 300)); then
+    [[ $(head -1 "$dir/ck1.csv" | cut -d, -f1-10) == $(head -1 "$dir/ck2.csv" | cut -d, -f1-10) ]] ||
+        fail "stage 1's line changed on resume"
+fi
+grep -q "^3,300,stage2_end,40000," "$dir/ck2.csv" || fail "no stage2_end line"
+# A finished file: nothing left to train, the last line again with the same figures.
+"$prog" "${args[@]}" >"$dir/ck3.csv" 2>/dev/null
+[[ $(cut -d, -f1-10 "$dir/ck3.csv") == $(tail -1 "$dir/ck2.csv" | cut -d, -f1-10) ]] ||
     fail "a finished checkpoint trained again or printed another line"
 
-# The grid with CHECKPOINT_EVERY, continuing a run cut just after stage 1's line: its
-# checkpoint and a part file are where such a stop leaves them (the part's line marked, so
-# the test sees which copy is kept). The finished file has each phase once, stage 1's the
-# resumed run's, which reports the same figures again.
+# The grid with CHECKPOINT_EVERY continues a run stopped as above (the same command the
+# script runs, its lines in the part file). The finished file has each phase once, stage 1's
+# that of the stopped run, and nothing else is left.
 mkdir -p "$dir/grid_ck"
-"$prog" --seed 3 --stage1 300 --stage2 0 --options "$OPTIONS" --checkpoint-every 100 \
-    --checkpoint "$dir/grid_ck/s3_300.ckpt.cac" >"$dir/stage1_only.csv"
-head -1 "$dir/stage1_only.csv" >"$dir/stage1_line.csv"
-sed 's/,[0-9]*$/,99999/' "$dir/stage1_line.csv" >"$dir/grid_ck/s3_300.csv.part"
-SEEDS=3 CHECKPOINT_EVERY=100 bash "$script" "$build" "$dir/grid_ck" >"$dir/grid_ck.out"
+gck="$dir/grid_ck/s3_300.ckpt.cac"
+kill_after_stage1 "$dir/grid_ck/s3_300.csv.part" "$prog" --seed 3 --stage1 300 --stage2 40000 \
+    --options "$fast" --checkpoint "$gck" --checkpoint-every 1000
+cp "$dir/grid_ck/s3_300.csv.part" "$dir/grid_stopped.csv"
+SEEDS=3 STAGE2=40000 OPTIONS="$fast" CHECKPOINT_EVERY=1000 bash "$script" "$build" \
+    "$dir/grid_ck" >"$dir/grid_ck.out" 2>"$dir/grid_ck.err"
+grep -q "resuming from $gck at" "$dir/grid_ck.err" || fail "the grid did not continue the stopped run"
 f="$dir/grid_ck/s3_300.csv"
 [[ $(cut -d, -f3 "$f" | tr '\n' ' ') == "stage1 stage2_mid stage2_end " ]] ||
     fail "the continued grid run has not its three phases once each: $(cat "$f")"
-[[ $(head -1 "$f" | cut -d, -f11) != 99999 ]] || fail "the grid kept the part's line, not the last"
-[[ $(head -1 "$f" | cut -d, -f1-10) == $(cut -d, -f1-10 "$dir/stage1_line.csv") ]] ||
+[[ $(head -1 "$f" | cut -d, -f1-10) == $(head -1 "$dir/grid_stopped.csv" | cut -d, -f1-10) ]] ||
     fail "stage 1's figures changed on resume"
-[[ ! -e $f.part && ! -e $dir/grid_ck/s3_300.ckpt.cac ]] ||
-    fail "a finished run left its part or checkpoint"
+[[ ! -e $f.part && ! -e $gck && ! -e $gck.run ]] ||
+    fail "a finished run left its part file or checkpoint"
 grep -q "^| 300 | 3 | " "$dir/grid_ck.out" || fail "no table row for the continued run"
