@@ -9,11 +9,15 @@
  *
  *   table1_defaults --seed N --stage1 STEPS [--stage2 STEPS] [--episodes K]
  *                   [--options "key=value;..."] [--eval-seed E]
- *                   [--checkpoint FILE [--checkpoint-every C]]      (--help: the defaults)
+ *                   [--checkpoint FILE [--checkpoint-every C]] [--eval-every N]
+ *                                                                   (--help: the defaults)
  *
  * Evaluation episodes come from an environment seeded E (default seed + 1000), apart from
- * the training environment's seed. experiments/table1_defaults.sh runs the grid over seeds and
- * rows.
+ * the training environment's seed. --eval-every N adds a line `stage2_at` every N steps of
+ * stage 2 (a multiple of the agent's progress_every, 1000 by default): the curve between
+ * the middle and the end. It evaluates from the progress callback with the deterministic
+ * policy, which draws none of the agent's random numbers, so the run trains the same bits.
+ * experiments/table1_defaults.sh runs the grid over seeds and rows.
  *
  * With --checkpoint the agent is saved to FILE (atomically) every C environment steps and
  * before each evaluation, and a run started with an existing FILE continues from it, printing
@@ -35,7 +39,7 @@
 #include "../examples/example_util.h"
 
 typedef struct config {
-    unsigned long long seed, stage1, stage2, eval_seed, checkpoint_every;
+    unsigned long long seed, stage1, stage2, eval_seed, checkpoint_every, eval_every;
     unsigned episodes;
     const char *options, *checkpoint;
     int eval_seed_set;
@@ -60,6 +64,8 @@ static void usage(FILE *to) {
             "  --checkpoint FILE save the agent to FILE as it goes; continue from it if it\n"
             "                    exists (default: no checkpoint)\n"
             "  --checkpoint-every C  environment steps between saves (default 10000)\n"
+            "  --eval-every N    also evaluate every N steps of stage 2 (default 0: at the\n"
+            "                    middle and the end only)\n"
             "  --help            this text\n"
             "Whole numbers take a k or M suffix (10k = 10000).\n");
 }
@@ -74,6 +80,7 @@ static int parse_args(int argc, char **argv, config *c) {
                                           {"eval-seed", required_argument, NULL, 'v'},
                                           {"checkpoint", required_argument, NULL, 'c'},
                                           {"checkpoint-every", required_argument, NULL, 'C'},
+                                          {"eval-every", required_argument, NULL, 'E'},
                                           {"help", no_argument, NULL, 'h'},
                                           {NULL, 0, NULL, 0}};
     const char *prog = "table1_defaults";
@@ -84,6 +91,7 @@ static int parse_args(int argc, char **argv, config *c) {
     c->options = NULL;
     c->checkpoint = NULL;
     c->checkpoint_every = 10000;
+    c->eval_every = 0;
     c->eval_seed_set = 0;
     while ((opt = getopt_long(argc, argv, "h", longs, NULL)) != -1) {
         int ok = 1;
@@ -113,6 +121,9 @@ static int parse_args(int argc, char **argv, config *c) {
             case 'C':
                 ok = parse_count(prog, "checkpoint-every", optarg, 1, kMaxSteps,
                                  &c->checkpoint_every);
+                break;
+            case 'E':
+                ok = parse_count(prog, "eval-every", optarg, 0, kMaxSteps, &c->eval_every);
                 break;
             case 'h':
                 usage(stdout);
@@ -187,6 +198,26 @@ static int save_checkpoint(const config *c, const cac_agent *agent) {
     return c->checkpoint && check(cac_agent_save(agent, c->checkpoint), "saving the checkpoint");
 }
 
+/* What the progress callback needs for --eval-every. */
+typedef struct curve {
+    cac_agent *agent;
+    const config *c;
+    double started;
+    int failed;
+} curve;
+
+/* Evaluates every --eval-every steps of stage 2, apart from the middle and the end, which
+ * their phases report. */
+static int on_progress(void *user, const cac_train_stats *s) {
+    curve *cv = (curve *)user;
+    const config *c = cv->c;
+    if (s->env_steps <= c->stage1) return 0;
+    const unsigned long long into = s->env_steps - c->stage1;
+    if (into % c->eval_every != 0 || into == c->stage2 / 2 || into == c->stage2) return 0;
+    cv->failed = report(cv->agent, c, "stage2_at", into, cv->started);
+    return cv->failed;
+}
+
 /* Trains to each phase's step count in chunks of at most --checkpoint-every (one chunk
  * without --checkpoint), saving after each, and reports the phases not yet reported. Each
  * phase makes at least one cac_train call, of 0 steps if need be, as the runs without
@@ -207,6 +238,7 @@ static int run(const config *c, cac_agent *agent, double started) {
     const unsigned long long env_seed = resumed ? c->seed * 1000003ULL + st.env_steps : c->seed;
     if (check(cac_env_create("cartpole", NULL, env_seed, &env), "cac_env_create")) return 1;
     int rc = 1;
+    curve cv = {agent, c, started, 0};
     for (size_t k = 0; k < sizeof phases / sizeof phases[0]; ++k) {
         const phase *ph = &phases[k];
         /* A resumed run has reported every phase its checkpoint got past. */
@@ -214,8 +246,10 @@ static int run(const config *c, cac_agent *agent, double started) {
         do {
             unsigned long long chunk = ph->steps - st.env_steps;
             if (c->checkpoint && chunk > c->checkpoint_every) chunk = c->checkpoint_every;
-            if (check(cac_train(agent, env, ph->stage, chunk, NULL, NULL), "cac_train") ||
-                save_checkpoint(c, agent) ||
+            const int curve_on = c->eval_every > 0 && ph->stage == 2;
+            if (check(cac_train(agent, env, ph->stage, chunk, curve_on ? on_progress : NULL, &cv),
+                      "cac_train") ||
+                cv.failed || save_checkpoint(c, agent) ||
                 check(cac_agent_stats_sized(agent, &st, sizeof st), "cac_agent_stats"))
                 goto done;
         } while (st.env_steps < ph->steps);

@@ -8,8 +8,9 @@
 # usage: experiments/table1_defaults.sh [BUILD_DIR] [OUT]
 #
 #   BUILD_DIR  default build;  OUT the results folder, default table1_defaults_results.
-#   SEEDS="1 2 3 4", ROWS="10k 30k 50k", STAGE2=200k, JOBS=2 and OPTIONS (agent options,
-#   default none) come from the environment. One run of the 50k row takes 10-40 minutes on
+#   SEEDS="1 2 3 4", ROWS="10k 30k 50k", STAGE2=200k, JOBS=2, OPTIONS (agent options,
+#   default none) and EVAL_EVERY (table1_defaults --eval-every, default 0) come from the
+#   environment. One run of the 50k row takes 10-40 minutes on
 #   one core of the development machine.
 #   CHECKPOINT_EVERY=C (default unset) saves each run's agent to OUT/s<SEED>_<ROW>.ckpt.cac
 #   every C environment steps, and a run stopped part way continues from there (with the
@@ -33,6 +34,7 @@ run_one() {  # SEED ROW: one training into OUT/sSEED_ROW.csv, atomically
     if [[ -f $file ]] && grep -q ',stage2_end,' "$file"; then return 0; fi
     local args=(--seed "$1" --stage1 "$2" --stage2 "${STAGE2:-200k}")
     if [[ -n ${OPTIONS:-} ]]; then args+=(--options "$OPTIONS"); fi
+    if [[ -n ${EVAL_EVERY:-} ]]; then args+=(--eval-every "$EVAL_EVERY"); fi
     local ckpt="$out/s$1_$2.ckpt.cac"
     if [[ -z ${CHECKPOINT_EVERY:-} ]]; then
         # A checkpoint left from a run with CHECKPOINT_EVERY is not this run's.
@@ -41,15 +43,15 @@ run_one() {  # SEED ROW: one training into OUT/sSEED_ROW.csv, atomically
         return
     fi
     # A resumed run prints the lines still to come (and may repeat the last one): append,
-    # then keep each phase's last line.
+    # then keep the last line of each phase and stage-2 step.
     [[ -f $ckpt ]] || : > "$file.part"
     "$build/experiments/table1_defaults" "${args[@]}" --checkpoint "$ckpt" \
         --checkpoint-every "$CHECKPOINT_EVERY" >> "$file.part" || return
-    tac "$file.part" | awk -F, '!seen[$3]++' | tac > "$file.tmp" && mv "$file.tmp" "$file" &&
+    tac "$file.part" | awk -F, '!seen[$3 "," $4]++' | tac > "$file.tmp" && mv "$file.tmp" "$file" &&
         rm -f "$file.part" "$ckpt" "$ckpt.run"
 }
 export -f run_one
-export build out CHECKPOINT_EVERY
+export build out CHECKPOINT_EVERY EVAL_EVERY
 for r in $rows; do for s in $seeds; do echo "$s $r"; done; done |
     xargs -P "${JOBS:-2}" -n 2 bash -c 'run_one "$0" "$1"'
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Table I grid runner end to end at a tiny budget: two seeds of one row, the table, and a
 # second call that finds every run done and trains nothing; then --checkpoint, and the grid
-# continuing a stopped run with CHECKPOINT_EVERY.
+# continuing a stopped run with CHECKPOINT_EVERY; --eval-every.
 #   test_table1_defaults.sh BUILD_DIR WORK_DIR
 set -euo pipefail
 build=$1
@@ -100,3 +100,13 @@ f="$dir/grid_ck/s3_300.csv"
 [[ ! -e $f.part && ! -e $gck && ! -e $gck.run ]] ||
     fail "a finished run left its part file or checkpoint"
 grep -q "^| 300 | 3 | " "$dir/grid_ck.out" || fail "no table row for the continued run"
+
+# --eval-every: the curve's lines at every 1000 steps of stage 2 but the middle and the end,
+# and the run's own lines the same as without it (evaluating trains nothing).
+curve_args=(--seed 5 --stage1 700 --stage2 6000 --episodes 3 --options "$fast")
+"$prog" "${curve_args[@]}" >"$dir/plain.csv"
+"$prog" "${curve_args[@]}" --eval-every 1000 >"$dir/curve.csv"
+[[ $(grep stage2_at "$dir/curve.csv" | cut -d, -f4 | tr '\n' ' ') == "1000 2000 4000 5000 " ]] ||
+    fail "the curve's steps: $(grep stage2_at "$dir/curve.csv" | cut -d, -f4 | tr '\n' ' ')"
+[[ $(grep -v stage2_at "$dir/curve.csv" | cut -d, -f1-10) == $(cut -d, -f1-10 "$dir/plain.csv") ]] ||
+    fail "--eval-every changed the run"
