@@ -14,7 +14,8 @@
  *
  * Evaluation episodes come from an environment seeded E (default seed + 1000), apart from
  * the training environment's seed. --eval-every N adds a line `stage2_at` every N steps of
- * stage 2 (a multiple of the agent's progress_every, 1000 by default): the curve between
+ * stage 2 (N, half of the stage-2 budget and C below multiples of 1000, the agent's
+ * progress_every, which --options must then leave at its default): the curve between
  * the middle and the end. It evaluates from the progress callback with the deterministic
  * policy, which draws none of the agent's random numbers, so the run trains the same bits.
  * experiments/table1_defaults.sh runs the grid over seeds and rows.
@@ -64,11 +65,14 @@ static void usage(FILE *to) {
             "  --checkpoint FILE save the agent to FILE as it goes; continue from it if it\n"
             "                    exists (default: no checkpoint)\n"
             "  --checkpoint-every C  environment steps between saves (default 10000)\n"
-            "  --eval-every N    also evaluate every N steps of stage 2 (default 0: at the\n"
-            "                    middle and the end only)\n"
+            "  --eval-every N    also evaluate every N steps of stage 2, N a multiple of 1000\n"
+            "                    (default 0: at the middle and the end only)\n"
             "  --help            this text\n"
             "Whole numbers take a k or M suffix (10k = 10000).\n");
 }
+
+/* The agent's progress_every unless --options changes it. */
+enum { kProgressEvery = 1000 };
 
 /* 1 when the arguments are good, 0 after a message (bad usage), -1 for --help. */
 static int parse_args(int argc, char **argv, config *c) {
@@ -140,6 +144,17 @@ static int parse_args(int argc, char **argv, config *c) {
         return 0;
     }
     if (!c->eval_seed_set) c->eval_seed = c->seed + 1000;
+    /* The progress callback sees every 1000th step of a cac_train call (progress_every's
+     * default): the curve's steps are there only if every call starts on one. */
+    if (c->eval_every % kProgressEvery != 0 ||
+        (c->eval_every && ((c->stage2 / 2) % kProgressEvery != 0 ||
+                           (c->checkpoint && c->checkpoint_every % kProgressEvery != 0)))) {
+        fprintf(stderr,
+                "%s: --eval-every: N, half of --stage2 and --checkpoint-every must be multiples "
+                "of %d\n",
+                prog, kProgressEvery);
+        return 0;
+    }
     return 1;
 }
 

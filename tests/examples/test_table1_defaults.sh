@@ -110,3 +110,10 @@ curve_args=(--seed 5 --stage1 700 --stage2 6000 --episodes 3 --options "$fast")
     fail "the curve's steps: $(grep stage2_at "$dir/curve.csv" | cut -d, -f4 | tr '\n' ' ')"
 [[ $(grep -v stage2_at "$dir/curve.csv" | cut -d, -f1-10) == $(cut -d, -f1-10 "$dir/plain.csv") ]] ||
     fail "--eval-every changed the run"
+# Steps the progress callback never sees are refused, not left out of the curve.
+set +e
+"$prog" "${curve_args[@]}" --eval-every 1500 >/dev/null 2>"$dir/bad_every.err"
+status=$?
+set -e
+[[ $status -eq 2 ]] || fail "--eval-every 1500 exited $status, not 2"
+grep -q -- "--eval-every: N, half of --stage2" "$dir/bad_every.err" || fail "no message for --eval-every 1500"
