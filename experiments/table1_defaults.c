@@ -13,23 +13,27 @@
  *                                                                   (--help: the defaults)
  *
  * Evaluation episodes come from an environment seeded E (default seed + 1000), apart from
- * the training environment's seed. --eval-every N adds a line `stage2_at` every N steps of
- * stage 2 (N, half of the stage-2 budget and C below multiples of 1000, the agent's
- * progress_every, which --options must then leave at its default): the curve between
- * the middle and the end. It evaluates from the progress callback with the deterministic
- * policy, which draws none of the agent's random numbers, so the run trains the same bits.
- * experiments/table1_defaults.sh runs the grid over seeds and rows.
+ * the training environment's seed. experiments/table1_defaults.sh runs the grid over seeds
+ * and rows.
+ *
+ * --eval-every N adds a line `stage2_at` every N steps of stage 2, besides the middle and the
+ * end. N, half of the stage-2 budget and C below must be multiples of 1000, the agent's
+ * progress_every, which --options must then leave at its default. It evaluates from the
+ * progress callback with the deterministic policy, which draws none of the agent's random
+ * numbers, so the run trains the same bits.
  *
  * With --checkpoint the agent is saved to FILE (atomically) every C environment steps and
- * before each evaluation, and a run started with an existing FILE continues from it, printing
- * only the lines still to come. FILE.run records the arguments that shape the lines (seed,
- * budgets, episodes, evaluation seed, options); a run with other arguments refuses FILE. Each chunk
- * is a cac_train call, which starts a fresh episode, so a run with checkpoints is not the run
- * without them. The environment's state is not in the file: a resumed run trains on an environment
- * seeded seed * 1000003 + the steps done, so it does not replay the episodes it trained on. A run
- * stopped just after an evaluation prints its line again when resumed, with the same figures (the
- * file holds the agent it evaluated); one stopped between the save and the line prints the line it
- * missed. `seconds` counts from the start of the process.
+ * before each of the three phases' evaluations, and a run started with an existing FILE
+ * continues from it, printing only the lines still to come. FILE.run records the arguments
+ * that shape the training and the phases' lines (seed, budgets, episodes, evaluation seed,
+ * options); a run with other ones refuses FILE. Each chunk is a cac_train call, which starts
+ * a fresh episode, so a run with checkpoints is not the run without them. The environment's
+ * state is not in the file: a resumed run trains on an environment seeded seed * 1000003 +
+ * the steps done, so it does not replay the episodes it trained on. A run stopped just after
+ * a phase's evaluation prints its line again when resumed, with the same figures (the file
+ * holds the agent it evaluated); one stopped between the save and the line prints the line
+ * it missed. A `stage2_at` line comes before its chunk's save: a run stopped after it trains
+ * that chunk again and prints the line anew. `seconds` counts from the start of the process.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <getopt.h>

@@ -10,8 +10,8 @@
 #   BUILD_DIR  default build;  OUT the results folder, default table1_defaults_results.
 #   SEEDS="1 2 3 4", ROWS="10k 30k 50k", STAGE2=200k, JOBS=2, OPTIONS (agent options,
 #   default none) and EVAL_EVERY (table1_defaults --eval-every, default 0) come from the
-#   environment. One run of the 50k row takes 10-40 minutes on
-#   one core of the development machine.
+#   environment. Run times: docs/experiments/README.md ("Table I with the library's
+#   defaults").
 #   CHECKPOINT_EVERY=C (default unset) saves each run's agent to OUT/s<SEED>_<ROW>.ckpt.cac
 #   every C environment steps, and a run stopped part way continues from there (with the
 #   same SEEDS, STAGE2 and OPTIONS: table1_defaults refuses another run's checkpoint). Each chunk
