@@ -42,19 +42,19 @@ kill_after_stage1() {
         [[ -s $out ]] && break
         sleep 0.05
     done
-    sleep 0.3
+    sleep 0.2
     kill -9 "$pid" 2>/dev/null || fail "the run ended before it could be stopped"
     wait "$pid" 2>/dev/null || true
     [[ $(wc -l <"$out") -ge 1 ]] || fail "the stopped run printed no line"
 }
-phases_from() {  # STEP: the phases a run resumed at STEP prints (stage1 300, mid 20300, end 40300)
+phases_from() {  # STEP: the phases a run resumed at STEP prints (stage1 300, mid 50300, end 100300)
     local p=""
     (($1 <= 300)) && p+="stage1 "
-    (($1 <= 20300)) && p+="stage2_mid "
+    (($1 <= 50300)) && p+="stage2_mid "
     echo "${p}stage2_end "
 }
 ck="$dir/ck.cac"
-args=(--seed 3 --stage1 300 --stage2 40000 --episodes 2 --options "$fast" --checkpoint "$ck"
+args=(--seed 3 --stage1 300 --stage2 100000 --episodes 2 --options "$fast" --checkpoint "$ck"
       --checkpoint-every 1000)
 kill_after_stage1 "$dir/ck1.csv" "$prog" "${args[@]}"
 [[ -f $ck && -f $ck.run ]] || fail "no checkpoint or no $ck.run was written"
@@ -68,14 +68,14 @@ cmp -s "$ck" "$dir/ck_stopped.cac" || fail "a refused run changed the checkpoint
 "$prog" "${args[@]}" >"$dir/ck2.csv" 2>"$dir/ck2.err"
 at=$(sed -n 's/.*resuming from .* at \([0-9]*\) steps$/\1/p' "$dir/ck2.err")
 [[ -n $at ]] || fail "the second run did not resume: $(cat "$dir/ck2.err")"
-((at >= 300 && at < 40300)) || fail "resumed at $at steps, outside the run"
+((at >= 300 && at < 100300)) || fail "resumed at $at steps, outside the run"
 [[ $(cut -d, -f3 "$dir/ck2.csv" | tr '\n' ' ') == $(phases_from "$at") ]] ||
     fail "resumed at $at, the run printed $(cut -d, -f3 "$dir/ck2.csv" | tr '\n' ' ')"
 if ((at == 300)); then
     [[ $(head -1 "$dir/ck1.csv" | cut -d, -f1-10) == $(head -1 "$dir/ck2.csv" | cut -d, -f1-10) ]] ||
         fail "stage 1's line changed on resume"
 fi
-grep -q "^3,300,stage2_end,40000," "$dir/ck2.csv" || fail "no stage2_end line"
+grep -q "^3,300,stage2_end,100000," "$dir/ck2.csv" || fail "no stage2_end line"
 # A finished file: nothing left to train, the last line again with the same figures.
 "$prog" "${args[@]}" >"$dir/ck3.csv" 2>/dev/null
 [[ $(cut -d, -f1-10 "$dir/ck3.csv") == $(tail -1 "$dir/ck2.csv" | cut -d, -f1-10) ]] ||
@@ -86,10 +86,10 @@ grep -q "^3,300,stage2_end,40000," "$dir/ck2.csv" || fail "no stage2_end line"
 # that of the stopped run, and nothing else is left.
 mkdir -p "$dir/grid_ck"
 gck="$dir/grid_ck/s3_300.ckpt.cac"
-kill_after_stage1 "$dir/grid_ck/s3_300.csv.part" "$prog" --seed 3 --stage1 300 --stage2 40000 \
+kill_after_stage1 "$dir/grid_ck/s3_300.csv.part" "$prog" --seed 3 --stage1 300 --stage2 100000 \
     --options "$fast" --checkpoint "$gck" --checkpoint-every 1000
 cp "$dir/grid_ck/s3_300.csv.part" "$dir/grid_stopped.csv"
-SEEDS=3 STAGE2=40000 OPTIONS="$fast" CHECKPOINT_EVERY=1000 bash "$script" "$build" \
+SEEDS=3 STAGE2=100000 OPTIONS="$fast" CHECKPOINT_EVERY=1000 bash "$script" "$build" \
     "$dir/grid_ck" >"$dir/grid_ck.out" 2>"$dir/grid_ck.err"
 grep -q "resuming from $gck at" "$dir/grid_ck.err" || fail "the grid did not continue the stopped run"
 f="$dir/grid_ck/s3_300.csv"
