@@ -77,6 +77,7 @@ Agent::Agent(int obs_dim, int act_dim, const AgentConfig &config, uint64_t seed,
     actor_start_.resize(actor_params_.size());
     chk_act_.resize(size_t(act_dim) * B);
     chk_ref_act_.resize(size_t(act_dim) * B);
+    chk_start_act_.resize(size_t(act_dim) * B);
     for (auto &q : chk_q_) q.resize(B);
     actor_ws_ = MlpWorkspace(actor_layout_, B);
     alpha_adam_ = Adam(1, AdamConfig{config_.lr_alpha});

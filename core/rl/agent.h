@@ -88,7 +88,7 @@ struct StepCheckRefs {
     double safety_stage1 = 0.0;
     bool have_safety_start = false;
     double safety_start = 0.0;
-    bool have_distance_start = false;
+    bool have_distance_start = false;  // and then chk_start_act_ holds the start's actions
     double distance_start = 0.0;
 };
 
@@ -239,8 +239,9 @@ class Agent {
     void batch_actions(const float *params, float *act);
     // -mean over the batch of min_k Q1_k(s, a) for the actions in chk_act_.
     double batch_safety_loss_of_actions();
-    // RMS distance of the actions in chk_act_ from the stage-1 policy's in chk_ref_act_.
-    double batch_distance_from_stage1() const;
+    // RMS distance of the actions in `act` (batch x act_dim) from the stage-1 policy's in
+    // chk_ref_act_.
+    double batch_distance_from_stage1(const float *act) const;
     // Whether the step in actor_params_ passes the check (restrict_check, restrict_trust);
     // fills the references at the step's start in `refs` when it needs them.
     bool step_passes(StepCheckRefs &refs);
@@ -292,8 +293,8 @@ class Agent {
     Floats actor_stage1_;  // the actor when stage 2 began (restrict_check=stage1)
     Floats actor_start_;   // the actor before the current stage-2 step
     // Scratch of the step check and restrict_anchor: the deterministic actions, those of the
-    // stage-1 policy and the safety twins' values.
-    Floats chk_act_, chk_ref_act_, chk_q_[2];
+    // stage-1 policy, those at the step's start and the safety twins' values.
+    Floats chk_act_, chk_ref_act_, chk_start_act_, chk_q_[2];
     StepCheckCounters check_counters_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch

@@ -41,13 +41,13 @@ double Agent::batch_safety_loss_of_actions() {
     return loss / B;
 }
 
-double Agent::batch_distance_from_stage1() const {
+double Agent::batch_distance_from_stage1(const float *act) const {
     double sq = 0;
-    for (size_t i = 0; i < chk_act_.size(); ++i) {
-        const double d = double(chk_act_[i]) - chk_ref_act_[i];
+    for (size_t i = 0; i < chk_ref_act_.size(); ++i) {
+        const double d = double(act[i]) - chk_ref_act_[i];
         sq += d * d;
     }
-    return std::sqrt(sq / double(chk_act_.size()));
+    return std::sqrt(sq / double(chk_ref_act_.size()));
 }
 
 bool Agent::step_passes(StepCheckRefs &refs) {
@@ -56,13 +56,12 @@ bool Agent::step_passes(StepCheckRefs &refs) {
         // Inside the radius, or no farther out than the step's start: a policy that another
         // batch shows outside may still move back or along the boundary. Written so that a
         // NaN action fails.
-        const double d = batch_distance_from_stage1();
+        const double d = batch_distance_from_stage1(chk_act_.data());
         if (!(d <= config_.restrict_trust)) {
             if (!refs.have_distance_start) {
-                batch_actions(actor_start_.data(), chk_act_.data());
-                refs.distance_start = batch_distance_from_stage1();
+                batch_actions(actor_start_.data(), chk_start_act_.data());
+                refs.distance_start = batch_distance_from_stage1(chk_start_act_.data());
                 refs.have_distance_start = true;
-                batch_actions(actor_params_.data(), chk_act_.data());
             }
             if (!(d <= refs.distance_start)) return false;
         }
@@ -73,7 +72,11 @@ bool Agent::step_passes(StepCheckRefs &refs) {
     // A non-finite loss fails every comparison: such a step is never kept.
     if (refs.stage1 && loss <= refs.safety_stage1 + tol) return true;
     if (!refs.have_safety_start) {
-        batch_actions(actor_start_.data(), chk_act_.data());
+        // The start's actions: the trust region's, when it needed them, are the same numbers.
+        if (refs.have_distance_start)
+            copy_floats(chk_act_.data(), chk_start_act_.data(), chk_act_.size());
+        else
+            batch_actions(actor_start_.data(), chk_act_.data());
         refs.safety_start = batch_safety_loss_of_actions();
         refs.have_safety_start = true;
     }
