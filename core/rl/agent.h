@@ -88,8 +88,9 @@ struct StepCheckRefs {
     double safety_stage1 = 0.0;
     bool have_safety_start = false;
     double safety_start = 0.0;
-    bool have_distance_start = false;  // and then chk_start_act_ holds the start's actions
+    bool have_distance_start = false;
     double distance_start = 0.0;
+    bool have_start_actions = false;  // chk_start_act_ holds pi_det at the step's start
 };
 
 // What the stage-2 step check did (restrict_check): halvings of steps and steps refused
@@ -242,6 +243,8 @@ class Agent {
     // RMS distance of the actions in `act` (batch x act_dim) from the stage-1 policy's in
     // chk_ref_act_.
     double batch_distance_from_stage1(const float *act) const;
+    // pi_det(s) on the batch at the step's start (actor_start_), computed once per step.
+    const float *start_actions(StepCheckRefs &refs);
     // Whether the step in actor_params_ passes the check (restrict_check, restrict_trust);
     // fills the references at the step's start in `refs` when it needs them.
     bool step_passes(StepCheckRefs &refs);

@@ -50,6 +50,14 @@ double Agent::batch_distance_from_stage1(const float *act) const {
     return std::sqrt(sq / double(chk_ref_act_.size()));
 }
 
+const float *Agent::start_actions(StepCheckRefs &refs) {
+    if (!refs.have_start_actions) {
+        batch_actions(actor_start_.data(), chk_start_act_.data());
+        refs.have_start_actions = true;
+    }
+    return chk_start_act_.data();
+}
+
 bool Agent::step_passes(StepCheckRefs &refs) {
     batch_actions(actor_params_.data(), chk_act_.data());
     if (refs.trust) {
@@ -59,8 +67,7 @@ bool Agent::step_passes(StepCheckRefs &refs) {
         const double d = batch_distance_from_stage1(chk_act_.data());
         if (!(d <= config_.restrict_trust)) {
             if (!refs.have_distance_start) {
-                batch_actions(actor_start_.data(), chk_start_act_.data());
-                refs.distance_start = batch_distance_from_stage1(chk_start_act_.data());
+                refs.distance_start = batch_distance_from_stage1(start_actions(refs));
                 refs.have_distance_start = true;
             }
             if (!(d <= refs.distance_start)) return false;
@@ -72,11 +79,7 @@ bool Agent::step_passes(StepCheckRefs &refs) {
     // A non-finite loss fails every comparison: such a step is never kept.
     if (refs.stage1 && loss <= refs.safety_stage1 + tol) return true;
     if (!refs.have_safety_start) {
-        // The start's actions: the trust region's, when it needed them, are the same numbers.
-        if (refs.have_distance_start)
-            copy_floats(chk_act_.data(), chk_start_act_.data(), chk_act_.size());
-        else
-            batch_actions(actor_start_.data(), chk_act_.data());
+        copy_floats(chk_act_.data(), start_actions(refs), chk_act_.size());
         refs.safety_start = batch_safety_loss_of_actions();
         refs.have_safety_start = true;
     }
