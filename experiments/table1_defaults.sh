@@ -14,9 +14,9 @@
 #   defaults").
 #   CHECKPOINT_EVERY=C (default unset) saves each run's agent to OUT/s<SEED>_<ROW>.ckpt.cac
 #   every C environment steps, and a run stopped part way continues from there (with the
-#   same SEEDS, STAGE2 and OPTIONS: table1_defaults refuses another run's checkpoint). Each chunk
-#   is a training call of its own that starts a fresh episode, so these runs' figures are not
-#   those of the runs without checkpoints (docs/experiments/README.md's grids).
+#   same SEEDS, STAGE2 and OPTIONS: table1_defaults refuses another run's checkpoint). Each
+#   chunk is a training call of its own that starts a fresh episode, so these runs' figures
+#   are not those of the runs without checkpoints (docs/experiments/README.md's grids).
 set -euo pipefail
 if [[ ${1:-} == -h || ${1:-} == --help ]]; then
     sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"

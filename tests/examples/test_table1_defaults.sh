@@ -31,6 +31,8 @@ cmp -s "$dir/first.out" "$dir/second.out" || fail "the table changed on resume"
 # saved before each evaluation), and a phase it repeats has the same figures.
 prog="$build/experiments/table1_defaults"
 fast="warmup=100;batch=16;actor_hidden=32,32;critic_hidden=32,32"
+phases_of() { cut -d, -f3 "$@" | tr '\n' ' '; }  # a CSV's phases, space-separated
+figures() { cut -d, -f1-10 "$@"; }                 # its lines without the seconds
 # Starts PROG ARGS... with stdout to $1 and kills it once stage 1's line is out and another
 # chunk had time to finish; fails if the run ended before that.
 kill_after_stage1() {
@@ -69,16 +71,16 @@ cmp -s "$ck" "$dir/ck_stopped.cac" || fail "a refused run changed the checkpoint
 at=$(sed -n 's/.*resuming from .* at \([0-9]*\) steps$/\1/p' "$dir/ck2.err")
 [[ -n $at ]] || fail "the second run did not resume: $(cat "$dir/ck2.err")"
 ((at >= 300 && at < 100300)) || fail "resumed at $at steps, outside the run"
-[[ $(cut -d, -f3 "$dir/ck2.csv" | tr '\n' ' ') == $(phases_from "$at") ]] ||
-    fail "resumed at $at, the run printed $(cut -d, -f3 "$dir/ck2.csv" | tr '\n' ' ')"
+[[ $(phases_of "$dir/ck2.csv") == $(phases_from "$at") ]] ||
+    fail "resumed at $at, the run printed $(phases_of "$dir/ck2.csv")"
 if ((at == 300)); then
-    [[ $(head -1 "$dir/ck1.csv" | cut -d, -f1-10) == $(head -1 "$dir/ck2.csv" | cut -d, -f1-10) ]] ||
+    [[ $(head -1 "$dir/ck1.csv" | figures) == $(head -1 "$dir/ck2.csv" | figures) ]] ||
         fail "stage 1's line changed on resume"
 fi
 grep -q "^3,300,stage2_end,100000," "$dir/ck2.csv" || fail "no stage2_end line"
 # A finished file: nothing left to train, the last line again with the same figures.
 "$prog" "${args[@]}" >"$dir/ck3.csv" 2>/dev/null
-[[ $(cut -d, -f1-10 "$dir/ck3.csv") == $(tail -1 "$dir/ck2.csv" | cut -d, -f1-10) ]] ||
+[[ $(figures "$dir/ck3.csv") == $(tail -1 "$dir/ck2.csv" | figures) ]] ||
     fail "a finished checkpoint trained again or printed another line"
 
 # The grid with CHECKPOINT_EVERY continues a run stopped as above (the same command the
@@ -93,9 +95,9 @@ SEEDS=3 STAGE2=100000 OPTIONS="$fast" CHECKPOINT_EVERY=1000 bash "$script" "$bui
     "$dir/grid_ck" >"$dir/grid_ck.out" 2>"$dir/grid_ck.err"
 grep -q "resuming from $gck at" "$dir/grid_ck.err" || fail "the grid did not continue the stopped run"
 f="$dir/grid_ck/s3_300.csv"
-[[ $(cut -d, -f3 "$f" | tr '\n' ' ') == "stage1 stage2_mid stage2_end " ]] ||
+[[ $(phases_of "$f") == "stage1 stage2_mid stage2_end " ]] ||
     fail "the continued grid run has not its three phases once each: $(cat "$f")"
-[[ $(head -1 "$f" | cut -d, -f1-10) == $(head -1 "$dir/grid_stopped.csv" | cut -d, -f1-10) ]] ||
+[[ $(head -1 "$f" | figures) == $(head -1 "$dir/grid_stopped.csv" | figures) ]] ||
     fail "stage 1's figures changed on resume"
 [[ ! -e $f.part && ! -e $gck && ! -e $gck.run ]] ||
     fail "a finished run left its part file or checkpoint"
@@ -108,7 +110,7 @@ curve_args=(--seed 5 --stage1 700 --stage2 6000 --episodes 3 --options "$fast")
 "$prog" "${curve_args[@]}" --eval-every 1000 >"$dir/curve.csv"
 [[ $(grep stage2_at "$dir/curve.csv" | cut -d, -f4 | tr '\n' ' ') == "1000 2000 4000 5000 " ]] ||
     fail "the curve's steps: $(grep stage2_at "$dir/curve.csv" | cut -d, -f4 | tr '\n' ' ')"
-[[ $(grep -v stage2_at "$dir/curve.csv" | cut -d, -f1-10) == $(cut -d, -f1-10 "$dir/plain.csv") ]] ||
+[[ $(grep -v stage2_at "$dir/curve.csv" | figures) == $(figures "$dir/plain.csv") ]] ||
     fail "--eval-every changed the run"
 # Steps the progress callback never sees are refused, not left out of the curve.
 set +e
