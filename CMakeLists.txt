@@ -81,7 +81,7 @@ cac_layer(sim sim
           registry.cpp
   SEES core/common LINKS cac_common)
 cac_layer(loop core/loop
-  SOURCES calibrate.cpp calibration_stats.cpp certify.cpp trainer.cpp
+  SOURCES calibrate.cpp calibration_stats.cpp certify.cpp stage2_gate.cpp trainer.cpp
   SEES core/common core/nn core/rl sim LINKS cac_rl cac_sim)
 # Only the matrix products use Eigen and only the AUV pool uses FCL.
 target_link_libraries(cac_nn PRIVATE Eigen3::Eigen)

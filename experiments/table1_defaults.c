@@ -5,7 +5,7 @@
  * the last one: no snapshot is selected. One CSV line per evaluation goes to stdout:
  *
  *   seed,stage1_steps,phase,stage2_steps,safe_rate,goal_rate,mean_length,
- *   mean_initial_certificate,check_backtracks,check_rejected,seconds
+ *   mean_initial_certificate,check_backtracks,check_rejected,gate_tests,gate_rejections,seconds
  *
  *   table1_defaults --seed N --stage1 STEPS [--stage2 STEPS] [--episodes K]
  *                   [--options "key=value;..."] [--eval-seed E]
@@ -172,9 +172,10 @@ static int report(cac_agent *agent, const config *c, const char *phase,
                        check(cac_agent_stats_sized(agent, &s, sizeof s), "cac_agent_stats");
     cac_env_destroy(eval);
     if (failed) return 1;
-    printf("%llu,%llu,%s,%llu,%.4f,%.4f,%.1f,%.4f,%llu,%llu,%.0f\n", c->seed, c->stage1, phase,
-           stage2_done, r.safe_rate, r.goal_rate, r.mean_length, r.mean_initial_certificate,
+    printf("%llu,%llu,%s,%llu,%.4f,%.4f,%.1f,%.4f,%llu,%llu,%llu,%llu,%.0f\n", c->seed, c->stage1,
+           phase, stage2_done, r.safe_rate, r.goal_rate, r.mean_length, r.mean_initial_certificate,
            (unsigned long long)s.check_backtracks, (unsigned long long)s.check_rejected,
+           (unsigned long long)s.gate_tests, (unsigned long long)s.gate_rejections,
            now_seconds() - started);
     fflush(stdout);
     return 0;

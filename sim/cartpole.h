@@ -54,6 +54,10 @@ class CartPole : public Env {
     // Table I's 200k stage-2 steps: at a constant rate the policy goes on moving with the
     // critics' noise after it reaches the target and can leave the band late (docs/stage2-step.md).
     int64_t stage2_rate_decay() const override { return 200000; }
+    // Between Table I's evaluations the last policy swings between safe and failing on every
+    // episode, unseen by Q1 on replayed states (docs/stage2-step.md): the gate tests it on
+    // the environment itself.
+    int64_t stage2_gate_episodes() const override { return 50; }
 
     // The restorable state is (x, v, theta, omega); a state beyond the thresholds (one that
     // terminates) is outside the world.

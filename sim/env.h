@@ -53,6 +53,8 @@ class Env {
     // The stage-2 gradient steps over which the actor's rate should fall to 0 (0: keep it
     // constant, the paper's).
     virtual int64_t stage2_rate_decay() const { return 0; }
+    // Test episodes of cac_train's stage-2 safety gate (0: none, the paper's training).
+    virtual int64_t stage2_gate_episodes() const { return 0; }
 
     // The environment's own state as doubles (pose, velocities, layout, goal, whatever its
     // step depends on): state_size() values, 0 when it has none (a host environment without

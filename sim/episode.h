@@ -50,6 +50,9 @@ class Episode {
     // Lets a running episode go on past the time limit: the step count restarts at 0. For
     // certification and calibration rollouts, whose horizon is their own.
     void restart_clock() { steps_ = 0; }
+    // Reseeds the generator the episode seeds come from (the stage-2 gate draws its test
+    // starts from a stream apart from training's, then restores the state).
+    void reseed(uint64_t seed) { rng_.reseed(seed); }
 
     bool running() const { return running_; }
     uint32_t steps() const { return steps_; }

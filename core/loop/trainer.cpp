@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/common/error.h"
+#include "core/loop/stage2_gate.h"
 
 namespace cac {
 namespace {
@@ -74,14 +75,17 @@ void fill_stats(const Agent &agent, cac_train_stats *s) {
     s->refused_steps = c.refused_steps;
     s->check_backtracks = agent.check_counters().backtracks;
     s->check_rejected = agent.check_counters().rejected;
+    s->gate_tests = agent.gate_counters().tests;
+    s->gate_rejections = agent.gate_counters().rejections;
 }
 
 void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_progress_fn progress,
            void *user) {
     check_dims(agent, env);
-    agent.resolve_env_defaults(
-        EnvDefaults{env.env().observation_scale(), env.env().max_safe_lyapunov(),
-                    env.env().lyapunov_power(), env.env().stage2_rate_decay()});
+    agent.resolve_env_defaults(EnvDefaults{
+        env.env().observation_scale(), env.env().max_safe_lyapunov(), env.env().lyapunov_power(),
+        env.env().stage2_rate_decay(), env.env().stage2_gate_episodes()});
+    Stage2Gate gate(agent, env, stage);  // before set_stage: a refused gate changes nothing
     agent.set_stage(stage);
     const size_t O = env.obs_dim(), A = env.act_dim();
     std::vector<float> obs(O), next_obs(O), action(A);
@@ -90,6 +94,9 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
     cac_train_stats stats = {};
     const auto started = std::chrono::steady_clock::now();
     env.reset(obs.data());
+    if (gate.active() && env_steps > 0) gate.begin(obs.data());
+    const uint64_t gate_every = uint64_t(cfg.stage2_gate_every);
+    bool gate_due = false;  // a step since the gate's last test
     bool episode_safe = true;
     double ret1 = 0, ret2 = 0;
     for (uint64_t t = 0; t < env_steps; ++t) {
@@ -120,6 +127,11 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
             c.env_steps % uint64_t(cfg.steps_per_update) == 0)
             for (int u = 0; u < cfg.updates_per_step; ++u) agent.gradient_step();
         const bool last = t + 1 == env_steps;
+        gate_due = gate.active();
+        if (gate_due && (last || (t + 1) % gate_every == 0)) {
+            gate.check(obs.data());
+            gate_due = false;
+        }
         if (progress && (last || (t + 1) % uint64_t(cfg.progress_every) == 0)) {
             fill_stats(agent, &stats);
             recent.fill(&stats);
@@ -127,7 +139,8 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
             if (progress(user, &stats) != 0) break;
         }
     }
-    agent.publish_now();  // queries answer for the weights training ended with
+    if (gate_due) gate.check(obs.data());  // the host stopped the call between tests
+    agent.publish_now();                   // queries answer for the weights training ended with
 }
 
 cac_eval_result evaluate(Agent &agent, sim::Episode &env, uint32_t episodes) {

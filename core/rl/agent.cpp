@@ -151,9 +151,10 @@ void Agent::resolve_env_defaults(const EnvDefaults &env) {
     if (config_.unsafe_terminal_lyapunov_auto)
         text += ";unsafe_terminal_lyapunov=" +
                 format_double(env.max_safe_lyapunov >= 0 ? env.max_safe_lyapunov : -1.0);
-    // A schedule changes no stored data, so it resolves whenever it is still auto.
+    // A schedule and the gate change no stored data, so they resolve whenever still auto.
     if (config_.lr_actor_stage2_decay_auto)
         text += ";lr_actor_stage2_decay=" + std::to_string(env.lr_actor_stage2_decay);
+    if (config_.stage2_gate_auto) text += ";stage2_gate=" + std::to_string(env.stage2_gate);
     // Only the resolved keys are written: queries on other threads read the rest of the
     // config meanwhile (the observation scale they read from the published snapshot, which
     // publish_now() brings up to date).
@@ -167,6 +168,8 @@ void Agent::resolve_env_defaults(const EnvDefaults &env) {
     config_.unsafe_terminal_lyapunov_auto = next.unsafe_terminal_lyapunov_auto;
     config_.lr_actor_stage2_decay = next.lr_actor_stage2_decay;
     config_.lr_actor_stage2_decay_auto = next.lr_actor_stage2_decay_auto;
+    config_.stage2_gate = next.stage2_gate;
+    config_.stage2_gate_auto = next.stage2_gate_auto;
     config_.canonical = std::move(next.canonical);
     publish_now();
 }
@@ -189,6 +192,23 @@ void Agent::publish_after_step() {
     const TwinCritic &c = critic_[0];
     if (board_.publish(actor_params_, c.params, c.half, c.half_ok, config_.obs_scale))
         steps_since_publish_ = 0;
+}
+
+void Agent::save_actor(ActorSnapshot &out) const {
+    out.params = actor_params_;  // same sizes after the first: no allocation
+    out.m = actor_adam2_.m();
+    out.v = actor_adam2_.v();
+    out.adam_steps = actor_adam2_.steps();
+}
+
+void Agent::restore_actor(const ActorSnapshot &in) {
+    if (in.params.size() != actor_params_.size() || in.m.size() != actor_adam2_.size())
+        fail(CAC_ERR_INTERNAL, "restore_actor: a snapshot of another agent");
+    actor_params_ = in.params;
+    actor_adam2_.m() = in.m;
+    actor_adam2_.v() = in.v;
+    actor_adam2_.set_steps(in.adam_steps);
+    publish_now();
 }
 
 void Agent::set_stage(int stage) {

@@ -99,12 +99,25 @@ struct StepCheckCounters {
     uint64_t backtracks = 0, rejected = 0;
 };
 
+// What cac_train's stage-2 gate did (core/loop/stage2_gate.h): tests of the actor, and tests
+// after which it was put back to the last accepted one.
+struct GateCounters {
+    uint64_t tests = 0, rejections = 0;
+};
+
+// The actor and its stage-2 optimizer, for the gate to put back.
+struct ActorSnapshot {
+    Floats params, m, v;
+    uint64_t adam_steps = 0;
+};
+
 // What an environment knows of its own scales (sim/env.h), for the keys left at auto.
 struct EnvDefaults {
     std::vector<double> obs_scale;    // empty: none known
     double max_safe_lyapunov = -1.0;  // negative: not known
     double lyapunov_power = 1.0;
     int64_t lr_actor_stage2_decay = 0;  // 0: a constant stage-2 rate
+    int64_t stage2_gate = 0;            // 0: no stage-2 gate
 };
 
 class Agent {
@@ -120,6 +133,12 @@ class Agent {
     double alpha() const;
     const AgentCounters &counters() const { return counters_; }
     const StepCheckCounters &check_counters() const { return check_counters_; }
+    GateCounters &gate_counters() { return gate_counters_; }
+    const GateCounters &gate_counters() const { return gate_counters_; }
+    // Copies the actor and its stage-2 optimizer into `out` (sized on first use only).
+    void save_actor(ActorSnapshot &out) const;
+    // Puts them back from a save_actor of this agent and publishes them.
+    void restore_actor(const ActorSnapshot &in);
     AgentCounters &counters() { return counters_; }
     const TwinCritic &safety_critic() const { return critic_[0]; }
     const TwinCritic &navigation_critic() const { return critic_[1]; }
@@ -299,6 +318,7 @@ class Agent {
     // stage-1 policy, those at the step's start and the safety twins' values.
     Floats chk_act_, chk_ref_act_, chk_start_act_, chk_q_[2];
     StepCheckCounters check_counters_;
+    GateCounters gate_counters_;
     uint64_t stage2_steps_ = 0;  // gradient steps taken in stage 2
     MlpWorkspace actor_ws_;      // training batch
     MlpWorkspace actor_ws_one_;  // act()

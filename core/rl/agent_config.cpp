@@ -22,7 +22,7 @@ double AgentConfig::navigation_lyapunov(double l) const {
 
 bool AgentConfig::has_auto_keys() const {
     return obs_scale_auto || unsafe_terminal_lyapunov_auto || lyapunov_power_auto ||
-           lr_actor_stage2_decay_auto;
+           lr_actor_stage2_decay_auto || stage2_gate_auto;
 }
 
 double AgentConfig::stage2_actor_rate(uint64_t stage2_steps) const {

@@ -49,6 +49,14 @@ struct AgentConfig {
     bool lr_actor_stage2_decay_auto{};
     // The stage-2 actor rate after `stage2_steps` stage-2 gradient steps.
     double stage2_actor_rate(uint64_t stage2_steps) const;
+    // If > 0, cac_train's stage-2 safety gate (core/loop/stage2_gate.h): every
+    // stage2_gate_every environment steps the deterministic policy runs this many test
+    // episodes of the training environment from start states fixed for the call, and an
+    // actor that keeps fewer of them safe than the last accepted one is put back to it.
+    int64_t stage2_gate{};
+    // stage2_gate=auto (default): the environment's, resolved at each cac_train while auto.
+    bool stage2_gate_auto{};
+    int64_t stage2_gate_every{};
     double alpha_init{};
     double target_entropy{};
     double alpha0{}, beta0{};

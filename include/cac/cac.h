@@ -39,6 +39,11 @@
  *   lr_actor_stage2_decay=auto if > 0, the stage-2 rate falls linearly to 0 over this many
  *                              stage-2 gradient steps; auto: the environment's (cartpole
  *                              200000, else 0) (experimental)
+ *   stage2_gate=auto           if > 0, cac_train tests the stage-2 policy on this many
+ *                              episodes every stage2_gate_every steps and puts back an actor
+ *                              that keeps fewer safe than the last accepted one; auto: the
+ *                              environment's (cartpole 50, else 0) (experimental)
+ *   stage2_gate_every=2000     environment steps between the gate's tests (experimental)
  *   lr_critic=0.0003           Adam rate of the critics
  *   lr_alpha=0.0003            Adam rate of the entropy temperature
  *   alpha_init=1               initial entropy temperature
@@ -241,6 +246,8 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
     /* ---- added in 0.3 ---- */
     uint64_t check_backtracks; /* stage-2 steps halved by restrict_check, each halving counted */
     uint64_t check_rejected;   /* stage-2 steps not taken: no halving passed restrict_check */
+    uint64_t gate_tests;       /* stage-2 gate tests of the actor (stage2_gate) */
+    uint64_t gate_rejections;  /* of them, those that put the actor back to the last accepted */
 } cac_train_stats;
 
 /* Called by cac_train every `progress_every` environment steps (default 1000) and at its

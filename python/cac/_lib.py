@@ -82,7 +82,8 @@ class TrainStats(Structure):
                 ("elapsed_seconds", c_double), ("call_steps", c_uint64),
                 ("call_steps_total", c_uint64),
                 # added in 0.3
-                ("check_backtracks", c_uint64), ("check_rejected", c_uint64)]
+                ("check_backtracks", c_uint64), ("check_rejected", c_uint64),
+                ("gate_tests", c_uint64), ("gate_rejections", c_uint64)]
 
 
 # The struct grows at its end; these fields are those of 0.1, all a library writes when it

@@ -1,7 +1,8 @@
 /* cac_train and cac_evaluate through the C ABI: argument and dimension errors change neither
  * agent nor environment; progress callbacks come at the documented steps and a nonzero return
- * stops training; failing host callbacks are errors and leave both usable; stage 2 cannot go
- * back to stage 1, and a trade-off agent has no stage 2. */
+ * stops training; failing host callbacks are errors and leave both usable; the stage-2 gate
+ * refuses an environment without state; stage 2 cannot go back to stage 1, and a trade-off
+ * agent has no stage 2. */
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -103,6 +104,20 @@ static void test_train_evaluate(void) {
     /* and the agent and environment remain usable */
     EXPECT_OK(cac_train(a, pt, 1, 20, NULL, NULL));
     EXPECT_OK(cac_evaluate(a, pt, 1, &ev));
+
+    /* the stage-2 gate needs an environment whose state it can restore: refused, naming the
+     * key, and the agent is still in stage 1 */
+    EXPECT_OK(cac_agent_set_options(a, "stage2_gate=4"));
+    EXPECT_OK(cac_agent_stats(a, &st));
+    {
+        const uint64_t steps = st.env_steps;
+        EXPECT_ERR(CAC_ERR_BAD_STATE, "stage2_gate", cac_train(a, pt, 2, 20, NULL, NULL));
+        EXPECT_OK(cac_agent_get_stage(a, &stage));
+        CHECK(stage == 1);
+        EXPECT_OK(cac_agent_stats(a, &st));
+        CHECK(st.env_steps == steps);
+    }
+    EXPECT_OK(cac_agent_set_options(a, "stage2_gate=auto")); /* a host environment's: none */
 
     /* stage 2, then stage 1 is refused by cac_train too */
     EXPECT_OK(cac_train(a, pt, 2, 20, NULL, NULL));

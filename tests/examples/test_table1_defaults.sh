@@ -32,7 +32,7 @@ cmp -s "$dir/first.out" "$dir/second.out" || fail "the table changed on resume"
 prog="$build/experiments/table1_defaults"
 fast="warmup=100;batch=16;actor_hidden=32,32;critic_hidden=32,32"
 phases_of() { cut -d, -f3 "$@" | tr '\n' ' '; }  # a CSV's phases, space-separated
-figures() { cut -d, -f1-10 "$@"; }                 # its lines without the seconds
+figures() { cut -d, -f1-12 "$@"; }                 # its lines without the seconds
 # Starts PROG ARGS... with stdout to $1 and kills it once stage 1's line is out and another
 # chunk had time to finish; fails if the run ended before that.
 kill_after_stage1() {

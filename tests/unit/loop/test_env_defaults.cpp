@@ -1,6 +1,6 @@
 // The agent keys left at auto take what the environment knows of itself at the first
-// cac_train (core/loop/trainer.cpp): obs_scale, lyapunov_power, unsafe_terminal_lyapunov and
-// lr_actor_stage2_decay.
+// cac_train (core/loop/trainer.cpp): obs_scale, lyapunov_power, unsafe_terminal_lyapunov,
+// lr_actor_stage2_decay and stage2_gate.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,6 +12,7 @@
 #include "core/common/serialize.h"
 #include "core/loop/trainer.h"
 #include "core/rl/agent.h"
+#include "core/rl/agent_options.h"
 #include "sim/cartpole.h"
 #include "sim/registry.h"
 
@@ -152,11 +153,43 @@ TEST(EnvDefaults, StageTwoRateScheduleComesFromTheEnvironment) {
     EXPECT_EQ(p->config().lr_actor_stage2_decay, 0);
 }
 
+TEST(EnvDefaults, StageTwoGateComesFromTheEnvironment) {
+    auto a = make_agent(kTiny);
+    EXPECT_TRUE(a->config().stage2_gate_auto);
+    EXPECT_EQ(a->config().stage2_gate, 0);
+    train_a_little(*a);
+    EXPECT_FALSE(a->config().stage2_gate_auto);
+    EXPECT_EQ(a->config().stage2_gate, 50);
+    EXPECT_EQ(a->config().stage2_gate_every, 2000);
+    EXPECT_NE(a->config().canonical.find("stage2_gate=50;"), std::string::npos);
+    std::vector<uint8_t> file;
+    a->save(file);
+    EXPECT_EQ(Agent::load_file(file)->config().stage2_gate, 50);
+
+    auto u = std::make_unique<Agent>(17, 1, parse_agent_config(kTiny, 17, 1), 3);
+    auto pool = sim::make_builtin("auv_pool", "", 5);
+    train(*u, *pool, 1, 20, nullptr, nullptr);
+    EXPECT_EQ(u->config().stage2_gate, 0);
+
+    // An explicit value stays; auto set again on a live agent resolves at the next call.
+    auto e = make_agent(std::string(kTiny) + ";stage2_gate=0");
+    train_a_little(*e);
+    EXPECT_EQ(e->config().stage2_gate, 0);
+    e->set_options("stage2_gate=auto;stage2_gate_every=500");
+    train_a_little(*e);
+    EXPECT_EQ(e->config().stage2_gate, 50);
+    EXPECT_EQ(e->config().stage2_gate_every, 500);
+    // Files of formats before the key trained without a gate.
+    EXPECT_NE(migrate_agent_options("gamma=0.99", 2).find("stage2_gate=0"), std::string::npos);
+}
+
 TEST(EnvDefaults, BadValuesNameTheKey) {
-    for (const char *bad : {"obs_scale=1,2", "obs_scale=fast", "unsafe_terminal_lyapunov=-3",
-                            "unsafe_terminal_lyapunov=soon", "lyapunov_power=0", "lyapunov_power=5",
-                            "lyapunov_power=sqrt", "lr_actor_stage2_decay=soon",
-                            "lr_actor_stage2_decay=-1", "lr_actor_stage2_decay=1.5"}) {
+    for (const char *bad :
+         {"obs_scale=1,2", "obs_scale=fast", "unsafe_terminal_lyapunov=-3",
+          "unsafe_terminal_lyapunov=soon", "lyapunov_power=0", "lyapunov_power=5",
+          "lyapunov_power=sqrt", "lr_actor_stage2_decay=soon", "lr_actor_stage2_decay=-1",
+          "lr_actor_stage2_decay=1.5", "stage2_gate=-1", "stage2_gate=5000", "stage2_gate=many",
+          "stage2_gate_every=0"}) {
         try {
             parse_agent_config(bad, 4, 1);
             ADD_FAILURE() << bad << " was accepted";

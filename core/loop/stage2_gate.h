@@ -1,0 +1,52 @@
+// cac_train's stage-2 safety gate (agent keys stage2_gate, stage2_gate_every). The step
+// check guards Q1 on replayed states, and Q1 sees about 1 / (1 - gamma) steps ahead: a
+// policy that drifts into the wall later passes it. The gate tests the policy itself: its
+// deterministic actions on test episodes of the training environment, from start states
+// drawn once per call from a stream apart from training's. An actor that keeps fewer of
+// them safe than the last accepted one is put back to that one (with its stage-2 optimizer
+// state); otherwise it becomes the accepted one. So within a call the number of safe test
+// episodes never falls, and the call ends on an accepted actor.
+#ifndef CAC_CORE_STAGE2_GATE_H
+#define CAC_CORE_STAGE2_GATE_H
+
+#include <cstdint>
+#include <vector>
+
+#include "core/rl/agent.h"
+#include "sim/episode.h"
+
+namespace cac {
+
+class Stage2Gate {
+  public:
+    // Active for a call of `stage` 2 with stage2_gate > 0; then the environment must have a
+    // state (else BAD_STATE naming the key), and begin() needs a running episode.
+    Stage2Gate(Agent &agent, sim::Episode &env, int stage);
+    bool active() const { return episodes_ > 0; }
+
+    // Draws the start states and tests the current actor, the first accepted one. The
+    // training episode goes on afterwards as if nothing ran; obs is its observation.
+    void begin(float *obs);
+    // Tests the current actor and keeps or puts it back (allocation-free).
+    void check(float *obs);
+    // Safe test episodes of the accepted actor, of episodes().
+    uint32_t accepted_safe() const { return accepted_safe_; }
+    uint32_t episodes() const { return episodes_; }
+
+  private:
+    // Safe test episodes of the current actor, stopping once more than `allowed` failed.
+    uint32_t safe_episodes(uint32_t allowed);
+    bool safe_episode(uint32_t k);
+
+    Agent &agent_;
+    sim::Episode &env_;
+    uint32_t episodes_ = 0, accepted_safe_ = 0;
+    size_t state_size_ = 0;
+    std::vector<double> starts_, training_;  // episodes_ start states; the training episode's
+    std::vector<float> obs_, next_obs_, action_;
+    ActorSnapshot accepted_;
+};
+
+}  // namespace cac
+
+#endif

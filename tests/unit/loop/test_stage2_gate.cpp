@@ -1,0 +1,205 @@
+// cac_train's stage-2 safety gate (core/loop/stage2_gate.h): an actor that keeps fewer test
+// episodes safe than the last accepted one is put back to it, optimizer state included, and
+// the training episode goes on as if the tests had not run.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/common/error.h"
+#include "core/loop/stage2_gate.h"
+#include "core/loop/trainer.h"
+#include "core/rl/agent.h"
+#include "sim/registry.h"
+
+namespace cac {
+namespace {
+
+const char *kTiny = "actor_hidden=8;critic_hidden=8;batch=8;warmup=100";
+// Short episodes from near the upright centre: a zero action stays safe for all 20 steps,
+// a saturated push tips the pole over in about ten.
+const char *kShortEpisodes = "max_steps=20;reset_scale=0.05";
+
+std::unique_ptr<Agent> make_agent(const std::string &options) {
+    return std::make_unique<Agent>(4, 1, parse_agent_config(options.c_str(), 4, 1), 3);
+}
+
+// Deterministic action tanh(mean) with the mean fixed at `mean` for every observation.
+void set_constant_actor(Agent &a, float mean) {
+    Floats &p = a.actor_params_for_test();
+    std::fill(p.begin(), p.end(), 0.0f);
+    const MlpLayout &l = a.actor_layout();
+    p[l.bias_offset(l.layers() - 1)] = mean;  // output 0 is the mean, 1 the log std
+}
+
+std::vector<double> state_of(const sim::Episode &env) {
+    std::vector<double> s(env.state_size());
+    env.get_state(s.data());
+    return s;
+}
+
+bool same_snapshot(const ActorSnapshot &x, const ActorSnapshot &y) {
+    return x.params == y.params && x.m == y.m && x.v == y.v && x.adam_steps == y.adam_steps;
+}
+
+struct GateSetup {
+    std::unique_ptr<Agent> agent = make_agent(std::string(kTiny) + ";stage2_gate=8");
+    std::unique_ptr<sim::Episode> env = sim::make_builtin("cartpole", kShortEpisodes, 5);
+    std::vector<float> obs = std::vector<float>(4);
+
+    GateSetup() {
+        // Some stage-2 training first, so that the stage-2 optimizer has moments to keep.
+        auto warm = sim::make_builtin("cartpole", kShortEpisodes, 6);
+        train(*agent, *warm, 2, 300, nullptr, nullptr);
+        agent->gate_counters() = GateCounters{};
+        env->reset(obs.data());
+        float action = 0.0f, next[4];
+        for (int k = 0; k < 3; ++k) env->step(&action, next);  // a training episode under way
+        std::copy(next, next + 4, obs.begin());
+    }
+};
+
+TEST(Stage2Gate, PutsBackAnActorThatKeepsFewerEpisodesSafe) {
+    GateSetup g;
+    set_constant_actor(*g.agent, 0.0f);
+    Stage2Gate gate(*g.agent, *g.env, 2);
+    ASSERT_TRUE(gate.active());
+    EXPECT_EQ(gate.episodes(), 8u);
+    const std::vector<double> training = state_of(*g.env);
+    const std::vector<float> obs = g.obs;
+    gate.begin(g.obs.data());
+    EXPECT_EQ(gate.accepted_safe(), 8u);
+    EXPECT_EQ(state_of(*g.env), training);
+    EXPECT_EQ(g.obs, obs);
+
+    ActorSnapshot accepted, now;
+    g.agent->save_actor(accepted);
+    g.agent->gradient_step();  // moves the optimizer's moments and step count
+    set_constant_actor(*g.agent, 10.0f);
+    g.agent->save_actor(now);
+    ASSERT_FALSE(same_snapshot(now, accepted));
+    gate.check(g.obs.data());
+    g.agent->save_actor(now);
+    EXPECT_TRUE(same_snapshot(now, accepted));
+    EXPECT_EQ(g.agent->gate_counters().tests, 1u);
+    EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
+    EXPECT_EQ(gate.accepted_safe(), 8u);
+    // The training episode goes on from where it was.
+    EXPECT_EQ(state_of(*g.env), training);
+    EXPECT_EQ(g.obs, obs);
+    float action = 0.0f, next[4];
+    EXPECT_NO_THROW(g.env->step(&action, next));
+}
+
+TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
+    GateSetup g;
+    set_constant_actor(*g.agent, 0.0f);
+    Stage2Gate gate(*g.agent, *g.env, 2);
+    gate.begin(g.obs.data());
+    ASSERT_EQ(gate.accepted_safe(), 8u);
+    set_constant_actor(*g.agent, 0.01f);  // a tenth of a newton: as safe over 20 steps
+    ActorSnapshot second, now;
+    g.agent->save_actor(second);
+    gate.check(g.obs.data());
+    g.agent->save_actor(now);
+    EXPECT_TRUE(same_snapshot(now, second));
+    EXPECT_EQ(g.agent->gate_counters().rejections, 0u);
+
+    set_constant_actor(*g.agent, -10.0f);
+    gate.check(g.obs.data());
+    g.agent->save_actor(now);
+    EXPECT_TRUE(same_snapshot(now, second));  // the latest accepted, not the first
+    EXPECT_EQ(g.agent->gate_counters().tests, 2u);
+    EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
+    // The counters are the agent's: a checkpoint keeps them.
+    std::vector<uint8_t> file;
+    g.agent->save(file);
+    EXPECT_EQ(Agent::load_file(file)->gate_counters().rejections, 1u);
+}
+
+TEST(Stage2Gate, AnUnsafeStartAcceptsAnythingAndThenRatchets) {
+    GateSetup g;
+    set_constant_actor(*g.agent, 10.0f);
+    Stage2Gate gate(*g.agent, *g.env, 2);
+    gate.begin(g.obs.data());
+    EXPECT_EQ(gate.accepted_safe(), 0u);
+    set_constant_actor(*g.agent, -10.0f);
+    gate.check(g.obs.data());  // no worse: accepted
+    EXPECT_EQ(g.agent->gate_counters().rejections, 0u);
+    set_constant_actor(*g.agent, 0.0f);
+    gate.check(g.obs.data());
+    EXPECT_EQ(gate.accepted_safe(), 8u);
+    set_constant_actor(*g.agent, 10.0f);
+    gate.check(g.obs.data());
+    EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
+    const MlpLayout &l = g.agent->actor_layout();
+    EXPECT_EQ(g.agent->actor_params()[l.bias_offset(l.layers() - 1)], 0.0f);
+}
+
+TEST(Stage2Gate, IsOffInStageOneAndWithoutEpisodes) {
+    GateSetup g;
+    EXPECT_FALSE(Stage2Gate(*g.agent, *g.env, 1).active());
+    auto off = make_agent(std::string(kTiny) + ";stage2_gate=0");
+    EXPECT_FALSE(Stage2Gate(*off, *g.env, 2).active());
+}
+
+// Within cac_train: after every rejected test the actor is the one after the previous test.
+TEST(Stage2Gate, TrainingPutsBackToTheActorOfThePreviousTest) {
+    auto a = make_agent(std::string(kTiny) +
+                        ";stage2_gate=8;stage2_gate_every=100;progress_every=100;"
+                        "lr_actor_stage2=0.05;restrict=none");
+    auto env = sim::make_builtin("cartpole", kShortEpisodes, 7);
+    train(*a, *env, 1, 400, nullptr, nullptr);
+    struct Seen {
+        Agent *agent;
+        std::vector<Floats> actors;
+        std::vector<uint64_t> rejections;
+    } seen{a.get(), {}, {}};
+    auto on_progress = [](void *user, const cac_train_stats *s) {
+        Seen &p = *static_cast<Seen *>(user);
+        p.actors.push_back(p.agent->actor_params());
+        p.rejections.push_back(s->gate_rejections);
+        return 0;
+    };
+    train(*a, *env, 2, 3000, on_progress, &seen);
+    ASSERT_EQ(seen.actors.size(), 30u);
+    EXPECT_EQ(a->gate_counters().tests, 30u);
+    size_t rejected = 0, moved = 0;
+    for (size_t i = 1; i < seen.actors.size(); ++i) {
+        if (seen.rejections[i] > seen.rejections[i - 1]) {
+            ++rejected;
+            EXPECT_EQ(seen.actors[i], seen.actors[i - 1]) << "test " << i;
+        } else {
+            moved += seen.actors[i] != seen.actors[i - 1];
+        }
+    }
+    // The rate is high enough that both happen: the test is not vacuous.
+    EXPECT_GT(rejected, 0u);
+    EXPECT_GT(moved, 0u);
+    EXPECT_EQ(rejected + (seen.rejections[0] > 0), a->gate_counters().rejections);
+}
+
+// With an actor that cannot move (rate 0) the gate never puts anything back, and training is
+// the same bits as without it: the tests draw nothing from the agent's or the training
+// environment's random numbers.
+TEST(Stage2Gate, TrainsTheSameBitsWhenItRejectsNothing) {
+    std::vector<uint8_t> files[2];
+    for (int gated = 0; gated < 2; ++gated) {
+        auto a = make_agent(std::string(kTiny) + ";lr_actor_stage2=0;stage2_gate_every=150;" +
+                            (gated ? "stage2_gate=6" : "stage2_gate=0"));
+        auto env = sim::make_builtin("cartpole", "", 9);
+        train(*a, *env, 1, 300, nullptr, nullptr);
+        train(*a, *env, 2, 700, nullptr, nullptr);
+        EXPECT_EQ(a->gate_counters().tests, gated ? 5u : 0u);
+        EXPECT_EQ(a->gate_counters().rejections, 0u);
+        a->gate_counters() = GateCounters{};
+        a->set_options("stage2_gate=0");  // the options text is in the file
+        a->save(files[gated]);
+    }
+    EXPECT_TRUE(files[0] == files[1]);
+}
+
+}  // namespace
+}  // namespace cac
