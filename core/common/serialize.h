@@ -117,8 +117,9 @@ constexpr uint64_t kMaxFileBytes = uint64_t(64) << 30;
 constexpr uint32_t kFileKindAgent = 1;        // a checkpoint: everything training needs
 constexpr uint32_t kFileKindCertificate = 2;  // cac_agent_export: what serving needs
 // Version 2 added the calibration to checkpoints; version 1 files load without one.
-// Version 3 added the stage-2 step check's reference policy and counters.
-constexpr uint32_t kFormatVersion = 3;
+// Version 3 added the stage-2 step check's reference policy and counters, version 4 the
+// stage-2 gate's key and counters.
+constexpr uint32_t kFormatVersion = 4;
 constexpr uint32_t kOldestFormatVersion = 1;
 
 }  // namespace cac

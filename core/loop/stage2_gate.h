@@ -5,7 +5,8 @@
 // drawn once per call from a stream apart from training's. An actor that keeps fewer of
 // them safe than the last accepted one is put back to that one (with its stage-2 optimizer
 // state); otherwise it becomes the accepted one. So within a call the number of safe test
-// episodes never falls, and the call ends on an accepted actor.
+// episodes never falls, and the call ends on an accepted actor. With stage2_gate_goal an
+// actor as safe as the accepted one must also end at the goal in as many of them.
 #ifndef CAC_CORE_STAGE2_GATE_H
 #define CAC_CORE_STAGE2_GATE_H
 
@@ -19,9 +20,10 @@ namespace cac {
 
 class Stage2Gate {
   public:
-    // Active for a call of `stage` 2 with stage2_gate > 0; then the environment must have a
-    // state (else BAD_STATE naming the key), and begin() needs a running episode.
-    Stage2Gate(Agent &agent, sim::Episode &env, int stage);
+    // Active for a call of `stage` 2 with `episodes` > 0 (the agent's stage2_gate as it will
+    // resolve); then the environment must have a state (else BAD_STATE naming the key), and
+    // begin() needs a running episode.
+    Stage2Gate(Agent &agent, sim::Episode &env, int stage, int64_t episodes);
     bool active() const { return episodes_ > 0; }
 
     // Draws the start states and tests the current actor, the first accepted one. The
@@ -29,18 +31,30 @@ class Stage2Gate {
     void begin(float *obs);
     // Tests the current actor and keeps or puts it back (allocation-free).
     void check(float *obs);
-    // Safe test episodes of the accepted actor, of episodes().
-    uint32_t accepted_safe() const { return accepted_safe_; }
+    // Test episodes of the accepted actor that stayed safe, and of those the ones that ended
+    // at the goal, of episodes().
+    uint32_t accepted_safe() const { return accepted_count_.safe; }
+    uint32_t accepted_goal() const { return accepted_count_.goal; }
     uint32_t episodes() const { return episodes_; }
 
   private:
-    // Safe test episodes of the current actor, stopping once more than `allowed` failed.
-    uint32_t safe_episodes(uint32_t allowed);
-    bool safe_episode(uint32_t k);
+    struct TestCount {
+        uint32_t safe = 0, goal = 0;
+    };
+    // The current actor's counts, stopping once more than `allowed_failures` were unsafe.
+    TestCount run_tests(uint32_t allowed_failures);
+    TestCount run_episode(uint32_t k);
+    // More safe episodes than the accepted actor, or as many (and, with stage2_gate_goal, as
+    // many at the goal).
+    bool accepts(const TestCount &now) const;
+    // After a test that threw: the training episode back, if the environment takes it.
+    void restore_training(float *obs) noexcept;
 
     Agent &agent_;
     sim::Episode &env_;
-    uint32_t episodes_ = 0, accepted_safe_ = 0;
+    uint32_t episodes_ = 0;
+    bool keep_goal_ = false;
+    TestCount accepted_count_;
     size_t state_size_ = 0;
     std::vector<double> starts_, training_;  // episodes_ start states; the training episode's
     std::vector<float> obs_, next_obs_, action_;

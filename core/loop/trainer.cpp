@@ -82,10 +82,15 @@ void fill_stats(const Agent &agent, cac_train_stats *s) {
 void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_progress_fn progress,
            void *user) {
     check_dims(agent, env);
-    agent.resolve_env_defaults(EnvDefaults{
-        env.env().observation_scale(), env.env().max_safe_lyapunov(), env.env().lyapunov_power(),
-        env.env().stage2_rate_decay(), env.env().stage2_gate_episodes()});
-    Stage2Gate gate(agent, env, stage);  // before set_stage: a refused gate changes nothing
+    // Every refusal comes before anything changes, the environment's defaults included.
+    agent.require_stage_allowed(stage);
+    const EnvDefaults defaults{env.env().observation_scale(), env.env().max_safe_lyapunov(),
+                               env.env().lyapunov_power(), env.env().stage2_rate_decay(),
+                               env.env().stage2_gate_episodes()};
+    const AgentConfig &given = agent.config();
+    Stage2Gate gate(agent, env, stage,
+                    given.stage2_gate_auto ? defaults.stage2_gate : given.stage2_gate);
+    agent.resolve_env_defaults(defaults);
     agent.set_stage(stage);
     const size_t O = env.obs_dim(), A = env.act_dim();
     std::vector<float> obs(O), next_obs(O), action(A);

@@ -211,7 +211,7 @@ void Agent::restore_actor(const ActorSnapshot &in) {
     publish_now();
 }
 
-void Agent::set_stage(int stage) {
+void Agent::require_stage_allowed(int stage) const {
     require_trainable("stage");
     if (stage != 1 && stage != 2)
         fail(CAC_ERR_INVALID_ARG, "stage: " + std::to_string(stage) + " is not 1 or 2");
@@ -219,6 +219,10 @@ void Agent::set_stage(int stage) {
         fail(CAC_ERR_BAD_STATE, "stage: a trade-off agent (reward=tradeoff:X) has only stage 1");
     if (stage_ == 2 && stage == 1)
         fail(CAC_ERR_BAD_STATE, "stage: the agent is in stage 2 and cannot go back to stage 1");
+}
+
+void Agent::set_stage(int stage) {
+    require_stage_allowed(stage);
     if (stage_ == 1 && stage == 2) actor_stage1_ = actor_params_;
     stage_ = stage;
 }

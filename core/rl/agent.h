@@ -148,6 +148,8 @@ class Agent {
 
     // 1 or 2; 2 -> 1 and 2 on a trade-off agent throw BAD_STATE.
     void set_stage(int stage);
+    // Throws what set_stage(stage) would, changing nothing.
+    void require_stage_allowed(int stage) const;
     // Changes the keys of changed_agent_config (core/rl/agent_config.h); all or nothing.
     void set_options(const char *overrides);
     // Resolves the keys left at auto from what an environment knows of itself (sim/env.h):

@@ -57,6 +57,9 @@ struct AgentConfig {
     // stage2_gate=auto (default): the environment's, resolved at each cac_train while auto.
     bool stage2_gate_auto{};
     int64_t stage2_gate_every{};
+    // The gate also puts back an actor as safe as the accepted one that ends fewer test
+    // episodes at the goal.
+    bool stage2_gate_goal{};
     double alpha_init{};
     double target_entropy{};
     double alpha0{}, beta0{};

@@ -164,7 +164,7 @@ void Agent::save(std::vector<uint8_t> &out) const {
     w.u64(actor_stage1_.empty() ? 0 : 1);
     if (!actor_stage1_.empty()) w.vec(actor_stage1_);
     w.pod(check_counters_);
-    // Added within version 3: files written before end here.
+    // Version 4: the stage-2 gate's counters.
     w.pod(gate_counters_);
     wrap_file(kFileKindAgent, payload, out);
 }
@@ -234,11 +234,15 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
             require_finite_read(g.actor_stage1_, "the stage-1 actor");
         }
         g.check_counters_ = r.pod<StepCheckCounters>();
-        if (!r.at_end()) g.gate_counters_ = r.pod<GateCounters>();
     } else if (g.stage_ == 2) {
         // Older files did not keep it (they trained without the check, see above): a check
         // turned on later measures from where the agent is.
         g.actor_stage1_ = g.actor_params_;
+    }
+    if (version >= 4) {
+        g.gate_counters_ = r.pod<GateCounters>();
+        if (g.gate_counters_.rejections > g.gate_counters_.tests)
+            fail(CAC_ERR_FORMAT, "checkpoint: more stage-2 gate rejections than tests");
     }
     g.refresh_query_weights();
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");

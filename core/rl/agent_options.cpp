@@ -121,14 +121,18 @@ std::vector<AgentOption> build_table() {
          [](R r) {
              r.c.lr_actor_stage2_decay_auto = r.integer_or_auto(0, &r.c.lr_actor_stage2_decay);
          }},
-        {"stage2_gate", "auto", "auto or int", 0, kMaxGateEpisodes, true, true, 3, "0",
+        {"stage2_gate", "auto", "auto or int", 0, kMaxGateEpisodes, true, true, 4, "0",
          "if > 0, cac_train's stage-2 safety gate: test episodes of the deterministic policy "
          "every stage2_gate_every steps; an actor that keeps fewer safe than the last accepted "
          "one is put back; auto: the built-in environment's (cartpole 50, else 0)",
          [](R r) { r.c.stage2_gate_auto = r.integer_or_auto(0, &r.c.stage2_gate); }},
-        {"stage2_gate_every", "2000", "int", 1, kSteps, true, true, 3, "2000",
+        {"stage2_gate_every", "2000", "int", 1, kSteps, true, true, 4, "2000",
          "environment steps of cac_train between the stage-2 gate's tests",
          [](R r) { r.c.stage2_gate_every = r.integer(); }},
+        {"stage2_gate_goal", "0", "0/1", 0, 1, true, true, 4, "0",
+         "1: the stage-2 gate also puts back an actor as safe as the accepted one that ends "
+         "fewer test episodes at the goal",
+         [](R r) { r.c.stage2_gate_goal = r.flag(); }},
         {"lr_critic", "0.0003", "number", 0, 1, false, false, 1, nullptr,
          "Adam rate of the critics", [](R r) { r.c.lr_critic = r.number(); }},
         {"lr_alpha", "0.0003", "number", 0, 1, false, false, 1, nullptr,

@@ -44,6 +44,8 @@
  *                              that keeps fewer safe than the last accepted one; auto: the
  *                              environment's (cartpole 50, else 0) (experimental)
  *   stage2_gate_every=2000     environment steps between the gate's tests (experimental)
+ *   stage2_gate_goal=0         1: the gate also puts back an actor as safe as the accepted
+ *                              one that ends fewer test episodes at the goal (experimental)
  *   lr_critic=0.0003           Adam rate of the critics
  *   lr_alpha=0.0003            Adam rate of the entropy temperature
  *   alpha_init=1               initial entropy temperature

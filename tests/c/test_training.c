@@ -3,11 +3,14 @@
  * stops training; failing host callbacks are errors and leave both usable; the stage-2 gate
  * refuses an environment without state; stage 2 cannot go back to stage 1, and a trade-off
  * agent has no stage 2. */
+#define _POSIX_C_SOURCE 200809L
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "c_check.h"
+#include "c_files.h"
 #include "c_hosts.h"
 #include "cac/cac.h"
 
@@ -106,18 +109,25 @@ static void test_train_evaluate(void) {
     EXPECT_OK(cac_evaluate(a, pt, 1, &ev));
 
     /* the stage-2 gate needs an environment whose state it can restore: refused, naming the
-     * key, and the agent is still in stage 1 */
-    EXPECT_OK(cac_agent_set_options(a, "stage2_gate=4"));
-    EXPECT_OK(cac_agent_stats(a, &st));
+     * key, before anything changes (a fresh agent's auto keys stay unresolved) */
     {
-        const uint64_t steps = st.env_steps;
-        EXPECT_ERR(CAC_ERR_BAD_STATE, "stage2_gate", cac_train(a, pt, 2, 20, NULL, NULL));
-        EXPECT_OK(cac_agent_get_stage(a, &stage));
-        CHECK(stage == 1);
-        EXPECT_OK(cac_agent_stats(a, &st));
-        CHECK(st.env_steps == steps);
+        cac_agent *g = NULL;
+        char before[128], after[128];
+        tmp_name(before, sizeof before, "gate_before.cac");
+        tmp_name(after, sizeof after, "gate_after.cac");
+        EXPECT_OK(cac_agent_create(1, 1, "actor_hidden=8;critic_hidden=8;stage2_gate=4", 1, &g));
+        if (g) {
+            EXPECT_OK(cac_agent_save(g, before));
+            EXPECT_ERR(CAC_ERR_BAD_STATE, "stage2_gate", cac_train(g, pt, 2, 20, NULL, NULL));
+            EXPECT_OK(cac_agent_save(g, after));
+            CHECK(same_file_bytes(before, after));
+            EXPECT_OK(cac_agent_set_options(g, "stage2_gate=auto")); /* a host env's: none */
+            EXPECT_OK(cac_train(g, pt, 2, 20, NULL, NULL));
+            cac_agent_destroy(g);
+        }
+        remove(before);
+        remove(after);
     }
-    EXPECT_OK(cac_agent_set_options(a, "stage2_gate=auto")); /* a host environment's: none */
 
     /* stage 2, then stage 1 is refused by cac_train too */
     EXPECT_OK(cac_train(a, pt, 2, 20, NULL, NULL));
@@ -150,6 +160,7 @@ done:
 }
 
 int main(void) {
+    snprintf(g_prefix, sizeof g_prefix, "test_training_%ld_", (long)getpid());
     test_train_evaluate();
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed > 0 ? 1 : 0;

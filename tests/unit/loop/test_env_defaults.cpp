@@ -180,7 +180,7 @@ TEST(EnvDefaults, StageTwoGateComesFromTheEnvironment) {
     EXPECT_EQ(e->config().stage2_gate, 50);
     EXPECT_EQ(e->config().stage2_gate_every, 500);
     // Files of formats before the key trained without a gate.
-    EXPECT_NE(migrate_agent_options("gamma=0.99", 2).find("stage2_gate=0"), std::string::npos);
+    EXPECT_NE(migrate_agent_options("gamma=0.99", 3).find("stage2_gate=0"), std::string::npos);
 }
 
 TEST(EnvDefaults, BadValuesNameTheKey) {

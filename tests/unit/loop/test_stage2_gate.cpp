@@ -45,11 +45,14 @@ bool same_snapshot(const ActorSnapshot &x, const ActorSnapshot &y) {
 }
 
 struct GateSetup {
-    std::unique_ptr<Agent> agent = make_agent(std::string(kTiny) + ";stage2_gate=8");
-    std::unique_ptr<sim::Episode> env = sim::make_builtin("cartpole", kShortEpisodes, 5);
+    std::unique_ptr<Agent> agent;
+    std::unique_ptr<sim::Episode> env;
     std::vector<float> obs = std::vector<float>(4);
 
-    GateSetup() {
+    explicit GateSetup(const std::string &agent_options = "stage2_gate=8",
+                       const char *env_options = kShortEpisodes)
+        : agent(make_agent(std::string(kTiny) + ";" + agent_options)),
+          env(sim::make_builtin("cartpole", env_options, 5)) {
         // Some stage-2 training first, so that the stage-2 optimizer has moments to keep.
         auto warm = sim::make_builtin("cartpole", kShortEpisodes, 6);
         train(*agent, *warm, 2, 300, nullptr, nullptr);
@@ -64,7 +67,7 @@ struct GateSetup {
 TEST(Stage2Gate, PutsBackAnActorThatKeepsFewerEpisodesSafe) {
     GateSetup g;
     set_constant_actor(*g.agent, 0.0f);
-    Stage2Gate gate(*g.agent, *g.env, 2);
+    Stage2Gate gate(*g.agent, *g.env, 2, 8);
     ASSERT_TRUE(gate.active());
     EXPECT_EQ(gate.episodes(), 8u);
     const std::vector<double> training = state_of(*g.env);
@@ -96,7 +99,7 @@ TEST(Stage2Gate, PutsBackAnActorThatKeepsFewerEpisodesSafe) {
 TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
     GateSetup g;
     set_constant_actor(*g.agent, 0.0f);
-    Stage2Gate gate(*g.agent, *g.env, 2);
+    Stage2Gate gate(*g.agent, *g.env, 2, 8);
     gate.begin(g.obs.data());
     ASSERT_EQ(gate.accepted_safe(), 8u);
     set_constant_actor(*g.agent, 0.01f);  // a tenth of a newton: as safe over 20 steps
@@ -122,7 +125,7 @@ TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
 TEST(Stage2Gate, AnUnsafeStartAcceptsAnythingAndThenRatchets) {
     GateSetup g;
     set_constant_actor(*g.agent, 10.0f);
-    Stage2Gate gate(*g.agent, *g.env, 2);
+    Stage2Gate gate(*g.agent, *g.env, 2, 8);
     gate.begin(g.obs.data());
     EXPECT_EQ(gate.accepted_safe(), 0u);
     set_constant_actor(*g.agent, -10.0f);
@@ -138,11 +141,31 @@ TEST(Stage2Gate, AnUnsafeStartAcceptsAnythingAndThenRatchets) {
     EXPECT_EQ(g.agent->actor_params()[l.bias_offset(l.layers() - 1)], 0.0f);
 }
 
+// Without gravity and with the pole allowed to 90 degrees a saturated push is safe but ends
+// 0.7 from the centre, outside the target band; a zero action stays in it.
+TEST(Stage2Gate, WithTheGoalRuleAsSafeButOffTheGoalIsPutBack) {
+    const char *flat =
+        "max_steps=20;reset_scale=0.05;gravity=0;theta_threshold_deg=90;"
+        "target_x=0;target_tolerance=0.5";
+    for (int goal_rule = 0; goal_rule < 2; ++goal_rule) {
+        GateSetup g(std::string("stage2_gate=8;stage2_gate_goal=") + (goal_rule ? "1" : "0"), flat);
+        set_constant_actor(*g.agent, 0.0f);
+        Stage2Gate gate(*g.agent, *g.env, 2, 8);
+        gate.begin(g.obs.data());
+        ASSERT_EQ(gate.accepted_safe(), 8u);
+        ASSERT_EQ(gate.accepted_goal(), 8u);
+        set_constant_actor(*g.agent, 10.0f);
+        gate.check(g.obs.data());
+        EXPECT_EQ(g.agent->gate_counters().rejections, goal_rule ? 1u : 0u);
+        EXPECT_EQ(gate.accepted_safe(), 8u);
+        EXPECT_EQ(gate.accepted_goal(), goal_rule ? 8u : 0u);
+    }
+}
+
 TEST(Stage2Gate, IsOffInStageOneAndWithoutEpisodes) {
     GateSetup g;
-    EXPECT_FALSE(Stage2Gate(*g.agent, *g.env, 1).active());
-    auto off = make_agent(std::string(kTiny) + ";stage2_gate=0");
-    EXPECT_FALSE(Stage2Gate(*off, *g.env, 2).active());
+    EXPECT_FALSE(Stage2Gate(*g.agent, *g.env, 1, 8).active());
+    EXPECT_FALSE(Stage2Gate(*g.agent, *g.env, 2, 0).active());
 }
 
 // Within cac_train: after every rejected test the actor is the one after the previous test.
@@ -181,17 +204,20 @@ TEST(Stage2Gate, TrainingPutsBackToTheActorOfThePreviousTest) {
     EXPECT_EQ(rejected + (seen.rejections[0] > 0), a->gate_counters().rejections);
 }
 
-// With an actor that cannot move (rate 0) the gate never puts anything back, and training is
-// the same bits as without it: the tests draw nothing from the agent's or the training
-// environment's random numbers.
+// On one-step episodes no actor can fail a test, so the gate accepts every actor while the
+// actor learns, and training is the same bits as without it: the tests draw nothing from the
+// agent's or the training environment's random numbers.
 TEST(Stage2Gate, TrainsTheSameBitsWhenItRejectsNothing) {
     std::vector<uint8_t> files[2];
+    Floats before_stage2;
     for (int gated = 0; gated < 2; ++gated) {
-        auto a = make_agent(std::string(kTiny) + ";lr_actor_stage2=0;stage2_gate_every=150;" +
+        auto a = make_agent(std::string(kTiny) + ";stage2_gate_every=150;" +
                             (gated ? "stage2_gate=6" : "stage2_gate=0"));
-        auto env = sim::make_builtin("cartpole", "", 9);
+        auto env = sim::make_builtin("cartpole", "max_steps=1", 9);
         train(*a, *env, 1, 300, nullptr, nullptr);
+        before_stage2 = a->actor_params();
         train(*a, *env, 2, 700, nullptr, nullptr);
+        EXPECT_NE(a->actor_params(), before_stage2);  // the accepted actors moved
         EXPECT_EQ(a->gate_counters().tests, gated ? 5u : 0u);
         EXPECT_EQ(a->gate_counters().rejections, 0u);
         a->gate_counters() = GateCounters{};
@@ -199,6 +225,25 @@ TEST(Stage2Gate, TrainsTheSameBitsWhenItRejectsNothing) {
         a->save(files[gated]);
     }
     EXPECT_TRUE(files[0] == files[1]);
+}
+
+// A call stopped by its progress callback between tests still ends on a tested actor, and a
+// call of no steps tests nothing.
+TEST(Stage2Gate, AStoppedCallEndsOnATestedActor) {
+    auto a =
+        make_agent(std::string(kTiny) + ";stage2_gate=4;stage2_gate_every=1000;progress_every=250");
+    auto env = sim::make_builtin("cartpole", kShortEpisodes, 7);
+    train(*a, *env, 1, 300, nullptr, nullptr);
+    train(*a, *env, 2, 0, nullptr, nullptr);
+    EXPECT_EQ(a->gate_counters().tests, 0u);
+    int calls = 0;
+    auto stop_at_third = [](void *user, const cac_train_stats *) {
+        return ++*static_cast<int *>(user) == 3 ? 1 : 0;
+    };
+    train(*a, *env, 2, 5000, stop_at_third, &calls);
+    EXPECT_EQ(calls, 3);
+    EXPECT_EQ(a->counters().env_steps, 300u + 750u);
+    EXPECT_EQ(a->gate_counters().tests, 1u);
 }
 
 }  // namespace
