@@ -64,6 +64,14 @@ struct GateSetup {
     }
 };
 
+// A gate of 8 test episodes begun on the actor of constant mean `mean`.
+Stage2Gate begun_gate(GateSetup &g, float mean) {
+    set_constant_actor(*g.agent, mean);
+    Stage2Gate gate(*g.agent, *g.env, 2, 8);
+    gate.begin(g.obs.data());
+    return gate;
+}
+
 TEST(Stage2Gate, PutsBackAnActorThatKeepsFewerEpisodesSafe) {
     GateSetup g;
     set_constant_actor(*g.agent, 0.0f);
@@ -98,9 +106,7 @@ TEST(Stage2Gate, PutsBackAnActorThatKeepsFewerEpisodesSafe) {
 
 TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
     GateSetup g;
-    set_constant_actor(*g.agent, 0.0f);
-    Stage2Gate gate(*g.agent, *g.env, 2, 8);
-    gate.begin(g.obs.data());
+    Stage2Gate gate = begun_gate(g, 0.0f);
     ASSERT_EQ(gate.accepted_safe(), 8u);
     set_constant_actor(*g.agent, 0.01f);  // a tenth of a newton: as safe over 20 steps
     ActorSnapshot second, now;
@@ -124,9 +130,7 @@ TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
 
 TEST(Stage2Gate, AnUnsafeStartAcceptsAnythingAndThenRatchets) {
     GateSetup g;
-    set_constant_actor(*g.agent, 10.0f);
-    Stage2Gate gate(*g.agent, *g.env, 2, 8);
-    gate.begin(g.obs.data());
+    Stage2Gate gate = begun_gate(g, 10.0f);
     EXPECT_EQ(gate.accepted_safe(), 0u);
     set_constant_actor(*g.agent, -10.0f);
     gate.check(g.obs.data());  // no worse: accepted
@@ -149,9 +153,7 @@ TEST(Stage2Gate, WithTheGoalRuleAsSafeButOffTheGoalIsPutBack) {
         "target_x=0;target_tolerance=0.5";
     for (int goal_rule = 0; goal_rule < 2; ++goal_rule) {
         GateSetup g(std::string("stage2_gate=8;stage2_gate_goal=") + (goal_rule ? "1" : "0"), flat);
-        set_constant_actor(*g.agent, 0.0f);
-        Stage2Gate gate(*g.agent, *g.env, 2, 8);
-        gate.begin(g.obs.data());
+        Stage2Gate gate = begun_gate(g, 0.0f);
         ASSERT_EQ(gate.accepted_safe(), 8u);
         ASSERT_EQ(gate.accepted_goal(), 8u);
         set_constant_actor(*g.agent, 10.0f);
