@@ -137,6 +137,55 @@ int main() {
         expect_no_alloc(what, count([&] { cac_agent_act(agent, obs.data(), s.obs, 0, &a, 1); }));
         cac_agent_destroy(agent);
     }
+    // cac_train's loop between two progress reports: environment steps, transitions stored,
+    // gradient steps and one test of the stage-2 gate (50 cart-pole episodes of the policy,
+    // the training episode saved and restored around them). The replay storage grows as it
+    // fills, so the buffer is full before the window opens.
+    {
+        cac_agent *agent = nullptr;
+        cac_env *env = nullptr;
+        if (cac_agent_create(4, 1,
+                             "critic_hidden=32;actor_hidden=32;batch=16;buffer=256;warmup=100;"
+                             "stage2_gate=50;stage2_gate_every=1000;progress_every=1000",
+                             1, &agent) != CAC_OK ||
+            cac_env_create("cartpole", nullptr, 3, &env) != CAC_OK) {
+            std::printf("FAIL: create the training run: %s\n", cac_last_error());
+            return 1;
+        }
+        struct Window {
+            int reports = 0;
+            long calls = -1;
+            uint64_t tests[2] = {0, 0};
+        } w;
+        auto on_progress = [](void *user, const cac_train_stats *st) {
+            Window &p = *static_cast<Window *>(user);
+            if (++p.reports == 1) {
+                p.tests[0] = st->gate_tests;
+                g_calls = 0;
+                g_counting = true;
+            } else if (p.reports == 2) {
+                g_counting = false;
+                p.calls = g_calls.load();
+                p.tests[1] = st->gate_tests;
+            }
+            return 0;
+        };
+        cac_train(agent, env, 1, 500, nullptr, nullptr);
+        if (cac_train(agent, env, 2, 3000, on_progress, &w) != CAC_OK || w.calls < 0) {
+            std::printf("FAIL: the training run: %s\n", cac_last_error());
+            ++failures;
+        } else {
+            expect_no_alloc("cartpole: 1000 training steps and a stage-2 gate test", w.calls);
+            if (w.tests[1] != w.tests[0] + 1) {
+                ++failures;
+                std::printf("FAIL: the window held %llu gate tests, not 1\n",
+                            (unsigned long long)(w.tests[1] - w.tests[0]));
+            }
+        }
+        cac_env_destroy(env);
+        cac_agent_destroy(agent);
+    }
+
     // Environment steps: cart-pole, and auv_pool's PD step, FCL contact test and 9-beam scan.
     // FCL's box-box test builds a std::vector of contact points whenever two boxes touch,
     // whatever the request asks for; contact ends the episode, so that is once per episode,
