@@ -36,11 +36,11 @@ void Stage2Gate::begin(float *obs) {
         }
         agent_.save_actor(accepted_);
         accepted_count_ = run_tests(episodes_);
+        env_.set_state(training_.data(), state_size_, obs);
     } catch (...) {
         restore_training(obs);
         throw;
     }
-    env_.set_state(training_.data(), state_size_, obs);
 }
 
 void Stage2Gate::check(float *obs) {
@@ -48,13 +48,14 @@ void Stage2Gate::check(float *obs) {
     TestCount now;
     try {
         now = run_tests(episodes_ - accepted_count_.safe);
+        env_.set_state(training_.data(), state_size_, obs);
     } catch (...) {
-        // A failing environment ends the call on the accepted actor and the training episode.
+        // A failing environment ends the call on the accepted actor and, if it takes it back,
+        // the training episode.
         agent_.restore_actor(accepted_);
         restore_training(obs);
         throw;
     }
-    env_.set_state(training_.data(), state_size_, obs);
     GateCounters &c = agent_.gate_counters();
     ++c.tests;
     if (accepts(now)) {

@@ -138,7 +138,7 @@ int main() {
         cac_agent_destroy(agent);
     }
     // cac_train's loop between two progress reports: environment steps, transitions stored,
-    // gradient steps and one test of the stage-2 gate (50 cart-pole episodes of the policy,
+    // gradient steps and one test of the stage-2 gate (up to 50 cart-pole episodes of the policy,
     // the training episode saved and restored around them). The replay storage grows as it
     // fills, so the buffer is full before the window opens.
     {

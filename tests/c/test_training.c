@@ -29,6 +29,86 @@ static int on_progress(void *user, const cac_train_stats *stats) {
     return p->stop_after > 0 && p->calls >= p->stop_after;
 }
 
+/* ---- the stage-2 gate with a failing host environment ----------------------------------- */
+
+static int point_get_state(void *user, double *state) {
+    state[0] = ((point_env *)user)->x;
+    return 0;
+}
+
+static int point_set_state(void *user, const double *state, float *obs, float *barrier,
+                           float *lyapunov) {
+    point_env *p = (point_env *)user;
+    p->x = (float)state[0];
+    obs[0] = p->x;
+    barrier[0] = 1.0f - p->x * p->x;
+    *lyapunov = p->x * p->x;
+    return 0;
+}
+
+typedef struct gate_watch {
+    cac_agent *agent;
+    point_env *env;
+    int reports;
+    float accepted_action; /* the deterministic action at x = 0.3 after the first test */
+} gate_watch;
+
+static int fail_in_second_test(void *user, const cac_train_stats *stats) {
+    gate_watch *w = (gate_watch *)user;
+    const float x = 0.3f;
+    (void)stats;
+    if (++w->reports == 1) {
+        cac_agent_act(w->agent, &x, 1, 1, &w->accepted_action, 1);
+        /* ten training steps to the next test, then its second step fails */
+        w->env->fail_step_at = w->env->steps + 12;
+    }
+    return 0;
+}
+
+/* A test that fails in the host's step ends the call with the error, on the accepted actor
+ * and the training episode, both usable. */
+static void test_gate_with_failing_env(void) {
+    cac_agent *a = NULL;
+    cac_env *pt = NULL;
+    cac_env_callbacks cb = point_callbacks();
+    cac_env_state_callbacks sc;
+    point_env pe;
+    gate_watch w;
+    float obs, action, after;
+    const float x = 0.3f;
+    cac_step_info info;
+    double state[13];
+    size_t written = 0;
+    memset(&pe, 0, sizeof pe);
+    memset(&w, 0, sizeof w);
+    sc.state_size = 1;
+    sc.get_state = point_get_state;
+    sc.set_state = point_set_state;
+    EXPECT_OK(cac_agent_create(1, 1,
+                               "actor_hidden=8;critic_hidden=8;batch=8;buffer=1000;warmup=10;"
+                               "stage2_gate=4;stage2_gate_every=10;progress_every=10",
+                               3, &a));
+    EXPECT_OK(cac_env_create_custom(&cb, &pe, &pt));
+    if (!a || !pt) goto done;
+    EXPECT_OK(cac_env_set_state_callbacks(pt, &sc));
+    EXPECT_OK(cac_train(a, pt, 1, 30, NULL, NULL));
+    w.agent = a;
+    w.env = &pe;
+    EXPECT_ERR(CAC_ERR_INTERNAL, "step", cac_train(a, pt, 2, 100, fail_in_second_test, &w));
+    CHECK(w.reports == 1);
+    EXPECT_OK(cac_agent_act(a, &x, 1, 1, &after, 1));
+    CHECK(after == w.accepted_action);
+    /* the training episode is back: running, and it steps */
+    EXPECT_OK(cac_env_get_state(pt, state, 13, &written));
+    CHECK(written == 13 && state[2] == 1.0);
+    pe.fail_step_at = 0;
+    action = 0.0f;
+    EXPECT_OK(cac_env_step(pt, &action, 1, &obs, 1, &info));
+done:
+    cac_agent_destroy(a);
+    cac_env_destroy(pt);
+}
+
 static void test_train_evaluate(void) {
     cac_agent *a = NULL, *cp = small_agent(5);
     cac_env *cart = NULL, *pt = NULL;
@@ -140,7 +220,7 @@ static void test_train_evaluate(void) {
         cac_agent *t = NULL;
         EXPECT_OK(cac_agent_create(1, 1,
                                    "actor_hidden=8;critic_hidden=8;batch=8;buffer=100;warmup=0;"
-                                   "reward=tradeoff:0.3",
+                                   "reward=tradeoff:0.3;stage2_gate=4",
                                    1, &t));
         if (t) {
             EXPECT_ERR(CAC_ERR_BAD_STATE, "stage", cac_train(t, pt, 2, 20, NULL, NULL));
@@ -162,6 +242,7 @@ done:
 int main(void) {
     snprintf(g_prefix, sizeof g_prefix, "test_training_%ld_", (long)getpid());
     test_train_evaluate();
+    test_gate_with_failing_env();
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed > 0 ? 1 : 0;
 }

@@ -171,6 +171,13 @@ TEST(EnvDefaults, StageTwoGateComesFromTheEnvironment) {
     train(*u, *pool, 1, 20, nullptr, nullptr);
     EXPECT_EQ(u->config().stage2_gate, 0);
 
+    // A fresh agent sent straight into stage 2 tests with the environment's gate: the first
+    // call's own gate, not one resolved by an earlier call.
+    auto d = make_agent(kTiny);
+    auto cart = sim::make_builtin("cartpole", "max_steps=20", 5);
+    train(*d, *cart, 2, 30, nullptr, nullptr);
+    EXPECT_EQ(d->gate_counters().tests, 1u);
+
     // An explicit value stays; auto set again on a live agent resolves at the next call.
     auto e = make_agent(std::string(kTiny) + ";stage2_gate=0");
     train_a_little(*e);

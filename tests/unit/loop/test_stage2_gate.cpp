@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "core/common/error.h"
+#include "core/common/serialize.h"
 #include "core/loop/stage2_gate.h"
 #include "core/loop/trainer.h"
 #include "core/rl/agent.h"
@@ -122,10 +124,24 @@ TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
     EXPECT_TRUE(same_snapshot(now, second));  // the latest accepted, not the first
     EXPECT_EQ(g.agent->gate_counters().tests, 2u);
     EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
-    // The counters are the agent's: a checkpoint keeps them.
+    // The counters are the agent's: a checkpoint keeps them, at the payload's end, and a file
+    // with more rejections than tests is refused.
     std::vector<uint8_t> file;
     g.agent->save(file);
     EXPECT_EQ(Agent::load_file(file)->gate_counters().rejections, 1u);
+    const uint8_t *payload;
+    size_t size;
+    unwrap_file(kFileKindAgent, file, &payload, &size);
+    std::vector<uint8_t> bad(payload, payload + size);
+    const GateCounters more{2, 3};
+    std::memcpy(&bad[size - sizeof more], &more, sizeof more);
+    try {
+        Agent::load(bad.data(), bad.size());
+        ADD_FAILURE() << "more rejections than tests loaded";
+    } catch (const Error &e) {
+        EXPECT_EQ(e.code(), CAC_ERR_FORMAT);
+        EXPECT_NE(std::string(e.what()).find("rejections"), std::string::npos) << e.what();
+    }
 }
 
 TEST(Stage2Gate, AnUnsafeStartAcceptsAnythingAndThenRatchets) {
