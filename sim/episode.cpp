@@ -105,7 +105,7 @@ void Episode::get_state(double *state) const {
     state[2] = running_ ? 1.0 : 0.0;
     state[3] = double(steps_);
     const uint64_t *w = rng_.state();
-    for (int k = 0; k < 4; ++k) split_word(w[k], state + 4 + 2 * k);
+    for (int k = 0; k < 4; ++k) split_word(w[k], state + kStateRng + 2 * k);
 }
 
 void Episode::check_header(const double *state, uint64_t words[4]) const {
@@ -118,8 +118,10 @@ void Episode::check_header(const double *state, uint64_t words[4]) const {
     require_count(state[3], double(env_->max_episode_steps()), "steps");
     for (int k = 0; k < 4; ++k) {
         const std::string name = "rng[" + std::to_string(k) + "]";
-        const uint64_t lo = require_count(state[4 + 2 * k], kMaxHalf, (name + ".low").c_str());
-        const uint64_t hi = require_count(state[5 + 2 * k], kMaxHalf, (name + ".high").c_str());
+        const uint64_t lo =
+            require_count(state[kStateRng + 2 * k], kMaxHalf, (name + ".low").c_str());
+        const uint64_t hi =
+            require_count(state[kStateRng + 2 * k + 1], kMaxHalf, (name + ".high").c_str());
         words[k] = lo | (hi << 32);
     }
     // xoshiro256** never leaves the all-zero state, and never reaches it.

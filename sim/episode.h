@@ -40,6 +40,7 @@ class Episode {
     // running flag, step count, then the episode RNG's four words, each as its low and high
     // 32 bits) then the environment's own state. 0 when the environment has no state.
     static constexpr size_t kStateHeader = 12;
+    static constexpr size_t kStateRng = 4;  // where the RNG's words begin in the header
     static constexpr uint32_t kStateVersion = 1;
     size_t state_size() const;
     void get_state(double *state) const;  // state_size() values; BAD_STATE without state

@@ -28,7 +28,8 @@ void Stage2Gate::begin(float *obs) {
         // The test starts come from the training stream's state, hashed, so they differ
         // between training seeds but are not the next training episodes' starts.
         uint64_t seed = 0x5354414745324741ULL;  // "STAGE2GA"
-        for (int k = 4; k < 12; ++k) seed = splitmix64(seed) ^ uint64_t(training_[size_t(k)]);
+        for (size_t k = sim::Episode::kStateRng; k < sim::Episode::kStateHeader; ++k)
+            seed = splitmix64(seed) ^ uint64_t(training_[k]);
         env_.reseed(splitmix64(seed));
         for (uint32_t k = 0; k < episodes_; ++k) {
             env_.reset(obs_.data());
