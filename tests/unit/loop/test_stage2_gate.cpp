@@ -188,38 +188,46 @@ TEST(Stage2Gate, IsOffInStageOneAndWithoutEpisodes) {
 
 // Within cac_train: after every rejected test the actor is the one after the previous test.
 TEST(Stage2Gate, TrainingPutsBackToTheActorOfThePreviousTest) {
-    auto a = make_agent(std::string(kTiny) +
-                        ";stage2_gate=8;stage2_gate_every=100;progress_every=100;"
-                        "lr_actor_stage2=0.05;restrict=none");
-    auto env = sim::make_builtin("cartpole", kShortEpisodes, 7);
-    train(*a, *env, 1, 400, nullptr, nullptr);
-    struct Seen {
-        Agent *agent;
-        std::vector<Floats> actors;
-        std::vector<uint64_t> rejections;
-    } seen{a.get(), {}, {}};
-    auto on_progress = [](void *user, const cac_train_stats *s) {
-        Seen &p = *static_cast<Seen *>(user);
-        p.actors.push_back(p.agent->actor_params());
-        p.rejections.push_back(s->gate_rejections);
-        return 0;
-    };
-    train(*a, *env, 2, 3000, on_progress, &seen);
-    ASSERT_EQ(seen.actors.size(), 30u);
-    EXPECT_EQ(a->gate_counters().tests, 30u);
+    // Several environment seeds, so that rejections and accepted moves both happen somewhere
+    // even when another rounding (another -march) sends one seed's training down another path.
     size_t rejected = 0, moved = 0;
-    for (size_t i = 1; i < seen.actors.size(); ++i) {
-        if (seen.rejections[i] > seen.rejections[i - 1]) {
-            ++rejected;
-            EXPECT_EQ(seen.actors[i], seen.actors[i - 1]) << "test " << i;
-        } else {
-            moved += seen.actors[i] != seen.actors[i - 1];
+    for (uint64_t env_seed = 7; env_seed < 12; ++env_seed) {
+        auto a = make_agent(std::string(kTiny) +
+                            ";stage2_gate=8;stage2_gate_every=100;progress_every=100;"
+                            "lr_actor_stage2=0.05;restrict=none");
+        auto env = sim::make_builtin("cartpole", kShortEpisodes, env_seed);
+        train(*a, *env, 1, 400, nullptr, nullptr);
+        struct Seen {
+            Agent *agent;
+            std::vector<Floats> actors;
+            std::vector<uint64_t> rejections;
+        } seen{a.get(), {}, {}};
+        auto on_progress = [](void *user, const cac_train_stats *s) {
+            Seen &p = *static_cast<Seen *>(user);
+            p.actors.push_back(p.agent->actor_params());
+            p.rejections.push_back(s->gate_rejections);
+            return 0;
+        };
+        train(*a, *env, 2, 3000, on_progress, &seen);
+        ASSERT_EQ(seen.actors.size(), 30u);
+        EXPECT_EQ(a->gate_counters().tests, 30u);
+        size_t seed_rejected = 0;
+        for (size_t i = 1; i < seen.actors.size(); ++i) {
+            if (seen.rejections[i] > seen.rejections[i - 1]) {
+                ++seed_rejected;
+                EXPECT_EQ(seen.actors[i], seen.actors[i - 1])
+                    << "seed " << env_seed << ", test " << i;
+            } else {
+                moved += seen.actors[i] != seen.actors[i - 1];
+            }
         }
+        EXPECT_EQ(seed_rejected + (seen.rejections[0] > 0), a->gate_counters().rejections)
+            << "seed " << env_seed;
+        rejected += seed_rejected;
     }
     // The rate is high enough that both happen: the test is not vacuous.
     EXPECT_GT(rejected, 0u);
     EXPECT_GT(moved, 0u);
-    EXPECT_EQ(rejected + (seen.rejections[0] > 0), a->gate_counters().rejections);
 }
 
 // On one-step episodes no actor can fail a test, so the gate accepts every actor while the
