@@ -208,11 +208,29 @@ static const char *const kMetricsHeader =
     "stage,env_steps,gradient_steps,episodes,recent_safe_rate,recent_return_safety,"
     "recent_return_navigation,critic_loss_safety,critic_loss_navigation,actor_loss,alpha,"
     "restrict_unconstrained,restrict_projected,restrict_fallback,refused_steps,"
-    "elapsed_seconds,check_backtracks,check_rejected\n";
+    "elapsed_seconds,check_backtracks,check_rejected,gate_tests,gate_rejections\n";
+
+/* 0 when PATH is missing, empty, or starts with this build's metrics header; otherwise -1
+ * with a message: rows appended under another build's columns would be misread. */
+static inline int check_metrics_header(const char *program, const char *path) {
+    char line[1024];
+    FILE *f = fopen(path, "r");
+    if (!f) return 0;
+    const int empty = !fgets(line, sizeof line, f);
+    fclose(f);
+    if (empty || strcmp(line, kMetricsHeader) == 0) return 0;
+    fprintf(stderr,
+            "%s: metrics: '%s' has other columns than this build writes (an older build's?); "
+            "move it away to start a new one\n",
+            program, path);
+    return -1;
+}
 
 /* Opens PATH for metrics rows: anew ("w") or appending to an earlier run ("a", a resumed
- * training); the header goes in when the file is empty. NULL with a message on failure. */
+ * training, refused when the file has other columns); the header goes in when the file is
+ * empty. NULL with a message on failure. */
 static inline FILE *open_metrics(const char *program, const char *path, const char *mode) {
+    if (mode[0] == 'a' && check_metrics_header(program, path)) return NULL;
     FILE *f = fopen(path, mode);
     if (!f) {
         fprintf(stderr, "%s: --metrics: cannot write '%s': %s\n", program, path, strerror(errno));
@@ -226,14 +244,15 @@ static inline FILE *open_metrics(const char *program, const char *path, const ch
 static inline void write_metrics(FILE *f, int stage, const cac_train_stats *s, double elapsed) {
     fprintf(f,
             "%d,%llu,%llu,%llu,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%llu,%llu,%llu,%llu,%.3f,%llu,"
-            "%llu\n",
+            "%llu,%llu,%llu\n",
             stage, (unsigned long long)s->env_steps, (unsigned long long)s->gradient_steps,
             (unsigned long long)s->episodes, s->recent_safe_rate, s->recent_return_safety,
             s->recent_return_navigation, s->critic_loss_safety, s->critic_loss_navigation,
             s->actor_loss, s->alpha, (unsigned long long)s->restrict_unconstrained,
             (unsigned long long)s->restrict_projected, (unsigned long long)s->restrict_fallback,
             (unsigned long long)s->refused_steps, elapsed, (unsigned long long)s->check_backtracks,
-            (unsigned long long)s->check_rejected);
+            (unsigned long long)s->check_rejected, (unsigned long long)s->gate_tests,
+            (unsigned long long)s->gate_rejections);
     fflush(f);
 }
 

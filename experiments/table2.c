@@ -287,6 +287,8 @@ static int run_variant(const run_config *c, const variant *v) {
     if (start_agent(c, v, &agent, &offset) || check(cac_agent_stats(agent, &st), "cac_agent_stats"))
         goto done;
     const int resumed = st.env_steps > offset;
+    /* A resumed run appends to its curve: other columns are refused before anything changes. */
+    if (resumed && check_metrics_header("table2", metrics_path)) goto done;
     if (resumed)
         printf("[%s] resuming from %s at %llu steps\n", v->name, ckpt,
                (unsigned long long)(st.env_steps - offset));

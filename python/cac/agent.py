@@ -250,7 +250,8 @@ class Agent:
         """Runs `stage` (1 or 2) for `steps` environment steps on env (cac_train).
 
         metrics: a path; each progress call appends a CSV row (stage and the stats fields,
-        the columns of examples/train_cartpole --metrics), with a header when the file is new.
+        the columns of examples/train_cartpole --metrics), with a header when the file is new;
+        a file with other columns (an older version's) raises ValueError before training.
 
         progress: True shows a tqdm bar (plain lines on stderr without tqdm), "plain"
         forces the lines, False is silent. callback(stats) is called every progress_every
@@ -394,21 +395,28 @@ class Agent:
 
 class MetricsCsv:
     """Appends one CSV row per progress call, the columns of train_cartpole --metrics
-    (examples/example_util.h)."""
+    (examples/example_util.h). Appending to a file with other columns is refused."""
 
     COLUMNS = ("env_steps", "gradient_steps", "episodes", "recent_safe_rate",
                "recent_return_safety", "recent_return_navigation", "critic_loss_safety",
                "critic_loss_navigation", "actor_loss", "alpha", "restrict_unconstrained",
                "restrict_projected", "restrict_fallback", "refused_steps", "elapsed_seconds",
-               "check_backtracks", "check_rejected")
+               "check_backtracks", "check_rejected", "gate_tests", "gate_rejections")
+    HEADER = "stage," + ",".join(COLUMNS)
 
     def __init__(self, path, stage):
         import os
         new = not os.path.exists(path) or os.path.getsize(path) == 0
+        if not new:
+            with open(path, encoding="ascii", errors="replace") as f:
+                first = f.readline().rstrip("\n")
+            if first != self.HEADER:
+                raise ValueError("metrics: %r has other columns than this version writes "
+                                 "(an older one's?); move it away to start a new one" % path)
         self.stage = int(stage)
         self.file = open(path, "a", encoding="ascii")
         if new:
-            self.file.write("stage," + ",".join(self.COLUMNS) + "\n")
+            self.file.write(self.HEADER + "\n")
 
     def write(self, stats):
         row = [str(self.stage)] + ["%.6g" % stats.get(c, 0) if isinstance(stats.get(c, 0), float)

@@ -71,12 +71,29 @@ grep -q "validation at 300 steps" "$dir/cac2.out" || fail "the resumed checkpoin
 grep -q "validation at 450 steps" "$dir/cac2.out" || fail "the resumed run did not validate"
 # The metrics: a row at the end of each 150-step chunk, its steps rising once through the
 # resume (150, 300, then 450 past stage 1's 300), the columns of example_util.h.
-head -1 "$dir/cac.metrics.csv" | grep -q "^stage,env_steps,.*,check_backtracks,check_rejected$" ||
+head -1 "$dir/cac.metrics.csv" |
+    grep -q "^stage,env_steps,.*,check_backtracks,check_rejected,gate_tests,gate_rejections$" ||
     fail "cac.metrics.csv has no header"
-awk -F, 'NR > 1 { if ($1 != 2 || NF != 18 || $2 <= last) exit 1; last = $2; n++ }
+awk -F, 'NR > 1 { if ($1 != 2 || NF != 20 || $2 <= last) exit 1; last = $2; n++ }
          END { exit !(n == 3 && last == 750) }' "$dir/cac.metrics.csv" ||
     fail "cac.metrics.csv rows are not 3 rising stage-2 rows to 750: $(cat "$dir/cac.metrics.csv")"
 ls "$dir"/*.metrics.part 2>/dev/null && fail "a metrics part file left behind"
+# A resume onto a curve of other columns (an older build's) is refused before anything
+# changes: checkpoint, kept snapshot and curve stay as they were.
+mv "$dir/cac.result" "$dir/cac.result.kept"
+mv "$dir/cac.final.cac" "$dir/cac.final.kept"
+sed -i '1s/,gate_tests,gate_rejections$//' "$dir/cac.metrics.csv"
+sums=$(cat "$dir/cac.ckpt.cac" "$dir/cac.best.cac" "$dir/cac.metrics.csv" | md5sum)
+if run --variant cac --steps 600 >/dev/null 2>"$dir/err_metrics.txt"; then
+    fail "a resume appended to a curve of other columns"
+fi
+grep -q "cac.metrics.csv' has other columns" "$dir/err_metrics.txt" ||
+    fail "the refusal does not name the curve: $(cat "$dir/err_metrics.txt")"
+[[ $(cat "$dir/cac.ckpt.cac" "$dir/cac.best.cac" "$dir/cac.metrics.csv" | md5sum) == "$sums" ]] ||
+    fail "the refused resume changed its files"
+[[ ! -f "$dir/cac.result" ]] || fail "the refused resume wrote a result"
+mv "$dir/cac.result.kept" "$dir/cac.result"
+mv "$dir/cac.final.kept" "$dir/cac.final.cac"
 
 # Validation does not disturb training: without it, the same run saves the same agent; and a
 # result without a selected snapshot still makes a table (empty fields, "-").

@@ -777,6 +777,27 @@ def test_train_writes_a_metrics_csv(tmp_path):
         a.train(env, stage=1, steps=2000, progress=False, metrics=str(path))
         a.train(env, stage=1, steps=1000, progress=False, metrics=str(path))
     lines = path.read_text().splitlines()
-    assert lines[0].startswith("stage,env_steps,gradient_steps,episodes,recent_safe_rate,")
+    assert lines[0] == c_metrics_header()
     assert len(lines) == 1 + 3  # progress_every 1000: 2 rows, then 1 appended, one header
     assert [int(l.split(",")[1]) for l in lines[1:]] == [1000, 2000, 3000]
+    assert all(len(l.split(",")) == len(lines[0].split(",")) for l in lines[1:])
+
+
+def c_metrics_header():
+    """kMetricsHeader of examples/example_util.h, what train_cartpole --metrics writes."""
+    with open(os.path.join(REPO, "examples", "example_util.h")) as f:
+        body = re.search(r"kMetricsHeader =(.*?);", f.read(), re.S).group(1)
+    return "".join(re.findall(r'"([^"]*)"', body)).replace("\\n", "")
+
+
+def test_train_refuses_a_metrics_csv_of_other_columns(tmp_path):
+    """Rows under an older version's header would be misread: refused, nothing trained."""
+    path = tmp_path / "metrics.csv"
+    old = "stage,env_steps,gradient_steps\n1,1000,900\n"
+    path.write_text(old)
+    with cac.Env("cartpole", seed=3) as env, \
+            cac.Agent(4, 1, "actor_hidden=8;critic_hidden=8;warmup=100;batch=32", seed=3) as a:
+        with pytest.raises(ValueError, match="other columns"):
+            a.train(env, stage=1, steps=1000, progress=False, metrics=str(path))
+        assert a.stats()["env_steps"] == 0
+    assert path.read_text() == old

@@ -10,6 +10,7 @@ also need the cac package and libcac.so (skipped without them).
 import json
 import math
 import os
+import re
 import struct
 import subprocess
 import sys
@@ -25,11 +26,15 @@ sys.path.insert(0, os.path.join(REPO, "tools"))
 
 from cacplot import auv, cli, common, curves, grid, q1  # noqa: E402
 
-METRICS_HEADER = ("stage,env_steps,gradient_steps,episodes,recent_safe_rate,"
-                  "recent_return_safety,recent_return_navigation,critic_loss_safety,"
-                  "critic_loss_navigation,actor_loss,alpha,restrict_unconstrained,"
-                  "restrict_projected,restrict_fallback,refused_steps,elapsed_seconds,"
-                  "check_backtracks,check_rejected")
+def c_metrics_header():
+    """kMetricsHeader of examples/example_util.h, the columns every metrics CSV has."""
+    with open(os.path.join(REPO, "examples", "example_util.h")) as f:
+        text = f.read()
+    body = re.search(r"kMetricsHeader =(.*?);", text, re.S).group(1)
+    return "".join(re.findall(r'"([^"]*)"', body)).replace("\\n", "")
+
+
+METRICS_HEADER = c_metrics_header()
 
 
 def png_size(path):
@@ -71,8 +76,10 @@ def write_metrics(path, stage1=5, stage2=5, every=1000, offset=0, stages=(1, 2))
         for k in range(n):
             step += every
             safe = min(1.0, 0.2 * k + (0.5 if stage == 2 else 0.0))
-            rows.append("%d,%d,%d,%d,%.3f,%.1f,%.1f,0.1,0.2,-0.5,0.1,3,1,0,0,%.1f,0,0"
-                        % (stage, step, step, k * 3, safe, 100 + 10 * k, -50 + 5 * k, step / 300))
+            row = ("%d,%d,%d,%d,%.3f,%.1f,%.1f,0.1,0.2,-0.5,0.1,3,1,0,0,%.1f"
+                   % (stage, step, step, k * 3, safe, 100 + 10 * k, -50 + 5 * k, step / 300))
+            # The counters after elapsed_seconds are 0.
+            rows.append(row + ",0" * (METRICS_HEADER.count(",") - row.count(",")))
     with open(path, "w") as f:
         f.write("\n".join(rows) + "\n")
     return path
