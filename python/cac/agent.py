@@ -34,6 +34,10 @@ assert _SAFETY_DTYPE.itemsize == ctypes.sizeof(_lib.Safety)
 # a struct that ends before them.
 _PROGRESS_FIELDS = ([name for name, _ in _lib.TrainStats._fields_] if _lib.HAS_CALL_STATS
                     else _lib.STATS_FIELDS_01)
+# What Agent.stats() gives: the counters of an agent's life, saved with it; not the fields of
+# a running call (elapsed_seconds, call_steps, call_steps_total), which are 0 outside one.
+_CALL_FIELDS = ("elapsed_seconds", "call_steps", "call_steps_total")
+_AGENT_FIELDS = [name for name in _PROGRESS_FIELDS if name not in _CALL_FIELDS]
 
 
 def _stats_from(ptr):
@@ -154,15 +158,16 @@ class Agent:
               "cac_agent_set_options")
 
     def stats(self):
-        """Training counters and the latest losses (cac_train_stats, env_steps ..
-        refused_steps) as a dict."""
+        """Training counters and the latest losses as a dict: cac_train_stats without the
+        fields of a running call (env_steps .. refused_steps, and from 0.3 the step check's
+        and the stage-2 gate's counters, check_backtracks .. gate_rejections)."""
         out = _lib.TrainStats()
         if _lib.HAS_CALL_STATS:
             check(_lib.LIB.cac_agent_stats_sized(self.handle, ctypes.byref(out),
                                                  ctypes.sizeof(out)), "cac_agent_stats_sized")
         else:  # writes at most the struct of its own version, no longer than this one
             check(_lib.LIB.cac_agent_stats(self.handle, ctypes.byref(out)), "cac_agent_stats")
-        return {name: getattr(out, name) for name in _lib.STATS_FIELDS_01}
+        return {name: getattr(out, name) for name in _AGENT_FIELDS}
 
     # ---- acting and queries ------------------------------------------------------------
 

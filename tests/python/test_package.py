@@ -506,7 +506,8 @@ def test_train_point_env_with_callbacks():
     assert seen == [500, 1000, 1500, 2000, 2500, 3000]
     if _lib.HAS_CALL_STATS:  # this call's own count, against what it was asked for
         assert calls == [(n, 3000) for n in seen]
-    assert set(agent.stats()) == set(_lib.STATS_FIELDS_01)
+    counters = ["check_backtracks", "check_rejected", "gate_tests", "gate_rejections"]
+    assert list(agent.stats()) == _lib.STATS_FIELDS_01 + (counters if _lib.HAS_CALL_STATS else [])
     assert stats["env_steps"] == 3000 and stats["gradient_steps"] > 0
     assert stats["episodes"] > 0 and 0 <= stats["recent_safe_rate"] <= 1
     assert stats["refused_steps"] == 0 and p.steps == 3000
@@ -788,6 +789,26 @@ def c_metrics_header():
     with open(os.path.join(REPO, "examples", "example_util.h")) as f:
         body = re.search(r"kMetricsHeader =(.*?);", f.read(), re.S).group(1)
     return "".join(re.findall(r'"([^"]*)"', body)).replace("\\n", "")
+
+
+def test_stats_count_the_gate_tests_and_keep_them_in_the_file(tmp_path):
+    """agent.stats() reads the stage-2 gate's counters as the progress calls saw them, and a
+    loaded agent has them."""
+    if not _lib.HAS_CALL_STATS:
+        pytest.skip("a library before 0.2 has no cac_agent_stats_sized")
+    seen = []
+    options = ("actor_hidden=8;critic_hidden=8;warmup=100;batch=32;stage2_gate=5;"
+               "stage2_gate_every=500;progress_every=500")
+    with cac.Env("cartpole", seed=4) as env, cac.Agent(4, 1, options, seed=4) as a:
+        a.train(env, stage=1, steps=500, progress=False)
+        a.train(env, stage=2, steps=1500, progress=False, callback=seen.append)
+        got = a.stats()
+        assert got["gate_tests"] == 3 == seen[-1]["gate_tests"]
+        assert got["gate_rejections"] == seen[-1]["gate_rejections"] <= 3
+        a.save(str(tmp_path / "a.cac"))
+    with cac.Agent.load(str(tmp_path / "a.cac")) as b:  # the counters are saved, not losses
+        kept = ("env_steps", "gradient_steps", "episodes", "gate_tests", "gate_rejections")
+        assert {k: b.stats()[k] for k in kept} == {k: got[k] for k in kept}
 
 
 def test_train_refuses_a_metrics_csv_of_other_columns(tmp_path):
