@@ -15,6 +15,7 @@ Stage2Gate::Stage2Gate(Agent &agent, sim::Episode &env, int stage, int64_t episo
              "stage2_gate=0");
     episodes_ = uint32_t(episodes);
     keep_goal_ = agent.config().stage2_gate_goal;
+    collision_only_ = agent.config().stage2_gate_failure == GateFailure::Collision;
     starts_.resize(size_t(episodes_) * state_size_);
     training_.resize(state_size_);
     obs_.resize(env.obs_dim());
@@ -98,7 +99,7 @@ Stage2Gate::TestCount Stage2Gate::run_episode(uint32_t k) {
     for (;;) {
         agent_.act(obs_.data(), true, action_.data());
         const sim::StepInfo info = env_.step(action_.data(), next_obs_.data());
-        if (info.unsafe || info.collided) return TestCount{0, 0};
+        if (info.collided || (info.unsafe && !collision_only_)) return TestCount{0, 0};
         if (info.terminated || info.truncated) return TestCount{1, info.goal_reached ? 1u : 0u};
         obs_.swap(next_obs_);
     }

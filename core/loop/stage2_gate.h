@@ -6,7 +6,9 @@
 // them safe than the last accepted one is put back to that one (with its stage-2 optimizer
 // state); otherwise it becomes the accepted one. So within a call the number of safe test
 // episodes never falls, and the call ends on an accepted actor. With stage2_gate_goal an
-// actor as safe as the accepted one must also end at the goal in as many of them.
+// actor as safe as the accepted one must also end at the goal in as many of them. With
+// stage2_gate_failure=collision only a collision fails a test episode, and one that leaves
+// the safe set goes on (auv_pool's barrier keeps 1 m off, which a successful episode crosses).
 #ifndef CAC_CORE_STAGE2_GATE_H
 #define CAC_CORE_STAGE2_GATE_H
 
@@ -54,6 +56,7 @@ class Stage2Gate {
     sim::Episode &env_;
     uint32_t episodes_ = 0;
     bool keep_goal_ = false;
+    bool collision_only_ = false;  // stage2_gate_failure=collision
     TestCount accepted_count_;
     size_t state_size_ = 0;
     std::vector<double> starts_, training_;  // episodes_ start states; the training episode's

@@ -19,6 +19,9 @@ enum class SafetyGradient { Loss, Critic };
 // query_precision=auto resolves to one of these at parsing.
 enum class QueryPrecision { Float, Half };
 enum class ShieldGate { Action, State };
+// What ends a stage-2 gate test episode as a failure: a step out of the safe set (some
+// h_i < 0) or a collision, or a collision alone (auv_pool's Table II counts collisions).
+enum class GateFailure { Unsafe, Collision };
 
 // The defaults live in the option table (core/rl/agent_options.cpp), which fills every field.
 struct AgentConfig {
@@ -60,6 +63,7 @@ struct AgentConfig {
     // The gate also puts back an actor as safe as the accepted one that ends fewer test
     // episodes at the goal.
     bool stage2_gate_goal{};
+    GateFailure stage2_gate_failure{};
     double alpha_init{};
     double target_entropy{};
     double alpha0{}, beta0{};

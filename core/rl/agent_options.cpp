@@ -133,6 +133,14 @@ std::vector<AgentOption> build_table() {
          "1: the stage-2 gate also puts back an actor as safe as the accepted one that ends "
          "fewer test episodes at the goal",
          [](R r) { r.c.stage2_gate_goal = r.flag(); }},
+        {"stage2_gate_failure", "unsafe", "unsafe|collision", 0, 0, true, true, 4, "unsafe",
+         "what fails a stage-2 gate test episode: a step out of the safe set or a collision "
+         "(unsafe), or a collision alone (collision)",
+         [](R r) {
+             r.c.stage2_gate_failure = choice(r, "unsafe|collision") == "collision"
+                                           ? GateFailure::Collision
+                                           : GateFailure::Unsafe;
+         }},
         {"lr_critic", "0.0003", "number", 0, 1, false, false, 1, nullptr,
          "Adam rate of the critics", [](R r) { r.c.lr_critic = r.number(); }},
         {"lr_alpha", "0.0003", "number", 0, 1, false, false, 1, nullptr,

@@ -186,6 +186,38 @@ TEST(Stage2Gate, IsOffInStageOneAndWithoutEpisodes) {
     EXPECT_FALSE(Stage2Gate(*g.agent, *g.env, 2, 0).active());
 }
 
+// Test episodes passed by the constant actor `mean` on `env_name`'s episodes under `failure`.
+uint32_t passed_by_constant_actor(const char *env_name, const char *env_options, float mean,
+                                  const char *failure) {
+    auto env = sim::make_builtin(env_name, env_options, 3);
+    const int obs_dim = int(env->obs_dim()), act_dim = int(env->act_dim());
+    const std::string options = std::string(kTiny) + ";stage2_gate_failure=" + failure;
+    Agent agent(obs_dim, act_dim, parse_agent_config(options.c_str(), obs_dim, act_dim), 3);
+    set_constant_actor(agent, mean);
+    std::vector<float> obs(static_cast<size_t>(obs_dim));
+    env->reset(obs.data());
+    Stage2Gate gate(agent, *env, 2, 16);
+    gate.begin(obs.data());
+    return gate.accepted_safe();
+}
+
+// With stage2_gate_failure=collision only contact fails a test episode. On auv_pool, whose
+// barrier keeps 1 m off obstacles, an actor passes at least as many test episodes as under
+// the default rule, and for some actor more; cart-pole has no contact, so an actor that tips
+// the pole over passes them all.
+TEST(Stage2Gate, CollisionFailureCountsOnlyContact) {
+    uint32_t more = 0;
+    for (float mean : {-10.0f, -0.3f, 0.0f, 0.3f, 10.0f}) {
+        const uint32_t unsafe = passed_by_constant_actor("auv_pool", "", mean, "unsafe");
+        const uint32_t collision = passed_by_constant_actor("auv_pool", "", mean, "collision");
+        EXPECT_GE(collision, unsafe) << "mean " << mean;
+        more += collision - std::min(collision, unsafe);
+    }
+    EXPECT_GT(more, 0u);
+    EXPECT_EQ(passed_by_constant_actor("cartpole", kShortEpisodes, 10.0f, "unsafe"), 0u);
+    EXPECT_EQ(passed_by_constant_actor("cartpole", kShortEpisodes, 10.0f, "collision"), 16u);
+}
+
 // Within cac_train: after every rejected test the actor is the one after the previous test.
 TEST(Stage2Gate, TrainingPutsBackToTheActorOfThePreviousTest) {
     // Several environment seeds, so that rejections and accepted moves both happen somewhere
