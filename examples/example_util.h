@@ -204,16 +204,17 @@ static inline int make_parent_dirs(const char *program, const char *path) {
 /* The metrics CSV (train_cartpole --metrics, table2 --metrics, and the Python package's
  * train(metrics=...) with the same columns): one row per progress call. tools/plot.py curves
  * draws it. */
-static const char *const kMetricsHeader =
+static const char kMetricsHeader[] =
     "stage,env_steps,gradient_steps,episodes,recent_safe_rate,recent_return_safety,"
     "recent_return_navigation,critic_loss_safety,critic_loss_navigation,actor_loss,alpha,"
     "restrict_unconstrained,restrict_projected,restrict_fallback,refused_steps,"
     "elapsed_seconds,check_backtracks,check_rejected,gate_tests,gate_rejections\n";
 
-/* 0 when PATH is missing, empty, or starts with this build's metrics header; otherwise -1
- * with a message: rows appended under another build's columns would be misread. */
+/* 0 when PATH does not exist, is empty, or starts with this build's metrics header;
+ * otherwise -1 with a message: rows appended under another build's columns would be
+ * misread. A file that cannot be read is left to the open that follows to report. */
 static inline int check_metrics_header(const char *program, const char *path) {
-    char line[1024];
+    char line[sizeof kMetricsHeader + 1]; /* a longer first line is cut and differs */
     FILE *f = fopen(path, "r");
     if (!f) return 0;
     const int empty = !fgets(line, sizeof line, f);

@@ -99,7 +99,12 @@ Stage2Gate::TestCount Stage2Gate::run_episode(uint32_t k) {
     for (;;) {
         agent_.act(obs_.data(), true, action_.data());
         const sim::StepInfo info = env_.step(action_.data(), next_obs_.data());
-        if (info.collided || (info.unsafe && !collision_only_)) return TestCount{0, 0};
+        // Under stage2_gate_failure=collision an episode fails as cac_evaluate's collision_rate
+        // counts it: contact, or an ending out of the safe set not at the goal.
+        const bool failed = collision_only_ ? info.collided || (info.terminated && info.unsafe &&
+                                                                !info.goal_reached)
+                                            : info.collided || info.unsafe;
+        if (failed) return TestCount{0, 0};
         if (info.terminated || info.truncated) return TestCount{1, info.goal_reached ? 1u : 0u};
         obs_.swap(next_obs_);
     }

@@ -7,8 +7,9 @@
 // state); otherwise it becomes the accepted one. So within a call the number of safe test
 // episodes never falls, and the call ends on an accepted actor. With stage2_gate_goal an
 // actor as safe as the accepted one must also end at the goal in as many of them. With
-// stage2_gate_failure=collision only a collision fails a test episode, and one that leaves
-// the safe set goes on (auv_pool's barrier keeps 1 m off, which a successful episode crosses).
+// stage2_gate_failure=collision a test episode fails only by ending as collision_rate counts
+// (contact, or a termination out of the safe set), and one that crosses the barrier goes on
+// (auv_pool's barrier keeps 1 m off, which a successful episode crosses).
 #ifndef CAC_CORE_STAGE2_GATE_H
 #define CAC_CORE_STAGE2_GATE_H
 
@@ -33,8 +34,9 @@ class Stage2Gate {
     void begin(float *obs);
     // Tests the current actor and keeps or puts it back (allocation-free).
     void check(float *obs);
-    // Test episodes of the accepted actor that stayed safe, and of those the ones that ended
-    // at the goal, of episodes().
+    // Test episodes of the accepted actor that passed (stayed safe, or under
+    // stage2_gate_failure=collision did not fail by collision), and of those the ones that
+    // ended at the goal, of episodes().
     uint32_t accepted_safe() const { return accepted_count_.safe; }
     uint32_t accepted_goal() const { return accepted_count_.goal; }
     uint32_t episodes() const { return episodes_; }
@@ -43,7 +45,7 @@ class Stage2Gate {
     struct TestCount {
         uint32_t safe = 0, goal = 0;
     };
-    // The current actor's counts, stopping once more than `allowed_failures` were unsafe.
+    // The current actor's counts, stopping once more than `allowed_failures` failed.
     TestCount run_tests(uint32_t allowed_failures);
     TestCount run_episode(uint32_t k);
     // More safe episodes than the accepted actor, or as many (and, with stage2_gate_goal, as

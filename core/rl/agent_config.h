@@ -19,8 +19,9 @@ enum class SafetyGradient { Loss, Critic };
 // query_precision=auto resolves to one of these at parsing.
 enum class QueryPrecision { Float, Half };
 enum class ShieldGate { Action, State };
-// What ends a stage-2 gate test episode as a failure: a step out of the safe set (some
-// h_i < 0) or a collision, or a collision alone (auv_pool's Table II counts collisions).
+// What fails a stage-2 gate test episode: a step out of the safe set (some h_i < 0) or a
+// collision; or only an ending that cac_evaluate's collision_rate counts (contact, or a
+// termination out of the safe set), which is what auv_pool's Table II counts.
 enum class GateFailure { Unsafe, Collision };
 
 // The defaults live in the option table (core/rl/agent_options.cpp), which fills every field.

@@ -135,7 +135,8 @@ std::vector<AgentOption> build_table() {
          [](R r) { r.c.stage2_gate_goal = r.flag(); }},
         {"stage2_gate_failure", "unsafe", "unsafe|collision", 0, 0, true, true, 4, "unsafe",
          "what fails a stage-2 gate test episode: a step out of the safe set or a collision "
-         "(unsafe), or a collision alone (collision)",
+         "(unsafe), or only an ending that collision_rate counts, a collision or a termination "
+         "out of the safe set (collision)",
          [](R r) {
              r.c.stage2_gate_failure = choice(r, "unsafe|collision") == "collision"
                                            ? GateFailure::Collision

@@ -47,7 +47,8 @@
  *   stage2_gate_goal=0         1: the gate also puts back an actor as safe as the accepted
  *                              one that ends fewer test episodes at the goal (experimental)
  *   stage2_gate_failure=unsafe what fails a test episode: leaving the safe set or a
- *                              collision (unsafe), or a collision alone (collision)
+ *                              collision (unsafe), or only an ending collision_rate counts
+ *                              (collision: the episode goes on past the barrier)
  *                              (experimental)
  *   lr_critic=0.0003           Adam rate of the critics
  *   lr_alpha=0.0003            Adam rate of the entropy temperature

@@ -267,10 +267,9 @@ class Agent:
         """
         h, e = self.handle, _check_env(env)
         start = self.stats()["env_steps"]
+        sink = MetricsCsv(metrics, stage) if metrics else None  # may refuse the file
         bar = Reporter("train stage %d" % stage, int(steps), progress)
         last = {}
-
-        sink = MetricsCsv(metrics, stage) if metrics else None
 
         def on_stats(s):
             last.clear()
@@ -414,8 +413,8 @@ class MetricsCsv:
         new = not os.path.exists(path) or os.path.getsize(path) == 0
         if not new:
             with open(path, encoding="ascii", errors="replace") as f:
-                first = f.readline().rstrip("\n")
-            if first != self.HEADER:
+                first = f.readline(len(self.HEADER) + 2)
+            if first != self.HEADER + "\n":
                 raise ValueError("metrics: %r has other columns than this version writes "
                                  "(an older one's?); move it away to start a new one" % path)
         self.stage = int(stage)

@@ -787,7 +787,7 @@ def test_train_writes_a_metrics_csv(tmp_path):
 def c_metrics_header():
     """kMetricsHeader of examples/example_util.h, what train_cartpole --metrics writes."""
     with open(os.path.join(REPO, "examples", "example_util.h")) as f:
-        body = re.search(r"kMetricsHeader =(.*?);", f.read(), re.S).group(1)
+        body = re.search(r"kMetricsHeader\[\] =(.*?);", f.read(), re.S).group(1)
     return "".join(re.findall(r'"([^"]*)"', body)).replace("\\n", "")
 
 
@@ -814,11 +814,12 @@ def test_stats_count_the_gate_tests_and_keep_them_in_the_file(tmp_path):
 def test_train_refuses_a_metrics_csv_of_other_columns(tmp_path):
     """Rows under an older version's header would be misread: refused, nothing trained."""
     path = tmp_path / "metrics.csv"
-    old = "stage,env_steps,gradient_steps\n1,1000,900\n"
-    path.write_text(old)
-    with cac.Env("cartpole", seed=3) as env, \
-            cac.Agent(4, 1, "actor_hidden=8;critic_hidden=8;warmup=100;batch=32", seed=3) as a:
-        with pytest.raises(ValueError, match="other columns"):
-            a.train(env, stage=1, steps=1000, progress=False, metrics=str(path))
-        assert a.stats()["env_steps"] == 0
-    assert path.read_text() == old
+    # An older header, and this one without its newline (a row would be glued onto it).
+    for old in ("stage,env_steps,gradient_steps\n1,1000,900\n", c_metrics_header()):
+        path.write_text(old)
+        with cac.Env("cartpole", seed=3) as env, \
+                cac.Agent(4, 1, "actor_hidden=8;critic_hidden=8;warmup=100;batch=32", seed=3) as a:
+            with pytest.raises(ValueError, match="other columns"):
+                a.train(env, stage=1, steps=1000, progress=False, metrics=str(path))
+            assert a.stats()["env_steps"] == 0
+        assert path.read_text() == old

@@ -30,7 +30,7 @@ def c_metrics_header():
     """kMetricsHeader of examples/example_util.h, the columns every metrics CSV has."""
     with open(os.path.join(REPO, "examples", "example_util.h")) as f:
         text = f.read()
-    body = re.search(r"kMetricsHeader =(.*?);", text, re.S).group(1)
+    body = re.search(r"kMetricsHeader\[\] =(.*?);", text, re.S).group(1)
     return "".join(re.findall(r'"([^"]*)"', body)).replace("\\n", "")
 
 

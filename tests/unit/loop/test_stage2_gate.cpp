@@ -201,10 +201,10 @@ uint32_t passed_by_constant_actor(const char *env_name, const char *env_options,
     return gate.accepted_safe();
 }
 
-// With stage2_gate_failure=collision only contact fails a test episode. On auv_pool, whose
-// barrier keeps 1 m off obstacles, an actor passes at least as many test episodes as under
-// the default rule, and for some actor more; cart-pole has no contact, so an actor that tips
-// the pole over passes them all.
+// With stage2_gate_failure=collision a test episode fails only by ending as collision_rate
+// counts. On auv_pool, whose barrier keeps 1 m off obstacles, an actor passes at least as
+// many test episodes as under the default rule, and some actor more; on cart-pole leaving the
+// track ends the episode, so the two rules count the same.
 TEST(Stage2Gate, CollisionFailureCountsOnlyContact) {
     uint32_t more = 0;
     for (float mean : {-10.0f, -0.3f, 0.0f, 0.3f, 10.0f}) {
@@ -214,8 +214,10 @@ TEST(Stage2Gate, CollisionFailureCountsOnlyContact) {
         more += collision - std::min(collision, unsafe);
     }
     EXPECT_GT(more, 0u);
-    EXPECT_EQ(passed_by_constant_actor("cartpole", kShortEpisodes, 10.0f, "unsafe"), 0u);
-    EXPECT_EQ(passed_by_constant_actor("cartpole", kShortEpisodes, 10.0f, "collision"), 16u);
+    for (const char *failure : {"unsafe", "collision"}) {
+        EXPECT_EQ(passed_by_constant_actor("cartpole", kShortEpisodes, 10.0f, failure), 0u);
+        EXPECT_EQ(passed_by_constant_actor("cartpole", kShortEpisodes, 0.0f, failure), 16u);
+    }
 }
 
 // Within cac_train: after every rejected test the actor is the one after the previous test.
