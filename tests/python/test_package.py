@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import cac
+from c_sources import metrics_header
 from cac import _lib
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
@@ -778,17 +779,10 @@ def test_train_writes_a_metrics_csv(tmp_path):
         a.train(env, stage=1, steps=2000, progress=False, metrics=str(path))
         a.train(env, stage=1, steps=1000, progress=False, metrics=str(path))
     lines = path.read_text().splitlines()
-    assert lines[0] == c_metrics_header()
+    assert lines[0] == metrics_header()
     assert len(lines) == 1 + 3  # progress_every 1000: 2 rows, then 1 appended, one header
     assert [int(l.split(",")[1]) for l in lines[1:]] == [1000, 2000, 3000]
     assert all(len(l.split(",")) == len(lines[0].split(",")) for l in lines[1:])
-
-
-def c_metrics_header():
-    """kMetricsHeader of examples/example_util.h, what train_cartpole --metrics writes."""
-    with open(os.path.join(REPO, "examples", "example_util.h")) as f:
-        body = re.search(r"kMetricsHeader\[\] =(.*?);", f.read(), re.S).group(1)
-    return "".join(re.findall(r'"([^"]*)"', body)).replace("\\n", "")
 
 
 def test_stats_count_the_gate_tests_and_keep_them_in_the_file(tmp_path):
@@ -815,7 +809,7 @@ def test_train_refuses_a_metrics_csv_of_other_columns(tmp_path):
     """Rows under an older version's header would be misread: refused, nothing trained."""
     path = tmp_path / "metrics.csv"
     # An older header, and this one without its newline (a row would be glued onto it).
-    for old in ("stage,env_steps,gradient_steps\n1,1000,900\n", c_metrics_header()):
+    for old in ("stage,env_steps,gradient_steps\n1,1000,900\n", metrics_header()):
         path.write_text(old)
         with cac.Env("cartpole", seed=3) as env, \
                 cac.Agent(4, 1, "actor_hidden=8;critic_hidden=8;warmup=100;batch=32", seed=3) as a:

@@ -10,7 +10,6 @@ also need the cac package and libcac.so (skipped without them).
 import json
 import math
 import os
-import re
 import struct
 import subprocess
 import sys
@@ -25,16 +24,9 @@ PLOT = os.path.join(REPO, "tools", "plot.py")
 sys.path.insert(0, os.path.join(REPO, "tools"))
 
 from cacplot import auv, cli, common, curves, grid, q1  # noqa: E402
+from c_sources import metrics_header  # noqa: E402
 
-def c_metrics_header():
-    """kMetricsHeader of examples/example_util.h, the columns every metrics CSV has."""
-    with open(os.path.join(REPO, "examples", "example_util.h")) as f:
-        text = f.read()
-    body = re.search(r"kMetricsHeader\[\] =(.*?);", text, re.S).group(1)
-    return "".join(re.findall(r'"([^"]*)"', body)).replace("\\n", "")
-
-
-METRICS_HEADER = c_metrics_header()
+METRICS_HEADER = metrics_header()
 
 
 def png_size(path):
