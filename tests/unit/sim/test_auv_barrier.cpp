@@ -57,6 +57,28 @@ TEST(AuvBarrier, ClearanceBarrierFollowsTheHullAndLeavesTheObservation) {
     EXPECT_GT(differ, compared / 2);
 }
 
+// The start corner is start_offset = 1 m from two walls, so the hull's clearance there is
+// about 0.6 m: with the default 1 m margin the clearance barrier is negative at every start,
+// and the ablation needs a margin below that (its runs use 0.5).
+TEST(AuvBarrier, ClearanceBarrierNeedsAMarginBelowTheStartsClearance) {
+    AuvPool plain = make_pool("barrier=clearance"),
+            matched = make_pool("barrier=clearance;safety_distance=0.5");
+    std::vector<float> obs(plain.obs_dim());
+    float h_plain, h_matched, l;
+    double lowest = 10.0, highest = 0.0;
+    for (uint64_t seed = 1; seed <= 200; ++seed) {
+        plain.reset(seed, obs.data(), &h_plain, &l);
+        matched.reset(seed, obs.data(), &h_matched, &l);
+        const double c = matched.world().hull_clearance();
+        lowest = std::min(lowest, c);
+        highest = std::max(highest, c);
+        EXPECT_LT(h_plain, 0.0f) << "seed " << seed;
+        EXPECT_GT(h_matched, 0.0f) << "seed " << seed;
+    }
+    EXPECT_GT(lowest, 0.5);
+    EXPECT_LT(highest, 1.0);
+}
+
 // Against a record of the default pool's own scans: entries 17..25 are the ranges of K steps
 // before (the first scan for the first K steps), the first 17 are the default's, and the
 // barrier is unchanged.
