@@ -323,22 +323,32 @@ std::string OptionReader::text() const {
     return o.get_string(spec.key, spec.def);
 }
 
-bool OptionReader::number_or_auto(double fallback, double *value) const {
-    const std::string v = text();
+namespace {
+
+// "auto" gives the fallback; any other value is read alone, so that the range check and its
+// message name the key.
+template <class T, class Read>
+bool read_or_auto(const OptionReader &r, T fallback, T *value, Read read) {
+    const std::string v = r.text();
     *value = fallback;
     if (v == "auto") return true;
-    Options one((std::string(spec.key) + "=" + v).c_str());
-    *value = one.get_double(spec.key, fallback, spec.lo, spec.hi);
+    Options one((std::string(r.spec.key) + "=" + v).c_str());
+    *value = read(one);
     return false;
 }
 
+}  // namespace
+
+bool OptionReader::number_or_auto(double fallback, double *value) const {
+    return read_or_auto(*this, fallback, value, [&](Options &one) {
+        return one.get_double(spec.key, fallback, spec.lo, spec.hi);
+    });
+}
+
 bool OptionReader::integer_or_auto(int64_t fallback, int64_t *value) const {
-    const std::string v = text();
-    *value = fallback;
-    if (v == "auto") return true;
-    Options one((std::string(spec.key) + "=" + v).c_str());
-    *value = one.get_int(spec.key, fallback, int64_t(spec.lo), int64_t(spec.hi));
-    return false;
+    return read_or_auto(*this, fallback, value, [&](Options &one) {
+        return one.get_int(spec.key, fallback, int64_t(spec.lo), int64_t(spec.hi));
+    });
 }
 
 std::vector<int> OptionReader::int_list() const {
