@@ -23,7 +23,8 @@
 #include "../examples/example_util.h"
 #include "cac/cac.h"
 
-#define OBS 17
+#define BEAMS 9
+#define OBS (BEAMS + 8)
 #define PI 3.14159265358979323846
 
 /* auv_pool's observation (docs/method.md): beams 0..8 (from -60 to +60 degrees, so 0 is
@@ -105,24 +106,34 @@ int main(int argc, char **argv) {
     cac_env *env = NULL;
     size_t obs_dim = 0, act_dim = 0;
     if (cac_env_create("auv_pool", env_options, seed, &env) != CAC_OK ||
-        cac_env_dims(env, &obs_dim, &act_dim) != CAC_OK || obs_dim != OBS || act_dim != 1) {
+        cac_env_dims(env, &obs_dim, &act_dim) != CAC_OK) {
         fprintf(stderr, "auv_reactive: cannot set up auv_pool: %s\n", cac_last_error());
         cac_env_destroy(env);
         return 1;
     }
+    /* The rule reads the 9 beams and the pose at the front of the observation; a previous
+       scan (previous_scan=K) only adds 9 entries after them. */
+    if ((obs_dim != OBS && obs_dim != OBS + BEAMS) || act_dim != 1) {
+        fprintf(stderr,
+                "auv_reactive: --env-options: the rule needs 9 beams (an observation of %d or, "
+                "with previous_scan, %d entries), got %zu\n",
+                OBS, OBS + BEAMS, obs_dim);
+        cac_env_destroy(env);
+        return EXIT_USAGE;
+    }
     unsigned long long goals = 0, collisions = 0, timeouts = 0, goal_steps = 0;
     for (unsigned long long ep = 0; ep < episodes; ++ep) {
-        float o[OBS], a[1];
+        float o[OBS + BEAMS], a[1];
         cac_step_info info;
         unsigned long long steps = 0;
-        if (cac_env_reset(env, o, OBS) != CAC_OK) {
+        if (cac_env_reset(env, o, obs_dim) != CAC_OK) {
             fprintf(stderr, "auv_reactive: reset failed: %s\n", cac_last_error());
             cac_env_destroy(env);
             return 1;
         }
         do {
             a[0] = command(o, goal_gain, beam_gain, near);
-            if (cac_env_step(env, a, 1, o, OBS, &info) != CAC_OK) {
+            if (cac_env_step(env, a, 1, o, obs_dim, &info) != CAC_OK) {
                 fprintf(stderr, "auv_reactive: step failed: %s\n", cac_last_error());
                 cac_env_destroy(env);
                 return 1;
