@@ -12,7 +12,7 @@
 
 namespace cac {
 
-enum class RestrictCheck { None, Step, Stage1 };
+enum class RestrictCheck { None, Step, Stage1, Drift };
 enum class RestrictSpace { Step, Gradient };
 enum class SafetyTargetAction { Mean, Sample };
 enum class SafetyGradient { Loss, Critic };
@@ -91,7 +91,9 @@ struct AgentConfig {
     // reference plus restrict_tolerance * V_max. Stage1 (default): the reference is the
     // larger of that loss before the step and that of the policy stage 2 started from, so
     // stage 2 may spend safety it gained but never fall below stage 1's on the batch. Step:
-    // the loss before the step. None: the first-order rule alone (the paper's). restrict=none,
+    // the loss before the step. Drift: the fall of the loss since stage 1, divided by
+    // 1 - gamma, is at most restrict_tolerance * V_max for the whole of stage 2, or the step
+    // does not raise the loss. None: the first-order rule alone (the paper's). restrict=none,
     // the unrestricted baseline, checks nothing.
     RestrictCheck restrict_check{};
     double restrict_tolerance{};

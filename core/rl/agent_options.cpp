@@ -172,17 +172,20 @@ std::vector<AgentOption> build_table() {
              r.c.restrict_space = choice(r, "step|gradient") == "step" ? RestrictSpace::Step
                                                                        : RestrictSpace::Gradient;
          }},
-        {"restrict_check", "stage1", "stage1|step|none", 0, 0, true, false, 3, "none",
-         "what a stage-2 step keeps on its batch (docs/stage2-step.md); none: the first-order "
-         "rule alone",
+        {"restrict_check", "stage1", "stage1|step|drift|none", 0, 0, true, false, 3, "none",
+         "what a stage-2 step keeps on its batch (docs/stage2-step.md); drift: a bound on the "
+         "fall since stage 1 over the whole stage (experimental); none: the first-order rule "
+         "alone",
          [](R r) {
-             const std::string v = choice(r, "stage1|step|none");
-             r.c.restrict_check = v == "stage1" ? RestrictCheck::Stage1
-                                  : v == "step" ? RestrictCheck::Step
-                                                : RestrictCheck::None;
+             const std::string v = choice(r, "stage1|step|drift|none");
+             r.c.restrict_check = v == "stage1"  ? RestrictCheck::Stage1
+                                  : v == "step"  ? RestrictCheck::Step
+                                  : v == "drift" ? RestrictCheck::Drift
+                                                 : RestrictCheck::None;
          }},
         {"restrict_tolerance", "0.001", "number", 0, 1, true, true, 3, "0.001",
-         "allowed fall of the batch's safety in a stage-2 step, as a fraction of V_max",
+         "allowed fall of the batch's safety in a stage-2 step, as a fraction of V_max "
+         "(restrict_check=drift: of its fall since stage 1, divided by 1 - gamma)",
          [](R r) { r.c.restrict_tolerance = r.number(); }},
         {"restrict_trust", "0", "number", 0, 2, true, true, 3, "0",
          "if > 0, a stage-2 step is also halved until the batch's RMS distance of pi_det from "

@@ -76,6 +76,7 @@ bool Agent::step_passes(StepCheckRefs &refs) {
     if (config_.restrict_check == RestrictCheck::None) return true;
     const double tol = config_.restrict_tolerance * config_.v_max();
     const double loss = batch_safety_loss_of_actions();
+    if (config_.restrict_check == RestrictCheck::Drift) return drift_passes(refs, loss, tol);
     // A non-finite loss fails every comparison: such a step is never kept.
     if (refs.stage1 && loss <= refs.safety_stage1 + tol) return true;
     if (!refs.have_safety_start) {
@@ -86,6 +87,22 @@ bool Agent::step_passes(StepCheckRefs &refs) {
     return loss <= refs.safety_start + tol;
 }
 
+// S moves by (1 - gamma) times the value a change of policy costs (the performance
+// difference lemma, with the batch's states standing for the new policy's), so a per-step
+// tolerance on S lets the policy slide down by many small steps that each look harmless.
+// The fall since stage 1 is scaled back to value and bounded once for the whole stage; a step
+// that leaves the batch no less safe than at its start passes too, so a policy that the
+// critic's training or another batch put beyond the bound can move back.
+bool Agent::drift_passes(StepCheckRefs &refs, double loss, double tol) {
+    if (refs.stage1 && (loss - refs.safety_stage1) / (1.0 - config_.gamma) <= tol) return true;
+    if (!refs.have_safety_start) {
+        copy_floats(chk_act_.data(), start_actions(refs), chk_act_.size());
+        refs.safety_start = batch_safety_loss_of_actions();
+        refs.have_safety_start = true;
+    }
+    return loss <= refs.safety_start;
+}
+
 void Agent::check_actor_step() {
     const size_t n = actor_params_.size();
     float *p = actor_params_.data();
@@ -93,7 +110,9 @@ void Agent::check_actor_step() {
     StepCheckRefs refs;
     // The stage-1 reference alone often admits the step; the values at the step's start are
     // only needed when it does not.
-    refs.stage1 = config_.restrict_check == RestrictCheck::Stage1 && !actor_stage1_.empty();
+    refs.stage1 = (config_.restrict_check == RestrictCheck::Stage1 ||
+                   config_.restrict_check == RestrictCheck::Drift) &&
+                  !actor_stage1_.empty();
     refs.trust = config_.restrict_trust > 0 && !actor_stage1_.empty();
     if (refs.trust || refs.stage1) batch_actions(actor_stage1_.data(), chk_ref_act_.data());
     if (refs.stage1) {

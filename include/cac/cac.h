@@ -63,9 +63,11 @@
  *   restrict_space=step        the restriction acts on the Adam step of g2 (step) or on the
  *                              raw gradients (experimental)
  *   restrict_check=stage1      what a stage-2 step keeps on its batch (docs/stage2-step.md);
- *                              none: the first-order rule alone
+ *                              drift: a bound on the fall since stage 1 over the whole
+ *                              stage (experimental); none: the first-order rule alone
  *   restrict_tolerance=0.001   allowed fall of the batch's safety in a stage-2 step, as a
- *                              fraction of V_max (experimental)
+ *                              fraction of V_max (drift: of its fall since stage 1, divided
+ *                              by 1 - gamma) (experimental)
  *   restrict_trust=0           if > 0, a stage-2 step is also halved until the batch's RMS
  *                              distance of the policy's actions from the stage-1 policy's is
  *                              at most this; 0: off (experimental)

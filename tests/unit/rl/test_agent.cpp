@@ -326,6 +326,49 @@ TEST(AgentStepCheck, AcceptedStepsKeepTheBatchSafety) {
     }
 }
 
+// restrict_check=drift, recomputed from outside: after every stage-2 step the batch's safety
+// loss has risen since the stage-1 policy by at most the tolerance times V_max times
+// (1 - gamma), or not at all in the step. Without a check, and with the default stage1 rule,
+// whose tolerance is per step, the same large steps go past that bound often; drift still
+// lets steps through.
+TEST(AgentStepCheck, DriftBoundsTheFallSinceStageOne) {
+    const double tolerance = 0.001;
+    for (const char *mode : {"drift", "stage1", "none"}) {
+        const std::string opts =
+            std::string(kSmall) +
+            ";lr_actor_stage2=0.05;restrict_backtracks=12;restrict_tolerance=" +
+            std::to_string(tolerance) + ";restrict_check=" + mode;
+        auto a = make_agent(opts.c_str(), 21);
+        fill(*a, 120, 9);
+        for (int i = 0; i < 20; ++i) a->gradient_step();
+        a->set_stage(2);
+        const Floats stage1 = a->actor_params();
+        const double allowed = tolerance * a->config().v_max() * (1.0 - a->config().gamma);
+        int beyond = 0, moved = 0;
+        for (int i = 0; i < 150; ++i) {
+            const Floats before = a->actor_params();
+            a->gradient_step();
+            const Floats after = a->actor_params();
+            const Floats &obs = a->last_batch_obs();
+            const double now = batch_safety_loss_of(*a, after, obs);
+            const double limit = std::max(batch_safety_loss_of(*a, stage1, obs) + allowed,
+                                          batch_safety_loss_of(*a, before, obs));
+            // 1e-9: the same sums in double of float values, recomputed in another order.
+            if (now > limit + 1e-9) ++beyond;
+            moved += after != before;
+        }
+        std::printf("[   info   ] %s: %d of 150 steps beyond the bound, %d moved\n", mode, beyond,
+                    moved);
+        if (std::string(mode) == "drift") {
+            EXPECT_EQ(beyond, 0);
+            EXPECT_GT(a->check_counters().backtracks, 0u);
+            EXPECT_GT(moved, 10) << "the bound should not refuse every step";
+        } else {
+            EXPECT_GT(beyond, 10) << mode << ": the test's steps are too small to tell";
+        }
+    }
+}
+
 // RMS over the batch and the action's entries of pi_det(s) under `x` minus under `y`.
 double batch_action_distance(const Agent &a, const Floats &x, const Floats &y, const Floats &obs) {
     const std::vector<float> ax = deterministic_actions(a, x, obs),
