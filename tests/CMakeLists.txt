@@ -113,7 +113,7 @@ add_test(NAME readme_program
                  ${CMAKE_CURRENT_BINARY_DIR}/readme_program)
 set_tests_properties(readme_program PROPERTIES TIMEOUT 120 LABELS examples)
 
-add_subdirectory(experiments)  # the Table II sweep (tests/experiments/CMakeLists.txt)
+add_subdirectory(experiments)  # the Table II sweep and the experiment tools (tests/experiments/)
 
 # The one .clang-format over every C and C++ file of the repository; the test names the files
 # that differ, and is skipped (exit 77) where clang-format is not installed.

@@ -33,3 +33,12 @@ if(TARGET table2)
                          SKIP_RETURN_CODE 77)
   endif()
 endif()
+
+# What the certificate sees of a change of policy (experiments/auv_policy_change.py) on the
+# shipped stage-1 agent, through the package; it needs numpy.
+if(CAC_PYTEST_PYTHON)
+  add_test(NAME experiments_auv_policy_change
+           COMMAND ${CAC_PYTEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_auv_policy_change.py)
+  set_tests_properties(experiments_auv_policy_change PROPERTIES TIMEOUT 120 LABELS python
+                       ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
+endif()
