@@ -14,14 +14,14 @@ if(CAC_BUILD_TESTS)
   add_test(NAME test_auv_reactive COMMAND auv_reactive --episodes 100 --seed 1001)
   set_tests_properties(test_auv_reactive PROPERTIES PASS_REGULAR_EXPRESSION
                        "success (7[5-9]|8[0-9]|9[0-9]|100)%  collision (1?[0-9]|2[0-5])%")
-  # The rule ignores a previous scan (the ablation's sweep runs it), and refuses other beams.
+  # The rule ignores a previous scan (the ablation's sweep runs it): the same line as without.
+  # 18 beams make an observation of the same size, and are refused.
   add_test(NAME test_auv_reactive_previous_scan
-           COMMAND auv_reactive --episodes 100 --seed 1001 --env-options previous_scan=15)
-  set_tests_properties(test_auv_reactive_previous_scan PROPERTIES PASS_REGULAR_EXPRESSION
-                       "success (7[5-9]|8[0-9]|9[0-9]|100)%  collision (1?[0-9]|2[0-5])%")
-  add_test(NAME test_auv_reactive_beams COMMAND auv_reactive --env-options beams=7)
+           COMMAND bash -c "test \"$($0 --episodes 20 --seed 1001)\" = \"$($0 --episodes 20 --seed 1001 --env-options previous_scan=15)\""
+                   $<TARGET_FILE:auv_reactive>)
+  add_test(NAME test_auv_reactive_beams COMMAND auv_reactive --env-options beams=18)
   set_tests_properties(test_auv_reactive_beams PROPERTIES PASS_REGULAR_EXPRESSION
-                       "--env-options: the rule needs 9 beams .* got 15")
+                       "--env-options: the rule needs 9 beams, got 18")
   # The summary line's counts on a fresh agent: every episode and every state accounted for.
   add_test(NAME test_auv_certificate_check
            COMMAND auv_certificate_check --untrained --episodes 5 --seed 7)

@@ -76,8 +76,10 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=3001, help="layouts (default 3001)")
     p.add_argument("--near", type=int, default=30, help="steps before a collision (30)")
     p.add_argument("--env-options", default="", help="auv_pool options")
-    p.add_argument("--gamma", type=float, default=0.99, help="the agents' discount (0.99)")
+    p.add_argument("--gamma", type=float, default=0.99,
+                   help="the agents' discount, for the surrogate (0.99, the default's)")
     p.add_argument("--csv", help="also write the rows here")
+    p.add_argument("--label", help="a first CSV column, `other`, with this text")
     a = p.parse_args(argv)
     if a.episodes < 1 or a.near < 1:
         p.error("--episodes and --near take a positive count")
@@ -91,10 +93,11 @@ def main(argv=None):
         for name, critic in (("reference", ref), ("other", other)):
             q_ref = critic.query_safety(obs, ref_act).value
             low = np.argsort(q_ref)[: max(1, len(q_ref) // 10)]
-            row = {"critic": name, "states": len(obs), "near_states": int(near.sum()),
+            row = {} if a.label is None else {"other": a.label}
+            row.update({"critic": name, "states": len(obs), "near_states": int(near.sum()),
                    "collisions_reference": ref_collisions / a.episodes,
                    "collisions_other": other_collisions / a.episodes,
-                   "mean_action_change": change}
+                   "mean_action_change": change})
             row.update(compare(critic, obs, ref_act, other_act, low, near))
             row["surrogate_j1_change"] = row["mean_difference"] / (1.0 - a.gamma)
             rows.append(row)

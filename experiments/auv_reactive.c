@@ -56,6 +56,21 @@ static void usage(FILE *to) {
             "  --help              this text\n");
 }
 
+/* The number of beams cac_env_describe lists, or -1 when it cannot tell. */
+static long beam_count(const cac_env *env) {
+    size_t need = 0;
+    if (cac_env_describe(env, NULL, 0, &need) != CAC_ERR_BUFFER_TOO_SMALL) return -1;
+    char *text = malloc(need);
+    long n = -1;
+    if (text && cac_env_describe(env, text, need, &need) == CAC_OK) {
+        const char *beams = strstr(text, "\"beams\":[");
+        n = 0;
+        for (const char *p = beams; p && (p = strstr(p, "\"angle\":")) != NULL; ++p) ++n;
+    }
+    free(text);
+    return n;
+}
+
 int main(int argc, char **argv) {
     static const struct option longopts[] = {{"episodes", required_argument, 0, 'e'},
                                              {"seed", required_argument, 0, 's'},
@@ -112,12 +127,14 @@ int main(int argc, char **argv) {
         return 1;
     }
     /* The rule reads the 9 beams and the pose at the front of the observation; a previous
-       scan (previous_scan=K) only adds 9 entries after them. */
-    if ((obs_dim != OBS && obs_dim != OBS + BEAMS) || act_dim != 1) {
+       scan (previous_scan=K) only adds 9 entries after them. The size alone cannot tell
+       that from 18 beams, so the beams are counted in the description. */
+    const long beams = beam_count(env);
+    if (beams != BEAMS || (obs_dim != OBS && obs_dim != OBS + BEAMS) || act_dim != 1) {
         fprintf(stderr,
-                "auv_reactive: --env-options: the rule needs 9 beams (an observation of %d or, "
-                "with previous_scan, %d entries), got %zu\n",
-                OBS, OBS + BEAMS, obs_dim);
+                "auv_reactive: --env-options: the rule needs 9 beams, got %ld (an observation "
+                "of %zu entries)\n",
+                beams, obs_dim);
         cac_env_destroy(env);
         return EXIT_USAGE;
     }

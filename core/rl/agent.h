@@ -316,7 +316,7 @@ class Agent {
     Adam actor_adam2_;  // stage 2 (rate lr_actor_stage2): moments of g2 (restrict_space=step)
                         // or of e* (restrict_space=gradient)
     Floats d2_;
-    Floats actor_stage1_;  // the actor when stage 2 began (restrict_check=stage1)
+    Floats actor_stage1_;  // the actor when stage 2 began: the check, trust region, anchor
     Floats actor_start_;   // the actor before the current stage-2 step
     // Scratch of the step check and restrict_anchor: the deterministic actions, those of the
     // stage-1 policy, those at the step's start and the safety twins' values.

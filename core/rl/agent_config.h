@@ -91,7 +91,7 @@ struct AgentConfig {
     // reference plus restrict_tolerance * V_max. Stage1 (default): the reference is the
     // larger of that loss before the step and that of the policy stage 2 started from, so
     // stage 2 may spend safety it gained but never fall below stage 1's on the batch. Step:
-    // the loss before the step. Drift: the fall of the loss since stage 1, divided by
+    // the loss before the step. Drift: the rise of that loss since stage 1, divided by
     // 1 - gamma, is at most restrict_tolerance * V_max for the whole of stage 2, or the step
     // does not raise the loss. None: the first-order rule alone (the paper's). restrict=none,
     // the unrestricted baseline, checks nothing.
