@@ -269,6 +269,8 @@ class Agent {
     // Whether the step in actor_params_ passes the check (restrict_check, restrict_trust);
     // fills the references at the step's start in `refs` when it needs them.
     bool step_passes(StepCheckRefs &refs);
+    // The batch's safety loss of the actor at the step's start, computed once per step.
+    double safety_at_start(StepCheckRefs &refs);
     // restrict_check=drift's rule for a step whose batch safety loss is `loss`.
     bool drift_passes(StepCheckRefs &refs, double loss, double tol);
     void check_forward(int family, int twin);  // a thread-pool task: family is always 0

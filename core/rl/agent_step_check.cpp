@@ -58,6 +58,15 @@ const float *Agent::start_actions(StepCheckRefs &refs) {
     return chk_start_act_.data();
 }
 
+double Agent::safety_at_start(StepCheckRefs &refs) {
+    if (!refs.have_safety_start) {
+        copy_floats(chk_act_.data(), start_actions(refs), chk_act_.size());
+        refs.safety_start = batch_safety_loss_of_actions();
+        refs.have_safety_start = true;
+    }
+    return refs.safety_start;
+}
+
 bool Agent::step_passes(StepCheckRefs &refs) {
     batch_actions(actor_params_.data(), chk_act_.data());
     if (refs.trust) {
@@ -79,12 +88,7 @@ bool Agent::step_passes(StepCheckRefs &refs) {
     if (config_.restrict_check == RestrictCheck::Drift) return drift_passes(refs, loss, tol);
     // A non-finite loss fails every comparison: such a step is never kept.
     if (refs.stage1 && loss <= refs.safety_stage1 + tol) return true;
-    if (!refs.have_safety_start) {
-        copy_floats(chk_act_.data(), start_actions(refs), chk_act_.size());
-        refs.safety_start = batch_safety_loss_of_actions();
-        refs.have_safety_start = true;
-    }
-    return loss <= refs.safety_start + tol;
+    return loss <= safety_at_start(refs) + tol;
 }
 
 // S moves by (1 - gamma) times the value a change of policy costs (the performance
@@ -95,12 +99,7 @@ bool Agent::step_passes(StepCheckRefs &refs) {
 // critic's training or another batch put beyond the bound can move back.
 bool Agent::drift_passes(StepCheckRefs &refs, double loss, double tol) {
     if (refs.stage1 && (loss - refs.safety_stage1) / (1.0 - config_.gamma) <= tol) return true;
-    if (!refs.have_safety_start) {
-        copy_floats(chk_act_.data(), start_actions(refs), chk_act_.size());
-        refs.safety_start = batch_safety_loss_of_actions();
-        refs.have_safety_start = true;
-    }
-    return loss <= refs.safety_start;
+    return loss <= safety_at_start(refs);
 }
 
 void Agent::check_actor_step() {
