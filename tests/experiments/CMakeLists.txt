@@ -35,10 +35,11 @@ if(TARGET table2)
 endif()
 
 # What the certificate sees of a change of policy (experiments/auv_policy_change.py) on the
-# shipped stage-1 agent, through the package; it needs numpy.
+# shipped stage-1 agent, through the package; it needs numpy. Named py_* like the other Python
+# tests, so that scripts/sanitize.sh runs it with the sanitizer runtimes preloaded.
 if(CAC_PYTEST_PYTHON)
-  add_test(NAME experiments_auv_policy_change
+  add_test(NAME py_auv_policy_change
            COMMAND ${CAC_PYTEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_auv_policy_change.py)
-  set_tests_properties(experiments_auv_policy_change PROPERTIES TIMEOUT 120 LABELS python
+  set_tests_properties(py_auv_policy_change PROPERTIES TIMEOUT 120 LABELS python
                        ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
 endif()
