@@ -16,6 +16,7 @@ Stage2Gate::Stage2Gate(Agent &agent, sim::Episode &env, int stage, int64_t episo
     episodes_ = uint32_t(episodes);
     keep_goal_ = agent.config().stage2_gate_goal;
     collision_only_ = agent.config().stage2_gate_failure == GateFailure::Collision;
+    restore_temperature_ = agent.config().stage2_gate_restore_temperature;
     starts_.resize(size_t(episodes_) * state_size_);
     training_.resize(state_size_);
     obs_.resize(env.obs_dim());
@@ -54,7 +55,7 @@ void Stage2Gate::check(float *obs) {
     } catch (...) {
         // A failing environment ends the call on the accepted actor and, if it takes it back,
         // the training episode.
-        agent_.restore_actor(accepted_);
+        agent_.restore_actor(accepted_, restore_temperature_);
         restore_training(obs);
         throw;
     }
@@ -65,7 +66,7 @@ void Stage2Gate::check(float *obs) {
         agent_.save_actor(accepted_);
     } else {
         ++c.rejections;
-        agent_.restore_actor(accepted_);
+        agent_.restore_actor(accepted_, restore_temperature_);
     }
 }
 

@@ -4,9 +4,10 @@
 // deterministic actions on test episodes of the training environment, from start states
 // drawn once per call from a stream apart from training's. An actor that keeps fewer of
 // them safe than the last accepted one is put back to that one (with its stage-2 optimizer
-// state); otherwise it becomes the accepted one. So within a call the number of safe test
-// episodes never falls, and the call ends on an accepted actor. With stage2_gate_goal an
-// actor as safe as the accepted one must also end at the goal in as many of them. With
+// state, and with stage2_gate_temperature=restore the entropy temperature it had); otherwise
+// it becomes the accepted one. So within a call the number of safe test episodes never falls,
+// and the call ends on an accepted actor. With stage2_gate_goal an actor as safe as the
+// accepted one must also end at the goal in as many of them. With
 // stage2_gate_failure=collision a test episode fails only by ending as collision_rate counts
 // (contact, or a termination out of the safe set), and one that crosses the barrier goes on
 // (auv_pool's barrier keeps 1 m off, which a successful episode crosses).
@@ -58,7 +59,8 @@ class Stage2Gate {
     sim::Episode &env_;
     uint32_t episodes_ = 0;
     bool keep_goal_ = false;
-    bool collision_only_ = false;  // stage2_gate_failure=collision
+    bool collision_only_ = false;       // stage2_gate_failure=collision
+    bool restore_temperature_ = false;  // stage2_gate_temperature=restore
     TestCount accepted_count_;
     size_t state_size_ = 0;
     std::vector<double> starts_, training_;  // episodes_ start states; the training episode's

@@ -199,15 +199,26 @@ void Agent::save_actor(ActorSnapshot &out) const {
     out.m = actor_adam2_.m();
     out.v = actor_adam2_.v();
     out.adam_steps = actor_adam2_.steps();
+    out.log_alpha = log_alpha_;
+    out.alpha_m = alpha_adam_.m();
+    out.alpha_v = alpha_adam_.v();
+    out.alpha_steps = alpha_adam_.steps();
 }
 
-void Agent::restore_actor(const ActorSnapshot &in) {
-    if (in.params.size() != actor_params_.size() || in.m.size() != actor_adam2_.size())
+void Agent::restore_actor(const ActorSnapshot &in, bool temperature) {
+    if (in.params.size() != actor_params_.size() || in.m.size() != actor_adam2_.size() ||
+        in.alpha_m.size() != alpha_adam_.size())
         fail(CAC_ERR_INTERNAL, "restore_actor: a snapshot of another agent");
     actor_params_ = in.params;
     actor_adam2_.m() = in.m;
     actor_adam2_.v() = in.v;
     actor_adam2_.set_steps(in.adam_steps);
+    if (temperature) {
+        log_alpha_ = in.log_alpha;
+        alpha_adam_.m() = in.alpha_m;
+        alpha_adam_.v() = in.alpha_v;
+        alpha_adam_.set_steps(in.alpha_steps);
+    }
     publish_now();
 }
 

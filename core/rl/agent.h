@@ -105,10 +105,15 @@ struct GateCounters {
     uint64_t tests = 0, rejections = 0;
 };
 
-// The actor and its stage-2 optimizer, for the gate to put back.
+// The actor and its stage-2 optimizer, for the gate to put back, with the entropy
+// temperature and its optimizer (stage2_gate_temperature=restore: the temperature answers the
+// actor's entropy, and updates made while a rejected actor trained push the accepted one).
 struct ActorSnapshot {
     Floats params, m, v;
     uint64_t adam_steps = 0;
+    float log_alpha = 0;
+    Floats alpha_m, alpha_v;
+    uint64_t alpha_steps = 0;
 };
 
 // What an environment knows of its own scales (sim/env.h), for the keys left at auto.
@@ -135,10 +140,12 @@ class Agent {
     const StepCheckCounters &check_counters() const { return check_counters_; }
     GateCounters &gate_counters() { return gate_counters_; }
     const GateCounters &gate_counters() const { return gate_counters_; }
-    // Copies the actor and its stage-2 optimizer into `out` (sized on first use only).
+    // Copies the actor, its stage-2 optimizer and the temperature into `out` (sized on first
+    // use only).
     void save_actor(ActorSnapshot &out) const;
-    // Puts them back from a save_actor of this agent and publishes them.
-    void restore_actor(const ActorSnapshot &in);
+    // Puts the actor and its optimizer back from a save_actor of this agent, and the
+    // temperature too if `temperature`, and publishes them.
+    void restore_actor(const ActorSnapshot &in, bool temperature = false);
     AgentCounters &counters() { return counters_; }
     const TwinCritic &safety_critic() const { return critic_[0]; }
     const TwinCritic &navigation_critic() const { return critic_[1]; }

@@ -65,6 +65,10 @@ struct AgentConfig {
     // episodes at the goal.
     bool stage2_gate_goal{};
     GateFailure stage2_gate_failure{};
+    // stage2_gate_temperature=restore: the gate puts the entropy temperature back with the
+    // actor; keep (default): the temperature keeps the updates made while a rejected actor
+    // trained.
+    bool stage2_gate_restore_temperature{};
     double alpha_init{};
     double target_entropy{};
     double alpha0{}, beta0{};

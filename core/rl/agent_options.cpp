@@ -142,6 +142,10 @@ std::vector<AgentOption> build_table() {
                                            ? GateFailure::Collision
                                            : GateFailure::Unsafe;
          }},
+        {"stage2_gate_temperature", "keep", "keep|restore", 0, 0, true, true, 4, "keep",
+         "what the stage-2 gate does with the entropy temperature when it puts an actor back: "
+         "leave it as training moved it (keep), or put it back with the actor (restore)",
+         [](R r) { r.c.stage2_gate_restore_temperature = choice(r, "keep|restore") == "restore"; }},
         {"lr_critic", "0.0003", "number", 0, 1, false, false, 1, nullptr,
          "Adam rate of the critics", [](R r) { r.c.lr_critic = r.number(); }},
         {"lr_alpha", "0.0003", "number", 0, 1, false, false, 1, nullptr,

@@ -1,6 +1,6 @@
 // cac_train's stage-2 safety gate (core/loop/stage2_gate.h): an actor that keeps fewer test
-// episodes safe than the last accepted one is put back to it, optimizer state included, and
-// the training episode goes on as if the tests had not run.
+// episodes safe than the last accepted one is put back to it, optimizer state and entropy
+// temperature included, and the training episode goes on as if the tests had not run.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -42,8 +42,17 @@ std::vector<double> state_of(const sim::Episode &env) {
     return s;
 }
 
-bool same_snapshot(const ActorSnapshot &x, const ActorSnapshot &y) {
+bool same_actor(const ActorSnapshot &x, const ActorSnapshot &y) {
     return x.params == y.params && x.m == y.m && x.v == y.v && x.adam_steps == y.adam_steps;
+}
+
+bool same_temperature(const ActorSnapshot &x, const ActorSnapshot &y) {
+    return x.log_alpha == y.log_alpha && x.alpha_m == y.alpha_m && x.alpha_v == y.alpha_v &&
+           x.alpha_steps == y.alpha_steps;
+}
+
+bool same_snapshot(const ActorSnapshot &x, const ActorSnapshot &y) {
+    return same_actor(x, y) && same_temperature(x, y);
 }
 
 struct GateSetup {
@@ -92,10 +101,14 @@ TEST(Stage2Gate, PutsBackAnActorThatKeepsFewerEpisodesSafe) {
     g.agent->gradient_step();  // moves the optimizer's moments and step count
     set_constant_actor(*g.agent, 10.0f);
     g.agent->save_actor(now);
-    ASSERT_FALSE(same_snapshot(now, accepted));
+    ASSERT_FALSE(same_actor(now, accepted));
+    ASSERT_FALSE(same_temperature(now, accepted));
+    const ActorSnapshot trained = now;
     gate.check(g.obs.data());
     g.agent->save_actor(now);
-    EXPECT_TRUE(same_snapshot(now, accepted));
+    EXPECT_TRUE(same_actor(now, accepted));
+    // By default the temperature keeps what training did to it.
+    EXPECT_TRUE(same_temperature(now, trained));
     EXPECT_EQ(g.agent->gate_counters().tests, 1u);
     EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
     EXPECT_EQ(gate.accepted_safe(), 8u);
@@ -104,6 +117,33 @@ TEST(Stage2Gate, PutsBackAnActorThatKeepsFewerEpisodesSafe) {
     EXPECT_EQ(g.obs, obs);
     float action = 0.0f, next[4];
     EXPECT_NO_THROW(g.env->step(&action, next));
+}
+
+// stage2_gate_temperature=restore: the temperature and its optimizer go back with the actor;
+// a gradient step moves them (the temperature is adaptive in stage 2 unless fixed).
+TEST(Stage2Gate, PutsTheTemperatureBackWithTheActorWhenAsked) {
+    GateSetup g("stage2_gate=8;stage2_gate_temperature=restore");
+    Stage2Gate gate = begun_gate(g, 0.0f);
+    ASSERT_EQ(gate.accepted_safe(), 8u);
+    ActorSnapshot accepted, now;
+    g.agent->save_actor(accepted);
+    const double alpha = g.agent->alpha();
+    g.agent->gradient_step();
+    set_constant_actor(*g.agent, 10.0f);
+    ASSERT_NE(g.agent->alpha(), alpha);
+    gate.check(g.obs.data());
+    EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
+    g.agent->save_actor(now);
+    EXPECT_TRUE(same_snapshot(now, accepted));
+    EXPECT_EQ(g.agent->alpha(), alpha);
+    // An accepted actor keeps its temperature: the snapshot becomes it.
+    g.agent->gradient_step();
+    set_constant_actor(*g.agent, 0.0f);
+    const double moved = g.agent->alpha();
+    ASSERT_NE(moved, alpha);
+    gate.check(g.obs.data());
+    EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
+    EXPECT_EQ(g.agent->alpha(), moved);
 }
 
 TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
