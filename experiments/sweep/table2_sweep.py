@@ -2,13 +2,13 @@
 """Table II's variants x training seeds through Dask distributed.
 
     table2_sweep.py --dir DIR [--seeds 1,2,3] [--steps N] [--stage1-steps N]
-                    [--variants stage1,cac,unrestricted,to0.5,to0.25[,cac_anchor]]
+                    [--variants stage1,cac,unrestricted,to0.5,to0.25[,cac_anchor,cac_gate]]
                     [--workers 2 | --scheduler tcp://HOST:PORT] [--table2 PATH]
                     [--no-baselines] [-- EXTRA TABLE2 FLAGS...]
 
 Every task is one `table2` process (experiments/table2.c) with `--dir DIR/seed-S --variant V
 --seed S --steps N` and the extra flags after `--`, its output appended to DIR/seed-S/V.log.
-For each seed, stage1 runs first and cac, unrestricted and cac_anchor start from that seed's
+For each seed, stage1 runs first and the stage-2 variants start from that seed's
 DIR/seed-S/stage1.final.cac (a dependency in the task graph); to0.5 and to0.25 depend on
 nothing. Two tasks never train the same variant of the same seed at once (an flock on
 DIR/seed-S/V.lock), so a second sweep on the same DIR waits for the first.
@@ -51,14 +51,14 @@ import sys
 import tempfile
 import time
 
-VARIANTS = ("stage1", "cac", "unrestricted", "to0.5", "to0.25", "cac_anchor")
-DEFAULT_VARIANTS = VARIANTS[:5]  # the paper's five; cac_anchor is ours, on request
-STAGE2 = ("cac", "unrestricted", "cac_anchor")
+VARIANTS = ("stage1", "cac", "unrestricted", "to0.5", "to0.25", "cac_anchor", "cac_gate")
+DEFAULT_VARIANTS = VARIANTS[:5]  # the paper's five; cac_anchor and cac_gate are ours, on request
+STAGE2 = ("cac", "unrestricted", "cac_anchor", "cac_gate")
 # Set by the sweep per task; the extra flags may not name them.
 RESERVED = ("--dir", "--variant", "--seed", "--steps", "--report")
 # The first tasks of a seed's longest chain go first (Dask runs higher priorities first).
-PRIORITY = {"stage1": 30, "cac": 20, "unrestricted": 20, "cac_anchor": 20, "to0.5": 10,
-            "to0.25": 10}
+PRIORITY = {"stage1": 30, "cac": 20, "unrestricted": 20, "cac_anchor": 20, "cac_gate": 20,
+            "to0.5": 10, "to0.25": 10}
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 

@@ -130,6 +130,16 @@ grep -aq "restrict_anchor=0;" "$dir/cac.final.cac" || fail "cac has an anchor"
 "$bin" --dir "$dir" --report >/dev/null
 grep -q "^| CAC + anchor 10 | " "$dir/table2.md" || fail "no cac_anchor row in table2.md"
 rm -f "$dir/cac_anchor".*
+# cac_gate: the same restriction with the collision gate, its own row too.
+run --variant cac_gate --steps 150 >/dev/null
+for key in stage2_gate=200 stage2_gate_every=1000 stage2_gate_failure=collision; do
+    grep -aq "$key;" "$dir/cac_gate.final.cac" || fail "cac_gate has not $key"
+done
+grep -aq "stage2_gate=0;" "$dir/cac.final.cac" || fail "cac has a gate"
+grep -aq "restrict=zero;" "$dir/cac_gate.final.cac" || fail "cac_gate is not restricted"
+"$bin" --dir "$dir" --report >/dev/null
+grep -q "^| CAC + gate | " "$dir/table2.md" || fail "no cac_gate row in table2.md"
+rm -f "$dir/cac_gate".*
 
 # A run that starts over ignores a snapshot an earlier run left: its first is kept.
 mkdir -p "$dir/stale"
