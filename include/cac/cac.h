@@ -50,8 +50,9 @@
  *                              collision (unsafe), or only an ending collision_rate counts
  *                              (collision: the episode goes on past the barrier)
  *                              (experimental)
- *   stage2_gate_temperature=keep restore: the gate puts the entropy temperature back with
- *                              the actor it puts back; keep: it stays (experimental)
+ *   stage2_gate_temperature=keep
+ *                              restore: the gate puts the entropy temperature and its
+ *                              optimizer back with the actor; keep: they stay (experimental)
  *   lr_critic=0.0003           Adam rate of the critics
  *   lr_alpha=0.0003            Adam rate of the entropy temperature
  *   alpha_init=1               initial entropy temperature

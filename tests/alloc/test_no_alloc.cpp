@@ -140,14 +140,18 @@ int main() {
     // cac_train's loop between two progress reports: environment steps, transitions stored,
     // gradient steps and one test of the stage-2 gate (up to 50 cart-pole episodes of the policy,
     // the training episode saved and restored around them). The replay storage grows as it
-    // fills, so the buffer is full before the window opens.
-    {
+    // fills, so the buffer is full before the window opens. Both ways of putting an actor back:
+    // with the temperature as training left it, and with it put back too.
+    for (const char *temperature : {"keep", "restore"}) {
         cac_agent *agent = nullptr;
         cac_env *env = nullptr;
-        if (cac_agent_create(4, 1,
-                             "critic_hidden=32;actor_hidden=32;batch=16;buffer=256;warmup=100;"
-                             "stage2_gate=50;stage2_gate_every=1000;progress_every=1000",
-                             1, &agent) != CAC_OK ||
+        const std::string options =
+            std::string(
+                "critic_hidden=32;actor_hidden=32;batch=16;buffer=256;warmup=100;"
+                "stage2_gate=50;stage2_gate_every=1000;progress_every=1000;"
+                "stage2_gate_temperature=") +
+            temperature;
+        if (cac_agent_create(4, 1, options.c_str(), 1, &agent) != CAC_OK ||
             cac_env_create("cartpole", nullptr, 3, &env) != CAC_OK) {
             std::printf("FAIL: create the training run: %s\n", cac_last_error());
             return 1;
@@ -175,7 +179,10 @@ int main() {
             std::printf("FAIL: the training run: %s\n", cac_last_error());
             ++failures;
         } else {
-            expect_no_alloc("cartpole: 1000 training steps and a stage-2 gate test", w.calls);
+            const std::string what =
+                std::string("cartpole: 1000 training steps and a stage-2 gate test, temperature ") +
+                temperature;
+            expect_no_alloc(what.c_str(), w.calls);
             if (w.tests[1] != w.tests[0] + 1) {
                 ++failures;
                 std::printf("FAIL: the window held %llu gate tests, not 1\n",

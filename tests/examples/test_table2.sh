@@ -136,6 +136,10 @@ for key in stage2_gate=200 stage2_gate_every=1000 stage2_gate_failure=collision;
     grep -aq "$key;" "$dir/cac_gate.final.cac" || fail "cac_gate has not $key"
 done
 grep -aq "stage2_gate=0;" "$dir/cac.final.cac" || fail "cac has a gate"
+# The gate ran: one counted test, at the call's last step (the first measurement is not one).
+tests=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "gate_tests") c = i }
+                 END { print $c }' "$dir/cac_gate.metrics.csv")
+[ "$tests" = 1 ] || fail "cac_gate's metrics say $tests gate tests, not 1"
 grep -aq "restrict=zero;" "$dir/cac_gate.final.cac" || fail "cac_gate is not restricted"
 "$bin" --dir "$dir" --report >/dev/null
 grep -q "^| CAC + gate | " "$dir/table2.md" || fail "no cac_gate row in table2.md"

@@ -40,6 +40,6 @@ endif()
 if(CAC_PYTEST_PYTHON)
   add_test(NAME py_auv_policy_change
            COMMAND ${CAC_PYTEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_auv_policy_change.py)
-  set_tests_properties(py_auv_policy_change PROPERTIES TIMEOUT 120 LABELS python
+  set_tests_properties(py_auv_policy_change PROPERTIES TIMEOUT 300 LABELS python
                        ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
 endif()

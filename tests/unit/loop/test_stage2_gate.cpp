@@ -1,6 +1,7 @@
 // cac_train's stage-2 safety gate (core/loop/stage2_gate.h): an actor that keeps fewer test
-// episodes safe than the last accepted one is put back to it, optimizer state and entropy
-// temperature included, and the training episode goes on as if the tests had not run.
+// episodes safe than the last accepted one is put back to it, optimizer state included (and
+// with stage2_gate_temperature=restore the entropy temperature), and the training episode
+// goes on as if the tests had not run.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -136,13 +137,19 @@ TEST(Stage2Gate, PutsTheTemperatureBackWithTheActorWhenAsked) {
     g.agent->save_actor(now);
     EXPECT_TRUE(same_snapshot(now, accepted));
     EXPECT_EQ(g.agent->alpha(), alpha);
-    // An accepted actor keeps its temperature: the snapshot becomes it.
+    // An accepted actor keeps its temperature, and the next rejection puts that one back.
     g.agent->gradient_step();
     set_constant_actor(*g.agent, 0.0f);
     const double moved = g.agent->alpha();
     ASSERT_NE(moved, alpha);
     gate.check(g.obs.data());
     EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
+    EXPECT_EQ(g.agent->alpha(), moved);
+    g.agent->gradient_step();
+    set_constant_actor(*g.agent, 10.0f);
+    ASSERT_NE(g.agent->alpha(), moved);
+    gate.check(g.obs.data());
+    EXPECT_EQ(g.agent->gate_counters().rejections, 2u);
     EXPECT_EQ(g.agent->alpha(), moved);
 }
 
