@@ -17,6 +17,8 @@ Stage2Gate::Stage2Gate(Agent &agent, sim::Episode &env, int stage, int64_t episo
     keep_goal_ = agent.config().stage2_gate_goal;
     collision_only_ = agent.config().stage2_gate_failure == GateFailure::Collision;
     restore_temperature_ = agent.config().stage2_gate_restore_temperature;
+    floor_stage1_ = agent.config().stage2_gate_floor_stage1;
+    redraw_ = uint64_t(agent.config().stage2_gate_redraw);
     starts_.resize(size_t(episodes_) * state_size_);
     training_.resize(state_size_);
     obs_.resize(env.obs_dim());
@@ -25,24 +27,58 @@ Stage2Gate::Stage2Gate(Agent &agent, sim::Episode &env, int stage, int64_t episo
 }
 
 void Stage2Gate::begin(float *obs) {
+    draw(obs);
+}
+
+void Stage2Gate::draw(float *obs) {
     env_.get_state(training_.data());
     try {
-        // The test starts come from the training stream's state, hashed, so they differ
-        // between training seeds but are not the next training episodes' starts.
-        uint64_t seed = 0x5354414745324741ULL;  // "STAGE2GA"
-        for (size_t k = sim::Episode::kStateRng; k < sim::Episode::kStateHeader; ++k)
-            seed = splitmix64(seed) ^ uint64_t(training_[k]);
-        env_.reseed(splitmix64(seed));
-        for (uint32_t k = 0; k < episodes_; ++k) {
-            env_.reset(obs_.data());
-            env_.get_state(&starts_[size_t(k) * state_size_]);
-        }
-        agent_.save_actor(accepted_);
-        accepted_count_ = run_tests(episodes_);
+        draw_and_measure();
         env_.set_state(training_.data(), state_size_, obs);
     } catch (...) {
         restore_training(obs);
         throw;
+    }
+}
+
+void Stage2Gate::draw_and_measure() {
+    // The test starts come from the training stream's state, hashed, so they differ between
+    // training seeds but are not the next training episodes' starts. That stream moves only
+    // at a reset, so a redraw also mixes in its number.
+    uint64_t seed = 0x5354414745324741ULL;  // "STAGE2GA"
+    for (size_t k = sim::Episode::kStateRng; k < sim::Episode::kStateHeader; ++k)
+        seed = splitmix64(seed) ^ uint64_t(training_[k]);
+    if (draws_ > 0) seed = splitmix64(seed) ^ draws_;
+    ++draws_;
+    env_.reseed(splitmix64(seed));
+    for (uint32_t k = 0; k < episodes_; ++k) {
+        env_.reset(obs_.data());
+        env_.get_state(&starts_[size_t(k) * state_size_]);
+    }
+    tests_since_draw_ = 0;
+    agent_.save_actor(accepted_);
+    accepted_count_ = run_tests(episodes_);
+    // The first stage-2 call is given the stage-1 actor itself: nothing to compare.
+    if (!floor_stage1_ || !agent_.has_stage1_actor() || agent_.actor_is_stage1() ||
+        accepted_count_.safe == episodes_)
+        return;
+    TestCount stage1;
+    try {
+        agent_.use_stage1_actor();
+        // Stage 1 is put back only with strictly more safe episodes than the given actor.
+        stage1 = run_tests(episodes_ - accepted_count_.safe - 1);
+    } catch (...) {
+        agent_.restore_actor(accepted_, restore_temperature_);
+        throw;
+    }
+    GateCounters &c = agent_.gate_counters();
+    ++c.tests;
+    if (stage1.safe > accepted_count_.safe) {
+        ++c.rejections;
+        accepted_count_ = stage1;
+        agent_.save_actor(accepted_);
+    } else {
+        agent_.restore_actor(accepted_, restore_temperature_);
     }
 }
 
@@ -68,6 +104,7 @@ void Stage2Gate::check(float *obs) {
         ++c.rejections;
         agent_.restore_actor(accepted_, restore_temperature_);
     }
+    if (redraw_ > 0 && ++tests_since_draw_ >= redraw_) draw(obs);
 }
 
 bool Stage2Gate::accepts(const TestCount &now) const {

@@ -2,7 +2,8 @@
 // check guards Q1 on replayed states, and Q1 sees about 1 / (1 - gamma) steps ahead: a
 // policy that drifts into the wall later passes it. The gate tests the policy itself: its
 // deterministic actions on test episodes of the training environment, from start states
-// drawn once per call from a stream apart from training's. An actor that keeps fewer of
+// drawn at the call's start (and every stage2_gate_redraw tests) from a stream apart from
+// training's. An actor that keeps fewer of
 // them safe than the last accepted one is put back to that one (with its stage-2 optimizer
 // state, and with stage2_gate_temperature=restore the entropy temperature it had); otherwise
 // it becomes the accepted one. So within a call the number of safe test episodes never falls,
@@ -11,6 +12,12 @@
 // stage2_gate_failure=collision a test episode fails only by ending as collision_rate counts
 // (contact, or a termination out of the safe set), and one that crosses the barrier goes on
 // (auv_pool's barrier keeps 1 m off, which a successful episode crosses).
+//
+// The bar is the accepted actor's count on the call's starts, so across calls (or redraws,
+// stage2_gate_redraw) an actor chosen partly by its luck on the old starts is measured again
+// without it. Nothing in that chain looks back: with stage2_gate_floor=stage1, whenever the
+// starts are drawn the stage-1 actor is tested on them too, and put back (keeping the
+// optimizer) if it keeps more safe than the actor given, so the bar never starts below stage 1.
 #ifndef CAC_CORE_STAGE2_GATE_H
 #define CAC_CORE_STAGE2_GATE_H
 
@@ -30,10 +37,12 @@ class Stage2Gate {
     Stage2Gate(Agent &agent, sim::Episode &env, int stage, int64_t episodes);
     bool active() const { return episodes_ > 0; }
 
-    // Draws the start states and tests the current actor, the first accepted one. The
-    // training episode goes on afterwards as if nothing ran; obs is its observation.
+    // Draws the start states and tests the current actor, the first accepted one (or the
+    // stage-1 actor, see above). The training episode goes on afterwards as if nothing ran;
+    // obs is its observation.
     void begin(float *obs);
-    // Tests the current actor and keeps or puts it back (allocation-free).
+    // Tests the current actor and keeps or puts it back, then draws new starts if
+    // stage2_gate_redraw tests have passed since the last draw (allocation-free).
     void check(float *obs);
     // Test episodes of the accepted actor that passed (stayed safe, or under
     // stage2_gate_failure=collision did not fail by collision), and of those the ones that
@@ -46,6 +55,11 @@ class Stage2Gate {
     struct TestCount {
         uint32_t safe = 0, goal = 0;
     };
+    // Draws starts and makes the current actor, or the stage-1 one under the floor, the
+    // accepted one with its count on them; the training episode goes on afterwards.
+    void draw(float *obs);
+    // draw()'s work, between saving the training episode in training_ and restoring it.
+    void draw_and_measure();
     // The current actor's counts, stopping once more than `allowed_failures` failed.
     TestCount run_tests(uint32_t allowed_failures);
     TestCount run_episode(uint32_t k);
@@ -61,6 +75,10 @@ class Stage2Gate {
     bool keep_goal_ = false;
     bool collision_only_ = false;       // stage2_gate_failure=collision
     bool restore_temperature_ = false;  // stage2_gate_temperature=restore
+    bool floor_stage1_ = false;         // stage2_gate_floor=stage1
+    uint64_t redraw_ = 0;               // stage2_gate_redraw
+    uint64_t tests_since_draw_ = 0;
+    uint64_t draws_ = 0;  // of this call: a redraw seeds apart from the call's first draw
     TestCount accepted_count_;
     size_t state_size_ = 0;
     std::vector<double> starts_, training_;  // episodes_ start states; the training episode's

@@ -222,6 +222,13 @@ void Agent::restore_actor(const ActorSnapshot &in, bool temperature) {
     publish_now();
 }
 
+void Agent::use_stage1_actor() {
+    if (!has_stage1_actor())
+        fail(CAC_ERR_INTERNAL, "use_stage1_actor: the agent has no stage-1 actor");
+    actor_params_ = actor_stage1_;
+    publish_now();
+}
+
 void Agent::require_stage_allowed(int stage) const {
     require_trainable("stage");
     if (stage != 1 && stage != 2)

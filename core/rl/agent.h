@@ -146,6 +146,12 @@ class Agent {
     // Puts the actor and its optimizer back from a save_actor of this agent, and the
     // temperature too if `temperature`, and publishes them.
     void restore_actor(const ActorSnapshot &in, bool temperature = false);
+    // Whether the agent holds the actor stage 2 began with (every agent that has been in
+    // stage 2), and whether the current actor is that one.
+    bool has_stage1_actor() const { return actor_stage1_.size() == actor_params_.size(); }
+    bool actor_is_stage1() const { return actor_stage1_ == actor_params_; }
+    // Sets the actor to the stage-1 one, keeping the optimizer and temperature, and publishes.
+    void use_stage1_actor();
     AgentCounters &counters() { return counters_; }
     const TwinCritic &safety_critic() const { return critic_[0]; }
     const TwinCritic &navigation_critic() const { return critic_[1]; }

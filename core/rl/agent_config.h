@@ -69,6 +69,11 @@ struct AgentConfig {
     // actor; keep (default): the temperature keeps the updates made while a rejected actor
     // trained.
     bool stage2_gate_restore_temperature{};
+    // stage2_gate_floor=stage1: whenever the gate draws start states it also tests the stage-1
+    // actor on them, and puts it back if it keeps more safe than the actor it was given.
+    bool stage2_gate_floor_stage1{};
+    // If > 0, the gate draws new start states after this many tests (0: once per call).
+    int64_t stage2_gate_redraw{};
     double alpha_init{};
     double target_entropy{};
     double alpha0{}, beta0{};

@@ -146,6 +146,14 @@ std::vector<AgentOption> build_table() {
          "what the stage-2 gate does with the entropy temperature when it puts an actor back: "
          "leave it as training moved it (keep), or put it back with the actor (restore)",
          [](R r) { r.c.stage2_gate_restore_temperature = choice(r, "keep|restore") == "restore"; }},
+        {"stage2_gate_floor", "none", "none|stage1", 0, 0, true, true, 4, "none",
+         "stage1: whenever the stage-2 gate draws start states it also tests the stage-1 actor "
+         "on them and puts it back if it keeps more safe than the actor it was given; none: off",
+         [](R r) { r.c.stage2_gate_floor_stage1 = choice(r, "none|stage1") == "stage1"; }},
+        {"stage2_gate_redraw", "0", "int", 0, kSteps, true, true, 4, "0",
+         "if > 0, the stage-2 gate draws new start states, and measures the accepted actor on "
+         "them again, after this many tests; 0: once per cac_train call",
+         [](R r) { r.c.stage2_gate_redraw = r.integer(); }},
         {"lr_critic", "0.0003", "number", 0, 1, false, false, 1, nullptr,
          "Adam rate of the critics", [](R r) { r.c.lr_critic = r.number(); }},
         {"lr_alpha", "0.0003", "number", 0, 1, false, false, 1, nullptr,

@@ -53,6 +53,12 @@
  *   stage2_gate_temperature=keep
  *                              restore: the gate puts the entropy temperature and its
  *                              optimizer back with the actor; keep: they stay (experimental)
+ *   stage2_gate_floor=none     stage1: whenever the gate draws its start states it also
+ *                              tests the stage-1 actor and puts it back if it keeps more safe
+ *                              than the actor given (experimental)
+ *   stage2_gate_redraw=0       if > 0, the gate draws new start states after this many tests
+ *                              and measures the accepted actor on them again; 0: once per
+ *                              cac_train call (experimental)
  *   lr_critic=0.0003           Adam rate of the critics
  *   lr_alpha=0.0003            Adam rate of the entropy temperature
  *   alpha_init=1               initial entropy temperature
@@ -259,8 +265,10 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
     /* ---- added in 0.3 ---- */
     uint64_t check_backtracks; /* stage-2 steps halved by restrict_check, each halving counted */
     uint64_t check_rejected;   /* stage-2 steps not taken: no halving passed restrict_check */
-    uint64_t gate_tests;       /* stage-2 gate tests of the actor (stage2_gate) */
-    uint64_t gate_rejections;  /* of them, those that put the actor back to the last accepted */
+    uint64_t gate_tests;       /* stage-2 gate tests of the actor (stage2_gate), with the
+                                  floor's comparisons with stage 1 (stage2_gate_floor) */
+    uint64_t gate_rejections;  /* of them, those that put the actor back to the last accepted
+                                  (or, stage2_gate_floor, to stage 1's) */
 } cac_train_stats;
 
 /* Called by cac_train every `progress_every` environment steps (default 1000) and at its

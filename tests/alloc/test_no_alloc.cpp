@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -140,17 +141,21 @@ int main() {
     // cac_train's loop between two progress reports: environment steps, transitions stored,
     // gradient steps and one test of the stage-2 gate (up to 50 cart-pole episodes of the policy,
     // the training episode saved and restored around them). The replay storage grows as it
-    // fills, so the buffer is full before the window opens. Both ways of putting an actor back:
-    // with the temperature as training left it, and with it put back too.
-    for (const char *temperature : {"keep", "restore"}) {
+    // fills, so the buffer is full before the window opens. Every way of putting an actor back:
+    // with the temperature as training left it, with it put back too, and with new starts
+    // drawn after the test and the stage-1 actor measured on them (one more test: after 500
+    // stage-1 steps the policy keeps some of the 50 episodes unsafe, so the floor compares).
+    const char *gate_modes[] = {"stage2_gate_temperature=keep", "stage2_gate_temperature=restore",
+                                "stage2_gate_floor=stage1;stage2_gate_redraw=1"};
+    for (const char *mode : gate_modes) {
         cac_agent *agent = nullptr;
         cac_env *env = nullptr;
         const std::string options =
             std::string(
                 "critic_hidden=32;actor_hidden=32;batch=16;buffer=256;warmup=100;"
-                "stage2_gate=50;stage2_gate_every=1000;progress_every=1000;"
-                "stage2_gate_temperature=") +
-            temperature;
+                "stage2_gate=50;stage2_gate_every=1000;progress_every=1000;") +
+            mode;
+        const uint64_t window_tests = std::strstr(mode, "floor") ? 2 : 1;
         if (cac_agent_create(4, 1, options.c_str(), 1, &agent) != CAC_OK ||
             cac_env_create("cartpole", nullptr, 3, &env) != CAC_OK) {
             std::printf("FAIL: create the training run: %s\n", cac_last_error());
@@ -180,13 +185,13 @@ int main() {
             ++failures;
         } else {
             const std::string what =
-                std::string("cartpole: 1000 training steps and a stage-2 gate test, temperature ") +
-                temperature;
+                std::string("cartpole: 1000 training steps and a stage-2 gate test, ") + mode;
             expect_no_alloc(what.c_str(), w.calls);
-            if (w.tests[1] != w.tests[0] + 1) {
+            const uint64_t held = w.tests[1] - w.tests[0];
+            if (held != window_tests) {
                 ++failures;
-                std::printf("FAIL: the window held %llu gate tests, not 1\n",
-                            (unsigned long long)(w.tests[1] - w.tests[0]));
+                std::printf("FAIL: the window held %llu gate tests, not %llu\n",
+                            (unsigned long long)held, (unsigned long long)window_tests);
             }
         }
         cac_env_destroy(env);

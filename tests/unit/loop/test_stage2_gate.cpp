@@ -1,7 +1,8 @@
 // cac_train's stage-2 safety gate (core/loop/stage2_gate.h): an actor that keeps fewer test
 // episodes safe than the last accepted one is put back to it, optimizer state included (and
 // with stage2_gate_temperature=restore the entropy temperature), and the training episode
-// goes on as if the tests had not run.
+// goes on as if the tests had not run; with stage2_gate_floor=stage1 a call (or a redraw of
+// its starts) never begins below the stage-1 actor.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -225,6 +226,122 @@ TEST(Stage2Gate, WithTheGoalRuleAsSafeButOffTheGoalIsPutBack) {
         EXPECT_EQ(gate.accepted_safe(), 8u);
         EXPECT_EQ(gate.accepted_goal(), goal_rule ? 8u : 0u);
     }
+}
+
+// An agent entering stage 2 with the constant actor `stage1_mean` (the actor the floor puts
+// back), then given the actor `mean`, under the gate options `options`.
+struct FloorSetup {
+    std::unique_ptr<Agent> agent;
+    std::unique_ptr<sim::Episode> env = sim::make_builtin("cartpole", kShortEpisodes, 5);
+    std::vector<float> obs = std::vector<float>(4);
+
+    FloorSetup(const std::string &options, float stage1_mean, float mean)
+        : agent(make_agent(std::string(kTiny) + ";" + options)) {
+        set_constant_actor(*agent, stage1_mean);
+        agent->set_stage(2);
+        set_constant_actor(*agent, mean);
+        env->reset(obs.data());
+    }
+    float actor_mean() const {
+        const MlpLayout &l = agent->actor_layout();
+        return agent->actor_params()[l.bias_offset(l.layers() - 1)];
+    }
+};
+
+// stage2_gate_floor=stage1: a call given an actor less safe than stage 1's begins on stage 1's,
+// with the optimizer left as it was. Without the floor (the default) the call accepts the
+// actor it is given, which is the leak across calls that the floor closes.
+TEST(Stage2Gate, TheFloorBeginsOnTheStageOneActorWhenItKeepsMoreSafe) {
+    for (int floor = 0; floor < 2; ++floor) {
+        FloorSetup g(std::string("stage2_gate=8;stage2_gate_floor=") + (floor ? "stage1" : "none"),
+                     0.0f, 10.0f);
+        // Stage-2 training first, so that the optimizer has moments the floor must keep.
+        auto warm = sim::make_builtin("cartpole", kShortEpisodes, 6);
+        train(*g.agent, *warm, 2, 300, nullptr, nullptr);
+        set_constant_actor(*g.agent, 10.0f);
+        g.agent->gate_counters() = GateCounters{};
+        ActorSnapshot before, after;
+        g.agent->save_actor(before);
+        ASSERT_GT(before.adam_steps, 0u);
+        const std::vector<double> training = state_of(*g.env);
+        Stage2Gate gate(*g.agent, *g.env, 2, 8);
+        gate.begin(g.obs.data());
+        EXPECT_EQ(state_of(*g.env), training);
+        EXPECT_EQ(gate.accepted_safe(), floor ? 8u : 0u);
+        EXPECT_EQ(g.actor_mean(), floor ? 0.0f : 10.0f);
+        EXPECT_EQ(g.agent->gate_counters().tests, floor ? 1u : 0u);
+        EXPECT_EQ(g.agent->gate_counters().rejections, floor ? 1u : 0u);
+        g.agent->save_actor(after);
+        EXPECT_TRUE(after.m == before.m && after.v == before.v &&
+                    after.adam_steps == before.adam_steps);
+        EXPECT_TRUE(same_temperature(after, before));
+        // From there the gate ratchets from stage 1's count: the unsafe actor is put back.
+        set_constant_actor(*g.agent, 10.0f);
+        gate.check(g.obs.data());
+        EXPECT_EQ(g.actor_mean(), floor ? 0.0f : 10.0f);
+    }
+}
+
+// The floor puts stage 1 back only with strictly more safe episodes: an actor as safe stays,
+// and one that keeps every episode safe, or that is the stage-1 actor, is not compared.
+TEST(Stage2Gate, TheFloorKeepsAnActorAsSafeAsStageOne) {
+    FloorSetup safe("stage2_gate=8;stage2_gate_floor=stage1", 0.0f, 0.01f);
+    Stage2Gate gate(*safe.agent, *safe.env, 2, 8);
+    gate.begin(safe.obs.data());
+    EXPECT_EQ(gate.accepted_safe(), 8u);
+    EXPECT_EQ(safe.actor_mean(), 0.01f);
+    EXPECT_EQ(safe.agent->gate_counters().tests, 0u);
+
+    FloorSetup same("stage2_gate=8;stage2_gate_floor=stage1", 10.0f, 10.0f);
+    Stage2Gate first(*same.agent, *same.env, 2, 8);
+    first.begin(same.obs.data());
+    EXPECT_EQ(first.accepted_safe(), 0u);
+    EXPECT_EQ(same.agent->gate_counters().tests, 0u);
+
+    FloorSetup unsafe("stage2_gate=8;stage2_gate_floor=stage1", -10.0f, 10.0f);
+    Stage2Gate second(*unsafe.agent, *unsafe.env, 2, 8);
+    second.begin(unsafe.obs.data());
+    EXPECT_EQ(second.accepted_safe(), 0u);
+    EXPECT_EQ(unsafe.actor_mean(), 10.0f);
+    EXPECT_EQ(unsafe.agent->gate_counters().tests, 1u);
+    EXPECT_EQ(unsafe.agent->gate_counters().rejections, 0u);
+}
+
+// stage2_gate_redraw=N: after every N tests the starts are drawn again and the accepted actor
+// measured on them, with the floor's comparison each time (counted as a test).
+TEST(Stage2Gate, RedrawMeasuresAgainAfterEveryNTests) {
+    for (int redraw = 0; redraw <= 2; ++redraw) {
+        FloorSetup g(
+            "stage2_gate=8;stage2_gate_floor=stage1;stage2_gate_redraw=" + std::to_string(redraw),
+            -10.0f, 10.0f);
+        Stage2Gate gate(*g.agent, *g.env, 2, 8);
+        gate.begin(g.obs.data());
+        for (int k = 0; k < 2; ++k) gate.check(g.obs.data());
+        // begin's comparison, two tests, and a comparison at each redraw.
+        const uint64_t redraws = redraw == 0 ? 0 : 2 / redraw;
+        EXPECT_EQ(g.agent->gate_counters().tests, 3u + redraws) << "redraw " << redraw;
+        EXPECT_EQ(g.agent->gate_counters().rejections, 0u);
+    }
+}
+
+// A redraw draws new starts even when no training episode began since the last draw (the
+// training stream moves only at a reset): some constant actor, safe from some starts of a
+// wider reset and not from others, is measured at another count after a redraw.
+TEST(Stage2Gate, RedrawDrawsOtherStartsWithoutATrainingReset) {
+    bool moved = false;
+    for (float mean = 0.1f; mean < 1.0f && !moved; mean += 0.1f) {
+        FloorSetup g("stage2_gate=8;stage2_gate_redraw=1", 0.0f, mean);
+        g.env = sim::make_builtin("cartpole", "max_steps=20;reset_scale=0.3", 5);
+        g.env->reset(g.obs.data());
+        Stage2Gate gate(*g.agent, *g.env, 2, 8);
+        gate.begin(g.obs.data());
+        const uint32_t first = gate.accepted_safe();
+        for (int k = 0; k < 6; ++k) {
+            gate.check(g.obs.data());
+            moved = moved || gate.accepted_safe() != first;
+        }
+    }
+    EXPECT_TRUE(moved);
 }
 
 TEST(Stage2Gate, IsOffInStageOneAndWithoutEpisodes) {
