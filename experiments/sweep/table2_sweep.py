@@ -2,7 +2,8 @@
 """Table II's variants x training seeds through Dask distributed.
 
     table2_sweep.py --dir DIR [--seeds 1,2,3] [--steps N] [--stage1-steps N]
-                    [--variants stage1,cac,unrestricted,to0.5,to0.25[,cac_anchor,cac_gate]]
+                    [--variants stage1,cac,unrestricted,to0.5,to0.25[,cac_anchor,cac_gate,
+                                cac_floor]]
                     [--workers 2 | --scheduler tcp://HOST:PORT] [--table2 PATH]
                     [--no-baselines] [-- EXTRA TABLE2 FLAGS...]
 
@@ -51,14 +52,15 @@ import sys
 import tempfile
 import time
 
-VARIANTS = ("stage1", "cac", "unrestricted", "to0.5", "to0.25", "cac_anchor", "cac_gate")
-DEFAULT_VARIANTS = VARIANTS[:5]  # the paper's five; cac_anchor and cac_gate are ours, on request
-STAGE2 = ("cac", "unrestricted", "cac_anchor", "cac_gate")
+VARIANTS = ("stage1", "cac", "unrestricted", "to0.5", "to0.25", "cac_anchor", "cac_gate",
+            "cac_floor")
+DEFAULT_VARIANTS = VARIANTS[:5]  # the paper's five; the others are ours, on request
+STAGE2 = ("cac", "unrestricted", "cac_anchor", "cac_gate", "cac_floor")
 # Set by the sweep per task; the extra flags may not name them.
 RESERVED = ("--dir", "--variant", "--seed", "--steps", "--report")
 # The first tasks of a seed's longest chain go first (Dask runs higher priorities first).
 PRIORITY = {"stage1": 30, "cac": 20, "unrestricted": 20, "cac_anchor": 20, "cac_gate": 20,
-            "to0.5": 10, "to0.25": 10}
+            "cac_floor": 20, "to0.5": 10, "to0.25": 10}
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 

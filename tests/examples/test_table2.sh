@@ -144,6 +144,18 @@ grep -aq "restrict=zero;" "$dir/cac_gate.final.cac" || fail "cac_gate is not res
 "$bin" --dir "$dir" --report >/dev/null
 grep -q "^| CAC + gate | " "$dir/table2.md" || fail "no cac_gate row in table2.md"
 rm -f "$dir/cac_gate".*
+# cac_floor: cac_gate with the stage-1 floor. Its one call is given stage 1's actor itself, so
+# the floor compares nothing: one counted test again.
+run --variant cac_floor --steps 150 >/dev/null
+for key in stage2_gate=200 stage2_gate_failure=collision stage2_gate_floor=stage1; do
+    grep -aq "$key;" "$dir/cac_floor.final.cac" || fail "cac_floor has not $key"
+done
+tests=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "gate_tests") c = i }
+                 END { print $c }' "$dir/cac_floor.metrics.csv")
+[ "$tests" = 1 ] || fail "cac_floor's metrics say $tests gate tests, not 1"
+"$bin" --dir "$dir" --report >/dev/null
+grep -q "^| CAC + gate + floor | " "$dir/table2.md" || fail "no cac_floor row in table2.md"
+rm -f "$dir/cac_floor".*
 
 # A run that starts over ignores a snapshot an earlier run left: its first is kept.
 mkdir -p "$dir/stale"

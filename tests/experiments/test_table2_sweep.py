@@ -292,6 +292,9 @@ def check_aggregate_by_hand(work):
     with open(os.path.join(d, "seed-1", "cac_gate.result"), "w") as f:
         f.write("cac_gate,CAC + gate,5000,1,1001,100,0.8800,0.1100,0.5000,250.0,260.0,"
                 "0.5000,10\n")
+    with open(os.path.join(d, "seed-1", "cac_floor.result"), "w") as f:
+        f.write("cac_floor,CAC + gate + floor,5000,1,1001,100,0.9000,0.1000,0.5000,250.0,260.0,"
+                "0.5000,10\n")
     with open(os.path.join(d, "reactive.txt"), "w") as f:
         f.write("auv_reactive (goal gain 1.00, beam gain 1.00, near 2.00 m), 100 episodes of "
                 "seed 1001: success 82%  collision 18%  time limit 0%  mean successful length "
@@ -338,6 +341,9 @@ def check_aggregate_by_hand(work):
           md.find("| CAC + anchor 10 | 5000 env"), "the gate's row after the anchor's:\n" + md)
     check(rows["cac_gate"]["n_seeds"] == "1" and rows["cac_gate"]["success_mean"] == "0.8800",
           "the gate's one seed: %s" % rows["cac_gate"])
+    check(md.find("| CAC + gate + floor | 5000 env") > md.find("| CAC + gate | 5000 env"),
+          "the floor's row after the gate's:\n" + md)
+    check(rows["cac_floor"]["success_mean"] == "0.9000", "the floor's seed: %s" % rows["cac_floor"])
 
 
 def run_all(table2, work):
