@@ -82,7 +82,7 @@ void Stage2Gate::draw_and_measure() {
     }
 }
 
-void Stage2Gate::check(float *obs) {
+void Stage2Gate::check(float *obs, bool last) {
     env_.get_state(training_.data());
     TestCount now;
     try {
@@ -104,7 +104,8 @@ void Stage2Gate::check(float *obs) {
         ++c.rejections;
         agent_.restore_actor(accepted_, restore_temperature_);
     }
-    if (redraw_ > 0 && ++tests_since_draw_ >= redraw_) draw(obs);
+    // A redraw after the last test would only measure again what the next call measures.
+    if (redraw_ > 0 && ++tests_since_draw_ >= redraw_ && !last) draw(obs);
 }
 
 bool Stage2Gate::accepts(const TestCount &now) const {

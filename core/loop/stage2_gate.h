@@ -41,9 +41,10 @@ class Stage2Gate {
     // stage-1 actor, see above). The training episode goes on afterwards as if nothing ran;
     // obs is its observation.
     void begin(float *obs);
-    // Tests the current actor and keeps or puts it back, then draws new starts if
-    // stage2_gate_redraw tests have passed since the last draw (allocation-free).
-    void check(float *obs);
+    // Tests the current actor and keeps or puts it back, then, unless it is the call's last
+    // test (`last`), draws new starts if stage2_gate_redraw tests have passed since the last
+    // draw (allocation-free).
+    void check(float *obs, bool last = false);
     // Test episodes of the accepted actor that passed (stayed safe, or under
     // stage2_gate_failure=collision did not fail by collision), and of those the ones that
     // ended at the goal, of episodes().

@@ -134,7 +134,7 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
         const bool last = t + 1 == env_steps;
         gate_due = gate.active();
         if (gate_due && (last || (t + 1) % gate_every == 0)) {
-            gate.check(obs.data());
+            gate.check(obs.data(), last);
             gate_due = false;
         }
         if (progress && (last || (t + 1) % uint64_t(cfg.progress_every) == 0)) {
@@ -144,8 +144,8 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
             if (progress(user, &stats) != 0) break;
         }
     }
-    if (gate_due) gate.check(obs.data());  // the host stopped the call between tests
-    agent.publish_now();                   // queries answer for the weights training ended with
+    if (gate_due) gate.check(obs.data(), true);  // the host stopped the call between tests
+    agent.publish_now();  // queries answer for the weights training ended with
 }
 
 cac_eval_result evaluate(Agent &agent, sim::Episode &env, uint32_t episodes) {

@@ -344,6 +344,25 @@ TEST(Stage2Gate, RedrawDrawsOtherStartsWithoutATrainingReset) {
     EXPECT_TRUE(moved);
 }
 
+// Within cac_train: the floor compares at the call's start and at every redraw but the one
+// the call's last test would trigger. With a frozen actor (lr_actor_stage2=0) that, like
+// stage 1's, keeps no episode safe, every comparison runs and none puts stage 1 back.
+TEST(Stage2Gate, TrainingComparesAtEveryRedrawButAfterTheLastTest) {
+    auto a = make_agent(std::string(kTiny) +
+                        ";stage2_gate=8;stage2_gate_every=100;stage2_gate_floor=stage1;"
+                        "stage2_gate_redraw=1;lr_actor_stage2=0");
+    set_constant_actor(*a, 10.0f);
+    a->set_stage(2);
+    set_constant_actor(*a, -10.0f);
+    auto env = sim::make_builtin("cartpole", kShortEpisodes, 7);
+    train(*a, *env, 2, 300, nullptr, nullptr);
+    // One comparison at the start, three tests, comparisons after the first two.
+    EXPECT_EQ(a->gate_counters().tests, 1u + 3u + 2u);
+    EXPECT_EQ(a->gate_counters().rejections, 0u);
+    const MlpLayout &l = a->actor_layout();
+    EXPECT_EQ(a->actor_params()[l.bias_offset(l.layers() - 1)], -10.0f);
+}
+
 TEST(Stage2Gate, IsOffInStageOneAndWithoutEpisodes) {
     GateSetup g;
     EXPECT_FALSE(Stage2Gate(*g.agent, *g.env, 1, 8).active());
