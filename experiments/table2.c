@@ -28,7 +28,7 @@
  * the same compute, four times the environment steps made every variant safer here
  * (docs/experiments/README.md). N counts environment steps.
  * --options apply when an agent is created (stage1, to0.5, to0.25); --stage2-options are set
- * on stage 1's agent after the variant's own (cac, unrestricted), from the keys that
+ * on stage 1's agent after the variant's own (the stage-2 variants), from the keys that
  * cac_agent_set_options accepts, e.g. "safety_gradient=critic".
  *
  * Snapshot selection: after every checkpoint the agent is also evaluated on K episodes
@@ -468,7 +468,7 @@ static void usage(FILE *to) {
         "  --threads T                threads of a gradient step (default 1)\n"
         "  --options TEXT             agent options at creation (stage1, to0.5, to0.25)\n"
         "  --env-options TEXT         auv_pool options of every environment\n"
-        "  --stage2-options TEXT      options set on stage 1's agent (cac, unrestricted)\n"
+        "  --stage2-options TEXT      options set on stage 1's agent (stage-2 variants)\n"
         "  --help                     this text\n"
         "Whole numbers take a k or M suffix (100k = 100000).\n");
 }

@@ -143,8 +143,9 @@ int main() {
     // the training episode saved and restored around them). The replay storage grows as it
     // fills, so the buffer is full before the window opens. Every way of putting an actor back:
     // with the temperature as training left it, with it put back too, and with new starts
-    // drawn after the test and the stage-1 actor measured on them (one more test: after 500
-    // stage-1 steps the policy keeps some of the 50 episodes unsafe, so the floor compares).
+    // drawn after the test and the stage-1 actor measured on them. That comparison runs when
+    // the accepted actor is not stage 1's and fails some of the 50 episodes, as it does on this
+    // seed: the window is held to exactly two tests, so that it is known to be measured.
     const char *gate_modes[] = {"stage2_gate_temperature=keep", "stage2_gate_temperature=restore",
                                 "stage2_gate_floor=stage1;stage2_gate_redraw=1"};
     for (const char *mode : gate_modes) {
