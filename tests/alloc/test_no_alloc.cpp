@@ -7,7 +7,6 @@
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <string>
 #include <vector>
 
@@ -146,9 +145,16 @@ int main() {
     // drawn after the test and the stage-1 actor measured on them. That comparison runs when
     // the accepted actor is not stage 1's and fails some of the 50 episodes, as it does on this
     // seed: the window is held to exactly two tests, so that it is known to be measured.
-    const char *gate_modes[] = {"stage2_gate_temperature=keep", "stage2_gate_temperature=restore",
-                                "stage2_gate_floor=stage1;stage2_gate_redraw=1"};
-    for (const char *mode : gate_modes) {
+    struct GateMode {
+        const char *options;
+        uint64_t window_tests;
+    };
+    const GateMode gate_modes[] = {{"stage2_gate_temperature=keep", 1},
+                                   {"stage2_gate_temperature=restore", 1},
+                                   {"stage2_gate_floor=stage1;stage2_gate_redraw=1", 2}};
+    for (const GateMode &gate_mode : gate_modes) {
+        const char *mode = gate_mode.options;
+        const uint64_t window_tests = gate_mode.window_tests;
         cac_agent *agent = nullptr;
         cac_env *env = nullptr;
         const std::string options =
@@ -156,7 +162,6 @@ int main() {
                 "critic_hidden=32;actor_hidden=32;batch=16;buffer=256;warmup=100;"
                 "stage2_gate=50;stage2_gate_every=1000;progress_every=1000;") +
             mode;
-        const uint64_t window_tests = std::strstr(mode, "floor") ? 2 : 1;
         if (cac_agent_create(4, 1, options.c_str(), 1, &agent) != CAC_OK ||
             cac_env_create("cartpole", nullptr, 3, &env) != CAC_OK) {
             std::printf("FAIL: create the training run: %s\n", cac_last_error());

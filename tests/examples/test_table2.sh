@@ -17,6 +17,11 @@ run_in() {
         --options "$fast" "$@"
 }
 run() { run_in "$dir" "$@"; }
+# gate_tests FILE: the gate_tests column of a metrics CSV's last row.
+gate_tests() {
+    awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "gate_tests") c = i }
+             END { print $c }' "$1"
+}
 run --variant stage1 --steps 300 >"$dir/stage1.out"
 run --variant cac --steps 300 >"$dir/cac.out"
 run --variant to0.5 --steps 300 >"$dir/to.out"
@@ -137,8 +142,7 @@ for key in stage2_gate=200 stage2_gate_every=1000 stage2_gate_failure=collision;
 done
 grep -aq "stage2_gate=0;" "$dir/cac.final.cac" || fail "cac has a gate"
 # The gate ran: one counted test, at the call's last step (the first measurement is not one).
-tests=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "gate_tests") c = i }
-                 END { print $c }' "$dir/cac_gate.metrics.csv")
+tests=$(gate_tests "$dir/cac_gate.metrics.csv")
 [ "$tests" = 1 ] || fail "cac_gate's metrics say $tests gate tests, not 1"
 grep -aq "restrict=zero;" "$dir/cac_gate.final.cac" || fail "cac_gate is not restricted"
 "$bin" --dir "$dir" --report >/dev/null
@@ -150,8 +154,7 @@ run --variant cac_floor --steps 150 >/dev/null
 for key in stage2_gate=200 stage2_gate_failure=collision stage2_gate_floor=stage1; do
     grep -aq "$key;" "$dir/cac_floor.final.cac" || fail "cac_floor has not $key"
 done
-tests=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "gate_tests") c = i }
-                 END { print $c }' "$dir/cac_floor.metrics.csv")
+tests=$(gate_tests "$dir/cac_floor.metrics.csv")
 [ "$tests" = 1 ] || fail "cac_floor's metrics say $tests gate tests, not 1"
 "$bin" --dir "$dir" --report >/dev/null
 grep -q "^| CAC + gate + floor | " "$dir/table2.md" || fail "no cac_floor row in table2.md"

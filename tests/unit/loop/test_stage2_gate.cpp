@@ -57,6 +57,14 @@ bool same_snapshot(const ActorSnapshot &x, const ActorSnapshot &y) {
     return same_actor(x, y) && same_temperature(x, y);
 }
 
+// Some stage-2 training on an environment of its own, so that the stage-2 optimizer has
+// moments to keep, with the gate's counters then zeroed.
+void train_stage2_briefly(Agent &a) {
+    auto warm = sim::make_builtin("cartpole", kShortEpisodes, 6);
+    train(a, *warm, 2, 300, nullptr, nullptr);
+    a.gate_counters() = GateCounters{};
+}
+
 struct GateSetup {
     std::unique_ptr<Agent> agent;
     std::unique_ptr<sim::Episode> env;
@@ -66,10 +74,7 @@ struct GateSetup {
                        const char *env_options = kShortEpisodes)
         : agent(make_agent(std::string(kTiny) + ";" + agent_options)),
           env(sim::make_builtin("cartpole", env_options, 5)) {
-        // Some stage-2 training first, so that the stage-2 optimizer has moments to keep.
-        auto warm = sim::make_builtin("cartpole", kShortEpisodes, 6);
-        train(*agent, *warm, 2, 300, nullptr, nullptr);
-        agent->gate_counters() = GateCounters{};
+        train_stage2_briefly(*agent);
         env->reset(obs.data());
         float action = 0.0f, next[4];
         for (int k = 0; k < 3; ++k) env->step(&action, next);  // a training episode under way
@@ -255,11 +260,8 @@ TEST(Stage2Gate, TheFloorBeginsOnTheStageOneActorWhenItKeepsMoreSafe) {
     for (int floor = 0; floor < 2; ++floor) {
         FloorSetup g(std::string("stage2_gate=8;stage2_gate_floor=") + (floor ? "stage1" : "none"),
                      0.0f, 10.0f);
-        // Stage-2 training first, so that the optimizer has moments the floor must keep.
-        auto warm = sim::make_builtin("cartpole", kShortEpisodes, 6);
-        train(*g.agent, *warm, 2, 300, nullptr, nullptr);
+        train_stage2_briefly(*g.agent);  // moments the floor must keep
         set_constant_actor(*g.agent, 10.0f);
-        g.agent->gate_counters() = GateCounters{};
         ActorSnapshot before, after;
         g.agent->save_actor(before);
         ASSERT_GT(before.adam_steps, 0u);
