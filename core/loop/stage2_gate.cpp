@@ -1,5 +1,7 @@
 #include "core/loop/stage2_gate.h"
 
+#include <algorithm>
+
 #include "core/common/error.h"
 
 namespace cac {
@@ -19,6 +21,8 @@ Stage2Gate::Stage2Gate(Agent &agent, sim::Episode &env, int stage, int64_t episo
     restore_temperature_ = agent.config().stage2_gate_restore_temperature;
     floor_stage1_ = agent.config().stage2_gate_floor_stage1;
     redraw_ = uint64_t(agent.config().stage2_gate_redraw);
+    backtracks_ = uint32_t(agent.config().stage2_gate_backtracks);
+    if (backtracks_ > 0) candidate_.resize(agent.actor_params().size());
     starts_.resize(size_t(episodes_) * state_size_);
     training_.resize(state_size_);
     obs_.resize(env.obs_dim());
@@ -83,6 +87,12 @@ void Stage2Gate::draw_and_measure() {
 }
 
 void Stage2Gate::check(float *obs, bool last) {
+    if (!passes(obs) && !backtrack(obs)) agent_.restore_actor(accepted_, restore_temperature_);
+    // A redraw after the last test would only measure again what the next call measures.
+    if (redraw_ > 0 && ++tests_since_draw_ >= redraw_ && !last) draw(obs);
+}
+
+bool Stage2Gate::passes(float *obs) {
     env_.get_state(training_.data());
     TestCount now;
     try {
@@ -97,15 +107,26 @@ void Stage2Gate::check(float *obs, bool last) {
     }
     GateCounters &c = agent_.gate_counters();
     ++c.tests;
-    if (accepts(now)) {
-        accepted_count_ = now;
-        agent_.save_actor(accepted_);
-    } else {
+    if (!accepts(now)) {
         ++c.rejections;
-        agent_.restore_actor(accepted_, restore_temperature_);
+        return false;
     }
-    // A redraw after the last test would only measure again what the next call measures.
-    if (redraw_ > 0 && ++tests_since_draw_ >= redraw_ && !last) draw(obs);
+    accepted_count_ = now;
+    agent_.save_actor(accepted_);
+    return true;
+}
+
+bool Stage2Gate::backtrack(float *obs) {
+    if (backtracks_ == 0) return false;
+    const Floats &trained = agent_.actor_params();
+    std::copy(trained.begin(), trained.end(), candidate_.begin());
+    float fraction = 1.0f;
+    for (uint32_t k = 0; k < backtracks_; ++k) {
+        fraction *= 0.5f;
+        agent_.set_actor_between(accepted_.params, candidate_, fraction);
+        if (passes(obs)) return true;
+    }
+    return false;
 }
 
 bool Stage2Gate::accepts(const TestCount &now) const {

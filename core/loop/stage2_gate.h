@@ -18,6 +18,9 @@
 // without it. Nothing in that chain looks back: with stage2_gate_floor=stage1, whenever the
 // starts are drawn the stage-1 actor is tested on them too, and put back (keeping the
 // optimizer) if it keeps more safe than the actor given, so the bar never starts below stage 1.
+// With stage2_gate_backtracks=N a failed actor is not put back at once: its step from the
+// accepted actor is halved, up to N times, and the first shorter step that passes is taken,
+// so that training still moves when each full step of a call fails.
 #ifndef CAC_CORE_STAGE2_GATE_H
 #define CAC_CORE_STAGE2_GATE_H
 
@@ -41,9 +44,10 @@ class Stage2Gate {
     // stage-1 actor, see above). The training episode goes on afterwards as if nothing ran;
     // obs is its observation.
     void begin(float *obs);
-    // Tests the current actor and keeps or puts it back, then, unless it is the call's last
-    // test (`last`), draws new starts if stage2_gate_redraw tests have passed since the last
-    // draw (allocation-free).
+    // Tests the current actor and keeps it, or (stage2_gate_backtracks) a shorter step from
+    // the accepted one that passes, or puts it back; then, unless it is the call's last test
+    // (`last`), draws new starts if stage2_gate_redraw tests have passed since the last draw
+    // (allocation-free).
     void check(float *obs, bool last = false);
     // Test episodes of the accepted actor that passed (stayed safe, or under
     // stage2_gate_failure=collision did not fail by collision), and of those the ones that
@@ -67,6 +71,11 @@ class Stage2Gate {
     // More safe episodes than the accepted actor, or as many (and, with stage2_gate_goal, as
     // many at the goal).
     bool accepts(const TestCount &now) const;
+    // One counted test of the current actor: true, and it is the accepted one, if it passes.
+    bool passes(float *obs);
+    // The actor failed: tries it at 1/2, 1/4, ... of its step from the accepted one, up to
+    // stage2_gate_backtracks times, and keeps the first that passes (optimizer as trained).
+    bool backtrack(float *obs);
     // After a test that threw: the training episode back, if the environment takes it.
     void restore_training(float *obs) noexcept;
 
@@ -78,6 +87,7 @@ class Stage2Gate {
     bool restore_temperature_ = false;  // stage2_gate_temperature=restore
     bool floor_stage1_ = false;         // stage2_gate_floor=stage1
     uint64_t redraw_ = 0;               // stage2_gate_redraw
+    uint32_t backtracks_ = 0;           // stage2_gate_backtracks
     uint64_t tests_since_draw_ = 0;
     uint64_t draws_ = 0;  // of this call: a redraw seeds apart from the call's first draw
     TestCount accepted_count_;
@@ -85,6 +95,7 @@ class Stage2Gate {
     std::vector<double> starts_, training_;  // episodes_ start states; the training episode's
     std::vector<float> obs_, next_obs_, action_;
     ActorSnapshot accepted_;
+    Floats candidate_;  // the trained actor's parameters while its step is shortened
 };
 
 }  // namespace cac

@@ -229,6 +229,14 @@ void Agent::use_stage1_actor() {
     publish_now();
 }
 
+void Agent::set_actor_between(const Floats &from, const Floats &to, float t) {
+    if (from.size() != actor_params_.size() || to.size() != actor_params_.size())
+        fail(CAC_ERR_INTERNAL, "set_actor_between: parameters of another agent");
+    for (size_t k = 0; k < actor_params_.size(); ++k)
+        actor_params_[k] = from[k] + t * (to[k] - from[k]);
+    publish_now();
+}
+
 void Agent::require_stage_allowed(int stage) const {
     require_trainable("stage");
     if (stage != 1 && stage != 2)

@@ -152,6 +152,9 @@ class Agent {
     bool actor_is_stage1() const { return actor_stage1_ == actor_params_; }
     // Sets the actor to the stage-1 one, keeping the optimizer and temperature, and publishes.
     void use_stage1_actor();
+    // Sets the actor to from + t (to - from), keeping the optimizer and temperature, and
+    // publishes (from and to of this agent's actor size).
+    void set_actor_between(const Floats &from, const Floats &to, float t);
     AgentCounters &counters() { return counters_; }
     const TwinCritic &safety_critic() const { return critic_[0]; }
     const TwinCritic &navigation_critic() const { return critic_[1]; }

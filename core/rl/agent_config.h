@@ -74,6 +74,9 @@ struct AgentConfig {
     bool stage2_gate_floor_stage1{};
     // If > 0, the gate draws new start states after this many tests (0: once per call).
     int64_t stage2_gate_redraw{};
+    // If > 0, a failed actor is tried again at 1/2, 1/4, ... of its step from the accepted one,
+    // this many times, before it is put back.
+    int64_t stage2_gate_backtracks{};
     double alpha_init{};
     double target_entropy{};
     double alpha0{}, beta0{};

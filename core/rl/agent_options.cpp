@@ -154,6 +154,11 @@ std::vector<AgentOption> build_table() {
          "if > 0, the stage-2 gate draws new start states, and measures the accepted actor on "
          "them again, after this many tests; 0: once per cac_train call",
          [](R r) { r.c.stage2_gate_redraw = r.integer(); }},
+        {"stage2_gate_backtracks", "0", "int", 0, 16, true, true, 4, "0",
+         "if > 0, an actor the stage-2 gate would put back is first tried again at half its "
+         "step from the accepted one, then a quarter, up to this many halvings; the first that "
+         "passes is accepted, with the optimizer as training left it; 0: put back at once",
+         [](R r) { r.c.stage2_gate_backtracks = r.integer(); }},
         {"lr_critic", "0.0003", "number", 0, 1, false, false, 1, nullptr,
          "Adam rate of the critics", [](R r) { r.c.lr_critic = r.number(); }},
         {"lr_alpha", "0.0003", "number", 0, 1, false, false, 1, nullptr,

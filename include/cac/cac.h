@@ -59,6 +59,9 @@
  *   stage2_gate_redraw=0       if > 0, the gate draws new start states after this many tests
  *                              and measures the accepted actor on them again; 0: once per
  *                              cac_train call (experimental)
+ *   stage2_gate_backtracks=0   if > 0, an actor the gate would put back is tried again at
+ *                              1/2, 1/4, ... of its step from the accepted one, this many
+ *                              times; the first that passes is kept (experimental)
  *   lr_critic=0.0003           Adam rate of the critics
  *   lr_alpha=0.0003            Adam rate of the entropy temperature
  *   alpha_init=1               initial entropy temperature
@@ -266,9 +269,11 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
     uint64_t check_backtracks; /* stage-2 steps halved by restrict_check, each halving counted */
     uint64_t check_rejected;   /* stage-2 steps not taken: no halving passed restrict_check */
     uint64_t gate_tests;       /* stage-2 gate tests of the actor (stage2_gate), with the
-                                  floor's comparisons with stage 1 (stage2_gate_floor) */
-    uint64_t gate_rejections;  /* of them, those that put the actor back to the last accepted
-                                  (or, stage2_gate_floor, to stage 1's) */
+                                  floor's comparisons with stage 1 (stage2_gate_floor) and the
+                                  shortened steps (stage2_gate_backtracks) */
+    uint64_t gate_rejections;  /* of them, those the actor failed: it was put back to the last
+                                  accepted (or, stage2_gate_floor, to stage 1's) or its step
+                                  shortened */
 } cac_train_stats;
 
 /* Called by cac_train every `progress_every` environment steps (default 1000) and at its

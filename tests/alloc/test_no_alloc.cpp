@@ -144,14 +144,21 @@ int main() {
     // with the temperature as training left it, with it put back too, and with new starts
     // drawn after the test and the stage-1 actor measured on them. That comparison runs when
     // the accepted actor is not stage 1's and fails some of the 50 episodes, as it does on this
-    // seed: the window is held to exactly two tests, so that it is known to be measured.
+    // seed: the window is held to exactly two tests, so that it is known to be measured. The
+    // halvings of stage2_gate_backtracks, on shorter episodes that the accepted actor keeps
+    // safe and a fast stage-2 actor: one that passes at half the step (two tests), and one
+    // whose four halvings all fail (five).
     struct GateMode {
         const char *options;
         uint64_t window_tests;
+        const char *env_options;
     };
-    const GateMode gate_modes[] = {{"stage2_gate_temperature=keep", 1},
-                                   {"stage2_gate_temperature=restore", 1},
-                                   {"stage2_gate_floor=stage1;stage2_gate_redraw=1", 2}};
+    const GateMode gate_modes[] = {
+        {"stage2_gate_temperature=keep", 1, nullptr},
+        {"stage2_gate_temperature=restore", 1, nullptr},
+        {"stage2_gate_floor=stage1;stage2_gate_redraw=1", 2, nullptr},
+        {"stage2_gate_backtracks=4;lr_actor_stage2=0.01", 2, "max_steps=50;reset_scale=0.05"},
+        {"stage2_gate_backtracks=4;lr_actor_stage2=0.05", 5, "max_steps=50;reset_scale=0.05"}};
     for (const GateMode &gate_mode : gate_modes) {
         const char *mode = gate_mode.options;
         const uint64_t window_tests = gate_mode.window_tests;
@@ -163,7 +170,7 @@ int main() {
                 "stage2_gate=50;stage2_gate_every=1000;progress_every=1000;") +
             mode;
         if (cac_agent_create(4, 1, options.c_str(), 1, &agent) != CAC_OK ||
-            cac_env_create("cartpole", nullptr, 3, &env) != CAC_OK) {
+            cac_env_create("cartpole", gate_mode.env_options, 3, &env) != CAC_OK) {
             std::printf("FAIL: create the training run: %s\n", cac_last_error());
             return 1;
         }

@@ -233,6 +233,57 @@ TEST(Stage2Gate, WithTheGoalRuleAsSafeButOffTheGoalIsPutBack) {
     }
 }
 
+// stage2_gate_backtracks=N: the actor of mean 10 (a saturated push) fails from the accepted
+// zero actor, and is tried again at means 5, 2.5, ...: the first that keeps every episode safe
+// is kept, with the optimizer as training left it, and a gate without halvings accepts that
+// mean but not the one before it, so the halving stopped at the first step that passes.
+TEST(Stage2Gate, BacktracksTakeTheLongestHalvedStepThatPasses) {
+    auto mean_of = [](const Agent &a) {
+        const MlpLayout &l = a.actor_layout();
+        return a.actor_params()[l.bias_offset(l.layers() - 1)];
+    };
+    GateSetup g("stage2_gate=8;stage2_gate_backtracks=12");
+    Stage2Gate gate = begun_gate(g, 0.0f);
+    ASSERT_EQ(gate.accepted_safe(), 8u);
+    g.agent->gradient_step();
+    set_constant_actor(*g.agent, 10.0f);
+    ActorSnapshot trained, now;
+    g.agent->save_actor(trained);
+    gate.check(g.obs.data());
+    const float kept = mean_of(*g.agent);
+    int halvings = 0;
+    while (halvings < 12 && 10.0f / float(1 << halvings) != kept) ++halvings;
+    ASSERT_GE(halvings, 1) << kept;
+    ASSERT_LE(halvings, 12) << kept;
+    EXPECT_EQ(gate.accepted_safe(), 8u);
+    EXPECT_EQ(g.agent->gate_counters().tests, uint64_t(1 + halvings));
+    EXPECT_EQ(g.agent->gate_counters().rejections, uint64_t(halvings));
+    g.agent->save_actor(now);
+    EXPECT_TRUE(now.m == trained.m && now.v == trained.v && now.adam_steps == trained.adam_steps);
+    EXPECT_TRUE(same_temperature(now, trained));
+    for (int k = halvings - 1; k <= halvings; ++k) {
+        GateSetup plain;
+        Stage2Gate once = begun_gate(plain, 0.0f);
+        set_constant_actor(*plain.agent, 10.0f / float(1 << k));
+        once.check(plain.obs.data());
+        EXPECT_EQ(plain.agent->gate_counters().rejections, k == halvings ? 0u : 1u) << k;
+    }
+}
+
+// When no halving passes the actor is put back as without them, each halving counted.
+TEST(Stage2Gate, BacktracksThatAllFailPutTheActorBack) {
+    GateSetup g("stage2_gate=8;stage2_gate_backtracks=2");
+    Stage2Gate gate = begun_gate(g, 0.0f);
+    ActorSnapshot accepted, now;
+    g.agent->save_actor(accepted);
+    set_constant_actor(*g.agent, 40.0f);  // 20 and 10 saturate the push as well
+    gate.check(g.obs.data());
+    g.agent->save_actor(now);
+    EXPECT_TRUE(same_snapshot(now, accepted));
+    EXPECT_EQ(g.agent->gate_counters().tests, 3u);
+    EXPECT_EQ(g.agent->gate_counters().rejections, 3u);
+}
+
 // An agent entering stage 2 with the constant actor `stage1_mean` (the actor the floor puts
 // back), then given the actor `mean`, under the gate options `options`.
 struct FloorSetup {
