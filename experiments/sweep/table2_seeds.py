@@ -30,6 +30,9 @@ import os
 import re
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from table2_variants import NAMES as ORDER, STAGE2  # noqa: E402
+
 # The paper's Table II: Xie, Zhao, Hu and Gao, "Certificated Actor-Critic: Hierarchical
 # Reinforcement Learning with Control Barrier Functions for Safe Navigation", ICRA 2025,
 # on the HoloOcean pool, 100 random episodes, each stage trained for 5 million steps. Success
@@ -43,13 +46,6 @@ PAPER = {
     "cac": (86, 11, 625),
 }
 PAPER_STEPS = 5000000
-# The paper's rows, then ours (table2.c's cac_anchor, cac_gate and cac_floor).
-ORDER = ("to0.5", "to0.25", "stage1", "unrestricted", "cac", "cac_anchor", "cac_gate",
-         "cac_floor")
-LABELS = {"to0.5": "T-O(0.5)", "to0.25": "T-O(0.25)", "stage1": "stage 1 only",
-          "unrestricted": "unrestricted", "cac": "CAC", "cac_anchor": "CAC + anchor 10",
-          "cac_gate": "CAC + gate", "cac_floor": "CAC + gate + floor"}
-STAGE2 = ("cac", "unrestricted", "cac_anchor", "cac_gate", "cac_floor")
 # table2.c's result line: the first 13 always, the last 7 with a selected snapshot.
 FIELDS = ("variant", "label", "steps", "seed", "eval_seed", "episodes", "success", "collision",
           "safe", "mean_success_length", "mean_length", "initial_certificate", "train_seconds",

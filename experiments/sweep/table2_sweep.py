@@ -52,16 +52,14 @@ import sys
 import tempfile
 import time
 
-VARIANTS = ("stage1", "cac", "unrestricted", "to0.5", "to0.25", "cac_anchor", "cac_gate",
-            "cac_floor")
-DEFAULT_VARIANTS = VARIANTS[:5]  # the paper's five; the others are ours, on request
-STAGE2 = ("cac", "unrestricted", "cac_anchor", "cac_gate", "cac_floor")
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from table2_variants import NAMES as VARIANTS, PAPER as DEFAULT_VARIANTS, STAGE2  # noqa: E402
+
 # Set by the sweep per task; the extra flags may not name them.
 RESERVED = ("--dir", "--variant", "--seed", "--steps", "--report")
 # The first tasks of a seed's longest chain go first (Dask runs higher priorities first).
-PRIORITY = {"stage1": 30, "cac": 20, "unrestricted": 20, "cac_anchor": 20, "cac_gate": 20,
-            "cac_floor": 20, "to0.5": 10, "to0.25": 10}
-HERE = os.path.dirname(os.path.abspath(__file__))
+PRIORITY = {v: 30 if v == "stage1" else 20 if v in STAGE2 else 10 for v in VARIANTS}
 REPO = os.path.dirname(os.path.dirname(HERE))
 
 
@@ -447,7 +445,6 @@ def report(dir_, binary, seeds):
             with open(os.path.join(folder, "report.log"), "w") as log:
                 subprocess.run([binary, "--dir", folder, "--report"], stdout=log,
                                stderr=subprocess.STDOUT)
-    sys.path.insert(0, HERE)
     import table2_seeds
 
     table2_seeds.main(["--dir", dir_])

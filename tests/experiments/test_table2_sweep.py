@@ -14,6 +14,8 @@ budget: 2 seeds x 5 variants, 2000 environment steps per variant.
 4. The aggregator's means and 95% intervals against a computation by hand on the same
    result lines, and on hand-written ones with known answers (three seeds, the rules'
    output files).
+5. The scripts' table of variants (experiments/sweep/table2_variants.py) names the same
+   variants as `table2 --help`.
 
 Skipped (exit 77, or pytest's skip) when the interpreter has no Dask distributed (Debian:
 python3-distributed) or no table2 binary is given.
@@ -346,8 +348,23 @@ def check_aggregate_by_hand(work):
     check(rows["cac_floor"]["success_mean"] == "0.9000", "the floor's seed: %s" % rows["cac_floor"])
 
 
+def check_variants_match_table2(table2):
+    """The scripts' variant table (table2_variants.py) names exactly table2's variants."""
+    out = subprocess.run([table2, "--help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         universal_newlines=True).stdout
+    usage = out[out.index("--variant ") + len("--variant "):out.index("[options]")]
+    named = "".join(usage.split()).split("|")
+    sys.path.insert(0, os.path.dirname(SWEEP))
+    import table2_variants
+
+    check(sorted(named) == sorted(table2_variants.NAMES),
+          "table2 --help names %s, table2_variants.py %s" % (named, table2_variants.NAMES))
+
+
 def run_all(table2, work):
     t0 = time.time()
+    if os.access(table2, os.X_OK):
+        check_variants_match_table2(table2)
     run_sweep(table2, work)
     check_aggregate_on_sweep(work)
     check_aggregate_by_hand(work)
