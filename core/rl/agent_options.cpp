@@ -154,7 +154,7 @@ std::vector<AgentOption> build_table() {
          "if > 0, the stage-2 gate draws new start states, and measures the accepted actor on "
          "them again, after this many tests; 0: once per cac_train call",
          [](R r) { r.c.stage2_gate_redraw = r.integer(); }},
-        {"stage2_gate_backtracks", "0", "int", 0, 16, true, true, 4, "0",
+        {"stage2_gate_backtracks", "0", "int", 0, 8, true, true, 4, "0",
          "if > 0, an actor the stage-2 gate would put back is first tried again at half its "
          "step from the accepted one, then a quarter, up to this many halvings; the first that "
          "passes is accepted, with the optimizer as training left it; 0: put back at once",

@@ -272,8 +272,8 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
                                   floor's comparisons with stage 1 (stage2_gate_floor) and the
                                   shortened steps (stage2_gate_backtracks) */
     uint64_t gate_rejections;  /* of them, those the actor failed: it was put back to the last
-                                  accepted (or, stage2_gate_floor, to stage 1's) or its step
-                                  shortened */
+                                  accepted or its step shortened; or, stage2_gate_floor, those
+                                  in which stage 1 kept more safe and was put back */
 } cac_train_stats;
 
 /* Called by cac_train every `progress_every` environment steps (default 1000) and at its

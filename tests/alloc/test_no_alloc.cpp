@@ -152,13 +152,14 @@ int main() {
         const char *options;
         uint64_t window_tests;
         const char *env_options;
+        int window_rejections;  // -1: not held
     };
     const GateMode gate_modes[] = {
-        {"stage2_gate_temperature=keep", 1, nullptr},
-        {"stage2_gate_temperature=restore", 1, nullptr},
-        {"stage2_gate_floor=stage1;stage2_gate_redraw=1", 2, nullptr},
-        {"stage2_gate_backtracks=4;lr_actor_stage2=0.01", 2, "max_steps=50;reset_scale=0.05"},
-        {"stage2_gate_backtracks=4;lr_actor_stage2=0.05", 5, "max_steps=50;reset_scale=0.05"}};
+        {"stage2_gate_temperature=keep", 1, nullptr, -1},
+        {"stage2_gate_temperature=restore", 1, nullptr, -1},
+        {"stage2_gate_floor=stage1;stage2_gate_redraw=1", 2, nullptr, -1},
+        {"stage2_gate_backtracks=4;lr_actor_stage2=0.01", 2, "max_steps=50;reset_scale=0.05", 1},
+        {"stage2_gate_backtracks=4;lr_actor_stage2=0.05", 5, "max_steps=50;reset_scale=0.05", 5}};
     for (const GateMode &gate_mode : gate_modes) {
         const char *mode = gate_mode.options;
         const uint64_t window_tests = gate_mode.window_tests;
@@ -177,18 +178,20 @@ int main() {
         struct Window {
             int reports = 0;
             long calls = -1;
-            uint64_t tests[2] = {0, 0};
+            uint64_t tests[2] = {0, 0}, rejections[2] = {0, 0};
         } w;
         auto on_progress = [](void *user, const cac_train_stats *st) {
             Window &p = *static_cast<Window *>(user);
             if (++p.reports == 1) {
                 p.tests[0] = st->gate_tests;
+                p.rejections[0] = st->gate_rejections;
                 g_calls = 0;
                 g_counting = true;
             } else if (p.reports == 2) {
                 g_counting = false;
                 p.calls = g_calls.load();
                 p.tests[1] = st->gate_tests;
+                p.rejections[1] = st->gate_rejections;
             }
             return 0;
         };
@@ -205,6 +208,13 @@ int main() {
                 ++failures;
                 std::printf("FAIL: the window held %llu gate tests, not %llu\n",
                             (unsigned long long)held, (unsigned long long)window_tests);
+            }
+            const uint64_t failed = w.rejections[1] - w.rejections[0];
+            if (gate_mode.window_rejections >= 0 &&
+                failed != uint64_t(gate_mode.window_rejections)) {
+                ++failures;
+                std::printf("FAIL: the window held %llu gate rejections, not %d\n",
+                            (unsigned long long)failed, gate_mode.window_rejections);
             }
         }
         cac_env_destroy(env);

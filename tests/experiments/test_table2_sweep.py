@@ -14,8 +14,8 @@ budget: 2 seeds x 5 variants, 2000 environment steps per variant.
 4. The aggregator's means and 95% intervals against a computation by hand on the same
    result lines, and on hand-written ones with known answers (three seeds, the rules'
    output files).
-5. The scripts' table of variants (experiments/sweep/table2_variants.py) names the same
-   variants as `table2 --help`.
+5. The scripts' list of variants (experiments/sweep/table2_variants.py) names the same
+   variants as `table2 --help`, and the same ones that continue a stage 1.
 
 Skipped (exit 77, or pytest's skip) when the interpreter has no Dask distributed (Debian:
 python3-distributed) or no table2 binary is given.
@@ -349,7 +349,8 @@ def check_aggregate_by_hand(work):
 
 
 def check_variants_match_table2(table2):
-    """The scripts' variant table (table2_variants.py) names exactly table2's variants."""
+    """The scripts' variant list (table2_variants.py) names exactly table2's variants, and
+    those that continue a stage 1."""
     out = subprocess.run([table2, "--help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                          universal_newlines=True).stdout
     usage = out[out.index("--variant ") + len("--variant "):out.index("[options]")]
@@ -359,6 +360,11 @@ def check_variants_match_table2(table2):
 
     check(sorted(named) == sorted(table2_variants.NAMES),
           "table2 --help names %s, table2_variants.py %s" % (named, table2_variants.NAMES))
+    after = out[out.index("(stage1 before ") + len("(stage1 before "):]
+    after = " ".join(after[:after.index(")")].split()).replace(" and ", ", ").split(", ")
+    check(sorted(after) == sorted(table2_variants.STAGE2),
+          "table2 --help continues stage 1 with %s, table2_variants.py %s"
+          % (after, table2_variants.STAGE2))
 
 
 def run_all(table2, work):

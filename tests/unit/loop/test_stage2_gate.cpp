@@ -242,20 +242,23 @@ TEST(Stage2Gate, BacktracksTakeTheLongestHalvedStepThatPasses) {
         const MlpLayout &l = a.actor_layout();
         return a.actor_params()[l.bias_offset(l.layers() - 1)];
     };
-    GateSetup g("stage2_gate=8;stage2_gate_backtracks=12");
+    GateSetup g("stage2_gate=8;stage2_gate_backtracks=8");
     Stage2Gate gate = begun_gate(g, 0.0f);
     ASSERT_EQ(gate.accepted_safe(), 8u);
     g.agent->gradient_step();
     set_constant_actor(*g.agent, 10.0f);
     ActorSnapshot trained, now;
     g.agent->save_actor(trained);
+    const std::vector<double> training = state_of(*g.env);
+    const std::vector<float> obs = g.obs;
     gate.check(g.obs.data());
     const float kept = mean_of(*g.agent);
-    int halvings = 0;
-    while (halvings < 12 && 10.0f / float(1 << halvings) != kept) ++halvings;
-    ASSERT_GE(halvings, 1) << kept;
-    ASSERT_LE(halvings, 12) << kept;
+    int halvings = 1;
+    while (halvings < 8 && 10.0f / float(1 << halvings) != kept) ++halvings;
+    ASSERT_EQ(kept, 10.0f / float(1 << halvings));
     EXPECT_EQ(gate.accepted_safe(), 8u);
+    EXPECT_EQ(state_of(*g.env), training);
+    EXPECT_EQ(g.obs, obs);
     EXPECT_EQ(g.agent->gate_counters().tests, uint64_t(1 + halvings));
     EXPECT_EQ(g.agent->gate_counters().rejections, uint64_t(halvings));
     g.agent->save_actor(now);
@@ -268,6 +271,17 @@ TEST(Stage2Gate, BacktracksTakeTheLongestHalvedStepThatPasses) {
         once.check(plain.obs.data());
         EXPECT_EQ(plain.agent->gate_counters().rejections, k == halvings ? 0u : 1u) << k;
     }
+    // The shortened actor is the accepted one: the next failing actor's steps are halved
+    // from it, not from the first accepted actor (mean 0).
+    set_constant_actor(*g.agent, -40.0f);
+    gate.check(g.obs.data());
+    const float next = mean_of(*g.agent);
+    bool from_kept = false;
+    for (int k = 1; k <= 8; ++k) {
+        const float t = 1.0f / float(1 << k);
+        from_kept = from_kept || next == kept + t * (-40.0f - kept);
+    }
+    EXPECT_TRUE(from_kept || next == kept) << next;
 }
 
 // When no halving passes the actor is put back as without them, each halving counted.
