@@ -149,8 +149,9 @@
  *             d = 0 while the hull is in contact), barrier=beams (d is the shortest beam;
  *             clearance: the hull's true distance to every obstacle and wall, which also
  *             sees obstacles beside the vehicle; an ablation, the observation is the same;
- *             the start's clearance is about 0.6 m, so it needs safety_distance below that,
- *             e.g. 0.5, or every episode starts unsafe),
+ *             the hull starts start_offset less up to half its diagonal from the walls,
+ *             about 0.6 m by default, so it needs safety_distance below that, e.g. 0.5, or
+ *             every episode starts unsafe),
  *             previous_scan=0 (K > 0: the observation ends with the ranges / max_range of
  *             K steps before, the first scan until then; an ablation), max_steps=2000.
  *             Observation (beams + 8, then beams more with previous_scan): ranges /
