@@ -12,8 +12,9 @@
  * restricted update, from stage1's final agent), unrestricted (stage 2 with e = g2, from the
  * same agent), to0.5 and to0.25 (plain SAC on x r1 + (1 - x) r2): the paper's five. Beside
  * them, from the same agent: cac_anchor, cac with restrict_anchor=10; cac_gate, cac with the
- * stage-2 gate of 200 episodes every 1000 steps counting collisions; and cac_floor, cac_gate
- * with the gate's stage-1 floor (docs/stage2-step.md).
+ * stage-2 gate of 200 episodes every 1000 steps counting collisions; cac_floor, cac_gate
+ * with the gate's stage-1 floor; and cac_halve, cac_gate that halves a failed step twice
+ * before putting the actor back (docs/stage2-step.md).
  * N is the budget in environment steps of the variant's own stage (default 100000); stage 2
  * starts from DIR/stage1.final.cac, so stage1 must be done first. Networks: the paper's
  * critics 3x256 and actor 2x256. Every C steps (default 20000) the agent is saved to
@@ -86,6 +87,12 @@ static const variant kVariants[] = {
     {"cac_floor", "CAC + gate + floor", 2, NULL,
      "restrict=zero;stage2_gate=200;stage2_gate_every=1000;stage2_gate_failure=collision;"
      "stage2_gate_floor=stage1",
+     0},
+    /* Not the paper's: cac_gate, and an actor that fails is tried again at half and a quarter
+     * of its step from the last accepted one before it is put back. */
+    {"cac_halve", "CAC + gate + halving", 2, NULL,
+     "restrict=zero;stage2_gate=200;stage2_gate_every=1000;stage2_gate_failure=collision;"
+     "stage2_gate_backtracks=2",
      0},
 };
 enum { kNumVariants = sizeof kVariants / sizeof kVariants[0] };
@@ -449,12 +456,12 @@ static void usage(FILE *to) {
     fprintf(
         to,
         "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25|cac_anchor|\n"
-        "                                  cac_gate|cac_floor\n"
+        "                                  cac_gate|cac_floor|cac_halve\n"
         "              [options]\n"
         "       table2 --dir DIR --report\n"
         "  --dir DIR                  results folder, created if missing (required)\n"
         "  --variant V                the variant to train (stage1 before cac, unrestricted,\n"
-        "                             cac_anchor, cac_gate and cac_floor)\n"
+        "                             cac_anchor, cac_gate, cac_floor and cac_halve)\n"
         "  --report                   write DIR/table2.md and DIR/table2.csv from the results\n"
         "  --steps N                  environment steps of the variant's stage (default 100000)\n"
         "  --seed S                   training seed (default 1)\n"
@@ -590,7 +597,7 @@ int main(int argc, char **argv) {
         }
     fprintf(stderr,
             "%s: --variant: unknown variant '%s' (stage1, cac, unrestricted, to0.5, to0.25, "
-            "cac_anchor, cac_gate, cac_floor)\n",
+            "cac_anchor, cac_gate, cac_floor, cac_halve)\n",
             prog, c.variant);
     return EXIT_USAGE;
 }

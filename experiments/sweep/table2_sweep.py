@@ -3,7 +3,7 @@
 
     table2_sweep.py --dir DIR [--seeds 1,2,3] [--steps N] [--stage1-steps N]
                     [--variants stage1,cac,unrestricted,to0.5,to0.25[,cac_anchor,cac_gate,
-                                cac_floor]]
+                                cac_floor,cac_halve]]
                     [--workers 2 | --scheduler tcp://HOST:PORT] [--table2 PATH]
                     [--no-baselines] [-- EXTRA TABLE2 FLAGS...]
 

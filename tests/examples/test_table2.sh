@@ -159,6 +159,14 @@ tests=$(gate_tests "$dir/cac_floor.metrics.csv")
 "$bin" --dir "$dir" --report >/dev/null
 grep -q "^| CAC + gate + floor | " "$dir/table2.md" || fail "no cac_floor row in table2.md"
 rm -f "$dir/cac_floor".*
+# cac_halve: cac_gate with two halvings of a failed step; its options are in the saved agent.
+run --variant cac_halve --steps 150 >/dev/null
+for key in stage2_gate=200 stage2_gate_failure=collision stage2_gate_backtracks=2; do
+    grep -aq "$key;" "$dir/cac_halve.final.cac" || fail "cac_halve has not $key"
+done
+"$bin" --dir "$dir" --report >/dev/null
+grep -q "^| CAC + gate + halving | " "$dir/table2.md" || fail "no cac_halve row in table2.md"
+rm -f "$dir/cac_halve".*
 
 # A run that starts over ignores a snapshot an earlier run left: its first is kept.
 mkdir -p "$dir/stale"

@@ -297,6 +297,9 @@ def check_aggregate_by_hand(work):
     with open(os.path.join(d, "seed-1", "cac_floor.result"), "w") as f:
         f.write("cac_floor,CAC + gate + floor,5000,1,1001,100,0.9000,0.1000,0.5000,250.0,260.0,"
                 "0.5000,10\n")
+    with open(os.path.join(d, "seed-1", "cac_halve.result"), "w") as f:
+        f.write("cac_halve,CAC + gate + halving,5000,1,1001,100,0.8700,0.1300,0.5000,250.0,"
+                "260.0,0.5000,10\n")
     with open(os.path.join(d, "reactive.txt"), "w") as f:
         f.write("auv_reactive (goal gain 1.00, beam gain 1.00, near 2.00 m), 100 episodes of "
                 "seed 1001: success 82%  collision 18%  time limit 0%  mean successful length "
@@ -346,6 +349,10 @@ def check_aggregate_by_hand(work):
     check(md.find("| CAC + gate + floor | 5000 env") > md.find("| CAC + gate | 5000 env"),
           "the floor's row after the gate's:\n" + md)
     check(rows["cac_floor"]["success_mean"] == "0.9000", "the floor's seed: %s" % rows["cac_floor"])
+    check(md.find("| CAC + gate + halving | 5000 env") >
+          md.find("| CAC + gate + floor | 5000 env"), "the halving's row after the floor's:\n" + md)
+    check(rows["cac_halve"]["success_mean"] == "0.8700",
+          "the halving's seed: %s" % rows["cac_halve"])
 
 
 def check_variants_match_table2(table2):
