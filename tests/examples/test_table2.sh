@@ -17,6 +17,20 @@ run_in() {
         --options "$fast" "$@"
 }
 run() { run_in "$dir" "$@"; }
+# has_keys V KEY...: V's saved agent carries every option KEY (key=value).
+has_keys() {
+    local v=$1 key
+    shift
+    for key in "$@"; do
+        grep -aq "$key;" "$dir/$v.final.cac" || fail "$v has not $key"
+    done
+}
+# has_row V LABEL: the report gives V a row of its own, LABEL; then V's files go.
+has_row() {
+    "$bin" --dir "$dir" --report >/dev/null
+    grep -q "^| $2 | " "$dir/table2.md" || fail "no $1 row in table2.md"
+    rm -f "$dir/$1".*
+}
 # gate_tests FILE: the gate_tests column of a metrics CSV's last row.
 gate_tests() {
     awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "gate_tests") c = i }
@@ -132,41 +146,27 @@ run --variant cac_anchor --steps 150 >/dev/null
 grep -aq "restrict=zero;" "$dir/cac_anchor.final.cac" || fail "cac_anchor is not restricted"
 grep -aq "restrict_anchor=10;" "$dir/cac_anchor.final.cac" || fail "cac_anchor has no anchor"
 grep -aq "restrict_anchor=0;" "$dir/cac.final.cac" || fail "cac has an anchor"
-"$bin" --dir "$dir" --report >/dev/null
-grep -q "^| CAC + anchor 10 | " "$dir/table2.md" || fail "no cac_anchor row in table2.md"
-rm -f "$dir/cac_anchor".*
+has_row cac_anchor "CAC + anchor 10"
 # cac_gate: the same restriction with the collision gate, its own row too.
 run --variant cac_gate --steps 150 >/dev/null
-for key in stage2_gate=200 stage2_gate_every=1000 stage2_gate_failure=collision; do
-    grep -aq "$key;" "$dir/cac_gate.final.cac" || fail "cac_gate has not $key"
-done
+has_keys cac_gate stage2_gate=200 stage2_gate_every=1000 stage2_gate_failure=collision
 grep -aq "stage2_gate=0;" "$dir/cac.final.cac" || fail "cac has a gate"
 # The gate ran: one counted test, at the call's last step (the first measurement is not one).
 tests=$(gate_tests "$dir/cac_gate.metrics.csv")
 [ "$tests" = 1 ] || fail "cac_gate's metrics say $tests gate tests, not 1"
 grep -aq "restrict=zero;" "$dir/cac_gate.final.cac" || fail "cac_gate is not restricted"
-"$bin" --dir "$dir" --report >/dev/null
-grep -q "^| CAC + gate | " "$dir/table2.md" || fail "no cac_gate row in table2.md"
-rm -f "$dir/cac_gate".*
+has_row cac_gate "CAC + gate"
 # cac_floor: cac_gate with the stage-1 floor. Its one call is given stage 1's actor itself, so
 # the floor compares nothing: one counted test again.
 run --variant cac_floor --steps 150 >/dev/null
-for key in stage2_gate=200 stage2_gate_failure=collision stage2_gate_floor=stage1; do
-    grep -aq "$key;" "$dir/cac_floor.final.cac" || fail "cac_floor has not $key"
-done
+has_keys cac_floor stage2_gate=200 stage2_gate_failure=collision stage2_gate_floor=stage1
 tests=$(gate_tests "$dir/cac_floor.metrics.csv")
 [ "$tests" = 1 ] || fail "cac_floor's metrics say $tests gate tests, not 1"
-"$bin" --dir "$dir" --report >/dev/null
-grep -q "^| CAC + gate + floor | " "$dir/table2.md" || fail "no cac_floor row in table2.md"
-rm -f "$dir/cac_floor".*
+has_row cac_floor "CAC + gate + floor"
 # cac_halve: cac_gate with two halvings of a failed step; its options are in the saved agent.
 run --variant cac_halve --steps 150 >/dev/null
-for key in stage2_gate=200 stage2_gate_failure=collision stage2_gate_backtracks=2; do
-    grep -aq "$key;" "$dir/cac_halve.final.cac" || fail "cac_halve has not $key"
-done
-"$bin" --dir "$dir" --report >/dev/null
-grep -q "^| CAC + gate + halving | " "$dir/table2.md" || fail "no cac_halve row in table2.md"
-rm -f "$dir/cac_halve".*
+has_keys cac_halve stage2_gate=200 stage2_gate_failure=collision stage2_gate_backtracks=2
+has_row cac_halve "CAC + gate + halving"
 
 # A run that starts over ignores a snapshot an earlier run left: its first is kept.
 mkdir -p "$dir/stale"

@@ -38,6 +38,12 @@ void set_constant_actor(Agent &a, float mean) {
     p[l.bias_offset(l.layers() - 1)] = mean;  // output 0 is the mean, 1 the log std
 }
 
+// The mean set_constant_actor sets.
+float constant_actor_mean(const Agent &a) {
+    const MlpLayout &l = a.actor_layout();
+    return a.actor_params()[l.bias_offset(l.layers() - 1)];
+}
+
 std::vector<double> state_of(const sim::Episode &env) {
     std::vector<double> s(env.state_size());
     env.get_state(s.data());
@@ -210,8 +216,7 @@ TEST(Stage2Gate, AnUnsafeStartAcceptsAnythingAndThenRatchets) {
     set_constant_actor(*g.agent, 10.0f);
     gate.check(g.obs.data());
     EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
-    const MlpLayout &l = g.agent->actor_layout();
-    EXPECT_EQ(g.agent->actor_params()[l.bias_offset(l.layers() - 1)], 0.0f);
+    EXPECT_EQ(constant_actor_mean(*g.agent), 0.0f);
 }
 
 // Without gravity and with the pole allowed to 90 degrees a saturated push is safe but ends
@@ -238,10 +243,6 @@ TEST(Stage2Gate, WithTheGoalRuleAsSafeButOffTheGoalIsPutBack) {
 // is kept, with the optimizer as training left it, and a gate without halvings accepts that
 // mean but not the one before it, so the halving stopped at the first step that passes.
 TEST(Stage2Gate, BacktracksTakeTheLongestHalvedStepThatPasses) {
-    auto mean_of = [](const Agent &a) {
-        const MlpLayout &l = a.actor_layout();
-        return a.actor_params()[l.bias_offset(l.layers() - 1)];
-    };
     GateSetup g("stage2_gate=8;stage2_gate_backtracks=8");
     Stage2Gate gate = begun_gate(g, 0.0f);
     ASSERT_EQ(gate.accepted_safe(), 8u);
@@ -252,7 +253,7 @@ TEST(Stage2Gate, BacktracksTakeTheLongestHalvedStepThatPasses) {
     const std::vector<double> training = state_of(*g.env);
     const std::vector<float> obs = g.obs;
     gate.check(g.obs.data());
-    const float kept = mean_of(*g.agent);
+    const float kept = constant_actor_mean(*g.agent);
     int halvings = 1;
     while (halvings < 8 && 10.0f / float(1 << halvings) != kept) ++halvings;
     ASSERT_EQ(kept, 10.0f / float(1 << halvings));
@@ -275,7 +276,7 @@ TEST(Stage2Gate, BacktracksTakeTheLongestHalvedStepThatPasses) {
     // from it, not from the first accepted actor (mean 0).
     set_constant_actor(*g.agent, -40.0f);
     gate.check(g.obs.data());
-    const float next = mean_of(*g.agent);
+    const float next = constant_actor_mean(*g.agent);
     bool from_kept = false;
     for (int k = 1; k <= 8; ++k) {
         const float t = 1.0f / float(1 << k);
@@ -312,10 +313,7 @@ struct FloorSetup {
         set_constant_actor(*agent, mean);
         env->reset(obs.data());
     }
-    float actor_mean() const {
-        const MlpLayout &l = agent->actor_layout();
-        return agent->actor_params()[l.bias_offset(l.layers() - 1)];
-    }
+    float actor_mean() const { return constant_actor_mean(*agent); }
 };
 
 // stage2_gate_floor=stage1: a call given an actor less safe than stage 1's begins on stage 1's,
@@ -426,8 +424,7 @@ TEST(Stage2Gate, TrainingComparesAtEveryRedrawButAfterTheLastTest) {
     // One comparison at the start, three tests, comparisons after the first two.
     EXPECT_EQ(a->gate_counters().tests, 1u + 3u + 2u);
     EXPECT_EQ(a->gate_counters().rejections, 0u);
-    const MlpLayout &l = a->actor_layout();
-    EXPECT_EQ(a->actor_params()[l.bias_offset(l.layers() - 1)], -10.0f);
+    EXPECT_EQ(constant_actor_mean(*a), -10.0f);
 }
 
 TEST(Stage2Gate, IsOffInStageOneAndWithoutEpisodes) {
