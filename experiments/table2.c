@@ -595,9 +595,9 @@ int main(int argc, char **argv) {
                 c.stage2_options);
             return run_variant(&c, &kVariants[i]);
         }
-    fprintf(stderr,
-            "%s: --variant: unknown variant '%s' (stage1, cac, unrestricted, to0.5, to0.25, "
-            "cac_anchor, cac_gate, cac_floor, cac_halve)\n",
-            prog, c.variant);
+    fprintf(stderr, "%s: --variant: unknown variant '%s' (", prog, c.variant);
+    for (int i = 0; i < kNumVariants; ++i)
+        fprintf(stderr, "%s%s", i ? ", " : "", kVariants[i].name);
+    fprintf(stderr, ")\n");
     return EXIT_USAGE;
 }

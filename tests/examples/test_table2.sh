@@ -179,6 +179,7 @@ grep -q "validation at 150 steps: .*(kept)" "$dir/stale.out" || fail "the first 
 # Bad use is refused with a message.
 if "$bin" --dir "$dir" --variant bogus 2>"$dir/err.txt"; then fail "unknown variant accepted"; fi
 grep -q "bogus" "$dir/err.txt" || fail "the message does not name the variant"
+grep -q "stage1.*cac_halve" "$dir/err.txt" || fail "the message does not list the variants"
 rm -rf "$dir/empty" && mkdir "$dir/empty"
 if "$bin" --dir "$dir/empty" --variant unrestricted --steps 10 2>"$dir/err2.txt" >/dev/null; then
     fail "stage 2 without stage 1 accepted"
