@@ -455,13 +455,10 @@ static int report(const run_config *c) {
 static void usage(FILE *to) {
     fprintf(
         to,
-        "usage: table2 --dir DIR --variant stage1|cac|unrestricted|to0.5|to0.25|cac_anchor|\n"
-        "                                  cac_gate|cac_floor|cac_halve\n"
-        "              [options]\n"
+        "usage: table2 --dir DIR --variant V [options]\n"
         "       table2 --dir DIR --report\n"
         "  --dir DIR                  results folder, created if missing (required)\n"
-        "  --variant V                the variant to train (stage1 before cac, unrestricted,\n"
-        "                             cac_anchor, cac_gate, cac_floor and cac_halve)\n"
+        "  --variant V                the variant to train, from the list below\n"
         "  --report                   write DIR/table2.md and DIR/table2.csv from the results\n"
         "  --steps N                  environment steps of the variant's stage (default 100000)\n"
         "  --seed S                   training seed (default 1)\n"
@@ -477,7 +474,11 @@ static void usage(FILE *to) {
         "  --env-options TEXT         auv_pool options of every environment\n"
         "  --stage2-options TEXT      options set on stage 1's agent (stage-2 variants)\n"
         "  --help                     this text\n"
-        "Whole numbers take a k or M suffix (100k = 100000).\n");
+        "Whole numbers take a k or M suffix (100k = 100000).\n"
+        "Variants (a stage-2 one continues DIR's stage1, which must have run first):\n");
+    for (int i = 0; i < kNumVariants; ++i)
+        fprintf(to, "  %-13s %-22s stage %d\n", kVariants[i].name, kVariants[i].label,
+                kVariants[i].stage);
 }
 
 int main(int argc, char **argv) {

@@ -360,15 +360,16 @@ def check_variants_match_table2(table2):
     those that continue a stage 1."""
     out = subprocess.run([table2, "--help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                          universal_newlines=True).stdout
-    usage = out[out.index("--variant ") + len("--variant "):out.index("[options]")]
-    named = "".join(usage.split()).split("|")
+    # One line per variant after the heading: name, label, "stage N".
+    lines = out[out.index("Variants ("):].splitlines()[1:]
+    rows = [(x.split()[0], x.split()[-1]) for x in lines if x.strip()]
+    named = [name for name, _ in rows]
     sys.path.insert(0, os.path.dirname(SWEEP))
     import table2_variants
 
     check(sorted(named) == sorted(table2_variants.NAMES),
           "table2 --help names %s, table2_variants.py %s" % (named, table2_variants.NAMES))
-    after = out[out.index("(stage1 before ") + len("(stage1 before "):]
-    after = " ".join(after[:after.index(")")].split()).replace(" and ", ", ").split(", ")
+    after = [name for name, stage in rows if stage == "2"]
     check(sorted(after) == sorted(table2_variants.STAGE2),
           "table2 --help continues stage 1 with %s, table2_variants.py %s"
           % (after, table2_variants.STAGE2))
