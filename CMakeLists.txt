@@ -119,6 +119,25 @@ set_property(TARGET cac APPEND PROPERTY LINK_DEPENDS ${PROJECT_SOURCE_DIR}/capi/
 install(TARGETS cac EXPORT cacTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/cac DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
+# An instrumented build runs every test several times slower, so scripts/sanitize.sh scales
+# each test's TIMEOUT by this factor instead of every limit being set for the slowest build.
+# Each folder that registers tests calls cac_scale_test_timeouts() after them (CMake 3.25
+# sets a test's properties only in its own folder).
+set(CAC_TEST_TIMEOUT_SCALE 1 CACHE STRING "factor on the TIMEOUT of every registered test")
+function(cac_scale_test_timeouts)
+  if(CAC_TEST_TIMEOUT_SCALE EQUAL 1)
+    return()
+  endif()
+  get_property(tests DIRECTORY PROPERTY TESTS)
+  foreach(test IN LISTS tests)
+    get_test_property(${test} TIMEOUT limit)
+    if(limit)
+      math(EXPR limit "${limit} * ${CAC_TEST_TIMEOUT_SCALE}")
+      set_tests_properties(${test} PROPERTIES TIMEOUT ${limit})
+    endif()
+  endforeach()
+endfunction()
+
 # Before the subdirectories: examples/ registers tests of its own programs.
 if(CAC_BUILD_TESTS)
   enable_testing()
@@ -143,3 +162,4 @@ endif()
 if(CAC_BUILD_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+

@@ -99,3 +99,5 @@ if(CAC_BUILD_TESTS)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/test_install.cmake)
   set_tests_properties(install_consumers PROPERTIES TIMEOUT 300 LABELS c)
 endif()
+
+cac_scale_test_timeouts()

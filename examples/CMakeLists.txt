@@ -61,3 +61,5 @@ if(CAC_BUILD_TESTS)
   cac_usage_test(custom_env --stage2)
   cac_usage_test(push_loop --update-every)
 endif()
+
+cac_scale_test_timeouts()

@@ -48,3 +48,5 @@ if(CAC_BUILD_TESTS)
   cac_usage_test_script(table1.sh ${CMAKE_CURRENT_SOURCE_DIR}/table1.sh)
   cac_usage_test_script(table2.sh ${CMAKE_CURRENT_SOURCE_DIR}/table2.sh)
 endif()
+
+cac_scale_test_timeouts()

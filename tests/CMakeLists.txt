@@ -12,7 +12,10 @@ file(GLOB CAC_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*/*.
 add_executable(cac_unit_tests ${CAC_UNIT_TESTS})
 target_link_libraries(cac_unit_tests PRIVATE cac_core GTest::gtest_main)
 target_compile_options(cac_unit_tests PRIVATE ${CAC_WARNINGS})
-gtest_discover_tests(cac_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS unit)
+# Discovered at build time, so cac_scale_test_timeouts() below does not see them.
+math(EXPR cac_gtest_timeout "300 * ${CAC_TEST_TIMEOUT_SCALE}")
+gtest_discover_tests(cac_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${cac_gtest_timeout}
+                     LABELS unit)
 
 # core/nn/half.cpp once more for each instruction set it has a path for (x86-64-v3: AVX2, F16C
 # and FMA; the x86-64 baseline: scalar), each in a namespace of its own, so that the unit
@@ -33,7 +36,8 @@ if(CAC_ABI_TESTS)
   add_executable(cac_abi_tests ${CAC_ABI_TESTS})
   target_link_libraries(cac_abi_tests PRIVATE cac GTest::gtest_main)
   target_compile_options(cac_abi_tests PRIVATE ${CAC_WARNINGS})
-  gtest_discover_tests(cac_abi_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS abi)
+  gtest_discover_tests(cac_abi_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${cac_gtest_timeout}
+                       LABELS abi)
 endif()
 
 # Plain C99 programs against the public header.
@@ -153,3 +157,5 @@ foreach(i RANGE 0 ${last} 2)
        "set_tests_properties([=[${test}]=] PROPERTIES LABELS \"${kind};slow\")\n")
 endforeach()
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CAC_SLOW_LABELS_FILE})
+
+cac_scale_test_timeouts()

@@ -41,3 +41,5 @@ if(CAC_BUILD_TESTS)
     cac_usage_test(draw_auv)
   endif()
 endif()
+
+cac_scale_test_timeouts()

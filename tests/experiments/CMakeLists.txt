@@ -43,3 +43,5 @@ if(CAC_PYTEST_PYTHON)
   set_tests_properties(py_auv_policy_change PROPERTIES TIMEOUT 300 LABELS python
                        ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
 endif()
+
+cac_scale_test_timeouts()
