@@ -3,11 +3,14 @@
 the mean success and collision per variant with a 95% interval over the seeds and the rates
 of each seed, beside the reactive rule, the pursuit controller and the paper.
 
-    table2_seeds.py --dir DIR [--reactive FILE] [--pursuit FILE] [--out PREFIX] [--quiet]
+    table2_seeds.py --dir DIR [--with PER_SEED_CSV ...] [--reactive FILE] [--pursuit FILE]
+                    [--out PREFIX] [--quiet]
 
 Writes PREFIX.md, PREFIX.csv (one row per variant and budget, then the rules) and
 PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX defaults to
-DIR/table2_seeds. The Markdown goes to stdout too.
+DIR/table2_seeds. The Markdown goes to stdout too. --with adds the rows of an earlier
+PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed and variant
+that DIR has no result line of.
 
 The interval is Student's t over the training seeds: mean +- t(0.975, n - 1) s / sqrt(n),
 with s the sample standard deviation (n - 1 in the denominator) of the n seeds' rates. Every
@@ -173,6 +176,29 @@ def load(dir_):
     return rows
 
 
+def load_per_seed(path):
+    """The rows of a per_seed_csv() file, typed as load() gives them."""
+    rows = []
+    with open(path, newline="") as f:
+        for x in csv.DictReader(f):
+            missing = [k for k in ("folder",) + FIELDS[:13] if not x.get(k)]
+            if missing:
+                raise ValueError("%s: a row without %s" % (path, ", ".join(missing)))
+            fields = [x[k] for k in FIELDS]
+            r = parse_result(",".join(fields if x["selected_step"] else fields[:13]), path)
+            r["folder"] = x["folder"]
+            r["steps_per_update"] = int(x["steps_per_update"]) if x["steps_per_update"] else None
+            r["stage1_steps"] = int(x["stage1_steps"]) if x["stage1_steps"] else None
+            rows.append(r)
+    return rows
+
+
+def merge(rows, earlier):
+    """rows, then each earlier row whose seed and variant rows lack."""
+    have = {(r["seed"], r["variant"]) for r in rows}
+    return rows + [r for r in earlier if (r["seed"], r["variant"]) not in have]
+
+
 def parse_rule(path):
     """success, collision (fractions), mean successful length or None, episodes, seed, from
     auv_reactive's line or shield_auv's "unshielded:" line."""
@@ -258,16 +284,16 @@ def paper_cell(p):
     return "%s / %s / %s" % (f(p[0], "%"), f(p[1], "%"), f(p[2], ""))
 
 
-def markdown(dir_, summary, rules):
+def markdown(dir_, summary, rules, earlier=()):
     out = io.StringIO()
     w = out.write
     seeds = sorted({s for e in summary for s in e["seeds"]})
     evals = sorted({(e["eval_seed"], e["episodes"]) for e in summary})
     w("# Table II over training seeds\n\n")
-    w("From `%s`: %d training seed%s (%s); evaluation on %s, the same layouts for every seed "
-      "and rule.\n" % (dir_, len(seeds), "" if len(seeds) == 1 else "s",
-                       ", ".join(map(str, seeds)),
-                       "; ".join("%d episodes of seed %d" % (n, s) for s, n in evals)))
+    w("From `%s`%s: %d training seed%s (%s); evaluation on %s, the same layouts for every "
+      "seed and rule.\n" % (dir_, "".join(" and `%s`" % p for p in earlier), len(seeds),
+                            "" if len(seeds) == 1 else "s", ", ".join(map(str, seeds)),
+                            "; ".join("%d episodes of seed %d" % (n, s) for s, n in evals)))
     w("Success and collision: mean over the seeds ± the half-width of a 95%% Student t "
       "interval over them (t(0.975, n-1) s / sqrt(n), s the seeds' sample standard "
       "deviation; in percentage points, not clipped to [0, 100]). The interval is over "
@@ -369,6 +395,10 @@ def write_atomic(path, text):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--dir", required=True, help="a sweep's folder (DIR/seed-S/V.result)")
+    p.add_argument("--with", dest="earlier", action="append", default=[],
+                   metavar="PER_SEED_CSV",
+                   help="an earlier table2_seeds_per_seed.csv whose rows fill the seeds and "
+                   "variants DIR lacks (repeatable)")
     p.add_argument("--reactive", default=None,
                    help="auv_reactive's output (default DIR/reactive.txt if present)")
     p.add_argument("--pursuit", default=None,
@@ -378,6 +408,8 @@ def main(argv=None):
     a = p.parse_args(argv)
     dir_ = os.path.abspath(a.dir)
     rows = load(dir_)
+    for path in a.earlier:
+        rows = merge(rows, load_per_seed(path))
     if not rows:
         print("table2_seeds: no DIR/seed-*/*.result in %s" % dir_, file=sys.stderr)
         return 1
@@ -389,7 +421,7 @@ def main(argv=None):
             rules.append((name, parse_rule(path)))
     summary = summarize(rows)
     prefix = a.out or os.path.join(dir_, "table2_seeds")
-    md = markdown(dir_, summary, rules)
+    md = markdown(dir_, summary, rules, a.earlier)
     write_atomic(prefix + ".md", md)
     write_atomic(prefix + ".csv", summary_csv(summary, rules))
     write_atomic(prefix + "_per_seed.csv", per_seed_csv(rows))

@@ -375,6 +375,42 @@ def check_variants_match_table2(table2):
           % (after, table2_variants.STAGE2))
 
 
+def check_aggregate_with_earlier(work):
+    """--with: an earlier per-seed CSV fills what the folder lacks, and a folder's own result
+    line wins over the earlier row of its seed and variant."""
+    hand = os.path.join(work, "hand")
+    earlier = os.path.join(hand, "table2_seeds_per_seed.csv")
+    d = os.path.join(work, "with")
+    shutil.rmtree(d, ignore_errors=True)
+    os.makedirs(os.path.join(d, "seed-2"))
+    with open(os.path.join(d, "seed-2", "cac.result"), "w") as f:
+        f.write("cac,CAC,5000,2,1001,100,0.6000,0.4000,0.4000,270.0,280.0,0.5000,10\n")
+    # Its stage 1, as in the earlier rows: stage 2's budget names the stage 1 it continued.
+    with open(os.path.join(d, "seed-2", "stage1.result"), "w") as f:
+        f.write("stage1,stage 1 only,7000,2,1001,100,0.5000,0.4000,0.3000,300.0,310.0,"
+                "0.6000,10\n")
+    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", d, "--with", earlier, "--quiet"],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    check(r.returncode == 0, "table2_seeds.py --with failed:\n" + r.stdout)
+    with open(os.path.join(d, "table2_seeds.csv")) as f:
+        rows = {x["variant"]: x for x in csv.DictReader(f)}
+    close(float(rows["cac"]["success_mean"]), (0.8 + 0.6 + 0.9) / 3, 1e-4, "--with CAC mean")
+    check(rows["cac"]["n_seeds"] == "3" and rows["stage1"]["n_seeds"] == "3",
+          "--with seeds: %s" % rows["cac"])
+    check(rows["cac"]["stage1_steps"] == "7000", "--with keeps the stage-1 budget")
+    # The folder's seed-2 line has no snapshot: the kept mean is of the other two.
+    close(float(rows["cac"]["selected_success_mean"]), (0.82 + 0.91) / 2, 1e-4, "--with kept")
+    # From an empty folder the earlier rows come back as they were written.
+    e = os.path.join(work, "with_only")
+    shutil.rmtree(e, ignore_errors=True)
+    os.makedirs(e)
+    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", e, "--with", earlier, "--quiet"],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    check(r.returncode == 0, "table2_seeds.py --with alone failed:\n" + r.stdout)
+    with open(earlier) as f, open(os.path.join(e, "table2_seeds_per_seed.csv")) as g:
+        check(f.read() == g.read(), "--with alone changed the per-seed rows")
+
+
 def run_all(table2, work):
     t0 = time.time()
     if os.access(table2, os.X_OK):
@@ -382,6 +418,7 @@ def run_all(table2, work):
     run_sweep(table2, work)
     check_aggregate_on_sweep(work)
     check_aggregate_by_hand(work)
+    check_aggregate_with_earlier(work)
     print("test_table2_sweep: passed in %.0f s" % (time.time() - t0))
 
 
