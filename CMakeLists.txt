@@ -124,6 +124,10 @@ install(DIRECTORY include/cac DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 # Each folder that registers tests calls cac_scale_test_timeouts() after them (CMake 3.25
 # sets a test's properties only in its own folder).
 set(CAC_TEST_TIMEOUT_SCALE 1 CACHE STRING "factor on the TIMEOUT of every registered test")
+if(NOT CAC_TEST_TIMEOUT_SCALE MATCHES "^[1-9][0-9]*$")
+  message(FATAL_ERROR "CAC_TEST_TIMEOUT_SCALE must be a whole number >= 1, not "
+                      "'${CAC_TEST_TIMEOUT_SCALE}'")
+endif()
 function(cac_scale_test_timeouts)
   if(CAC_TEST_TIMEOUT_SCALE EQUAL 1)
     return()

@@ -9,8 +9,9 @@ of each seed, beside the reactive rule, the pursuit controller and the paper.
 Writes PREFIX.md, PREFIX.csv (one row per variant and budget, then the rules) and
 PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX defaults to
 DIR/table2_seeds. The Markdown goes to stdout too. --with adds the rows of an earlier
-PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed and variant
-that DIR has no result line of.
+PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed, variant and
+budget that DIR and the files before it have no row of; the rows it leaves out are named on
+stderr. The rules come from DIR (or --reactive, --pursuit) only.
 
 The interval is Student's t over the training seeds: mean +- t(0.975, n - 1) s / sqrt(n),
 with s the sample standard deviation (n - 1 in the denominator) of the n seeds' rates. Every
@@ -193,10 +194,19 @@ def load_per_seed(path):
     return rows
 
 
-def merge(rows, earlier):
-    """rows, then each earlier row whose seed and variant rows lack."""
-    have = {(r["seed"], r["variant"]) for r in rows}
-    return rows + [r for r in earlier if (r["seed"], r["variant"]) not in have]
+def merge(rows, earlier, source):
+    """rows, then each earlier row (of the file `source`) whose seed, variant and budget rows
+    lack; the ones rows already have are named on stderr."""
+    have = {(r["seed"],) + group_key(r) for r in rows}
+    out = list(rows)
+    for r in earlier:
+        if (r["seed"],) + group_key(r) in have:
+            print("table2_seeds: %s: seed %d of %s at %d steps is already in the folder or an "
+                  "earlier --with; kept that one" % (source, r["seed"], r["variant"], r["steps"]),
+                  file=sys.stderr)
+        else:
+            out.append(r)
+    return out
 
 
 def parse_rule(path):
@@ -224,13 +234,17 @@ def parse_rule(path):
 # ---- the table ----
 
 
+def group_key(r):
+    """What makes rows one table row: the variant, its budget and its evaluation."""
+    return (r["variant"], r["steps"], r["stage1_steps"], r["steps_per_update"], r["eval_seed"],
+            r["episodes"])
+
+
 def summarize(rows):
     """One entry per variant and budget (and evaluation), in the paper's order."""
     groups = {}
     for r in rows:
-        key = (r["variant"], r["steps"], r["stage1_steps"], r["steps_per_update"], r["eval_seed"],
-               r["episodes"])
-        groups.setdefault(key, []).append(r)
+        groups.setdefault(group_key(r), []).append(r)
     out = []
     rank = {v: i for i, v in enumerate(ORDER)}
     for key in sorted(groups, key=lambda k: (rank.get(k[0], 99), k[0], k[1], k[2] or 0)):
@@ -291,7 +305,8 @@ def markdown(dir_, summary, rules, earlier=()):
     evals = sorted({(e["eval_seed"], e["episodes"]) for e in summary})
     w("# Table II over training seeds\n\n")
     w("From `%s`%s: %d training seed%s (%s); evaluation on %s, the same layouts for every "
-      "seed and rule.\n" % (dir_, "".join(" and `%s`" % p for p in earlier), len(seeds),
+      "seed and rule.\n" % (dir_, "".join(" and the rows of `%s` it lacks" % p
+                                          for p in earlier), len(seeds),
                             "" if len(seeds) == 1 else "s", ", ".join(map(str, seeds)),
                             "; ".join("%d episodes of seed %d" % (n, s) for s, n in evals)))
     w("Success and collision: mean over the seeds ± the half-width of a 95%% Student t "
@@ -408,10 +423,14 @@ def main(argv=None):
     a = p.parse_args(argv)
     dir_ = os.path.abspath(a.dir)
     rows = load(dir_)
-    for path in a.earlier:
-        rows = merge(rows, load_per_seed(path))
+    earlier = []
+    for path in map(os.path.abspath, a.earlier):
+        if path not in earlier:
+            earlier.append(path)
+            rows = merge(rows, load_per_seed(path), path)
     if not rows:
-        print("table2_seeds: no DIR/seed-*/*.result in %s" % dir_, file=sys.stderr)
+        print("table2_seeds: no DIR/seed-*/*.result in %s%s" %
+              (dir_, "".join(", no rows in %s" % p for p in earlier)), file=sys.stderr)
         return 1
     rules = []
     for name, given, default in (("reactive rule", a.reactive, "reactive.txt"),
@@ -420,8 +439,14 @@ def main(argv=None):
         if given or os.path.exists(path):
             rules.append((name, parse_rule(path)))
     summary = summarize(rows)
+    split = sorted({e["variant"] for e in summary if sum(x["variant"] == e["variant"]
+                                                         for x in summary) > 1})
+    for v in split:
+        print("table2_seeds: %s is in rows of different budgets (steps, stage 1's steps or "
+              "steps per update); a stage-2 folder without its stage1.result has no stage-1 "
+              "budget" % v, file=sys.stderr)
     prefix = a.out or os.path.join(dir_, "table2_seeds")
-    md = markdown(dir_, summary, rules, a.earlier)
+    md = markdown(dir_, summary, rules, earlier)
     write_atomic(prefix + ".md", md)
     write_atomic(prefix + ".csv", summary_csv(summary, rules))
     write_atomic(prefix + "_per_seed.csv", per_seed_csv(rows))

@@ -376,39 +376,64 @@ def check_variants_match_table2(table2):
 
 
 def check_aggregate_with_earlier(work):
-    """--with: an earlier per-seed CSV fills what the folder lacks, and a folder's own result
-    line wins over the earlier row of its seed and variant."""
+    """--with: an earlier per-seed CSV fills what the folder lacks, a folder's own result line
+    wins over the earlier row of its seed, variant and budget, and a line at another budget
+    leaves the earlier row in its own table row."""
     hand = os.path.join(work, "hand")
     earlier = os.path.join(hand, "table2_seeds_per_seed.csv")
     d = os.path.join(work, "with")
     shutil.rmtree(d, ignore_errors=True)
-    os.makedirs(os.path.join(d, "seed-2"))
+    for s in (1, 2):
+        os.makedirs(os.path.join(d, "seed-%d" % s))
+        # Its stage 1, as in the earlier rows: stage 2's budget names the stage 1 it continued.
+        with open(os.path.join(d, "seed-%d" % s, "stage1.result"), "w") as f:
+            f.write("stage1,stage 1 only,7000,%d,1001,100,0.5000,0.4000,0.3000,300.0,310.0,"
+                    "0.6000,10\n" % s)
     with open(os.path.join(d, "seed-2", "cac.result"), "w") as f:
         f.write("cac,CAC,5000,2,1001,100,0.6000,0.4000,0.4000,270.0,280.0,0.5000,10\n")
-    # Its stage 1, as in the earlier rows: stage 2's budget names the stage 1 it continued.
-    with open(os.path.join(d, "seed-2", "stage1.result"), "w") as f:
-        f.write("stage1,stage 1 only,7000,2,1001,100,0.5000,0.4000,0.3000,300.0,310.0,"
-                "0.6000,10\n")
+    with open(os.path.join(d, "seed-1", "cac.result"), "w") as f:  # another budget
+        f.write("cac,CAC,6000,1,1001,100,0.5000,0.5000,0.4000,270.0,280.0,0.5000,10\n")
     r = subprocess.run([sys.executable, SEEDS_PY, "--dir", d, "--with", earlier, "--quiet"],
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    check(r.returncode == 0, "table2_seeds.py --with failed:\n" + r.stdout)
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    check(r.returncode == 0, "table2_seeds.py --with failed:\n" + r.stderr)
+    check("seed 2 of cac at 5000 steps is already in the folder" in r.stderr and
+          "seed 1 of cac" not in r.stderr, "--with names what it leaves out:\n" + r.stderr)
+    check("cac is in rows of different budgets" in r.stderr, "the split: " + r.stderr)
     with open(os.path.join(d, "table2_seeds.csv")) as f:
-        rows = {x["variant"]: x for x in csv.DictReader(f)}
-    close(float(rows["cac"]["success_mean"]), (0.8 + 0.6 + 0.9) / 3, 1e-4, "--with CAC mean")
-    check(rows["cac"]["n_seeds"] == "3" and rows["stage1"]["n_seeds"] == "3",
-          "--with seeds: %s" % rows["cac"])
-    check(rows["cac"]["stage1_steps"] == "7000", "--with keeps the stage-1 budget")
+        rows = [x for x in csv.DictReader(f) if x["variant"] in ("cac", "stage1")]
+    cac = {x["steps"]: x for x in rows if x["variant"] == "cac"}
+    close(float(cac["5000"]["success_mean"]), (0.8 + 0.6 + 0.9) / 3, 1e-4, "--with CAC mean")
+    check(cac["5000"]["seeds"] == "1 2 3" and cac["6000"]["seeds"] == "1",
+          "--with seeds: %s" % cac)
+    check(cac["5000"]["stage1_steps"] == "7000", "--with keeps the stage-1 budget")
+    check([x["n_seeds"] for x in rows if x["variant"] == "stage1"] == ["3"], "stage 1's seeds")
     # The folder's seed-2 line has no snapshot: the kept mean is of the other two.
-    close(float(rows["cac"]["selected_success_mean"]), (0.82 + 0.91) / 2, 1e-4, "--with kept")
-    # From an empty folder the earlier rows come back as they were written.
+    close(float(cac["5000"]["selected_success_mean"]), (0.82 + 0.91) / 2, 1e-4, "--with kept")
+    with open(os.path.join(d, "table2_seeds.md")) as f:
+        md = f.read()
+    check("and the rows of `%s` it lacks" % os.path.abspath(earlier) in md, "header:\n" + md)
+    # From an empty folder the earlier rows come back as they were written, the same file
+    # twice counting once.
     e = os.path.join(work, "with_only")
     shutil.rmtree(e, ignore_errors=True)
     os.makedirs(e)
-    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", e, "--with", earlier, "--quiet"],
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    check(r.returncode == 0, "table2_seeds.py --with alone failed:\n" + r.stdout)
+    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", e, "--with", earlier, "--with",
+                        earlier, "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                       text=True)
+    check(r.returncode == 0 and "already" not in r.stdout,
+          "table2_seeds.py --with alone failed:\n" + r.stdout)
     with open(earlier) as f, open(os.path.join(e, "table2_seeds_per_seed.csv")) as g:
         check(f.read() == g.read(), "--with alone changed the per-seed rows")
+    # So do the studies' kept rows (with their steps per update and stage-1 budgets).
+    kept = glob.glob(os.path.join(ROOT, "docs", "experiments", "results", "*",
+                                  "table2_seeds_per_seed.csv"))
+    check(kept, "no kept per-seed CSVs under docs/experiments/results")
+    for path in kept:
+        r = subprocess.run([sys.executable, SEEDS_PY, "--dir", e, "--with", path, "--quiet"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        check(r.returncode == 0, "table2_seeds.py --with %s failed:\n%s" % (path, r.stdout))
+        with open(path) as f, open(os.path.join(e, "table2_seeds_per_seed.csv")) as g:
+            check(f.read() == g.read(), "--with %s changed its rows" % path)
 
 
 def run_all(table2, work):
