@@ -298,14 +298,15 @@ def paper_cell(p):
     return "%s / %s / %s" % (f(p[0], "%"), f(p[1], "%"), f(p[2], ""))
 
 
-def markdown(dir_, summary, rules, earlier=()):
+def markdown(folder_name, summary, rules, earlier=()):
+    """The table, headed by the sweep folder's name and the --with files as given."""
     out = io.StringIO()
     w = out.write
     seeds = sorted({s for e in summary for s in e["seeds"]})
     evals = sorted({(e["eval_seed"], e["episodes"]) for e in summary})
     w("# Table II over training seeds\n\n")
     w("From `%s`%s: %d training seed%s (%s); evaluation on %s, the same layouts for every "
-      "seed and rule.\n" % (dir_, "".join(" and the rows of `%s` it lacks" % p
+      "seed and rule.\n" % (folder_name, "".join(" and the rows of `%s` it lacks" % p
                                           for p in earlier), len(seeds),
                             "" if len(seeds) == 1 else "s", ", ".join(map(str, seeds)),
                             "; ".join("%d episodes of seed %d" % (n, s) for s, n in evals)))
@@ -423,9 +424,9 @@ def main(argv=None):
     a = p.parse_args(argv)
     dir_ = os.path.abspath(a.dir)
     rows = load(dir_)
-    earlier = []
-    for path in map(os.path.abspath, a.earlier):
-        if path not in earlier:
+    earlier = []  # as typed, each file once
+    for path in a.earlier:
+        if os.path.abspath(path) not in map(os.path.abspath, earlier):
             earlier.append(path)
             rows = merge(rows, load_per_seed(path), path)
     if not rows:
@@ -446,7 +447,7 @@ def main(argv=None):
               "steps per update); a stage-2 folder without its stage1.result has no stage-1 "
               "budget" % v, file=sys.stderr)
     prefix = a.out or os.path.join(dir_, "table2_seeds")
-    md = markdown(dir_, summary, rules, earlier)
+    md = markdown(os.path.basename(dir_), summary, rules, earlier)
     write_atomic(prefix + ".md", md)
     write_atomic(prefix + ".csv", summary_csv(summary, rules))
     write_atomic(prefix + "_per_seed.csv", per_seed_csv(rows))

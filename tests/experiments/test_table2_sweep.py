@@ -411,7 +411,7 @@ def check_aggregate_with_earlier(work):
     close(float(cac["5000"]["selected_success_mean"]), (0.82 + 0.91) / 2, 1e-4, "--with kept")
     with open(os.path.join(d, "table2_seeds.md")) as f:
         md = f.read()
-    check("and the rows of `%s` it lacks" % os.path.abspath(earlier) in md, "header:\n" + md)
+    check("From `with` and the rows of `%s` it lacks" % earlier in md, "header:\n" + md)
     # From an empty folder the earlier rows come back as they were written, the same file
     # twice counting once.
     e = os.path.join(work, "with_only")
