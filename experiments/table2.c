@@ -238,7 +238,7 @@ static int resume_selection(const run_config *c, const variant *v, int resumed,
     cac_agent_destroy(best);
     s->have = !rc;
     if (s->have)
-        printf("[%s] best snapshot so far: validation success %.0f%%  collision %.0f%%\n", v->name,
+        printf("[%s] best snapshot so far: validation success %.1f%%  collision %.1f%%\n", v->name,
                100 * s->best.goal_rate, 100 * s->best.collision_rate);
     return rc;
 }
@@ -250,7 +250,8 @@ static int select_snapshot(const run_config *c, const variant *v, cac_agent *age
     cac_eval_result r;
     if (validate(c, agent, &r)) return 1;
     const int keep = !s->have || replaces(v, &r, &s->best);
-    printf("[%s] validation at %llu steps: success %.0f%%  collision %.0f%%%s\n", v->name, step,
+    /* One decimal: 200 validation episodes move a rate in steps of half a percent. */
+    printf("[%s] validation at %llu steps: success %.1f%%  collision %.1f%%%s\n", v->name, step,
            100 * r.goal_rate, 100 * r.collision_rate, keep ? "  (kept)" : "");
     fflush(stdout);
     if (!keep) return 0;
