@@ -166,4 +166,3 @@ endif()
 if(CAC_BUILD_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
-

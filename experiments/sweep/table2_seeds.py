@@ -26,6 +26,7 @@ DIR/pursuit.txt, which table2_sweep.py writes, when present.
 """
 
 import argparse
+import collections
 import csv
 import glob
 import io
@@ -197,10 +198,13 @@ def load_per_seed(path):
 def merge(rows, earlier, source):
     """rows, then each earlier row (of the file `source`) whose seed, variant and budget rows
     lack; the ones rows already have are named on stderr."""
-    have = {(r["seed"],) + group_key(r) for r in rows}
+    def seed_key(r):
+        return (r["seed"],) + group_key(r)
+
+    have = {seed_key(r) for r in rows}
     out = list(rows)
     for r in earlier:
-        if (r["seed"],) + group_key(r) in have:
+        if seed_key(r) in have:
             print("table2_seeds: %s: seed %d of %s at %d steps is already in the folder or an "
                   "earlier --with; kept that one" % (source, r["seed"], r["variant"], r["steps"]),
                   file=sys.stderr)
@@ -424,9 +428,10 @@ def main(argv=None):
     a = p.parse_args(argv)
     dir_ = os.path.abspath(a.dir)
     rows = load(dir_)
-    earlier = []  # as typed, each file once
+    earlier, read = [], set()  # as typed, each file once
     for path in a.earlier:
-        if os.path.abspath(path) not in map(os.path.abspath, earlier):
+        if os.path.abspath(path) not in read:
+            read.add(os.path.abspath(path))
             earlier.append(path)
             rows = merge(rows, load_per_seed(path), path)
     if not rows:
@@ -440,9 +445,8 @@ def main(argv=None):
         if given or os.path.exists(path):
             rules.append((name, parse_rule(path)))
     summary = summarize(rows)
-    split = sorted({e["variant"] for e in summary if sum(x["variant"] == e["variant"]
-                                                         for x in summary) > 1})
-    for v in split:
+    rows_of = collections.Counter(e["variant"] for e in summary)
+    for v in sorted(v for v, n in rows_of.items() if n > 1):
         print("table2_seeds: %s is in rows of different budgets (steps, stage 1's steps or "
               "steps per update); a stage-2 folder without its stage1.result has no stage-1 "
               "budget" % v, file=sys.stderr)
