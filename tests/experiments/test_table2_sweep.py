@@ -239,11 +239,16 @@ def run_sweep(table2, work):
     return work
 
 
+def run_seeds(*args, stderr=subprocess.STDOUT):
+    """table2_seeds.py with args; its stdout (and, by default, stderr) as text."""
+    return subprocess.run([sys.executable, SEEDS_PY] + list(args), stdout=subprocess.PIPE,
+                          stderr=stderr, text=True)
+
+
 def check_aggregate_on_sweep(work):
     """table2_seeds.py on the sweep's own result lines against the arithmetic done here."""
     out = os.path.join(work, "agg")
-    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", work, "--out", out],
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    r = run_seeds("--dir", work, "--out", out)
     check(r.returncode == 0, "table2_seeds.py failed:\n" + r.stdout)
     with open(out + ".csv") as f:
         rows = {x["variant"]: x for x in csv.DictReader(f)}
@@ -309,8 +314,7 @@ def check_aggregate_by_hand(work):
                 "  unshielded: success 32.0%  collision 68.0%\n"
                 "  shielded:   success 54.0%  collision 45.0%  (the shield changed 47.6% of "
                 "the commands)\n")
-    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", d, "--quiet"],
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    r = run_seeds("--dir", d, "--quiet")
     check(r.returncode == 0, "table2_seeds.py failed:\n" + r.stdout)
     with open(os.path.join(d, "table2_seeds.csv")) as f:
         rows = {x["variant"]: x for x in csv.DictReader(f)}
@@ -393,8 +397,7 @@ def check_aggregate_with_earlier(work):
         f.write("cac,CAC,5000,2,1001,100,0.6000,0.4000,0.4000,270.0,280.0,0.5000,10\n")
     with open(os.path.join(d, "seed-1", "cac.result"), "w") as f:  # another budget
         f.write("cac,CAC,6000,1,1001,100,0.5000,0.5000,0.4000,270.0,280.0,0.5000,10\n")
-    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", d, "--with", earlier, "--quiet"],
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    r = run_seeds("--dir", d, "--with", earlier, "--quiet", stderr=subprocess.PIPE)
     check(r.returncode == 0, "table2_seeds.py --with failed:\n" + r.stderr)
     check("seed 2 of cac at 5000 steps is already in the folder" in r.stderr and
           "seed 1 of cac" not in r.stderr, "--with names what it leaves out:\n" + r.stderr)
@@ -417,9 +420,7 @@ def check_aggregate_with_earlier(work):
     e = os.path.join(work, "with_only")
     shutil.rmtree(e, ignore_errors=True)
     os.makedirs(e)
-    r = subprocess.run([sys.executable, SEEDS_PY, "--dir", e, "--with", earlier, "--with",
-                        earlier, "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                       text=True)
+    r = run_seeds("--dir", e, "--with", earlier, "--with", earlier, "--quiet")
     check(r.returncode == 0 and "already" not in r.stdout,
           "table2_seeds.py --with alone failed:\n" + r.stdout)
     with open(earlier) as f, open(os.path.join(e, "table2_seeds_per_seed.csv")) as g:
@@ -429,8 +430,7 @@ def check_aggregate_with_earlier(work):
                                   "table2_seeds_per_seed.csv"))
     check(kept, "no kept per-seed CSVs under docs/experiments/results")
     for path in kept:
-        r = subprocess.run([sys.executable, SEEDS_PY, "--dir", e, "--with", path, "--quiet"],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        r = run_seeds("--dir", e, "--with", path, "--quiet")
         check(r.returncode == 0, "table2_seeds.py --with %s failed:\n%s" % (path, r.stdout))
         with open(path) as f, open(os.path.join(e, "table2_seeds_per_seed.csv")) as g:
             check(f.read() == g.read(), "--with %s changed its rows" % path)
