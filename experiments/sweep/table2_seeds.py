@@ -3,8 +3,8 @@
 the mean success and collision per variant with a 95% interval over the seeds and the rates
 of each seed, beside the reactive rule, the pursuit controller and the paper.
 
-    table2_seeds.py --dir DIR [--with PER_SEED_CSV ...] [--reactive FILE] [--pursuit FILE]
-                    [--out PREFIX] [--quiet]
+    table2_seeds.py --dir DIR [--with PER_SEED_CSV ...] [--paired A,B ...]
+                    [--reactive FILE] [--pursuit FILE] [--out PREFIX] [--quiet]
 
 Writes PREFIX.md, PREFIX.csv (one row per variant and budget, then the rules) and
 PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX defaults to
@@ -12,6 +12,15 @@ DIR/table2_seeds. The Markdown goes to stdout too. --with adds the rows of an ea
 PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed, variant and
 budget that DIR and the files before it have no row of; the rows it leaves out are named on
 stderr. The rules come from DIR (or --reactive, --pursuit) only.
+
+--paired A,B compares two variants seed by seed: A's rate minus B's on every seed both have
+(the seeds only one has are named on stderr), in percentage points, with the mean and 95%
+interval of those differences, in a section of PREFIX.md and in PREFIX_paired.csv. Each
+variant must be in one table row (one budget) and both evaluated on the same layouts. A
+difference cancels the seed's luck only when the two runs share it: the same training seed
+and, for two stage-2 variants, the same stage 1. A result line does not say which stage 1 a
+run continued, so rows merged from several sweeps (--with) are paired only as far as those
+sweeps shared their stage 1s.
 
 The interval is Student's t over the training seeds: mean +- t(0.975, n - 1) s / sqrt(n),
 with s the sample standard deviation (n - 1 in the denominator) of the n seeds' rates. Every
@@ -235,6 +244,51 @@ def parse_rule(path):
             "eval_seed": int(episodes.group(2)) if episodes else None}
 
 
+# ---- pairs ----
+
+
+def parse_pair(text):
+    """'A,B' as (A, B): two different variant names."""
+    names = text.split(",")
+    if len(names) != 2 or not all(names) or names[0] == names[1]:
+        raise argparse.ArgumentTypeError("--paired needs two different variants as A,B, not %r"
+                                         % text)
+    return tuple(names)
+
+
+def paired(rows, a, b):
+    """A - B seed by seed on the seeds both have: the differences of success and collision
+    (fractions) and their intervals. ValueError if either variant has no rows, rows of more
+    than one budget, or the two were evaluated on different layouts."""
+    of = {}
+    for v in (a, b):
+        rs = [r for r in rows if r["variant"] == v]
+        if not rs:
+            raise ValueError("--paired %s,%s: no rows of %s" % (a, b, v))
+        if len({group_key(r) for r in rs}) > 1:
+            raise ValueError("--paired %s,%s: %s is in rows of different budgets" % (a, b, v))
+        of[v] = {r["seed"]: r for r in rs}
+    ea, eb = ((next(iter(of[v].values())) for v in (a, b)))
+    if (ea["eval_seed"], ea["episodes"]) != (eb["eval_seed"], eb["episodes"]):
+        raise ValueError("--paired %s,%s: evaluated on different layouts (%d episodes of seed %d "
+                         "and %d of seed %d)" % (a, b, ea["episodes"], ea["eval_seed"],
+                                                 eb["episodes"], eb["eval_seed"]))
+    seeds = sorted(set(of[a]) & set(of[b]))
+    alone = sorted(set(of[a]) ^ set(of[b]))
+    if alone:
+        print("table2_seeds: --paired %s,%s: seed%s %s in one of the two only, left out"
+              % (a, b, "" if len(alone) == 1 else "s", ", ".join(map(str, alone))),
+              file=sys.stderr)
+    if not seeds:
+        raise ValueError("--paired %s,%s: no seed has both" % (a, b))
+    out = {"a": a, "b": b, "label_a": ea["label"], "label_b": eb["label"], "seeds": seeds}
+    for k in ("success", "collision"):
+        d = [of[a][s][k] - of[b][s][k] for s in seeds]
+        out[k + "_diffs"] = d
+        out[k] = interval(d)
+    return out
+
+
 # ---- the table ----
 
 
@@ -344,6 +398,57 @@ def markdown(folder_name, summary, rules, earlier=()):
     return out.getvalue()
 
 
+def points(x):
+    return "%+.1f" % (100 * x)
+
+
+def paired_markdown(pairs):
+    """The section of the pairs: per-seed differences, their mean and 95% interval."""
+    if not pairs:
+        return ""
+    out = io.StringIO()
+    w = out.write
+    w("\n## Paired by seed\n\n")
+    w("The first variant's rate minus the second's on each seed both have, in percentage "
+      "points; mean and 95% Student t interval of the differences (as above, over the seeds, "
+      "on the same layouts).\n\n")
+    w("| pair | seeds | success: per seed | success: mean (95% interval) | "
+      "collision: per seed | collision: mean (95% interval) |\n")
+    w("|---|---|---|---|---|---|\n")
+    for p in pairs:
+        cells = []
+        for k in ("success", "collision"):
+            iv = p[k]
+            mean = points(iv["mean"])
+            cells.append(", ".join(points(d) for d in p[k + "_diffs"]))
+            cells.append("%s (1 seed)" % mean if iv["half"] is None else "%s (%.1f to %.1f)" % (
+                mean, 100 * iv["low"], 100 * iv["high"]))
+        w("| %s - %s | %s | %s |\n" % (p["label_a"], p["label_b"],
+                                        ", ".join(map(str, p["seeds"])), " | ".join(cells)))
+    return out.getvalue()
+
+
+PAIRED_COLUMNS = ["a", "b", "label_a", "label_b", "n_seeds", "seeds", "t_quantile"]
+for _k in ("success", "collision"):
+    PAIRED_COLUMNS += [_k + "_diffs", _k + "_mean", _k + "_sd", _k + "_half", _k + "_low",
+                       _k + "_high"]
+
+
+def paired_csv(pairs):
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(PAIRED_COLUMNS)
+    for p in pairs:
+        row = [p["a"], p["b"], p["label_a"], p["label_b"], len(p["seeds"]),
+               " ".join(map(str, p["seeds"])), f4(p["success"]["t"])]
+        for k in ("success", "collision"):
+            iv = p[k]
+            row += [" ".join(f4(d) for d in p[k + "_diffs"]), f4(iv["mean"]), f4(iv["sd"]),
+                    f4(iv["half"]), f4(iv["low"]), f4(iv["high"])]
+        w.writerow(row)
+    return out.getvalue()
+
+
 def f4(x):
     return "" if x is None else "%.4f" % x
 
@@ -419,6 +524,9 @@ def main(argv=None):
                    metavar="PER_SEED_CSV",
                    help="an earlier table2_seeds_per_seed.csv whose rows fill the seeds and "
                    "variants DIR lacks (repeatable)")
+    p.add_argument("--paired", action="append", default=[], type=parse_pair, metavar="A,B",
+                   help="variant A minus variant B seed by seed, with the differences' mean "
+                   "and 95%% interval (repeatable)")
     p.add_argument("--reactive", default=None,
                    help="auv_reactive's output (default DIR/reactive.txt if present)")
     p.add_argument("--pursuit", default=None,
@@ -444,6 +552,11 @@ def main(argv=None):
         path = given or os.path.join(dir_, default)
         if given or os.path.exists(path):
             rules.append((name, parse_rule(path)))
+    try:
+        pairs = [paired(rows, x, y) for x, y in a.paired]
+    except ValueError as e:
+        print("table2_seeds: %s" % e, file=sys.stderr)
+        return 2
     summary = summarize(rows)
     rows_of = collections.Counter(e["variant"] for e in summary)
     for v in sorted(v for v, n in rows_of.items() if n > 1):
@@ -451,10 +564,12 @@ def main(argv=None):
               "steps per update); a stage-2 folder without its stage1.result has no stage-1 "
               "budget" % v, file=sys.stderr)
     prefix = a.out or os.path.join(dir_, "table2_seeds")
-    md = markdown(os.path.basename(dir_), summary, rules, earlier)
+    md = markdown(os.path.basename(dir_), summary, rules, earlier) + paired_markdown(pairs)
     write_atomic(prefix + ".md", md)
     write_atomic(prefix + ".csv", summary_csv(summary, rules))
     write_atomic(prefix + "_per_seed.csv", per_seed_csv(rows))
+    if pairs:
+        write_atomic(prefix + "_paired.csv", paired_csv(pairs))
     if not a.quiet:
         sys.stdout.write(md)
     return 0

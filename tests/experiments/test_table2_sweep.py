@@ -13,7 +13,7 @@ budget: 2 seeds x 5 variants, 2000 environment steps per variant.
 3. Once more: every task says "already done" and no file changes.
 4. The aggregator's means and 95% intervals against a computation by hand on the same
    result lines, and on hand-written ones with known answers (three seeds, the rules'
-   output files).
+   output files); its paired differences (--paired) the same way, and the pairs it refuses.
 5. The scripts' list of variants (experiments/sweep/table2_variants.py) names the same
    variants as `table2 --help`, and the same ones that continue a stage 1.
 
@@ -436,6 +436,64 @@ def check_aggregate_with_earlier(work):
             check(f.read() == g.read(), "--with %s changed its rows" % path)
 
 
+def check_paired(work):
+    """--paired A,B: A's rate minus B's seed by seed, the differences' mean and interval against
+    arithmetic done here; the seeds one variant lacks are named and left out; a pair that
+    cannot be formed is refused with its reason and writes nothing."""
+    d = os.path.join(work, "paired")
+    shutil.rmtree(d, ignore_errors=True)
+    rates = {"cac": {1: (0.80, 0.15), 2: (0.70, 0.25), 3: (0.90, 0.10)},
+             "unrestricted": {1: (0.85, 0.15), 2: (0.72, 0.28), 3: (0.88, 0.12), 4: (0.8, 0.2)}}
+    for v, by_seed in rates.items():
+        for s, (succ, coll) in by_seed.items():
+            os.makedirs(os.path.join(d, "seed-%d" % s), exist_ok=True)
+            with open(os.path.join(d, "seed-%d" % s, v + ".result"), "w") as f:
+                f.write("%s,%s,5000,%d,1001,100,%.4f,%.4f,0.5000,250.0,260.0,0.5000,10\n"
+                        % (v, "CAC" if v == "cac" else v, s, succ, coll))
+    r = run_seeds("--dir", d, "--paired", "cac,unrestricted", "--quiet", stderr=subprocess.PIPE)
+    check(r.returncode == 0, "table2_seeds.py --paired failed:\n" + r.stderr)
+    check("--paired cac,unrestricted: seed 4 in one of the two only" in r.stderr,
+          "the seed only one has: " + r.stderr)
+    with open(os.path.join(d, "table2_seeds_paired.csv")) as f:
+        rows = list(csv.DictReader(f))
+    check(len(rows) == 1 and rows[0]["seeds"] == "1 2 3", "paired rows: %s" % rows)
+    row = rows[0]
+    for name, k in (("success", 0), ("collision", 1)):
+        diffs = [rates["cac"][s][k] - rates["unrestricted"][s][k] for s in (1, 2, 3)]
+        mean, half = hand_interval(diffs, T975[2])
+        close(float(row[name + "_mean"]), mean, 6e-5, "paired %s mean" % name)
+        close(float(row[name + "_half"]), half, 2e-4, "paired %s half-width" % name)
+        close(float(row[name + "_low"]), mean - half, 2e-4, "paired %s low" % name)
+        got = [float(x) for x in row[name + "_diffs"].split()]
+        check(all(abs(g - w) < 6e-5 for g, w in zip(got, diffs)), "paired %s per seed" % name)
+    # success: -5, -2, +2 points; mean -1.67, half 4.3027 * 3.512 / sqrt(3) = 8.72.
+    with open(os.path.join(d, "table2_seeds.md")) as f:
+        md = f.read()
+    check("| CAC - unrestricted | 1, 2, 3 | -5.0, -2.0, +2.0 | -1.7 (-10.4 to 7.1) |" in md,
+          "the paired row:\n" + md)
+    # Refused: a variant with no rows, one in rows of two budgets, layouts that differ, a
+    # malformed pair. Each names its reason and leaves the earlier files as they were.
+    with open(os.path.join(d, "seed-3", "to0.5.result"), "w") as f:
+        f.write("to0.5,T-O(0.5),5000,3,1001,50,0.8000,0.2000,0.3000,300.0,310.0,0.6000,10\n")
+    with open(os.path.join(d, "seed-4", "cac_gate.result"), "w") as f:
+        f.write("cac_gate,CAC + gate,6000,4,1001,100,0.8,0.2,0.5,250.0,260.0,0.5,10\n")
+    with open(os.path.join(d, "seed-3", "cac_gate.result"), "w") as f:
+        f.write("cac_gate,CAC + gate,5000,3,1001,100,0.8,0.2,0.5,250.0,260.0,0.5,10\n")
+    def contents():
+        return {os.path.join(dp, n): open(os.path.join(dp, n), "rb").read()
+                for dp, _, names in os.walk(d) for n in names}
+
+    before = contents()
+    for pair, reason in (("cac,cac_anchor", "no rows of cac_anchor"),
+                         ("cac_gate,cac", "cac_gate is in rows of different budgets"),
+                         ("to0.5,cac", "evaluated on different layouts"),
+                         ("cac", "two different variants"), ("cac,cac", "two different")):
+        r = run_seeds("--dir", d, "--paired", pair, "--quiet", stderr=subprocess.PIPE)
+        check(r.returncode == 2 and reason in r.stderr,
+              "--paired %s: exit %d, %s" % (pair, r.returncode, r.stderr))
+        check(contents() == before, "--paired %s changed files" % pair)
+
+
 def run_all(table2, work):
     t0 = time.time()
     if os.access(table2, os.X_OK):
@@ -444,6 +502,7 @@ def run_all(table2, work):
     check_aggregate_on_sweep(work)
     check_aggregate_by_hand(work)
     check_aggregate_with_earlier(work)
+    check_paired(work)
     print("test_table2_sweep: passed in %.0f s" % (time.time() - t0))
 
 
