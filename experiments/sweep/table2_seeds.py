@@ -14,9 +14,10 @@ budget that DIR and the files before it have no row of; the rows it leaves out a
 stderr. The rules come from DIR (or --reactive, --pursuit) only.
 
 --paired A,B compares two variants seed by seed: A's rate minus B's on every seed both have
-(the seeds only one has are named on stderr), in percentage points, with the mean and 95%
-interval of those differences, in a section of PREFIX.md and in PREFIX_paired.csv. Each
-variant must be in one table row (one budget) and both evaluated on the same layouts. A
+(the seeds only one has are named on stderr), with the mean and 95% interval of those
+differences, in points in a section of PREFIX.md and as fractions in PREFIX_paired.csv (a run
+without --paired removes that file). The two variants must each be one table row with one
+result per seed, at the same budget and on the same evaluation layouts. A
 difference cancels the seed's luck only when the two runs share it: the same training seed
 and, for two stage-2 variants, the same stage 1. A result line does not say which stage 1 a
 run continued, so rows merged from several sweeps (--with) are paired only as far as those
@@ -244,51 +245,6 @@ def parse_rule(path):
             "eval_seed": int(episodes.group(2)) if episodes else None}
 
 
-# ---- pairs ----
-
-
-def parse_pair(text):
-    """'A,B' as (A, B): two different variant names."""
-    names = text.split(",")
-    if len(names) != 2 or not all(names) or names[0] == names[1]:
-        raise argparse.ArgumentTypeError("--paired needs two different variants as A,B, not %r"
-                                         % text)
-    return tuple(names)
-
-
-def paired(rows, a, b):
-    """A - B seed by seed on the seeds both have: the differences of success and collision
-    (fractions) and their intervals. ValueError if either variant has no rows, rows of more
-    than one budget, or the two were evaluated on different layouts."""
-    of = {}
-    for v in (a, b):
-        rs = [r for r in rows if r["variant"] == v]
-        if not rs:
-            raise ValueError("--paired %s,%s: no rows of %s" % (a, b, v))
-        if len({group_key(r) for r in rs}) > 1:
-            raise ValueError("--paired %s,%s: %s is in rows of different budgets" % (a, b, v))
-        of[v] = {r["seed"]: r for r in rs}
-    ea, eb = ((next(iter(of[v].values())) for v in (a, b)))
-    if (ea["eval_seed"], ea["episodes"]) != (eb["eval_seed"], eb["episodes"]):
-        raise ValueError("--paired %s,%s: evaluated on different layouts (%d episodes of seed %d "
-                         "and %d of seed %d)" % (a, b, ea["episodes"], ea["eval_seed"],
-                                                 eb["episodes"], eb["eval_seed"]))
-    seeds = sorted(set(of[a]) & set(of[b]))
-    alone = sorted(set(of[a]) ^ set(of[b]))
-    if alone:
-        print("table2_seeds: --paired %s,%s: seed%s %s in one of the two only, left out"
-              % (a, b, "" if len(alone) == 1 else "s", ", ".join(map(str, alone))),
-              file=sys.stderr)
-    if not seeds:
-        raise ValueError("--paired %s,%s: no seed has both" % (a, b))
-    out = {"a": a, "b": b, "label_a": ea["label"], "label_b": eb["label"], "seeds": seeds}
-    for k in ("success", "collision"):
-        d = [of[a][s][k] - of[b][s][k] for s in seeds]
-        out[k + "_diffs"] = d
-        out[k] = interval(d)
-    return out
-
-
 # ---- the table ----
 
 
@@ -349,6 +305,10 @@ def budget(e):
     return s
 
 
+def layouts(e):
+    return "%d episodes of seed %d" % (e["episodes"], e["eval_seed"])
+
+
 def paper_cell(p):
     if p is None:
         return "not in the paper"
@@ -395,57 +355,6 @@ def markdown(folder_name, summary, rules, earlier=()):
         if r["eval_seed"] is not None and (r["eval_seed"], r["episodes"]) not in evals:
             w("\nNote: %s ran on %d episodes of seed %d, not the variants' layouts.\n"
               % (name, r["episodes"], r["eval_seed"]))
-    return out.getvalue()
-
-
-def points(x):
-    return "%+.1f" % (100 * x)
-
-
-def paired_markdown(pairs):
-    """The section of the pairs: per-seed differences, their mean and 95% interval."""
-    if not pairs:
-        return ""
-    out = io.StringIO()
-    w = out.write
-    w("\n## Paired by seed\n\n")
-    w("The first variant's rate minus the second's on each seed both have, in percentage "
-      "points; mean and 95% Student t interval of the differences (as above, over the seeds, "
-      "on the same layouts).\n\n")
-    w("| pair | seeds | success: per seed | success: mean (95% interval) | "
-      "collision: per seed | collision: mean (95% interval) |\n")
-    w("|---|---|---|---|---|---|\n")
-    for p in pairs:
-        cells = []
-        for k in ("success", "collision"):
-            iv = p[k]
-            mean = points(iv["mean"])
-            cells.append(", ".join(points(d) for d in p[k + "_diffs"]))
-            cells.append("%s (1 seed)" % mean if iv["half"] is None else "%s (%.1f to %.1f)" % (
-                mean, 100 * iv["low"], 100 * iv["high"]))
-        w("| %s - %s | %s | %s |\n" % (p["label_a"], p["label_b"],
-                                        ", ".join(map(str, p["seeds"])), " | ".join(cells)))
-    return out.getvalue()
-
-
-PAIRED_COLUMNS = ["a", "b", "label_a", "label_b", "n_seeds", "seeds", "t_quantile"]
-for _k in ("success", "collision"):
-    PAIRED_COLUMNS += [_k + "_diffs", _k + "_mean", _k + "_sd", _k + "_half", _k + "_low",
-                       _k + "_high"]
-
-
-def paired_csv(pairs):
-    out = io.StringIO()
-    w = csv.writer(out, lineterminator="\n")
-    w.writerow(PAIRED_COLUMNS)
-    for p in pairs:
-        row = [p["a"], p["b"], p["label_a"], p["label_b"], len(p["seeds"]),
-               " ".join(map(str, p["seeds"])), f4(p["success"]["t"])]
-        for k in ("success", "collision"):
-            iv = p[k]
-            row += [" ".join(f4(d) for d in p[k + "_diffs"]), f4(iv["mean"]), f4(iv["sd"]),
-                    f4(iv["half"]), f4(iv["low"]), f4(iv["high"])]
-        w.writerow(row)
     return out.getvalue()
 
 
@@ -511,6 +420,115 @@ def per_seed_csv(rows):
     return out.getvalue()
 
 
+# ---- pairs ----
+
+
+def parse_pair(text):
+    """'A,B' as (A, B): two different variant names."""
+    names = [n.strip() for n in text.split(",")]
+    if len(names) != 2 or not all(names) or names[0] == names[1]:
+        raise argparse.ArgumentTypeError("--paired needs two different variants as A,B, not %r"
+                                         % text)
+    return tuple(names)
+
+
+def paired(summary, a, b):
+    """A - B seed by seed on the seeds both have, from summarize()'s entries: the differences
+    of success and collision (fractions) and their intervals. ValueError unless each variant
+    is one table row with one result per seed, and the two rows share the budget and the
+    evaluation layouts."""
+    entry = {}
+    for v in (a, b):
+        es = [e for e in summary if e["variant"] == v]
+        if not es:
+            raise ValueError("--paired %s,%s: no rows of %s" % (a, b, v))
+        if len(es) > 1:
+            raise ValueError("--paired %s,%s: %s is in more than one table row (its budgets or "
+                             "evaluation layouts differ)" % (a, b, v))
+        if len(es[0]["seeds"]) != len(set(es[0]["seeds"])):
+            raise ValueError("--paired %s,%s: %s has more than one result of a seed"
+                             % (a, b, v))
+        entry[v] = es[0]
+    ea, eb = entry[a], entry[b]
+    for what, keys in (("budgets", ("steps", "stage1_steps", "steps_per_update")),
+                       ("evaluation layouts", ("eval_seed", "episodes"))):
+        if any(ea[k] != eb[k] for k in keys):
+            raise ValueError("--paired %s,%s: different %s (%s: %s; %s: %s)" % (
+                a, b, what, a, budget(ea) if what == "budgets" else layouts(ea), b,
+                budget(eb) if what == "budgets" else layouts(eb)))
+    of = {v: {r["seed"]: r for r in entry[v]["rows"]} for v in (a, b)}
+    seeds = sorted(set(of[a]) & set(of[b]))
+    for v, other in ((a, b), (b, a)):
+        alone = sorted(set(of[v]) - set(of[other]))
+        if alone:
+            print("table2_seeds: --paired %s,%s: %s has no seed %s; left out"
+                  % (a, b, other, ", ".join(map(str, alone))), file=sys.stderr)
+    if not seeds:
+        raise ValueError("--paired %s,%s: no seed has both" % (a, b))
+    out = {"a": a, "b": b, "label_a": ea["label"], "label_b": eb["label"], "seeds": seeds,
+           "entry": ea}
+    for k in ("success", "collision"):
+        d = [of[a][s][k] - of[b][s][k] for s in seeds]
+        out[k + "_diffs"] = d
+        out[k] = interval(d)
+    return out
+
+
+def signed_points(x):
+    return "%+.1f" % (100 * x)
+
+
+def paired_markdown(pairs):
+    """The section of the pairs: per-seed differences, their mean and 95% interval."""
+    if not pairs:
+        return ""
+    out = io.StringIO()
+    w = out.write
+    w("\n## Paired by seed\n\n")
+    w("Each row: the first variant's rate minus the second's on each seed both have, in "
+      "percentage points; mean and 95% Student t interval of the differences (as above, over "
+      "the seeds, on the same layouts, at the same budget).\n\n")
+    w("| first | minus | seeds | success: per seed | success: mean (95% interval) | "
+      "collision: per seed | collision: mean (95% interval) |\n")
+    w("|---|---|---|---|---|---|---|\n")
+    for p in pairs:
+        cells = []
+        for k in ("success", "collision"):
+            iv = p[k]
+            cells.append(", ".join(signed_points(d) for d in p[k + "_diffs"]))
+            cells.append("%s (1 seed)" % signed_points(iv["mean"]) if iv["half"] is None else
+                         "%s (%s to %s)" % (signed_points(iv["mean"]), signed_points(iv["low"]),
+                                            signed_points(iv["high"])))
+        w("| %s | %s | %s | %s |\n" % (p["label_a"], p["label_b"],
+                                        ", ".join(map(str, p["seeds"])), " | ".join(cells)))
+    return out.getvalue()
+
+
+PAIRED_COLUMNS = ["a", "b", "label_a", "label_b", "steps", "stage1_steps", "steps_per_update",
+                  "eval_seed", "episodes", "n_seeds", "seeds", "t_quantile"]
+for _k in ("success", "collision"):
+    PAIRED_COLUMNS += [_k + "_diffs", _k + "_mean", _k + "_sd", _k + "_half", _k + "_low",
+                       _k + "_high"]
+
+
+def paired_csv(pairs):
+    """One row per pair; differences as fractions, as in PREFIX.csv."""
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(PAIRED_COLUMNS)
+    for p in pairs:
+        e = p["entry"]
+        row = [p["a"], p["b"], p["label_a"], p["label_b"], e["steps"], e["stage1_steps"] or "",
+               e["steps_per_update"] or "", e["eval_seed"], e["episodes"], len(p["seeds"]),
+               " ".join(map(str, p["seeds"])), f4(p["success"]["t"])]
+        for k in ("success", "collision"):
+            iv = p[k]
+            row += [" ".join(f4(d) for d in p[k + "_diffs"]), f4(iv["mean"]), f4(iv["sd"]),
+                    f4(iv["half"]), f4(iv["low"]), f4(iv["high"])]
+        w.writerow(row)
+    return out.getvalue()
+
+
 def write_atomic(path, text):
     with open(path + ".tmp", "w") as f:
         f.write(text)
@@ -552,12 +570,12 @@ def main(argv=None):
         path = given or os.path.join(dir_, default)
         if given or os.path.exists(path):
             rules.append((name, parse_rule(path)))
+    summary = summarize(rows)
     try:
-        pairs = [paired(rows, x, y) for x, y in a.paired]
+        pairs = [paired(summary, x, y) for x, y in dict.fromkeys(a.paired)]
     except ValueError as e:
         print("table2_seeds: %s" % e, file=sys.stderr)
         return 2
-    summary = summarize(rows)
     rows_of = collections.Counter(e["variant"] for e in summary)
     for v in sorted(v for v, n in rows_of.items() if n > 1):
         print("table2_seeds: %s is in rows of different budgets (steps, stage 1's steps or "
@@ -570,6 +588,8 @@ def main(argv=None):
     write_atomic(prefix + "_per_seed.csv", per_seed_csv(rows))
     if pairs:
         write_atomic(prefix + "_paired.csv", paired_csv(pairs))
+    elif os.path.exists(prefix + "_paired.csv"):
+        os.remove(prefix + "_paired.csv")  # it would not match PREFIX.md any more
     if not a.quiet:
         sys.stdout.write(md)
     return 0

@@ -436,6 +436,12 @@ def check_aggregate_with_earlier(work):
             check(f.read() == g.read(), "--with %s changed its rows" % path)
 
 
+def write_result(d, seed, variant, line):
+    os.makedirs(os.path.join(d, "seed-%d" % seed), exist_ok=True)
+    with open(os.path.join(d, "seed-%d" % seed, variant + ".result"), "w") as f:
+        f.write(line + "\n")
+
+
 def check_paired(work):
     """--paired A,B: A's rate minus B's seed by seed, the differences' mean and interval against
     arithmetic done here; the seeds one variant lacks are named and left out; a pair that
@@ -446,52 +452,78 @@ def check_paired(work):
              "unrestricted": {1: (0.85, 0.15), 2: (0.72, 0.28), 3: (0.88, 0.12), 4: (0.8, 0.2)}}
     for v, by_seed in rates.items():
         for s, (succ, coll) in by_seed.items():
-            os.makedirs(os.path.join(d, "seed-%d" % s), exist_ok=True)
-            with open(os.path.join(d, "seed-%d" % s, v + ".result"), "w") as f:
-                f.write("%s,%s,5000,%d,1001,100,%.4f,%.4f,0.5000,250.0,260.0,0.5000,10\n"
-                        % (v, "CAC" if v == "cac" else v, s, succ, coll))
-    r = run_seeds("--dir", d, "--paired", "cac,unrestricted", "--quiet", stderr=subprocess.PIPE)
+            write_result(d, s, v, "%s,%s,5000,%d,1001,100,%.4f,%.4f,0.5000,250.0,260.0,0.5000,10"
+                         % (v, "CAC" if v == "cac" else v, s, succ, coll))
+    write_result(d, 1, "cac_gate", "cac_gate,CAC + gate,5000,1,1001,100,0.8,0.2,0.5,250,260,0.5,10")
+    r = run_seeds("--dir", d, "--paired", "cac, unrestricted", "--paired", "cac,unrestricted",
+                  "--paired", "cac_gate,cac", "--quiet", stderr=subprocess.PIPE)
     check(r.returncode == 0, "table2_seeds.py --paired failed:\n" + r.stderr)
-    check("--paired cac,unrestricted: seed 4 in one of the two only" in r.stderr,
-          "the seed only one has: " + r.stderr)
+    check(r.stderr.count("--paired cac,unrestricted: cac has no seed 4; left out") == 1,
+          "the seed only one has, named once: " + r.stderr)
     with open(os.path.join(d, "table2_seeds_paired.csv")) as f:
         rows = list(csv.DictReader(f))
-    check(len(rows) == 1 and rows[0]["seeds"] == "1 2 3", "paired rows: %s" % rows)
+    check([(x["a"], x["b"], x["seeds"]) for x in rows] ==
+          [("cac", "unrestricted", "1 2 3"), ("cac_gate", "cac", "1")], "paired rows: %s" % rows)
     row = rows[0]
+    check((row["steps"], row["eval_seed"], row["episodes"]) == ("5000", "1001", "100"),
+          "the pair's budget and layouts: %s" % row)
+    close(float(row["t_quantile"]), T975[2], 1e-4, "paired t quantile")
     for name, k in (("success", 0), ("collision", 1)):
         diffs = [rates["cac"][s][k] - rates["unrestricted"][s][k] for s in (1, 2, 3)]
         mean, half = hand_interval(diffs, T975[2])
+        sd = half * math.sqrt(3) / T975[2]
         close(float(row[name + "_mean"]), mean, 6e-5, "paired %s mean" % name)
+        close(float(row[name + "_sd"]), sd, 6e-5, "paired %s sd" % name)
         close(float(row[name + "_half"]), half, 2e-4, "paired %s half-width" % name)
         close(float(row[name + "_low"]), mean - half, 2e-4, "paired %s low" % name)
+        close(float(row[name + "_high"]), mean + half, 2e-4, "paired %s high" % name)
         got = [float(x) for x in row[name + "_diffs"].split()]
-        check(all(abs(g - w) < 6e-5 for g, w in zip(got, diffs)), "paired %s per seed" % name)
-    # success: -5, -2, +2 points; mean -1.67, half 4.3027 * 3.512 / sqrt(3) = 8.72.
+        check(len(got) == 3 and all(abs(g - w) < 6e-5 for g, w in zip(got, diffs)),
+              "paired %s per seed: %s" % (name, got))
+    # One common seed: its difference, no interval.
+    check(rows[1]["success_diffs"] == "0.0000" and rows[1]["success_half"] == "" and
+          rows[1]["collision_diffs"] == "0.0500", "the one-seed pair: %s" % rows[1])
+    # success -5, -2, +2 points: mean -1.67, half 4.3027 * 3.512 / sqrt(3) = 8.72; collision
+    # 0, -3, -2: mean -1.67, half 4.3027 * 1.528 / sqrt(3) = 3.80.
     with open(os.path.join(d, "table2_seeds.md")) as f:
         md = f.read()
-    check("| CAC - unrestricted | 1, 2, 3 | -5.0, -2.0, +2.0 | -1.7 (-10.4 to 7.1) |" in md,
-          "the paired row:\n" + md)
-    # Refused: a variant with no rows, one in rows of two budgets, layouts that differ, a
-    # malformed pair. Each names its reason and leaves the earlier files as they were.
-    with open(os.path.join(d, "seed-3", "to0.5.result"), "w") as f:
-        f.write("to0.5,T-O(0.5),5000,3,1001,50,0.8000,0.2000,0.3000,300.0,310.0,0.6000,10\n")
-    with open(os.path.join(d, "seed-4", "cac_gate.result"), "w") as f:
-        f.write("cac_gate,CAC + gate,6000,4,1001,100,0.8,0.2,0.5,250.0,260.0,0.5,10\n")
-    with open(os.path.join(d, "seed-3", "cac_gate.result"), "w") as f:
-        f.write("cac_gate,CAC + gate,5000,3,1001,100,0.8,0.2,0.5,250.0,260.0,0.5,10\n")
+    check("| CAC | unrestricted | 1, 2, 3 | -5.0, -2.0, +2.0 | -1.7 (-10.4 to +7.1) | "
+          "+0.0, -3.0, -2.0 | -1.7 (-5.5 to +2.1) |" in md, "the paired row:\n" + md)
+    check("| CAC + gate | CAC | 1 | +0.0 | +0.0 (1 seed) | +5.0 | +5.0 (1 seed) |" in md,
+          "the one-seed row:\n" + md)
+    # A run without --paired removes the pairs' file, which would not match its table.
+    r = run_seeds("--dir", d, "--quiet")
+    check(r.returncode == 0 and not os.path.exists(os.path.join(d, "table2_seeds_paired.csv")),
+          "a run without --paired left the pairs' file")
+    # Refused, each with its reason and nothing written.
+    write_result(d, 3, "to0.5", "to0.5,T-O(0.5),5000,3,1001,50,0.8,0.2,0.3,300,310,0.6,10")
+    write_result(d, 4, "cac_gate", "cac_gate,CAC + gate,6000,4,1001,100,0.8,0.2,0.5,250,260,0.5,10")
+    write_result(d, 2, "to0.25", "to0.25,T-O(0.25),6000,2,1001,100,0.8,0.2,0.3,300,310,0.6,10")
+    write_result(d, 4, "to0.25", "to0.25,T-O(0.25),6000,2,1001,100,0.8,0.2,0.3,300,310,0.6,10")
+    write_result(d, 9, "cac_halve", "cac_halve,h,5000,9,1001,100,0.8,0.2,0.5,250,260,0.5,10")
+
     def contents():
         return {os.path.join(dp, n): open(os.path.join(dp, n), "rb").read()
                 for dp, _, names in os.walk(d) for n in names}
 
     before = contents()
     for pair, reason in (("cac,cac_anchor", "no rows of cac_anchor"),
-                         ("cac_gate,cac", "cac_gate is in rows of different budgets"),
-                         ("to0.5,cac", "evaluated on different layouts"),
+                         ("cac_gate,cac", "cac_gate is in more than one table row"),
+                         ("to0.5,cac", "different evaluation layouts (to0.5: 50 episodes"),
+                         ("to0.25,cac", "to0.25 has more than one result of a seed"),
+                         ("cac_halve,cac", "no seed has both"),
                          ("cac", "two different variants"), ("cac,cac", "two different")):
         r = run_seeds("--dir", d, "--paired", pair, "--quiet", stderr=subprocess.PIPE)
         check(r.returncode == 2 and reason in r.stderr,
               "--paired %s: exit %d, %s" % (pair, r.returncode, r.stderr))
         check(contents() == before, "--paired %s changed files" % pair)
+    # Two variants at one budget each, but not the same one.
+    shutil.rmtree(os.path.join(d, "seed-4"))
+    os.remove(os.path.join(d, "seed-2", "to0.25.result"))
+    write_result(d, 1, "to0.25", "to0.25,T-O(0.25),6000,1,1001,100,0.8,0.2,0.3,300,310,0.6,10")
+    r = run_seeds("--dir", d, "--paired", "to0.25,cac", "--quiet", stderr=subprocess.PIPE)
+    check(r.returncode == 2 and "different budgets (to0.25: 6000 env" in r.stderr,
+          "--paired across budgets: exit %d, %s" % (r.returncode, r.stderr))
 
 
 def run_all(table2, work):
