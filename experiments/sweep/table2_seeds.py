@@ -17,7 +17,8 @@ stderr. The rules come from DIR (or --reactive, --pursuit) only.
 (the seeds only one has are named on stderr), with the mean and 95% interval of those
 differences, in points in a section of PREFIX.md and as fractions in PREFIX_paired.csv (a run
 without --paired removes that file). The two variants must each be one table row with one
-result per seed, at the same budget and on the same evaluation layouts. A
+result per seed, at the same budget (or a stage-2 variant and the stage 1 it continued) and
+on the same evaluation layouts. A
 difference cancels the seed's luck only when the two runs share it: the same training seed
 and, for two stage-2 variants, the same stage 1. A result line does not say which stage 1 a
 run continued, so rows merged from several sweeps (--with) are paired only as far as those
@@ -432,11 +433,22 @@ def parse_pair(text):
     return tuple(names)
 
 
+def same_budget(ea, eb):
+    """Two table rows at one budget, or a stage-2 row and the stage 1 it continued (stage 2
+    minus stage 1: what stage 2 added)."""
+    keys = ("steps", "stage1_steps", "steps_per_update")
+    if all(ea[k] == eb[k] for k in keys):
+        return True
+    s1, s2 = (ea, eb) if ea["variant"] == "stage1" else (eb, ea)
+    return (s1["variant"] == "stage1" and s2["variant"] in STAGE2 and
+            s2["stage1_steps"] == s1["steps"] and s2["steps_per_update"] == s1["steps_per_update"])
+
+
 def paired(summary, a, b):
     """A - B seed by seed on the seeds both have, from summarize()'s entries: the differences
     of success and collision (fractions) and their intervals. ValueError unless each variant
-    is one table row with one result per seed, and the two rows share the budget and the
-    evaluation layouts."""
+    is one table row with one result per seed, and the two rows share the budget (or one is
+    the stage 1 the other continued) and the evaluation layouts."""
     entry = {}
     for v in (a, b):
         es = [e for e in summary if e["variant"] == v]
@@ -450,12 +462,12 @@ def paired(summary, a, b):
                              % (a, b, v))
         entry[v] = es[0]
     ea, eb = entry[a], entry[b]
-    for what, keys in (("budgets", ("steps", "stage1_steps", "steps_per_update")),
-                       ("evaluation layouts", ("eval_seed", "episodes"))):
-        if any(ea[k] != eb[k] for k in keys):
-            raise ValueError("--paired %s,%s: different %s (%s: %s; %s: %s)" % (
-                a, b, what, a, budget(ea) if what == "budgets" else layouts(ea), b,
-                budget(eb) if what == "budgets" else layouts(eb)))
+    if not same_budget(ea, eb):
+        raise ValueError("--paired %s,%s: different budgets (%s: %s; %s: %s)"
+                         % (a, b, a, budget(ea), b, budget(eb)))
+    if (ea["eval_seed"], ea["episodes"]) != (eb["eval_seed"], eb["episodes"]):
+        raise ValueError("--paired %s,%s: different evaluation layouts (%s: %s; %s: %s)"
+                         % (a, b, a, layouts(ea), b, layouts(eb)))
     of = {v: {r["seed"]: r for r in entry[v]["rows"]} for v in (a, b)}
     seeds = sorted(set(of[a]) & set(of[b]))
     for v, other in ((a, b), (b, a)):

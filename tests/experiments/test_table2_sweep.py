@@ -454,19 +454,27 @@ def check_paired(work):
         for s, (succ, coll) in by_seed.items():
             write_result(d, s, v, "%s,%s,5000,%d,1001,100,%.4f,%.4f,0.5000,250.0,260.0,0.5000,10"
                          % (v, "CAC" if v == "cac" else v, s, succ, coll))
+    for s in (1, 2, 3, 4):  # the stage 1 the stage-2 rows continued, 7000 steps
+        write_result(d, s, "stage1", "stage1,stage 1 only,7000,%d,1001,100,0.5000,0.4000,0.3,"
+                     "300.0,310.0,0.6,10" % s)
     write_result(d, 1, "cac_gate", "cac_gate,CAC + gate,5000,1,1001,100,0.8,0.2,0.5,250,260,0.5,10")
     r = run_seeds("--dir", d, "--paired", "cac, unrestricted", "--paired", "cac,unrestricted",
-                  "--paired", "cac_gate,cac", "--quiet", stderr=subprocess.PIPE)
+                  "--paired", "cac_gate,cac", "--paired", "cac,stage1", "--quiet",
+                  stderr=subprocess.PIPE)
     check(r.returncode == 0, "table2_seeds.py --paired failed:\n" + r.stderr)
     check(r.stderr.count("--paired cac,unrestricted: cac has no seed 4; left out") == 1,
           "the seed only one has, named once: " + r.stderr)
     with open(os.path.join(d, "table2_seeds_paired.csv")) as f:
         rows = list(csv.DictReader(f))
     check([(x["a"], x["b"], x["seeds"]) for x in rows] ==
-          [("cac", "unrestricted", "1 2 3"), ("cac_gate", "cac", "1")], "paired rows: %s" % rows)
+          [("cac", "unrestricted", "1 2 3"), ("cac_gate", "cac", "1"), ("cac", "stage1", "1 2 3")],
+          "paired rows: %s" % rows)
     row = rows[0]
-    check((row["steps"], row["eval_seed"], row["episodes"]) == ("5000", "1001", "100"),
-          "the pair's budget and layouts: %s" % row)
+    check((row["steps"], row["stage1_steps"], row["eval_seed"], row["episodes"]) ==
+          ("5000", "7000", "1001", "100"), "the pair's budget and layouts: %s" % row)
+    # A stage-2 variant minus the stage 1 it continued: what stage 2 added.
+    check(rows[2]["success_diffs"] == "0.3000 0.2000 0.4000" and
+          rows[2]["collision_diffs"] == "-0.2500 -0.1500 -0.3000", "CAC - stage 1: %s" % rows[2])
     close(float(row["t_quantile"]), T975[2], 1e-4, "paired t quantile")
     for name, k in (("success", 0), ("collision", 1)):
         diffs = [rates["cac"][s][k] - rates["unrestricted"][s][k] for s in (1, 2, 3)]
@@ -500,7 +508,9 @@ def check_paired(work):
     write_result(d, 4, "cac_gate", "cac_gate,CAC + gate,6000,4,1001,100,0.8,0.2,0.5,250,260,0.5,10")
     write_result(d, 2, "to0.25", "to0.25,T-O(0.25),6000,2,1001,100,0.8,0.2,0.3,300,310,0.6,10")
     write_result(d, 4, "to0.25", "to0.25,T-O(0.25),6000,2,1001,100,0.8,0.2,0.3,300,310,0.6,10")
+    # Seeds 8 and 9 have no stage 1, so these two are at to0.5's budget.
     write_result(d, 9, "cac_halve", "cac_halve,h,5000,9,1001,100,0.8,0.2,0.5,250,260,0.5,10")
+    write_result(d, 8, "cac_floor", "cac_floor,f,5000,8,1001,100,0.8,0.2,0.5,250,260,0.5,10")
 
     def contents():
         return {os.path.join(dp, n): open(os.path.join(dp, n), "rb").read()
@@ -509,9 +519,10 @@ def check_paired(work):
     before = contents()
     for pair, reason in (("cac,cac_anchor", "no rows of cac_anchor"),
                          ("cac_gate,cac", "cac_gate is in more than one table row"),
-                         ("to0.5,cac", "different evaluation layouts (to0.5: 50 episodes"),
+                         ("to0.5,cac_halve", "different evaluation layouts (to0.5: 50 episodes"),
                          ("to0.25,cac", "to0.25 has more than one result of a seed"),
-                         ("cac_halve,cac", "no seed has both"),
+                         ("cac_halve,cac_floor", "no seed has both"),
+                         ("cac_halve,cac", "different budgets"),
                          ("cac", "two different variants"), ("cac,cac", "two different")):
         r = run_seeds("--dir", d, "--paired", pair, "--quiet", stderr=subprocess.PIPE)
         check(r.returncode == 2 and reason in r.stderr,
