@@ -245,6 +245,19 @@ def run_seeds(*args, stderr=subprocess.STDOUT):
                           stderr=stderr, text=True)
 
 
+def write_result(d, seed, variant, line):
+    """A table2 result line as DIR/seed-S/V.result."""
+    os.makedirs(os.path.join(d, "seed-%d" % seed), exist_ok=True)
+    with open(os.path.join(d, "seed-%d" % seed, variant + ".result"), "w") as f:
+        f.write(line + "\n")
+
+
+def write_stage1(d, seed):
+    """The hand-written folders' stage 1 of a seed: 7000 steps, 50% / 40%."""
+    write_result(d, seed, "stage1", "stage1,stage 1 only,7000,%d,1001,100,0.5000,0.4000,0.3000,"
+                 "300.0,310.0,0.6000,10" % seed)
+
+
 def check_aggregate_on_sweep(work):
     """table2_seeds.py on the sweep's own result lines against the arithmetic done here."""
     out = os.path.join(work, "agg")
@@ -286,25 +299,17 @@ def check_aggregate_by_hand(work):
              3: "cac,CAC,5000,3,1001,100,0.9000,0.1000,0.6000,230.0,240.0,0.5000,10,"
                 "2001,100,5000,0.9100,0.0900,0.6000,229.0"}
     for s, line in lines.items():
-        os.makedirs(os.path.join(d, "seed-%d" % s))
-        with open(os.path.join(d, "seed-%d" % s, "cac.result"), "w") as f:
-            f.write(line + "\n")
-        with open(os.path.join(d, "seed-%d" % s, "stage1.result"), "w") as f:
-            f.write("stage1,stage 1 only,7000,%d,1001,100,0.5000,0.4000,0.3000,300.0,310.0,"
-                    "0.6000,10\n" % s)
+        write_result(d, s, "cac", line)
+        write_stage1(d, s)
     # Ours beside the paper's: after CAC, continuing seed 1's stage 1.
-    with open(os.path.join(d, "seed-1", "cac_anchor.result"), "w") as f:
-        f.write("cac_anchor,CAC + anchor 10,5000,1,1001,100,0.8500,0.1200,0.5000,250.0,260.0,"
-                "0.5000,10\n")
-    with open(os.path.join(d, "seed-1", "cac_gate.result"), "w") as f:
-        f.write("cac_gate,CAC + gate,5000,1,1001,100,0.8800,0.1100,0.5000,250.0,260.0,"
-                "0.5000,10\n")
-    with open(os.path.join(d, "seed-1", "cac_floor.result"), "w") as f:
-        f.write("cac_floor,CAC + gate + floor,5000,1,1001,100,0.9000,0.1000,0.5000,250.0,260.0,"
-                "0.5000,10\n")
-    with open(os.path.join(d, "seed-1", "cac_halve.result"), "w") as f:
-        f.write("cac_halve,CAC + gate + halving,5000,1,1001,100,0.8700,0.1300,0.5000,250.0,"
-                "260.0,0.5000,10\n")
+    write_result(d, 1, "cac_anchor", "cac_anchor,CAC + anchor 10,5000,1,1001,100,0.8500,0.1200,"
+                 "0.5000,250.0,260.0,0.5000,10")
+    write_result(d, 1, "cac_gate", "cac_gate,CAC + gate,5000,1,1001,100,0.8800,0.1100,0.5000,"
+                 "250.0,260.0,0.5000,10")
+    write_result(d, 1, "cac_floor", "cac_floor,CAC + gate + floor,5000,1,1001,100,0.9000,0.1000,"
+                 "0.5000,250.0,260.0,0.5000,10")
+    write_result(d, 1, "cac_halve", "cac_halve,CAC + gate + halving,5000,1,1001,100,0.8700,"
+                 "0.1300,0.5000,250.0,260.0,0.5000,10")
     with open(os.path.join(d, "reactive.txt"), "w") as f:
         f.write("auv_reactive (goal gain 1.00, beam gain 1.00, near 2.00 m), 100 episodes of "
                 "seed 1001: success 82%  collision 18%  time limit 0%  mean successful length "
@@ -388,15 +393,11 @@ def check_aggregate_with_earlier(work):
     d = os.path.join(work, "with")
     shutil.rmtree(d, ignore_errors=True)
     for s in (1, 2):
-        os.makedirs(os.path.join(d, "seed-%d" % s))
         # Its stage 1, as in the earlier rows: stage 2's budget names the stage 1 it continued.
-        with open(os.path.join(d, "seed-%d" % s, "stage1.result"), "w") as f:
-            f.write("stage1,stage 1 only,7000,%d,1001,100,0.5000,0.4000,0.3000,300.0,310.0,"
-                    "0.6000,10\n" % s)
-    with open(os.path.join(d, "seed-2", "cac.result"), "w") as f:
-        f.write("cac,CAC,5000,2,1001,100,0.6000,0.4000,0.4000,270.0,280.0,0.5000,10\n")
-    with open(os.path.join(d, "seed-1", "cac.result"), "w") as f:  # another budget
-        f.write("cac,CAC,6000,1,1001,100,0.5000,0.5000,0.4000,270.0,280.0,0.5000,10\n")
+        write_stage1(d, s)
+    write_result(d, 2, "cac", "cac,CAC,5000,2,1001,100,0.6000,0.4000,0.4000,270.0,280.0,0.5000,10")
+    write_result(d, 1, "cac",  # another budget
+                 "cac,CAC,6000,1,1001,100,0.5000,0.5000,0.4000,270.0,280.0,0.5000,10")
     r = run_seeds("--dir", d, "--with", earlier, "--quiet", stderr=subprocess.PIPE)
     check(r.returncode == 0, "table2_seeds.py --with failed:\n" + r.stderr)
     check("seed 2 of cac at 5000 steps is already in the folder" in r.stderr and
@@ -436,12 +437,6 @@ def check_aggregate_with_earlier(work):
             check(f.read() == g.read(), "--with %s changed its rows" % path)
 
 
-def write_result(d, seed, variant, line):
-    os.makedirs(os.path.join(d, "seed-%d" % seed), exist_ok=True)
-    with open(os.path.join(d, "seed-%d" % seed, variant + ".result"), "w") as f:
-        f.write(line + "\n")
-
-
 def check_paired(work):
     """--paired A,B: A's rate minus B's seed by seed, the differences' mean and interval against
     arithmetic done here; the seeds one variant lacks are named and left out; a pair that
@@ -454,9 +449,8 @@ def check_paired(work):
         for s, (succ, coll) in by_seed.items():
             write_result(d, s, v, "%s,%s,5000,%d,1001,100,%.4f,%.4f,0.5000,250.0,260.0,0.5000,10"
                          % (v, "CAC" if v == "cac" else v, s, succ, coll))
-    for s in (1, 2, 3, 4):  # the stage 1 the stage-2 rows continued, 7000 steps
-        write_result(d, s, "stage1", "stage1,stage 1 only,7000,%d,1001,100,0.5000,0.4000,0.3,"
-                     "300.0,310.0,0.6,10" % s)
+    for s in (1, 2, 3, 4):  # the stage 1 the stage-2 rows continued
+        write_stage1(d, s)
     write_result(d, 1, "cac_gate", "cac_gate,CAC + gate,5000,1,1001,100,0.8,0.2,0.5,250,260,0.5,10")
     r = run_seeds("--dir", d, "--paired", "cac, unrestricted", "--paired", "cac,unrestricted",
                   "--paired", "cac_gate,cac", "--paired", "cac,stage1", "--quiet",
