@@ -2,7 +2,7 @@
 """What the safety certificate sees of a change of policy on auv_pool.
 
     auv_policy_change.py REFERENCE OTHER [--episodes N] [--seed S] [--near H]
-                         [--env-options TEXT] [--csv FILE]
+                         [--env-options TEXT] [--grid K] [--csv FILE]
 
 REFERENCE is an agent (usually stage 1's), OTHER a later one (e.g. a stage-2 checkpoint).
 Both drive N episodes on the same layouts (auv_pool of seed S), so their collision rates
@@ -15,6 +15,10 @@ Scaled by 1 / (1 - gamma), the mean difference is the first-order estimate of ho
 policy change moves J1 (the performance difference lemma with the reference's states); the
 stage-2 step check and the restriction see no more than this. A certificate that sees the
 change gives a fall there that matches the rise in collisions.
+
+Whether a critic can rank actions at all: its spread, max_a Q1(s, a) - min_a Q1(s, a) over K
+evenly spaced actions of [-1, 1] (the yaw-rate command), on the same states. A critic flat
+in the action gives the restriction's g1 nothing to steer by.
 
 Run it through the package: CAC_LIBRARY=build/libcac.so PYTHONPATH=python.
 """
@@ -68,6 +72,13 @@ def compare(critic, obs, ref_act, other_act, low, near):
     }
 
 
+def spread(critic, obs, grid):
+    """Per state, the range of Q1(s, a) over the actions of `grid` (act_dim 1)."""
+    q = np.stack([critic.query_safety(obs, np.full((len(obs), 1), g, dtype=np.float32))
+                  .value.astype(np.float64) for g in grid])
+    return q.max(axis=0) - q.min(axis=0)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("reference")
@@ -78,13 +89,20 @@ def main(argv=None):
     p.add_argument("--env-options", default="", help="auv_pool options")
     p.add_argument("--gamma", type=float, default=0.99,
                    help="the agents' discount, for the surrogate (0.99, the default's)")
+    p.add_argument("--grid", type=int, default=21,
+                   help="actions of [-1, 1] for the critic's spread (21)")
     p.add_argument("--csv", help="also write the rows here")
     p.add_argument("--label", help="a first CSV column, `other`, with this text")
     a = p.parse_args(argv)
     if a.episodes < 1 or a.near < 1:
         p.error("--episodes and --near take a positive count")
+    if a.grid < 2:
+        p.error("--grid takes at least 2 actions")
+    grid = np.linspace(-1.0, 1.0, a.grid)
 
     with cac.Agent.load(a.reference) as ref, cac.Agent.load(a.other) as other:
+        if ref.act_dim != 1 or other.act_dim != 1:
+            p.error("the agents must take one action (auv_pool's yaw rate)")
         obs, near, ref_collisions = drive(ref, a.env_options, a.seed, a.episodes, a.near)
         _, _, other_collisions = drive(other, a.env_options, a.seed, a.episodes, a.near)
         ref_act, other_act = actions(ref, obs), actions(other, obs)
@@ -99,6 +117,9 @@ def main(argv=None):
                    "collisions_other": other_collisions / a.episodes,
                    "mean_action_change": change})
             row.update(compare(critic, obs, ref_act, other_act, low, near))
+            s = spread(critic, obs, grid)
+            row.update({"action_spread": s.mean(), "lowest_tenth_spread": s[low].mean(),
+                        "near_collision_spread": s[near].mean() if near.any() else float("nan")})
             row["surrogate_j1_change"] = row["mean_difference"] / (1.0 - a.gamma)
             rows.append(row)
 
@@ -112,6 +133,9 @@ def main(argv=None):
               % (r["critic"], r["q1_reference"], r["q1_other"], r["surrogate_j1_change"],
                  r["lowest_tenth_reference"], r["lowest_tenth_difference"],
                  r["near_collision_reference"], r["near_collision_difference"]))
+        print("%-9s critic: spread over %d actions %.3f; lowest tenth %.3f; near collisions %.3f"
+              % (r["critic"], a.grid, r["action_spread"], r["lowest_tenth_spread"],
+                 r["near_collision_spread"]))
     if a.csv:
         with open(a.csv, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -6,7 +6,8 @@
    collisions.
 2. Against an untrained agent: the CSV's means equal those recomputed here state by state
    with single queries (cac_query_safety, not the batch call the script uses), and the
-   surrogate is the mean difference over 1 - gamma.
+   surrogate is the mean difference over 1 - gamma; the spread of each critic over the
+   action grid equals the range of single queries at every grid action.
 
     CAC_LIBRARY=build/libcac.so PYTHONPATH=python test_auv_policy_change.py
 """
@@ -44,7 +45,9 @@ def against_itself(work):
         for key in ("mean_difference", "lowest_tenth_difference", "surrogate_j1_change"):
             assert float(r[key]) == 0.0, (key, r)
         assert r["collisions_reference"] == r["collisions_other"], r
+        assert float(r["action_spread"]) > 0.0, r
         assert int(r["states"]) > 3, r
+    assert rows[0]["action_spread"] == rows[1]["action_spread"], rows
 
 
 def against_untrained(work):
@@ -52,7 +55,8 @@ def against_untrained(work):
     with cac.Agent(17, 1, "actor_hidden=16,16;critic_hidden=16,16", seed=9) as a:
         a.save(fresh)
     out = os.path.join(work, "fresh.csv")
-    assert tool.main([MODEL, fresh, "--episodes", "2", "--seed", "5", "--csv", out]) == 0
+    assert tool.main([MODEL, fresh, "--episodes", "2", "--seed", "5", "--grid", "5",
+                      "--csv", out]) == 0
     rows = {r["critic"]: r for r in read_rows(out)}
     with cac.Agent.load(MODEL) as ref, cac.Agent.load(fresh) as other:
         obs, _, _ = tool.drive(ref, "", 5, 2, 30)
@@ -69,6 +73,13 @@ def against_untrained(work):
             assert abs(got - mean) <= 1e-4 * (1 + abs(mean)), (name, got, mean)
             surrogate = float(rows[name]["surrogate_j1_change"])
             assert abs(surrogate - got / (1 - 0.99)) <= 1e-6 * (1 + abs(surrogate)), name
+            ranges = []
+            for o in obs:
+                q = [critic.query_safety(o, np.array([g], np.float32)).value
+                     for g in (-1.0, -0.5, 0.0, 0.5, 1.0)]
+                ranges.append(max(q) - min(q))
+            want, got = float(np.mean(ranges)), float(rows[name]["action_spread"])
+            assert abs(got - want) <= 1e-4 * (1 + want), (name, got, want)
 
 
 def main():
