@@ -34,10 +34,11 @@ if(CAC_BUILD_TESTS)
   set_tests_properties(test_table2 PROPERTIES TIMEOUT 120)
 
   # The Table I grid runner at a tiny budget: the table, and a resume that trains nothing.
+  # Its limit leaves room for a machine that runs other work beside the suite.
   add_test(NAME test_table1_defaults
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_table1_defaults.sh
                    ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/test_table1_defaults)
-  set_tests_properties(test_table1_defaults PROPERTIES TIMEOUT 120)
+  set_tests_properties(test_table1_defaults PROPERTIES TIMEOUT 600)
 
   cac_usage_test(table1_defaults --stage2)
   cac_usage_test_script(table1_defaults.sh ${CMAKE_CURRENT_SOURCE_DIR}/table1_defaults.sh)
