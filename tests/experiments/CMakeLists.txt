@@ -34,14 +34,17 @@ if(TARGET table2)
   endif()
 endif()
 
-# What the certificate sees of a change of policy (experiments/auv_policy_change.py) on the
-# shipped stage-1 agent, through the package; it needs numpy. Named py_* like the other Python
-# tests, so that scripts/sanitize.sh runs it with the sanitizer runtimes preloaded.
+# What the certificate sees of a change of policy (experiments/auv_policy_change.py) and
+# what one command changes (experiments/auv_action_effect.py) on the shipped stage-1 agent,
+# through the package; they need numpy. Named py_* like the other Python tests, so that
+# scripts/sanitize.sh runs them with the sanitizer runtimes preloaded.
 if(CAC_PYTEST_PYTHON)
-  add_test(NAME py_auv_policy_change
-           COMMAND ${CAC_PYTEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_auv_policy_change.py)
-  set_tests_properties(py_auv_policy_change PROPERTIES TIMEOUT 300 LABELS python
-                       ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
+  foreach(tool auv_policy_change auv_action_effect)
+    add_test(NAME py_${tool}
+             COMMAND ${CAC_PYTEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${tool}.py)
+    set_tests_properties(py_${tool} PROPERTIES TIMEOUT 300 LABELS python
+                         ENVIRONMENT "CAC_LIBRARY=$<TARGET_FILE:cac>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python")
+  endforeach()
 endif()
 
 cac_scale_test_timeouts()
