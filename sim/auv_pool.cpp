@@ -84,7 +84,10 @@ AuvPoolParams auv_pool_params(Options &o) {
              "auv_pool option 'barrier': '" + barrier + "' is not beams or clearance");
     p.clearance_barrier = barrier == "clearance";
     p.previous_scan = uint32_t(o.get_int("previous_scan", 0, 0, 1000));
-    p.max_steps = uint32_t(o.get_int("max_steps", 2000, 1, 1000000000));
+    p.action_repeat = uint32_t(o.get_int("action_repeat", 1, 1, 1000));
+    // The default episode lasts 2000 periods of dt whatever the repeat.
+    p.max_steps = uint32_t(
+        o.get_int("max_steps", (2000 + p.action_repeat - 1) / p.action_repeat, 1, 1000000000));
     p.max_layout_draws = uint32_t(o.get_int("max_layout_draws", 100000, 1, 100000000));
     // A start corner outside the pool or a goal square of no area would make reset loop.
     if (p.start_offset >= p.half_size)
@@ -191,10 +194,14 @@ void AuvPool::set_layout(const std::vector<Box2> &obstacles, double goal_x, doub
     set_state(s_);
 }
 
-void AuvPool::set_state(const AuvState &state) {
+void AuvPool::move_to(const AuvState &state) {
     s_ = state;
     world_.set_hull(s_.x, s_.y, s_.yaw);
     collided_ = world_.hull_collides();
+}
+
+void AuvPool::set_state(const AuvState &state) {
+    move_to(state);
     scan();
 }
 
@@ -332,11 +339,10 @@ void AuvPool::observe(float *obs, float *barrier, float *lyapunov) const {
     *lyapunov = float(ex * ex + ey * ey);
 }
 
-StepOutcome AuvPool::step(const float *action, float *next_obs, float *barrier, float *lyapunov) {
+AuvState AuvPool::advance(double yaw_rate_cmd) const {
     const AuvPoolParams &p = params_;
-    const double yaw_rate_cmd = p.max_yaw_rate * std::clamp(double(action[0]), -1.0, 1.0);
     // PD tracking of speed and yaw rate on the errors, the D term from the error's change
-    // over the step, then the acceleration limits.
+    // over the period, then the acceleration limits.
     const double ev = p.speed_ref - s_.speed, er = yaw_rate_cmd - s_.yaw_rate;
     const double accel = std::clamp(p.speed_kp * ev + p.speed_kd * (ev - s_.speed_error) / p.dt,
                                     -p.max_accel, p.max_accel);
@@ -351,15 +357,24 @@ StepOutcome AuvPool::step(const float *action, float *next_obs, float *barrier, 
     n.yaw = wrap_angle(n.yaw + n.yaw_rate * p.dt);
     n.x += n.speed * std::cos(n.yaw) * p.dt;
     n.y += n.speed * std::sin(n.yaw) * p.dt;
+    return n;
+}
+
+StepOutcome AuvPool::step(const float *action, float *next_obs, float *barrier, float *lyapunov) {
+    const AuvPoolParams &p = params_;
+    const double yaw_rate_cmd = p.max_yaw_rate * std::clamp(double(action[0]), -1.0, 1.0);
     push_past();
-    set_state(n);
+    StepOutcome out;
+    for (uint32_t k = 0; k < p.action_repeat; ++k) {
+        move_to(advance(yaw_rate_cmd));
+        const double ex = s_.x - goal_x_, ey = s_.y - goal_y_;  // in double, not the float l
+        out.collided = collided_;
+        out.goal_reached = !collided_ && ex * ex + ey * ey < p.goal_radius * p.goal_radius;
+        if (out.collided || out.goal_reached) break;
+    }
+    scan();
     ++steps_;
     observe(next_obs, barrier, lyapunov);
-
-    StepOutcome out;
-    out.collided = collided_;
-    const double ex = s_.x - goal_x_, ey = s_.y - goal_y_;  // in double, not the float l
-    out.goal_reached = !collided_ && ex * ex + ey * ey < p.goal_radius * p.goal_radius;
     out.terminated = out.collided || out.goal_reached;
     return out;
 }

@@ -51,8 +51,12 @@ struct AuvPoolParams {
     // the episode until there is one), so that obstacles that left the beams' spread stay in
     // view for a while (an ablation; 0, the paper's observation).
     uint32_t previous_scan = 0;
+    // One step holds its command for this many periods of dt, so that one decision of the
+    // policy can matter; the observation, barrier and Lyapunov value are those at the end,
+    // contact and the goal are checked at every period (1, the paper's).
+    uint32_t action_repeat = 1;
     double barrier_scale = 5.0;
-    uint32_t max_steps = 2000;
+    uint32_t max_steps = 2000;           // steps (decisions); by default 2000 periods of dt
     uint32_t max_layout_draws = 100000;  // rejection-sampling draws per obstacle
 };
 
@@ -111,6 +115,10 @@ class AuvPool : public Env {
     static constexpr size_t kStateHead = 14;  // the entries before the obstacles
 
     void scan();
+    // The vehicle to `state`, with the contact flag, without a new scan.
+    void move_to(const AuvState &state);
+    // One period dt of the PD tracking and the kinematics under the yaw-rate command.
+    AuvState advance(double yaw_rate_cmd) const;
     void check_state_values(const double *state) const;
     void check_obstacles(const double *state) const;
     // Moves the world to the obstacles and vehicle of `state`; false (and the world back

@@ -153,7 +153,11 @@
  *             about 0.6 m by default, so it needs safety_distance below that, e.g. 0.5, or
  *             every episode starts unsafe),
  *             previous_scan=0 (K > 0: the observation ends with the ranges / max_range of
- *             K steps before, the first scan until then; an ablation), max_steps=2000.
+ *             K steps before, the first scan until then; an ablation), action_repeat=1
+ *             (K > 1: a step holds its command for K periods of dt, stopping at the
+ *             period of a contact or the goal; observation, barrier and Lyapunov value are
+ *             those at its end; not the paper's), max_steps=2000 (steps; with
+ *             action_repeat=K the default is 2000 / K rounded up, the same duration).
  *             Observation (beams + 8, then beams more with previous_scan): ranges /
  *             max_range, yaw rate, world velocity / speed_ref (x, y), x / half_size,
  *             y / half_size, yaw / pi, goal x / half_size, goal y / half_size.
