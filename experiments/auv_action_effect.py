@@ -8,8 +8,9 @@
 AGENT drives N deterministic episodes on the layouts of seed S. From M of its states drawn
 at random, and from up to M of those within H steps of one of its collisions, the script
 restores the environment's state, holds each of K evenly spaced commands of [-1, 1] for k
-steps, lets AGENT drive on for up to T steps, and records whether the vehicle collided. A
-restored state steps the same bits again, so one rollout per command is exact.
+steps, lets AGENT drive on, and records whether the vehicle collided within T steps (the
+hold included). A restored state steps the same bits again, so one rollout per command is
+exact. Steps are the environment's: with auv_pool's action_repeat=R a step is R periods.
 
 For each hold length k and each group of states it reports the share of states whose
 outcome depends on the command (one collides, another does not) and, on those states, how
@@ -103,12 +104,14 @@ def main(argv=None):
         p.error("--episodes, --states, --near and --horizon take a positive count")
     if a.grid < 2:
         p.error("--grid takes at least 2 commands")
+    if a.seed < 0:
+        p.error("--seed takes a seed >= 0")
     try:
-        holds = [int(k) for k in a.hold.split(",")]
+        holds = sorted({int(k) for k in a.hold.split(",")})
     except ValueError:
         p.error("--hold takes a comma-separated list of step counts")
-    if not holds or min(holds) < 1:
-        p.error("--hold takes positive step counts")
+    if not holds or min(holds) < 1 or max(holds) > a.horizon:
+        p.error("--hold takes step counts from 1 to --horizon")
     commands = np.linspace(-1.0, 1.0, a.grid)
     rng = np.random.default_rng(a.seed)
 

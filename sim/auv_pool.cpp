@@ -108,6 +108,8 @@ AuvPool::AuvPool(const AuvPoolParams &params)
       beam_angles_(params.beams),
       ranges_(params.beams),
       past_(size_t(params.previous_scan) * params.beams) {
+    // A step of no periods would count steps while the vehicle stands still.
+    if (params.action_repeat < 1) fail(CAC_ERR_INVALID_ARG, "auv_pool: action_repeat must be >= 1");
     const double spread = params.beam_spread_deg * kPi / 180.0;
     for (uint32_t k = 0; k < params.beams; ++k)
         beam_angles_[k] = params.beams == 1 ? 0.0 : -0.5 * spread + spread * k / (params.beams - 1);

@@ -53,10 +53,13 @@ struct AuvPoolParams {
     uint32_t previous_scan = 0;
     // One step holds its command for this many periods of dt, so that one decision of the
     // policy can matter; the observation, barrier and Lyapunov value are those at the end,
-    // contact and the goal are checked at every period (1, the paper's).
+    // contact and the goal are checked at every period (1, the paper's). previous_scan
+    // counts steps, so it then looks back K * action_repeat periods.
     uint32_t action_repeat = 1;
     double barrier_scale = 5.0;
-    uint32_t max_steps = 2000;           // steps (decisions); by default 2000 periods of dt
+    // Steps (decisions). auv_pool_params' default is 2000 / action_repeat rounded up; a host
+    // that fills these fields itself sets it.
+    uint32_t max_steps = 2000;
     uint32_t max_layout_draws = 100000;  // rejection-sampling draws per obstacle
 };
 

@@ -155,9 +155,11 @@
  *             previous_scan=0 (K > 0: the observation ends with the ranges / max_range of
  *             K steps before, the first scan until then; an ablation), action_repeat=1
  *             (K > 1: a step holds its command for K periods of dt, stopping at the
- *             period of a contact or the goal; observation, barrier and Lyapunov value are
- *             those at its end; not the paper's), max_steps=2000 (steps; with
- *             action_repeat=K the default is 2000 / K rounded up, the same duration).
+ *             period of a contact or the goal; observation, barrier and Lyapunov value,
+ *             and so r1 and the safe rate, are those at its end; previous_scan and gamma
+ *             count steps; an agent file does not record K; not the paper's),
+ *             max_steps=2000 (steps; with action_repeat=K the default is 2000 / K rounded
+ *             up, about the same duration).
  *             Observation (beams + 8, then beams more with previous_scan): ranges /
  *             max_range, yaw rate, world velocity / speed_ref (x, y), x / half_size,
  *             y / half_size, yaw / pi, goal x / half_size, goal y / half_size.

@@ -90,9 +90,13 @@ def rows_against_rollouts(work):
         assert abs(float(s["dependent_share"]) - len(dependent) / len(mine)) < 1e-12, s
         everything = sum(int(r["collisions"]) == 3 for r in mine) / len(mine)
         assert abs(float(s["all_collide_share"]) - everything) < 1e-12, s
+        spread = np.mean([float(r["critic_spread"]) for r in mine])
+        assert abs(float(s["critic_spread"]) - spread) < 1e-9, s
         if dependent:
             avoid = np.mean([r["critic_pick_collides"] == "False" for r in dependent])
             assert abs(float(s["critic_avoids"]) - avoid) < 1e-12, s
+            blind = np.mean([1 - int(r["collisions"]) / 3 for r in dependent])
+            assert abs(float(s["blind_pick_avoids"]) - blind) < 1e-12, s
 
 
 def main():

@@ -59,7 +59,7 @@ def against_untrained(work):
                       "--csv", out]) == 0
     rows = {r["critic"]: r for r in read_rows(out)}
     with cac.Agent.load(MODEL) as ref, cac.Agent.load(fresh) as other:
-        obs, _, _ = tool.drive(ref, "", 5, 2, 30)
+        obs, near, _ = tool.drive(ref, "", 5, 2, 30)
         assert len(obs) == int(rows["reference"]["states"])
         ref_act, other_act = tool.actions(ref, obs), tool.actions(other, obs)
         change = np.abs(other_act - ref_act).mean()
@@ -78,8 +78,16 @@ def against_untrained(work):
                 q = [critic.query_safety(o, np.array([g], np.float32)).value
                      for g in (-1.0, -0.5, 0.0, 0.5, 1.0)]
                 ranges.append(max(q) - min(q))
-            want, got = float(np.mean(ranges)), float(rows[name]["action_spread"])
-            assert abs(got - want) <= 1e-4 * (1 + want), (name, got, want)
+            ranges = np.array(ranges)
+            q_ref = critic.query_safety(obs, ref_act).value  # the tool's order of states
+            low = np.argsort(q_ref)[: max(1, len(q_ref) // 10)]
+            for key, want in (("action_spread", ranges.mean()),
+                              ("lowest_tenth_spread", ranges[low].mean()),
+                              ("near_collision_spread", ranges[near].mean() if near.any()
+                               else float("nan"))):
+                got = float(rows[name][key])
+                assert (np.isnan(want) and np.isnan(got)) or \
+                    abs(got - want) <= 1e-4 * (1 + abs(want)), (name, key, got, want)
 
 
 def main():

@@ -1,5 +1,6 @@
 // auv_pool's action_repeat: one step holds its command for K periods of dt, exactly as K
-// steps of the paper's environment would, and stops at the period of a contact or the goal.
+// steps of the paper's environment would (without previous_scan, which counts steps), and
+// stops at the period of a contact or the goal.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -121,6 +122,7 @@ TEST(AuvActionRepeat, StopsAtThePeriodOfTheGoal) {
         ++steps;
         ASSERT_LT(steps, 500);
     } while (!outk.terminated);
+    ASSERT_NE(periods % int(K), 0) << "the goal should fall inside a held step";
     EXPECT_TRUE(out.goal_reached);
     EXPECT_TRUE(outk.goal_reached);
     EXPECT_EQ(steps, (periods + int(K) - 1) / int(K));
@@ -138,6 +140,8 @@ TEST(AuvActionRepeat, OptionsKeepTheEpisodesDurationByDefault) {
     EXPECT_EQ(params("action_repeat=10").max_steps, 200u);
     EXPECT_EQ(params("action_repeat=3").max_steps, 667u);  // rounded up
     EXPECT_EQ(params("action_repeat=10;max_steps=50").max_steps, 50u);
+    AuvPoolParams none = params_with_repeat(0, 0);  // a host filling the fields itself
+    EXPECT_THROW(AuvPool{none}, Error);
     for (const char *bad : {"action_repeat=0", "action_repeat=-2", "action_repeat=1.5"}) {
         try {
             params(bad);
