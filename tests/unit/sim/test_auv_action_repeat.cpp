@@ -68,38 +68,39 @@ TEST(AuvActionRepeat, OneStepIsKStepsOfThePapersEnvironment) {
     }
 }
 
+// Steps `env` under the constant command `a` until the episode ends; the number of steps,
+// with the last outcome, observation and barrier.
+struct Ending {
+    int steps = 0;
+    StepOutcome out;
+    std::vector<float> obs;
+    float barrier = 0, lyapunov = 0;
+};
+
+Ending run_to_end(AuvPool &env, float a) {
+    Ending e;
+    e.obs.resize(env.obs_dim());
+    do {
+        e.out = env.step(&a, e.obs.data(), &e.barrier, &e.lyapunov);
+        ++e.steps;
+    } while (!e.out.terminated && e.steps < 500);
+    return e;
+}
+
 TEST(AuvActionRepeat, StopsAtThePeriodOfTheContact) {
     const uint32_t K = 7;
     AuvPool one(params_with_repeat(1, 1)), held(params_with_repeat(K, 1));
     place(one, 1.5, 4, 4);  // straight into the cube
     place(held, 1.5, 4, 4);
-    std::vector<float> o(one.obs_dim());
-    float h, l;
-    const float a = 0;
-    int periods = 0;
-    StepOutcome out;
-    do {
-        out = one.step(&a, o.data(), &h, &l);
-        ++periods;
-        ASSERT_LT(periods, 200);
-    } while (!out.terminated);
-    ASSERT_TRUE(out.collided);
-    ASSERT_NE(periods % int(K), 0) << "the contact should fall inside a held step";
-    int steps = 0;
-    StepOutcome outk;
-    std::vector<float> ok(held.obs_dim());
-    float hk, lk;
-    do {
-        outk = held.step(&a, ok.data(), &hk, &lk);
-        ++steps;
-        ASSERT_LT(steps, 200);
-    } while (!outk.terminated);
-    EXPECT_TRUE(outk.collided);
-    EXPECT_EQ(steps, (periods + int(K) - 1) / int(K));
+    const Ending e1 = run_to_end(one, 0), ek = run_to_end(held, 0);
+    ASSERT_TRUE(e1.out.collided);
+    ASSERT_NE(e1.steps % int(K), 0) << "the contact should fall inside a held step";
+    EXPECT_TRUE(ek.out.collided);
+    EXPECT_EQ(ek.steps, (e1.steps + int(K) - 1) / int(K));
     expect_same_state(one.state(), held.state(), "at the contact");
-    EXPECT_EQ(o, ok);
-    EXPECT_EQ(h, hk);
-    EXPECT_LT(hk, 0.0f);
+    EXPECT_EQ(e1.obs, ek.obs);
+    EXPECT_EQ(e1.barrier, ek.barrier);
+    EXPECT_LT(ek.barrier, 0.0f);
 }
 
 TEST(AuvActionRepeat, StopsAtThePeriodOfTheGoal) {
@@ -107,27 +108,13 @@ TEST(AuvActionRepeat, StopsAtThePeriodOfTheGoal) {
     AuvPool one(params_with_repeat(1, 1)), held(params_with_repeat(K, 1));
     place(one, 20, -1, 0);  // the goal straight ahead, 3 m away
     place(held, 20, -1, 0);
-    std::vector<float> o(one.obs_dim()), ok(held.obs_dim());
-    float h, l, hk, lk;
-    const float a = 0;
-    int periods = 0, steps = 0;
-    StepOutcome out, outk;
-    do {
-        out = one.step(&a, o.data(), &h, &l);
-        ++periods;
-        ASSERT_LT(periods, 500);
-    } while (!out.terminated);
-    do {
-        outk = held.step(&a, ok.data(), &hk, &lk);
-        ++steps;
-        ASSERT_LT(steps, 500);
-    } while (!outk.terminated);
-    ASSERT_NE(periods % int(K), 0) << "the goal should fall inside a held step";
-    EXPECT_TRUE(out.goal_reached);
-    EXPECT_TRUE(outk.goal_reached);
-    EXPECT_EQ(steps, (periods + int(K) - 1) / int(K));
+    const Ending e1 = run_to_end(one, 0), ek = run_to_end(held, 0);
+    ASSERT_TRUE(e1.out.goal_reached);
+    ASSERT_NE(e1.steps % int(K), 0) << "the goal should fall inside a held step";
+    EXPECT_TRUE(ek.out.goal_reached);
+    EXPECT_EQ(ek.steps, (e1.steps + int(K) - 1) / int(K));
     expect_same_state(one.state(), held.state(), "at the goal");
-    EXPECT_EQ(l, lk);
+    EXPECT_EQ(e1.lyapunov, ek.lyapunov);
 }
 
 TEST(AuvActionRepeat, OptionsKeepTheEpisodesDurationByDefault) {
