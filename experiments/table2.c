@@ -20,7 +20,8 @@
  * critics 3x256 and actor 2x256. Every C steps (default 20000) the agent is saved to
  * DIR/V.ckpt.cac (atomically); a rerun resumes from it (with a fresh episode: the
  * environment's state is not in the checkpoint). The result goes to DIR/V.result (one CSV
- * line), the agent to DIR/V.final.cac.
+ * line, its last field the --env-options text), the agent to DIR/V.final.cac. A stage-2
+ * variant refuses --env-options other than those of DIR/stage1.result.
  * --report writes DIR/table2.md and DIR/table2.csv from the results present.
  * Gradient steps: the agent takes one after every K-th environment step (steps_per_update=K,
  * --steps-per-update, default 4, set when stage 1 or a trade-off agent is created; the stage-2
@@ -58,6 +59,9 @@
 
 #include "../examples/example_util.h"
 #include "cac/cac.h"
+
+/* The result line keeps --env-options whole within its 1024 bytes. */
+enum { kMaxEnvOptions = 512 };
 
 static const char *kNetworks = "critic_hidden=256,256,256;actor_hidden=256,256";
 
@@ -154,6 +158,40 @@ static int commit_metrics(FILE *part, const char *metrics_path) {
     /* Empty it for the next chunk. */
     if (!freopen(NULL, "w+", part)) rc = 1;
     return rc;
+}
+
+/* ---- result lines ---- */
+
+/* Splits off a result line's last field, the environment options, when the line has one
+ * (14 or 21 fields; a line of an older runner has 13 or 20 and counts as the default
+ * environment): *env points into line, and line keeps the fields before it. */
+static void split_env_field(char *line, const char **env) {
+    line[strcspn(line, "\r\n")] = 0;
+    int fields = 1;
+    for (const char *p = line; *p; ++p) fields += *p == ',';
+    *env = "";
+    if (fields != 14 && fields != 21) return;
+    char *last = strrchr(line, ',');
+    *last = 0;
+    *env = last + 1;
+}
+
+/* A stage-2 variant runs in stage 1's environment: --env-options as written in stage 1's
+ * result line, when it is there. */
+static int check_stage1_env(const run_config *c) {
+    char path[1024], line[1024];
+    path_of(path, sizeof path, c->dir, "stage1", ".result");
+    FILE *f = fopen(path, "rb");
+    if (!f) return 0;
+    const int got = fgets(line, sizeof line, f) != NULL;
+    fclose(f);
+    const char *env;
+    if (!got) return 0;
+    split_env_field(line, &env);
+    if (!strcmp(env, c->env_options)) return 0;
+    fprintf(stderr, "table2: --env-options '%s' is not stage 1's '%s' (%s)\n", c->env_options, env,
+            path);
+    return 1;
 }
 
 /* The agent to continue: the checkpoint if there is one, else a new agent (stage 1 and
@@ -305,7 +343,8 @@ static int run_variant(const run_config *c, const variant *v) {
     FILE *part = NULL;
     selection sel = {0};
     cac_train_stats st;
-    if (start_agent(c, v, &agent, &offset) || check(cac_agent_stats(agent, &st), "cac_agent_stats"))
+    if ((v->stage == 2 && check_stage1_env(c)) || start_agent(c, v, &agent, &offset) ||
+        check(cac_agent_stats(agent, &st), "cac_agent_stats"))
         goto done;
     const int resumed = st.env_steps > offset;
     /* A resumed run appends to its curve: other columns are refused before anything changes. */
@@ -350,13 +389,15 @@ static int run_variant(const run_config *c, const variant *v) {
         check(cac_agent_save(agent, final_path), "saving the final agent"))
         goto done;
     /* name,label,steps,seed,eval_seed,episodes,success,collision,safe,mean_success_length,
-     * mean_length,initial_certificate,train_seconds_this_run[,the selected snapshot] */
+     * mean_length,initial_certificate,train_seconds_this_run[,the selected snapshot],
+     * env_options */
     snprintf(line, sizeof line, "%s,%s,%llu,%llu,%llu,%u,%.4f,%.4f,%.4f,%.1f,%.1f,%.4f,%.0f",
              v->name, v->label, c->steps, c->seed, c->eval_seed, r.episodes, r.goal_rate,
              r.collision_rate, r.safe_rate, r.mean_success_length, r.mean_length,
              r.mean_initial_certificate, train_seconds);
     if (sel.have && evaluate_selected(c, v, best_path, offset, line, sizeof line)) goto done;
-    strncat(line, "\n", sizeof line - strlen(line) - 1);
+    const size_t n = strlen(line);
+    snprintf(line + n, sizeof line - n, ",%s\n", c->env_options);
     if (write_atomic("table2", result_path, line)) goto done;
     printf("[%s] done: success %.0f%%  collision %.0f%%  mean successful length %.0f  (%.0f s)\n",
            v->name, 100 * r.goal_rate, 100 * r.collision_rate, r.mean_success_length,
@@ -390,12 +431,13 @@ static int report(const run_config *c) {
                            "variant,label,steps,seed,eval_seed,episodes,success,collision,safe,"
                            "mean_success_length,mean_length,initial_certificate,train_seconds,"
                            "validation_seed,validation_episodes,selected_step,selected_success,"
-                           "selected_collision,selected_safe,selected_mean_success_length\n");
+                           "selected_collision,selected_safe,selected_mean_success_length,"
+                           "env_options\n");
     nm += (size_t)snprintf(md + nm, sizeof md - nm,
                            "| variant | success | collision | length | selected at step | "
                            "success | collision | length | steps per stage | train seed | "
-                           "eval seed | validation seed | episodes |\n"
-                           "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+                           "eval seed | validation seed | episodes | env options |\n"
+                           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     int found = 0;
     for (int i = 0; i < kNumVariants; ++i) {
         path_of(path, sizeof path, c->dir, kVariants[i].name, ".result");
@@ -407,11 +449,13 @@ static int report(const run_config *c) {
         double success, collision, safe, slen, mlen, cert, secs;
         double sel_success = 0, sel_collision = 0, sel_safe = 0, sel_slen = 0;
         int used = 0;
+        const char *env = "";
+        const int got = fgets(line, sizeof line, f) != NULL;
+        if (got) split_env_field(line, &env);
         const int ok =
-            fgets(line, sizeof line, f) != NULL &&
-            sscanf(line, "%63[^,],%63[^,],%llu,%llu,%llu,%u,%lf,%lf,%lf,%lf,%lf,%lf,%lf%n", name,
-                   label, &steps, &seed, &eval_seed, &episodes, &success, &collision, &safe, &slen,
-                   &mlen, &cert, &secs, &used) == 13;
+            got && sscanf(line, "%63[^,],%63[^,],%llu,%llu,%llu,%u,%lf,%lf,%lf,%lf,%lf,%lf,%lf%n",
+                          name, label, &steps, &seed, &eval_seed, &episodes, &success, &collision,
+                          &safe, &slen, &mlen, &cert, &secs, &used) == 13;
         fclose(f);
         if (!ok) {
             fprintf(stderr, "table2: %s is not a result line\n", path);
@@ -421,9 +465,8 @@ static int report(const run_config *c) {
             sscanf(line + used, ",%llu,%u,%llu,%lf,%lf,%lf,%lf", &vseed, &vepisodes, &sel_step,
                    &sel_success, &sel_collision, &sel_safe, &sel_slen) == 7;
         ++found;
-        line[strcspn(line, "\r\n")] = 0;
-        nc +=
-            (size_t)snprintf(csv + nc, sizeof csv - nc, "%s%s\n", line, selected ? "" : ",,,,,,,");
+        nc += (size_t)snprintf(csv + nc, sizeof csv - nc, "%s%s,%s\n", line,
+                               selected ? "" : ",,,,,,,", env);
         char length[32], sel[160], vs[32];
         format_length(length, sizeof length, success, slen);
         if (selected) {
@@ -438,8 +481,9 @@ static int report(const run_config *c) {
         }
         nm += (size_t)snprintf(
             md + nm, sizeof md - nm,
-            "| %s | %.0f%% | %.0f%% | %s | %s | %llu | %llu | %llu | %s | %u |\n", label,
-            100 * success, 100 * collision, length, sel, steps, seed, eval_seed, vs, episodes);
+            "| %s | %.0f%% | %.0f%% | %s | %s | %llu | %llu | %llu | %s | %u | %s |\n", label,
+            100 * success, 100 * collision, length, sel, steps, seed, eval_seed, vs, episodes,
+            *env ? env : "-");
     }
     if (!found) {
         fprintf(stderr, "table2: no results in %s\n", c->dir);
@@ -531,6 +575,14 @@ int main(int argc, char **argv) {
                 break;
             case 'E':
                 c.env_options = optarg;
+                /* The result line is CSV and keeps the text as its last field. */
+                if (strpbrk(optarg, ",\r\n") || strlen(optarg) > kMaxEnvOptions) {
+                    fprintf(stderr,
+                            "%s: --env-options: at most %d characters, no commas or line "
+                            "breaks (%s)\n",
+                            prog, kMaxEnvOptions, optarg);
+                    return EXIT_USAGE;
+                }
                 break;
             case '2':
                 c.stage2_options = optarg;

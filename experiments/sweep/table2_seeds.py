@@ -61,7 +61,8 @@ PAPER = {
     "cac": (86, 11, 625),
 }
 PAPER_STEPS = 5000000
-# table2.c's result line: the first 13 always, the last 7 with a selected snapshot.
+# table2.c's result line: the first 13 always, the next 7 with a selected snapshot, then the
+# environment options (absent from lines of runners before 0.3: the default environment).
 FIELDS = ("variant", "label", "steps", "seed", "eval_seed", "episodes", "success", "collision",
           "safe", "mean_success_length", "mean_length", "initial_certificate", "train_seconds",
           "validation_seed", "validation_episodes", "selected_step", "selected_success",
@@ -128,9 +129,11 @@ def interval(values, level=0.95):
 
 
 def parse_result(line, path):
-    f = line.strip().split(",")
-    if len(f) not in (13, 20):
-        raise ValueError("%s: %d fields, not a table2 result line (13 or 20)" % (path, len(f)))
+    f = line.rstrip("\r\n").split(",")
+    if len(f) not in (13, 14, 20, 21):
+        raise ValueError("%s: %d fields, not a table2 result line (13, 14, 20 or 21)"
+                         % (path, len(f)))
+    env = f.pop() if len(f) in (14, 21) else ""
     r = dict(zip(FIELDS, f))
     for k in ("steps", "seed", "eval_seed", "episodes", "validation_seed", "validation_episodes",
               "selected_step"):
@@ -140,6 +143,7 @@ def parse_result(line, path):
         if k in r:
             r[k] = float(r[k])
     r["selected"] = len(f) == 20
+    r["env_options"] = env
     return r
 
 
@@ -197,7 +201,8 @@ def load_per_seed(path):
             if missing:
                 raise ValueError("%s: a row without %s" % (path, ", ".join(missing)))
             fields = [x[k] for k in FIELDS]
-            r = parse_result(",".join(fields if x["selected_step"] else fields[:13]), path)
+            fields = fields if x["selected_step"] else fields[:13]
+            r = parse_result(",".join(fields + [x.get("env_options") or ""]), path)
             r["folder"] = x["folder"]
             r["steps_per_update"] = int(x["steps_per_update"]) if x["steps_per_update"] else None
             r["stage1_steps"] = int(x["stage1_steps"]) if x["stage1_steps"] else None
@@ -249,9 +254,10 @@ def parse_rule(path):
 
 
 def group_key(r):
-    """What makes rows one table row: the variant, its budget and its evaluation."""
+    """What makes rows one table row: the variant, its budget, its evaluation and its
+    environment."""
     return (r["variant"], r["steps"], r["stage1_steps"], r["steps_per_update"], r["eval_seed"],
-            r["episodes"])
+            r["episodes"], r["env_options"])
 
 
 def summarize(rows):
@@ -261,14 +267,15 @@ def summarize(rows):
         groups.setdefault(group_key(r), []).append(r)
     out = []
     rank = {v: i for i, v in enumerate(ORDER)}
-    for key in sorted(groups, key=lambda k: (rank.get(k[0], 99), k[0], k[1], k[2] or 0)):
+    for key in sorted(groups, key=lambda k: (rank.get(k[0], 99), k[0], k[1], k[2] or 0, k[6])):
         g = sorted(groups[key], key=lambda r: r["seed"])
         v = key[0]
         sel = [r for r in g if r["selected"]]
         spu = key[3]
         e = {"variant": v, "label": g[0]["label"], "steps": key[1], "stage1_steps": key[2],
              "steps_per_update": spu, "gradient_steps": key[1] // spu if spu else None,
-             "eval_seed": key[4], "episodes": key[5], "seeds": [r["seed"] for r in g],
+             "eval_seed": key[4], "episodes": key[5], "env_options": key[6],
+             "seeds": [r["seed"] for r in g],
              "rows": g,
              "success": interval([r["success"] for r in g]),
              "collision": interval([r["collision"] for r in g]),
@@ -303,6 +310,11 @@ def budget(e):
     if e["stage1_steps"] is not None:
         s += ", after stage 1's " + one(e["stage1_steps"])
     return s
+
+
+def row_label(e):
+    """The variant's label, with its environment options when it has any."""
+    return e["label"] + (" (env: %s)" % e["env_options"] if e["env_options"] else "")
 
 
 def layouts(e):
@@ -345,7 +357,7 @@ def markdown(folder_name, summary, rules, earlier=()):
         length = "n/a" if ln["mean"] is None else "%.0f (%d seed%s)" % (
             ln["mean"], ln["n"], "" if ln["n"] == 1 else "s")
         w("| %s | %s | %d | %s | %s | %s | %s | %s | %s | %s |\n" % (
-            e["label"], budget(e), len(e["rows"]), pm(e["success"]), pm(e["collision"]), length,
+            row_label(e), budget(e), len(e["rows"]), pm(e["success"]), pm(e["collision"]), length,
             per, pm(e["selected_success"]), pm(e["selected_collision"]), paper_cell(e["paper"])))
     for name, r in rules:
         length = "n/a" if r["mean_success_length"] is None else "%.0f" % r["mean_success_length"]
@@ -369,7 +381,7 @@ for _k in ("success", "collision"):
 SUMMARY_COLUMNS += ["mean_success_length", "length_seeds", "selected_seeds",
                     "selected_success_mean", "selected_success_half", "selected_collision_mean",
                     "selected_collision_half", "paper_success", "paper_collision", "paper_length",
-                    "paper_steps"]
+                    "paper_steps", "env_options"]
 
 
 def summary_csv(summary, rules):
@@ -389,7 +401,7 @@ def summary_csv(summary, rules):
                 f4(e["selected_success"]["mean"]), f4(e["selected_success"]["half"]),
                 f4(e["selected_collision"]["mean"]), f4(e["selected_collision"]["half"]),
                 f4(None if p[0] is None else p[0] / 100), f4(None if p[1] is None else p[1] / 100),
-                "" if p[2] is None else p[2], PAPER_STEPS if e["paper"] else ""]
+                "" if p[2] is None else p[2], PAPER_STEPS if e["paper"] else "", e["env_options"]]
         w.writerow(row)
     for name, r in rules:
         row = {k: "" for k in SUMMARY_COLUMNS}
@@ -405,7 +417,8 @@ def summary_csv(summary, rules):
 def per_seed_csv(rows):
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(["folder"] + list(FIELDS) + ["steps_per_update", "gradient_steps", "stage1_steps"])
+    w.writerow(["folder"] + list(FIELDS) +
+               ["steps_per_update", "gradient_steps", "stage1_steps", "env_options"])
     rank = {v: i for i, v in enumerate(ORDER)}
     for r in sorted(rows, key=lambda r: (rank.get(r["variant"], 99), r["seed"])):
         vals = []
@@ -416,7 +429,7 @@ def per_seed_csv(rows):
                          else "%.1f" % v) if isinstance(v, float) else v)
         spu = r["steps_per_update"]
         w.writerow([r["folder"]] + vals + [spu or "", r["steps"] // spu if spu else "",
-                                           r["stage1_steps"] or ""])
+                                           r["stage1_steps"] or "", r["env_options"]])
     return out.getvalue()
 
 
@@ -446,21 +459,24 @@ def same_budget(ea, eb):
 def paired(summary, a, b):
     """A - B seed by seed on the seeds both have, from summarize()'s entries: the differences
     of success and collision (fractions) and their intervals. ValueError unless each variant
-    is one table row with one result per seed, and the two rows share the budget (or one is
-    the stage 1 the other continued) and the evaluation layouts."""
+    is one table row with one result per seed, and the two rows share the environment, the
+    budget (or one is the stage 1 the other continued) and the evaluation layouts."""
     entry = {}
     for v in (a, b):
         es = [e for e in summary if e["variant"] == v]
         if not es:
             raise ValueError("--paired %s,%s: no rows of %s" % (a, b, v))
         if len(es) > 1:
-            raise ValueError("--paired %s,%s: %s is in more than one table row (its budgets or "
-                             "evaluation layouts differ)" % (a, b, v))
+            raise ValueError("--paired %s,%s: %s is in more than one table row (its budgets, "
+                             "environments or evaluation layouts differ)" % (a, b, v))
         if len(es[0]["seeds"]) != len(set(es[0]["seeds"])):
             raise ValueError("--paired %s,%s: %s has more than one result of a seed"
                              % (a, b, v))
         entry[v] = es[0]
     ea, eb = entry[a], entry[b]
+    if ea["env_options"] != eb["env_options"]:
+        raise ValueError("--paired %s,%s: different environments (%s: %r; %s: %r)"
+                         % (a, b, a, ea["env_options"], b, eb["env_options"]))
     if not same_budget(ea, eb):
         raise ValueError("--paired %s,%s: different budgets (%s: %s; %s: %s)"
                          % (a, b, a, budget(ea), b, budget(eb)))
@@ -590,7 +606,7 @@ def main(argv=None):
     rows_of = collections.Counter(e["variant"] for e in summary)
     for v in sorted(v for v, n in rows_of.items() if n > 1):
         print("table2_seeds: %s is in rows of different budgets (steps, stage 1's steps or "
-              "steps per update); a stage-2 folder without its stage1.result has no stage-1 "
+              "steps per update) or environments; a stage-2 folder without its stage1.result has no stage-1 "
               "budget" % v, file=sys.stderr)
     prefix = a.out or os.path.join(dir_, "table2_seeds")
     md = markdown(os.path.basename(dir_), summary, rules, earlier) + paired_markdown(pairs)

@@ -334,7 +334,8 @@ def main(argv=None):
                    os.path.abspath(a.pursuit_agent)]
             baselines.append(("pursuit", cmd, os.path.join(dir_, "pursuit.txt")))
         elif env_options:
-            print("table2_sweep: no pursuit baseline: shield_auv takes no --env-options")
+            print("table2_sweep: no pursuit baseline: shield_auv's certificate (%s) is of the "
+                  "default environment" % a.pursuit_agent)
 
     signal.signal(signal.SIGTERM, _interrupt)
     from distributed import Client, LocalCluster, as_completed

@@ -48,7 +48,8 @@ for v in stage1 cac to0.5; do
     [[ $(grep -c "^\[$v\] validation at \(150\|300\) steps" "$out") -eq 2 ]] ||
         fail "$v was not validated at both checkpoints"
     [[ -f "$dir/$v.best.cac" ]] || fail "$v kept no snapshot"
-    awk -F, 'NF != 20 || $14 != 2001 || $15 != 2 || ($16 != 150 && $16 != 300) { exit 1 }' \
+    awk -F, 'NF != 21 || $14 != 2001 || $15 != 2 || ($16 != 150 && $16 != 300) || $21 != "" {
+             exit 1 }' \
         "$dir/$v.result" || fail "$v's result has no selected snapshot: $(cat "$dir/$v.result")"
 done
 # Agents made by the runner take a gradient step after every 4th environment step unless told
@@ -75,7 +76,7 @@ grep -q "^| CAC | " "$dir/table2.md" || fail "no CAC row in table2.md"
 grep -q "^| stage 1 only | " "$dir/table2.md" || fail "no stage-1 row in table2.md"
 grep -q "^| T-O(0.5) | " "$dir/table2.md" || fail "no T-O(0.5) row in table2.md"
 grep -q "selected at step" "$dir/table2.md" || fail "no selected-snapshot columns in table2.md"
-awk -F, 'NF != 20 { exit 1 }' "$dir/table2.csv" || fail "table2.csv rows are not 20 fields"
+awk -F, 'NF != 21 { exit 1 }' "$dir/table2.csv" || fail "table2.csv rows are not 21 fields"
 ls "$dir"/*.tmp 2>/dev/null && fail "temporary files left behind"
 
 # Resume: drop the result, ask for more steps; training continues from the checkpoint.
@@ -121,7 +122,7 @@ run_in "$dir/novalid" --validation-episodes 0 --variant stage1 --steps 300 >"$di
 cmp -s "$dir/novalid/stage1.final.cac" "$dir/stage1.final.cac" ||
     fail "validating changed what stage 1 trained"
 [[ ! -f "$dir/novalid/stage1.best.cac" ]] || fail "a snapshot kept with selection off"
-awk -F, 'NF != 13 { exit 1 }' "$dir/novalid/stage1.result" || fail "selection off: 13 fields"
+awk -F, 'NF != 14 { exit 1 }' "$dir/novalid/stage1.result" || fail "selection off: 14 fields"
 "$bin" --dir "$dir/novalid" --report >/dev/null
 grep -q "^| stage 1 only | .* | - | - | - | - | " "$dir/novalid/table2.md" ||
     fail "a result without selection is not shown as -"
@@ -175,6 +176,28 @@ run_in "$dir/stale" --variant stage1 --steps 150 >"$dir/stale.out"
 grep -q "best snapshot so far" "$dir/stale.out" && fail "a fresh run used an old snapshot"
 grep -q "validation at 150 steps: .*(kept)" "$dir/stale.out" || fail "the first was not kept"
 [[ $(cut -d, -f16 "$dir/stale/stage1.result") == 150 ]] || fail "the fresh run names another step"
+
+# The environment options end the result line and get a column of the report; a stage 2
+# in another environment than its stage 1 is refused before it trains, naming both.
+mkdir -p "$dir/env"
+run_in "$dir/env" --variant stage1 --steps 150 --env-options "action_repeat=2" >/dev/null
+awk -F, 'NF != 21 || $21 != "action_repeat=2" { exit 1 }' "$dir/env/stage1.result" ||
+    fail "the result does not end with the env options: $(cat "$dir/env/stage1.result")"
+"$bin" --dir "$dir/env" --report >/dev/null
+grep -q "^| stage 1 only | .* | action_repeat=2 |$" "$dir/env/table2.md" ||
+    fail "no env options column in table2.md"
+awk -F, 'NR > 1 && (NF != 21 || $21 != "action_repeat=2") { exit 1 }' "$dir/env/table2.csv" ||
+    fail "table2.csv does not end with the env options"
+if run_in "$dir/env" --variant cac --steps 150 >/dev/null 2>"$dir/err_env.txt"; then
+    fail "a stage 2 ran in another environment than its stage 1"
+fi
+grep -q "env-options '' is not stage 1's 'action_repeat=2'" "$dir/err_env.txt" ||
+    fail "the refusal does not name both: $(cat "$dir/err_env.txt")"
+[[ ! -e "$dir/env/cac.ckpt.cac" ]] || fail "the refused stage 2 saved a checkpoint"
+if run --variant stage1 --env-options "a=1,b=2" 2>"$dir/err_comma.txt" >/dev/null; then
+    fail "a comma in --env-options accepted"
+fi
+grep -q "env-options" "$dir/err_comma.txt" || fail "the message does not name --env-options"
 
 # Bad use is refused with a message.
 if "$bin" --dir "$dir" --variant bogus 2>"$dir/err.txt"; then fail "unknown variant accepted"; fi

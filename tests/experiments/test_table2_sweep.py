@@ -13,7 +13,8 @@ budget: 2 seeds x 5 variants, 2000 environment steps per variant.
 3. Once more: every task says "already done" and no file changes.
 4. The aggregator's means and 95% intervals against a computation by hand on the same
    result lines, and on hand-written ones with known answers (three seeds, the rules'
-   output files); its paired differences (--paired) the same way, and the pairs it refuses.
+   output files); its paired differences (--paired) the same way, and the pairs it refuses;
+   rows of another environment kept apart.
 5. The scripts' list of variants (experiments/sweep/table2_variants.py) names the same
    variants as `table2 --help`, and the same ones that continue a stage 1.
 
@@ -191,7 +192,8 @@ def run_sweep(table2, work):
             for ext in (".result", ".final.cac", ".log"):
                 check(os.path.exists(base + ext), "%s%s is missing" % (base, ext))
             f = read_fields(base + ".result")
-            check(len(f) == 13, "%s.result: %d fields, not 13 (no selection)" % (base, len(f)))
+            check(len(f) == 14 and f[13] == "",
+                  "%s.result: %d fields, not 13 (no selection) and no env options" % (base, len(f)))
             check(f[0] == v and int(f[2]) == STEPS and int(f[3]) == s and f[4] == "1001" and
                   int(f[5]) == EPISODES, "%s.result: %s" % (base, f))
             success, collision, safe = float(f[6]), float(f[7]), float(f[8])
@@ -531,6 +533,55 @@ def check_paired(work):
           "--paired across budgets: exit %d, %s" % (r.returncode, r.stderr))
 
 
+def check_environments(work):
+    """Rows of another environment (the result line's last field) make table rows of their
+    own, labelled with the options; the per-seed CSV keeps them; a pair across environments
+    is refused."""
+    d = os.path.join(work, "envs")
+    shutil.rmtree(d, ignore_errors=True)
+    base = "%s,%s,5000,%d,1001,100,%.4f,%.4f,0.5000,250.0,260.0,0.5000,10"
+    for s, (succ, coll) in {1: (0.8, 0.2), 2: (0.6, 0.4)}.items():
+        write_stage1(d, s)
+        write_result(d, s, "cac", base % ("cac", "CAC", s, succ, coll))  # an older line
+        write_result(d, s, "unrestricted", base % ("unrestricted", "unrestricted", s, 0.9, 0.1) +
+                     ",action_repeat=10")
+    write_result(d, 3, "cac", base % ("cac", "CAC", 3, 0.7, 0.3) +
+                 ",2001,100,4000,0.7200,0.2400,0.4000,265.0,action_repeat=10")
+    write_stage1(d, 3)
+    r = run_seeds("--dir", d, "--quiet", stderr=subprocess.PIPE)
+    check(r.returncode == 0, "table2_seeds.py on two environments failed:\n" + r.stderr)
+    check("cac is in rows of different budgets (steps, stage 1's steps or steps per update) or "
+          "environments" in r.stderr, "the split is not named: " + r.stderr)
+    with open(os.path.join(d, "table2_seeds.csv")) as f:
+        rows = [x for x in csv.DictReader(f) if x["variant"] == "cac"]
+    by_env = {x["env_options"]: x for x in rows}
+    check(sorted(by_env) == ["", "action_repeat=10"], "CAC's rows: %s" % rows)
+    close(float(by_env[""]["success_mean"]), 0.7, 1e-9, "default-environment CAC")
+    check(by_env[""]["seeds"] == "1 2" and by_env["action_repeat=10"]["seeds"] == "3",
+          "seeds by environment: %s" % by_env)
+    with open(os.path.join(d, "table2_seeds.md")) as f:
+        md = f.read()
+    check("| CAC (env: action_repeat=10) |" in md and "| CAC |" in md,
+          "the labels do not tell the environments apart:\n" + md)
+    per_seed = os.path.join(d, "table2_seeds_per_seed.csv")
+    with open(per_seed) as f:
+        envs = sorted((x["variant"], x["seed"], x["env_options"]) for x in csv.DictReader(f))
+    check(envs == [("cac", "1", ""), ("cac", "2", ""), ("cac", "3", "action_repeat=10"),
+                   ("stage1", "1", ""), ("stage1", "2", ""), ("stage1", "3", ""),
+                   ("unrestricted", "1", "action_repeat=10"),
+                   ("unrestricted", "2", "action_repeat=10")], "per-seed environments: %s" % envs)
+    e = os.path.join(work, "envs_again")
+    shutil.rmtree(e, ignore_errors=True)
+    os.makedirs(e)
+    r = run_seeds("--dir", e, "--with", per_seed, "--quiet")
+    with open(per_seed) as f, open(os.path.join(e, "table2_seeds_per_seed.csv")) as g:
+        check(r.returncode == 0 and f.read() == g.read(), "--with lost the environments")
+    os.remove(os.path.join(d, "seed-3", "cac.result"))
+    r = run_seeds("--dir", d, "--paired", "cac,unrestricted", "--quiet", stderr=subprocess.PIPE)
+    check(r.returncode == 2 and "different environments (cac: ''; unrestricted: "
+          "'action_repeat=10')" in r.stderr, "--paired across environments: %s" % r.stderr)
+
+
 def run_all(table2, work):
     t0 = time.time()
     if os.access(table2, os.X_OK):
@@ -540,6 +591,7 @@ def run_all(table2, work):
     check_aggregate_by_hand(work)
     check_aggregate_with_earlier(work)
     check_paired(work)
+    check_environments(work)
     print("test_table2_sweep: passed in %.0f s" % (time.time() - t0))
 
 
