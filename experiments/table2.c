@@ -53,6 +53,7 @@
  */
 #define _POSIX_C_SOURCE 200809L /* clock_gettime, mkdir */
 #include <getopt.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -163,35 +164,57 @@ static int commit_metrics(FILE *part, const char *metrics_path) {
 /* ---- result lines ---- */
 
 /* Splits off a result line's last field, the environment options, when the line has one
- * (14 or 21 fields; a line of an older runner has 13 or 20 and counts as the default
- * environment): *env points into line, and line keeps the fields before it. */
+ * (14 or 21 fields): *env points into line, and line keeps the fields before it. A line of
+ * a runner from before it recorded them has 13 or 20 fields: *env is then NULL (unknown). */
 static void split_env_field(char *line, const char **env) {
     line[strcspn(line, "\r\n")] = 0;
     int fields = 1;
     for (const char *p = line; *p; ++p) fields += *p == ',';
-    *env = "";
+    *env = NULL;
     if (fields != 14 && fields != 21) return;
     char *last = strrchr(line, ',');
     *last = 0;
     *env = last + 1;
 }
 
-/* A stage-2 variant runs in stage 1's environment: --env-options as written in stage 1's
- * result line, when it is there. */
-static int check_stage1_env(const run_config *c) {
+/* The --env-options of a variant's runs, as written: DIR/V.env (written when a run starts),
+ * else the last field of DIR/V.result. Returns 0 when neither says. */
+static int recorded_env(const run_config *c, const char *name, char *out, size_t cap) {
     char path[1024], line[1024];
-    path_of(path, sizeof path, c->dir, "stage1", ".result");
+    path_of(path, sizeof path, c->dir, name, ".env");
     FILE *f = fopen(path, "rb");
-    if (!f) return 0;
+    if (f) {
+        const int got = fgets(out, (int)cap, f) != NULL;
+        fclose(f);
+        out[got ? strcspn(out, "\r\n") : 0] = 0;
+        return 1;
+    }
+    path_of(path, sizeof path, c->dir, name, ".result");
+    if (!(f = fopen(path, "rb"))) return 0;
     const int got = fgets(line, sizeof line, f) != NULL;
     fclose(f);
-    const char *env;
-    if (!got) return 0;
-    split_env_field(line, &env);
-    if (!strcmp(env, c->env_options)) return 0;
-    fprintf(stderr, "table2: --env-options '%s' is not stage 1's '%s' (%s)\n", c->env_options, env,
-            path);
+    const char *env = NULL;
+    if (got) split_env_field(line, &env);
+    if (env) snprintf(out, cap, "%s", env);
+    return env != NULL;
+}
+
+/* A run goes on in the environment it began in, and a stage-2 variant runs in its stage
+ * 1's: --env-options must be, as written, what `name` recorded. */
+static int check_env(const run_config *c, const char *name, const char *whose) {
+    char env[1024];
+    if (!recorded_env(c, name, env, sizeof env) || !strcmp(env, c->env_options)) return 0;
+    fprintf(stderr, "table2: --env-options '%s' is not %s '%s' (%s/%s.env or .result)\n",
+            c->env_options, whose, env, c->dir, name);
     return 1;
+}
+
+/* Records this run's --env-options in DIR/V.env for the checks above. */
+static int write_env(const run_config *c, const variant *v) {
+    char path[1024], text[kMaxEnvOptions + 2];
+    path_of(path, sizeof path, c->dir, v->name, ".env");
+    snprintf(text, sizeof text, "%s\n", c->env_options);
+    return write_atomic("table2", path, text);
 }
 
 /* The agent to continue: the checkpoint if there is one, else a new agent (stage 1 and
@@ -343,7 +366,10 @@ static int run_variant(const run_config *c, const variant *v) {
     FILE *part = NULL;
     selection sel = {0};
     cac_train_stats st;
-    if ((v->stage == 2 && check_stage1_env(c)) || start_agent(c, v, &agent, &offset) ||
+    /* Before anything changes: a resume or a stage 2 in another environment is refused. */
+    if ((v->stage == 2 && check_env(c, "stage1", "stage 1's")) ||
+        (file_exists(ckpt) && check_env(c, v->name, "that of the run it resumes")) ||
+        write_env(c, v) || start_agent(c, v, &agent, &offset) ||
         check(cac_agent_stats(agent, &st), "cac_agent_stats"))
         goto done;
     const int resumed = st.env_steps > offset;
@@ -421,23 +447,34 @@ static void format_length(char *out, size_t cap, double success, double length) 
         snprintf(out, cap, "n/a");
 }
 
+/* Appends printf-style text to buf (capacity cap, *n used); 1 when it did not fit. */
+static int append(char *buf, size_t cap, size_t *n, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    const int k = vsnprintf(buf + *n, cap - *n, fmt, ap);
+    va_end(ap);
+    if (k < 0 || (size_t)k >= cap - *n) return 1;
+    *n += (size_t)k;
+    return 0;
+}
+
 /* Reads DIR/V.result for every variant present and writes table2.csv and table2.md. A result
  * line without the selected snapshot (selection off, or a file from before it) gets empty
  * fields in the CSV and "-" in the Markdown. */
 static int report(const run_config *c) {
     char md[16384], csv[16384], path[1024];
     size_t nm = 0, nc = 0;
-    nc += (size_t)snprintf(csv + nc, sizeof csv - nc,
-                           "variant,label,steps,seed,eval_seed,episodes,success,collision,safe,"
-                           "mean_success_length,mean_length,initial_certificate,train_seconds,"
-                           "validation_seed,validation_episodes,selected_step,selected_success,"
-                           "selected_collision,selected_safe,selected_mean_success_length,"
-                           "env_options\n");
-    nm += (size_t)snprintf(md + nm, sizeof md - nm,
-                           "| variant | success | collision | length | selected at step | "
-                           "success | collision | length | steps per stage | train seed | "
-                           "eval seed | validation seed | episodes | env options |\n"
-                           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    int full = append(csv, sizeof csv, &nc,
+                      "variant,label,steps,seed,eval_seed,episodes,success,collision,safe,"
+                      "mean_success_length,mean_length,initial_certificate,train_seconds,"
+                      "validation_seed,validation_episodes,selected_step,selected_success,"
+                      "selected_collision,selected_safe,selected_mean_success_length,"
+                      "env_options\n");
+    full |= append(md, sizeof md, &nm,
+                   "| variant | success | collision | length | selected at step | "
+                   "success | collision | length | steps per stage | train seed | "
+                   "eval seed | validation seed | episodes | env options |\n"
+                   "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     int found = 0;
     for (int i = 0; i < kNumVariants; ++i) {
         path_of(path, sizeof path, c->dir, kVariants[i].name, ".result");
@@ -449,9 +486,10 @@ static int report(const run_config *c) {
         double success, collision, safe, slen, mlen, cert, secs;
         double sel_success = 0, sel_collision = 0, sel_safe = 0, sel_slen = 0;
         int used = 0;
-        const char *env = "";
+        const char *env = NULL;
         const int got = fgets(line, sizeof line, f) != NULL;
         if (got) split_env_field(line, &env);
+        if (!env) env = "unknown";
         const int ok =
             got && sscanf(line, "%63[^,],%63[^,],%llu,%llu,%llu,%u,%lf,%lf,%lf,%lf,%lf,%lf,%lf%n",
                           name, label, &steps, &seed, &eval_seed, &episodes, &success, &collision,
@@ -465,8 +503,7 @@ static int report(const run_config *c) {
             sscanf(line + used, ",%llu,%u,%llu,%lf,%lf,%lf,%lf", &vseed, &vepisodes, &sel_step,
                    &sel_success, &sel_collision, &sel_safe, &sel_slen) == 7;
         ++found;
-        nc += (size_t)snprintf(csv + nc, sizeof csv - nc, "%s%s,%s\n", line,
-                               selected ? "" : ",,,,,,,", env);
+        full |= append(csv, sizeof csv, &nc, "%s%s,%s\n", line, selected ? "" : ",,,,,,,", env);
         char length[32], sel[160], vs[32];
         format_length(length, sizeof length, success, slen);
         if (selected) {
@@ -479,14 +516,17 @@ static int report(const run_config *c) {
             snprintf(sel, sizeof sel, "- | - | - | -");
             snprintf(vs, sizeof vs, "-");
         }
-        nm += (size_t)snprintf(
-            md + nm, sizeof md - nm,
-            "| %s | %.0f%% | %.0f%% | %s | %s | %llu | %llu | %llu | %s | %u | %s |\n", label,
-            100 * success, 100 * collision, length, sel, steps, seed, eval_seed, vs, episodes,
-            *env ? env : "-");
+        full |= append(md, sizeof md, &nm,
+                       "| %s | %.0f%% | %.0f%% | %s | %s | %llu | %llu | %llu | %s | %u | %s |\n",
+                       label, 100 * success, 100 * collision, length, sel, steps, seed, eval_seed,
+                       vs, episodes, *env ? env : "-");
     }
     if (!found) {
         fprintf(stderr, "table2: no results in %s\n", c->dir);
+        return 1;
+    }
+    if (full) {
+        fprintf(stderr, "table2: the report of %s does not fit its buffers\n", c->dir);
         return 1;
     }
     char md_path[1024], csv_path[1024];

@@ -6,22 +6,26 @@ of each seed, beside the reactive rule, the pursuit controller and the paper.
     table2_seeds.py --dir DIR [--with PER_SEED_CSV ...] [--paired A,B ...]
                     [--reactive FILE] [--pursuit FILE] [--out PREFIX] [--quiet]
 
-Writes PREFIX.md, PREFIX.csv (one row per variant and budget, then the rules) and
-PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX defaults to
+Writes PREFIX.md, PREFIX.csv (one row per variant, budget and environment, then the rules)
+and PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX defaults to
 DIR/table2_seeds. The Markdown goes to stdout too. --with adds the rows of an earlier
-PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed, variant and
-budget that DIR and the files before it have no row of; the rows it leaves out are named on
-stderr. The rules come from DIR (or --reactive, --pursuit) only.
+PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed, variant,
+budget and environment that DIR and the files before it have no row of; the rows it leaves
+out are named on stderr. The rules come from DIR (or --reactive, --pursuit) only.
+
+The environment is the --env-options text that ends each result line. A line of a runner
+from before it was recorded takes the text table2 printed into DIR/seed-S/V.log, else it is
+"unknown"; rows of different environments are different table rows.
 
 --paired A,B compares two variants seed by seed: A's rate minus B's on every seed both have
 (the seeds only one has are named on stderr), with the mean and 95% interval of those
 differences, in points in a section of PREFIX.md and as fractions in PREFIX_paired.csv (a run
 without --paired removes that file). The two variants must each be one table row with one
-result per seed, at the same budget (or a stage-2 variant and the stage 1 it continued) and
-on the same evaluation layouts. A difference cancels the seed's luck only when the two runs
-share it: the same training seed and, for two stage-2 variants, the same stage 1. A result line does not say which stage 1 a
-run continued, so rows merged from several sweeps (--with) are paired only as far as those
-sweeps shared their stage 1s.
+result per seed, in the same environment, at the same budget (or a stage-2 variant and the
+stage 1 it continued) and on the same evaluation layouts. A difference cancels the seed's
+luck only when the two runs share it: the same training seed and, for two stage-2 variants,
+the same stage 1. A result line does not say which stage 1 a run continued, so rows merged
+from several sweeps (--with) are paired only as far as those sweeps shared their stage 1s.
 
 The interval is Student's t over the training seeds: mean +- t(0.975, n - 1) s / sqrt(n),
 with s the sample standard deviation (n - 1 in the denominator) of the n seeds' rates. Every
@@ -62,7 +66,7 @@ PAPER = {
 }
 PAPER_STEPS = 5000000
 # table2.c's result line: the first 13 always, the next 7 with a selected snapshot, then the
-# environment options (absent from lines of runners before 0.3: the default environment).
+# environment options (absent from the lines of runners from before they were recorded).
 FIELDS = ("variant", "label", "steps", "seed", "eval_seed", "episodes", "success", "collision",
           "safe", "mean_success_length", "mean_length", "initial_certificate", "train_seconds",
           "validation_seed", "validation_episodes", "selected_step", "selected_success",
@@ -133,7 +137,7 @@ def parse_result(line, path):
     if len(f) not in (13, 14, 20, 21):
         raise ValueError("%s: %d fields, not a table2 result line (13, 14, 20 or 21)"
                          % (path, len(f)))
-    env = f.pop() if len(f) in (14, 21) else ""
+    env = f.pop() if len(f) in (14, 21) else None  # None: not recorded
     r = dict(zip(FIELDS, f))
     for k in ("steps", "seed", "eval_seed", "episodes", "validation_seed", "validation_episodes",
               "selected_step"):
@@ -166,6 +170,24 @@ def steps_per_update(folder, variant):
     return None
 
 
+UNKNOWN = "unknown"  # the CSVs' env_options of a row whose environment was not recorded
+
+
+def env_text(env):
+    return UNKNOWN if env is None else env
+
+
+def env_from_log(folder, variant):
+    """The --env-options that table2 printed into DIR/V.log as it started (the last run's),
+    or None."""
+    log = os.path.join(folder, variant + ".log")
+    if not os.path.exists(log):
+        return None
+    with open(log, errors="replace") as f:
+        found = re.findall(r"env options '([^'\n]*)', stage-2 options", f.read())
+    return found[-1] if found else None
+
+
 def load(dir_):
     """Every DIR/seed-*/V.result, with the folder's seed, the agent's steps per update and (for
     stage 2) the budget of the stage 1 it continued."""
@@ -181,6 +203,8 @@ def load(dir_):
                 print("table2_seeds: %s has seed %d in folder %s" % (path, r["seed"], folder),
                       file=sys.stderr)
             r["folder"] = os.path.basename(folder)
+            if r["env_options"] is None:
+                r["env_options"] = env_from_log(folder, r["variant"])
             r["steps_per_update"] = steps_per_update(folder, r["variant"])
             r["stage1_steps"] = None
             if r["variant"] in STAGE2:
@@ -202,7 +226,9 @@ def load_per_seed(path):
                 raise ValueError("%s: a row without %s" % (path, ", ".join(missing)))
             fields = [x[k] for k in FIELDS]
             fields = fields if x["selected_step"] else fields[:13]
-            r = parse_result(",".join(fields + [x.get("env_options") or ""]), path)
+            r = parse_result(",".join(fields), path)
+            env = x.get("env_options")
+            r["env_options"] = None if env is None or env == UNKNOWN else env
             r["folder"] = x["folder"]
             r["steps_per_update"] = int(x["steps_per_update"]) if x["steps_per_update"] else None
             r["stage1_steps"] = int(x["stage1_steps"]) if x["stage1_steps"] else None
@@ -211,8 +237,8 @@ def load_per_seed(path):
 
 
 def merge(rows, earlier, source):
-    """rows, then each earlier row (of the file `source`) whose seed, variant and budget rows
-    lack; the ones rows already have are named on stderr."""
+    """rows, then each earlier row (of the file `source`) whose seed, variant, budget and
+    environment rows lack; the ones rows already have are named on stderr."""
     def seed_key(r):
         return (r["seed"],) + group_key(r)
 
@@ -261,13 +287,14 @@ def group_key(r):
 
 
 def summarize(rows):
-    """One entry per variant and budget (and evaluation), in the paper's order."""
+    """One entry per variant, budget, evaluation and environment, in the paper's order."""
     groups = {}
     for r in rows:
         groups.setdefault(group_key(r), []).append(r)
     out = []
     rank = {v: i for i, v in enumerate(ORDER)}
-    for key in sorted(groups, key=lambda k: (rank.get(k[0], 99), k[0], k[1], k[2] or 0, k[6])):
+    for key in sorted(groups, key=lambda k: (rank.get(k[0], 99), k[0], k[1], k[2] or 0,
+                                             env_text(k[6]))):
         g = sorted(groups[key], key=lambda r: r["seed"])
         v = key[0]
         sel = [r for r in g if r["selected"]]
@@ -313,8 +340,9 @@ def budget(e):
 
 
 def row_label(e):
-    """The variant's label, with its environment options when it has any."""
-    return e["label"] + (" (env: %s)" % e["env_options"] if e["env_options"] else "")
+    """The variant's label, with its environment options when it has any (or "unknown")."""
+    return e["label"] + (" (env: %s)" % env_text(e["env_options"]) if e["env_options"] != ""
+                         else "")
 
 
 def layouts(e):
@@ -401,7 +429,8 @@ def summary_csv(summary, rules):
                 f4(e["selected_success"]["mean"]), f4(e["selected_success"]["half"]),
                 f4(e["selected_collision"]["mean"]), f4(e["selected_collision"]["half"]),
                 f4(None if p[0] is None else p[0] / 100), f4(None if p[1] is None else p[1] / 100),
-                "" if p[2] is None else p[2], PAPER_STEPS if e["paper"] else "", e["env_options"]]
+                "" if p[2] is None else p[2], PAPER_STEPS if e["paper"] else "",
+                env_text(e["env_options"])]
         w.writerow(row)
     for name, r in rules:
         row = {k: "" for k in SUMMARY_COLUMNS}
@@ -429,7 +458,7 @@ def per_seed_csv(rows):
                          else "%.1f" % v) if isinstance(v, float) else v)
         spu = r["steps_per_update"]
         w.writerow([r["folder"]] + vals + [spu or "", r["steps"] // spu if spu else "",
-                                           r["stage1_steps"] or "", r["env_options"]])
+                                           r["stage1_steps"] or "", env_text(r["env_options"])])
     return out.getvalue()
 
 
@@ -476,7 +505,7 @@ def paired(summary, a, b):
     ea, eb = entry[a], entry[b]
     if ea["env_options"] != eb["env_options"]:
         raise ValueError("--paired %s,%s: different environments (%s: %r; %s: %r)"
-                         % (a, b, a, ea["env_options"], b, eb["env_options"]))
+                         % (a, b, a, env_text(ea["env_options"]), b, env_text(eb["env_options"])))
     if not same_budget(ea, eb):
         raise ValueError("--paired %s,%s: different budgets (%s: %s; %s: %s)"
                          % (a, b, a, budget(ea), b, budget(eb)))
@@ -492,7 +521,7 @@ def paired(summary, a, b):
                   % (a, b, other, ", ".join(map(str, alone))), file=sys.stderr)
     if not seeds:
         raise ValueError("--paired %s,%s: no seed has both" % (a, b))
-    out = {"a": a, "b": b, "label_a": ea["label"], "label_b": eb["label"], "seeds": seeds,
+    out = {"a": a, "b": b, "label_a": row_label(ea), "label_b": row_label(eb), "seeds": seeds,
            "entry": ea}
     for k in ("success", "collision"):
         d = [of[a][s][k] - of[b][s][k] for s in seeds]
@@ -514,7 +543,7 @@ def paired_markdown(pairs):
     w("\n## Paired by seed\n\n")
     w("Each row: the first variant's rate minus the second's on each seed both have, in "
       "percentage points; mean and 95% Student t interval of the differences (as above, over "
-      "the seeds, on the same layouts, at the same budget).\n\n")
+      "the seeds, on the same layouts, at the same budget, in the same environment).\n\n")
     w("| first | minus | seeds | success: per seed | success: mean (95% interval) | "
       "collision: per seed | collision: mean (95% interval) |\n")
     w("|---|---|---|---|---|---|---|\n")
@@ -532,7 +561,7 @@ def paired_markdown(pairs):
 
 
 PAIRED_COLUMNS = ["a", "b", "label_a", "label_b", "steps", "stage1_steps", "steps_per_update",
-                  "eval_seed", "episodes", "n_seeds", "seeds", "t_quantile"]
+                  "eval_seed", "episodes", "env_options", "n_seeds", "seeds", "t_quantile"]
 for _k in ("success", "collision"):
     PAIRED_COLUMNS += [_k + "_diffs", _k + "_mean", _k + "_sd", _k + "_half", _k + "_low",
                        _k + "_high"]
@@ -546,7 +575,8 @@ def paired_csv(pairs):
     for p in pairs:
         e = p["entry"]
         row = [p["a"], p["b"], p["label_a"], p["label_b"], e["steps"], e["stage1_steps"] or "",
-               e["steps_per_update"] or "", e["eval_seed"], e["episodes"], len(p["seeds"]),
+               e["steps_per_update"] or "", e["eval_seed"], e["episodes"],
+               env_text(e["env_options"]), len(p["seeds"]),
                " ".join(map(str, p["seeds"])), f4(p["success"]["t"])]
         for k in ("success", "collision"):
             iv = p[k]
@@ -606,8 +636,8 @@ def main(argv=None):
     rows_of = collections.Counter(e["variant"] for e in summary)
     for v in sorted(v for v, n in rows_of.items() if n > 1):
         print("table2_seeds: %s is in rows of different budgets (steps, stage 1's steps or "
-              "steps per update) or environments; a stage-2 folder without its stage1.result has no stage-1 "
-              "budget" % v, file=sys.stderr)
+              "steps per update) or environments; a stage-2 folder without its stage1.result "
+              "has no stage-1 budget" % v, file=sys.stderr)
     prefix = a.out or os.path.join(dir_, "table2_seeds")
     md = markdown(os.path.basename(dir_), summary, rules, earlier) + paired_markdown(pairs)
     write_atomic(prefix + ".md", md)

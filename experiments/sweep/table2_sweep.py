@@ -209,12 +209,13 @@ def beside(binary, name):
 
 def read_result(path):
     with open(path) as f:
-        return f.readline().strip().split(",")
+        return f.readline().rstrip("\r\n").split(",")
 
 
-def check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes):
+def check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_options):
     """A finished variant is not trained again (table2 says "already done"), so a result of
-    another budget or evaluation would stay in the table unnoticed: refuse instead."""
+    another budget, evaluation or environment (when its line records one) would stay in the
+    table unnoticed: refuse instead."""
     problems = []
     for s in seeds:
         for v in variants:
@@ -225,6 +226,8 @@ def check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes):
             have = {"steps": f[2], "seed": f[3], "eval seed": f[4], "episodes": f[5]}
             want = {"steps": str(steps_of(v)), "seed": str(s), "eval seed": str(eval_seed),
                     "episodes": str(episodes)}
+            if len(f) in (14, 21):
+                have["env options"], want["env options"] = repr(f[-1]), repr(env_options)
             for k in have:
                 if have[k] != want[k]:
                     problems.append("%s: %s %s, this sweep asks %s" % (path, k, have[k], want[k]))
@@ -298,7 +301,7 @@ def main(argv=None):
 
     dir_ = os.path.abspath(a.dir)
     os.makedirs(dir_, exist_ok=True)
-    problems = check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes)
+    problems = check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_options)
     if problems:
         print("table2_sweep: results of another run are in the way (table2 would keep them):",
               file=sys.stderr)

@@ -194,6 +194,30 @@ fi
 grep -q "env-options '' is not stage 1's 'action_repeat=2'" "$dir/err_env.txt" ||
     fail "the refusal does not name both: $(cat "$dir/err_env.txt")"
 [[ ! -e "$dir/env/cac.ckpt.cac" ]] || fail "the refused stage 2 saved a checkpoint"
+# So is a resume in another environment than the run began in (DIR/V.env), files unchanged.
+mv "$dir/env/stage1.result" "$dir/env/stage1.result.kept"
+sums=$(cat "$dir/env/stage1.ckpt.cac" "$dir/env/stage1.env" | md5sum)
+if run_in "$dir/env" --variant stage1 --steps 300 >/dev/null 2>"$dir/err_resume.txt"; then
+    fail "a resume in another environment ran"
+fi
+grep -q "env-options '' is not that of the run it resumes 'action_repeat=2'" \
+    "$dir/err_resume.txt" || fail "the resume's refusal: $(cat "$dir/err_resume.txt")"
+[[ $(cat "$dir/env/stage1.ckpt.cac" "$dir/env/stage1.env" | md5sum) == "$sums" &&
+    ! -e "$dir/env/stage1.result" ]] || fail "the refused resume changed its files"
+mv "$dir/env/stage1.result.kept" "$dir/env/stage1.result"
+# A stage-1 line of an older runner (20 fields, no stage1.env) does not say its environment:
+# a stage 2 goes on, and the report says "unknown".
+mkdir -p "$dir/legacy"
+cp "$dir/stage1.final.cac" "$dir/legacy/"
+sed 's/,[^,]*$//' "$dir/stage1.result" >"$dir/legacy/stage1.result"
+awk -F, 'NF != 20 { exit 1 }' "$dir/legacy/stage1.result" || fail "no 20-field line made"
+run_in "$dir/legacy" --variant unrestricted --steps 150 --env-options "action_repeat=2" \
+    >/dev/null || fail "a stage 2 after an older stage-1 line was refused"
+"$bin" --dir "$dir/legacy" --report >/dev/null
+grep -q "^| stage 1 only | .* | unknown |$" "$dir/legacy/table2.md" ||
+    fail "the older line's environment is not unknown: $(cat "$dir/legacy/table2.md")"
+grep -q "^| unrestricted | .* | action_repeat=2 |$" "$dir/legacy/table2.md" ||
+    fail "no unrestricted row with its environment"
 if run --variant stage1 --env-options "a=1,b=2" 2>"$dir/err_comma.txt" >/dev/null; then
     fail "a comma in --env-options accepted"
 fi

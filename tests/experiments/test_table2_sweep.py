@@ -193,7 +193,8 @@ def run_sweep(table2, work):
                 check(os.path.exists(base + ext), "%s%s is missing" % (base, ext))
             f = read_fields(base + ".result")
             check(len(f) == 14 and f[13] == "",
-                  "%s.result: %d fields, not 13 (no selection) and no env options" % (base, len(f)))
+                  "%s.result: %d fields, not 14 (no selection, the default environment)"
+                  % (base, len(f)))
             check(f[0] == v and int(f[2]) == STEPS and int(f[3]) == s and f[4] == "1001" and
                   int(f[5]) == EPISODES, "%s.result: %s" % (base, f))
             success, collision, safe = float(f[6]), float(f[7]), float(f[8])
@@ -247,9 +248,12 @@ def run_seeds(*args, stderr=subprocess.STDOUT):
                           stderr=stderr, text=True)
 
 
-def write_result(d, seed, variant, line):
-    """A table2 result line as DIR/seed-S/V.result."""
+def write_result(d, seed, variant, line, legacy=False):
+    """A table2 result line as DIR/seed-S/V.result. A line given without its environment field
+    gets the default environment's (empty), unless legacy: a line of an older runner."""
     os.makedirs(os.path.join(d, "seed-%d" % seed), exist_ok=True)
+    if not legacy and line.count(",") + 1 in (13, 20):
+        line += ","
     with open(os.path.join(d, "seed-%d" % seed, variant + ".result"), "w") as f:
         f.write(line + "\n")
 
@@ -542,12 +546,12 @@ def check_environments(work):
     base = "%s,%s,5000,%d,1001,100,%.4f,%.4f,0.5000,250.0,260.0,0.5000,10"
     for s, (succ, coll) in {1: (0.8, 0.2), 2: (0.6, 0.4)}.items():
         write_stage1(d, s)
-        write_result(d, s, "cac", base % ("cac", "CAC", s, succ, coll))  # an older line
+        write_result(d, s, "cac", base % ("cac", "CAC", s, succ, coll))
         write_result(d, s, "unrestricted", base % ("unrestricted", "unrestricted", s, 0.9, 0.1) +
                      ",action_repeat=10")
+    write_stage1(d, 3)
     write_result(d, 3, "cac", base % ("cac", "CAC", 3, 0.7, 0.3) +
                  ",2001,100,4000,0.7200,0.2400,0.4000,265.0,action_repeat=10")
-    write_stage1(d, 3)
     r = run_seeds("--dir", d, "--quiet", stderr=subprocess.PIPE)
     check(r.returncode == 0, "table2_seeds.py on two environments failed:\n" + r.stderr)
     check("cac is in rows of different budgets (steps, stage 1's steps or steps per update) or "
@@ -576,6 +580,30 @@ def check_environments(work):
     r = run_seeds("--dir", e, "--with", per_seed, "--quiet")
     with open(per_seed) as f, open(os.path.join(e, "table2_seeds_per_seed.csv")) as g:
         check(r.returncode == 0 and f.read() == g.read(), "--with lost the environments")
+    # The sweep refuses a finished result of another environment, and cannot tell for a line
+    # that does not record one.
+    sys.path.insert(0, os.path.dirname(SWEEP))
+    import table2_sweep
+    problems = table2_sweep.check_existing(d, [1, 2, 3], ["cac", "unrestricted"],
+                                           lambda v: 5000, "1001", "100", "")
+    check(problems == ["%s: env options 'action_repeat=10', this sweep asks ''" % p for p in (
+        os.path.join(d, "seed-%d" % s, v + ".result") for s, v in
+        ((1, "unrestricted"), (2, "unrestricted"), (3, "cac")))],
+          "the sweep's check of environments: %s" % problems)
+    # An older line without the field is of an unknown environment, unless its log names the
+    # options.
+    write_result(d, 1, "cac", base % ("cac", "CAC", 1, 0.8, 0.2), legacy=True)
+    run_seeds("--dir", d, "--quiet")
+    with open(os.path.join(d, "table2_seeds.md")) as f:
+        check("| CAC (env: unknown) |" in f.read(), "an older line's environment is not unknown")
+    with open(os.path.join(d, "seed-1", "cac.log"), "w") as f:
+        f.write("table2 0.3.0: variant cac, ... env options 'action_repeat=5', stage-2 options ''\n")
+    run_seeds("--dir", d, "--quiet")
+    with open(os.path.join(d, "table2_seeds_per_seed.csv")) as f:
+        cac1 = [x for x in csv.DictReader(f) if (x["variant"], x["seed"]) == ("cac", "1")]
+    check([x["env_options"] for x in cac1] == ["action_repeat=5"], "from the log: %s" % cac1)
+    os.remove(os.path.join(d, "seed-1", "cac.log"))
+    write_result(d, 1, "cac", base % ("cac", "CAC", 1, 0.8, 0.2))
     os.remove(os.path.join(d, "seed-3", "cac.result"))
     r = run_seeds("--dir", d, "--paired", "cac,unrestricted", "--quiet", stderr=subprocess.PIPE)
     check(r.returncode == 2 and "different environments (cac: ''; unrestricted: "
