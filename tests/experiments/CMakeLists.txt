@@ -39,7 +39,7 @@ endif()
 # through the package; they need numpy. Named py_* like the other Python tests, so that
 # scripts/sanitize.sh runs them with the sanitizer runtimes preloaded.
 if(CAC_PYTEST_PYTHON)
-  foreach(tool auv_policy_change auv_action_effect)
+  foreach(tool auv_policy_change auv_action_effect auv_evaluate)
     add_test(NAME py_${tool}
              COMMAND ${CAC_PYTEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${tool}.py)
     set_tests_properties(py_${tool} PROPERTIES TIMEOUT 300 LABELS python

@@ -1,0 +1,119 @@
+#!/usr/bin/python3
+"""Agents on many auv_pool layouts, paired layout by layout.
+
+    auv_evaluate.py AGENT [AGENT ...] [--episodes N] [--seed S] [--env-options TEXT]
+                    [--csv FILE]
+
+Every AGENT drives the same N layouts (auv_pool of seed S, deterministic actions: the
+layouts cac_evaluate and table2 --eval-seed S --episodes N use). Per agent: success and
+collision with 95% Wilson score intervals. Each agent after the first is also compared with
+the first on the layouts where exactly one of the two collided (b: only the first, c: only
+this one), with the exact two-sided McNemar p-value, 2 P(X <= min(b, c)) for X ~ Bin(b + c,
+1/2), at most 1. With 100 layouts a gap of a few points is within one agent's evaluation
+noise; the pairing cancels the layouts' luck, which the two agents share.
+
+Run it through the package: CAC_LIBRARY=build/libcac.so PYTHONPATH=python.
+"""
+
+import argparse
+import csv
+import math
+import sys
+
+import cac
+
+COLUMNS = ["agent", "episodes", "seed", "env_options", "success", "success_low",
+           "success_high", "collision", "collision_low", "collision_high", "time_limit",
+           "mean_success_length", "collided_only_first", "collided_only_this", "mcnemar_p"]
+
+
+def wilson(k, n, z=1.959963984540054):
+    """The 95% Wilson score interval of k successes in n trials, as (low, high)."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def mcnemar_p(b, c):
+    """Exact two-sided McNemar p-value of b and c discordant pairs (1 when there are none)."""
+    n = b + c
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(min(b, c) + 1)) / 2.0 ** n
+    return min(1.0, 2 * tail)
+
+
+def outcomes(agent, env_options, seed, episodes):
+    """Per layout: (reached the goal, collided, length in steps)."""
+    out = []
+    with cac.Env("auv_pool", env_options or None, seed=seed) as env:
+        for _ in range(episodes):
+            o, _ = env.reset()
+            steps = 0
+            while True:
+                o, _, terminated, truncated, info = env.step(agent.act(o))
+                steps += 1
+                if terminated or truncated:
+                    break
+            out.append((bool(info["goal_reached"]), bool(info["collided"]), steps))
+    return out
+
+
+def row(path, runs, first, a):
+    n = len(runs)
+    goals = [r for r in runs if r[0]]
+    k_goal, k_coll = len(goals), sum(r[1] for r in runs)
+    b = sum(1 for x, y in zip(first, runs) if x[1] and not y[1])
+    c = sum(1 for x, y in zip(first, runs) if y[1] and not x[1])
+    out = {"agent": path, "episodes": n, "seed": a.seed, "env_options": a.env_options,
+           "success": k_goal / n, "collision": k_coll / n,
+           "time_limit": (n - k_goal - k_coll) / n,
+           "mean_success_length": sum(r[2] for r in goals) / k_goal if goals else None,
+           "collided_only_first": b, "collided_only_this": c, "mcnemar_p": mcnemar_p(b, c)}
+    out["success_low"], out["success_high"] = wilson(k_goal, n)
+    out["collision_low"], out["collision_high"] = wilson(k_coll, n)
+    return out
+
+
+def fmt(v):
+    return "" if v is None else ("%.4f" % v if isinstance(v, float) else v)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("agents", nargs="+", metavar="AGENT", help="agent or certificate files")
+    p.add_argument("--episodes", type=int, default=1000, help="layouts (default 1000)")
+    p.add_argument("--seed", type=int, default=1001, help="auv_pool seed (default 1001)")
+    p.add_argument("--env-options", default="", help="auv_pool options (default none)")
+    p.add_argument("--csv", help="also write the rows here")
+    a = p.parse_args(argv)
+    if a.episodes < 1:
+        p.error("--episodes must be at least 1")
+    rows, first = [], None
+    for path in a.agents:
+        with cac.Agent.load(path) as agent:
+            runs = outcomes(agent, a.env_options, a.seed, a.episodes)
+        first = first or runs
+        rows.append(row(path, runs, first, a))
+    for i, r in enumerate(rows):
+        line = "%s: success %.1f%% [%.1f, %.1f]  collision %.1f%% [%.1f, %.1f]" % (
+            r["agent"], 100 * r["success"], 100 * r["success_low"], 100 * r["success_high"],
+            100 * r["collision"], 100 * r["collision_low"], 100 * r["collision_high"])
+        if i:
+            line += "  collided only first %d, only this %d, McNemar p %.3g" % (
+                r["collided_only_first"], r["collided_only_this"], r["mcnemar_p"])
+        print(line)
+    print("%d layouts of auv_pool seed %d%s; 95%% Wilson intervals" % (
+        a.episodes, a.seed, ", env options '%s'" % a.env_options if a.env_options else ""))
+    if a.csv:
+        with open(a.csv, "w", newline="") as f:
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(COLUMNS)
+            for r in rows:
+                w.writerow([fmt(r[k]) for k in COLUMNS])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,82 @@
+#!/usr/bin/python3
+"""experiments/auv_evaluate.py through the package, on the shipped stage-1 agent
+(models/auv_pool.cac):
+
+1. Its rates and mean successful length are cac_evaluate's on the same layouts (the tool
+   steps the environment itself, layout by layout).
+2. The agent against itself: no layout where only one collided, McNemar p = 1; against an
+   untrained agent the discordant counts give the difference of the collision rates.
+3. The Wilson interval and the exact McNemar p-value against published values and a count
+   by hand.
+
+    CAC_LIBRARY=build/libcac.so PYTHONPATH=python test_auv_evaluate.py
+"""
+
+import csv
+import importlib.util
+import math
+import os
+import sys
+import tempfile
+
+import cac
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+MODEL = os.path.join(ROOT, "models", "auv_pool.cac")
+spec = importlib.util.spec_from_file_location(
+    "auv_evaluate", os.path.join(ROOT, "experiments", "auv_evaluate.py"))
+tool = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(tool)
+EPISODES, SEED = 30, 5
+
+
+def read_rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def main():
+    with tempfile.TemporaryDirectory() as work:
+        fresh = os.path.join(work, "fresh.cac")
+        with cac.Agent(17, 1, "actor_hidden=16,16;critic_hidden=16,16", seed=9) as a:
+            a.save(fresh)
+        out = os.path.join(work, "rows.csv")
+        assert tool.main([MODEL, MODEL, fresh, "--episodes", str(EPISODES), "--seed", str(SEED),
+                          "--csv", out]) == 0
+        rows = read_rows(out)
+        assert [r["agent"] for r in rows] == [MODEL, MODEL, fresh], rows
+        for r, path in zip(rows, (MODEL, MODEL, fresh)):
+            with cac.Agent.load(path) as agent, cac.Env("auv_pool", seed=SEED) as env:
+                ref = agent.evaluate(env, EPISODES)
+            assert abs(float(r["success"]) - ref["goal_rate"]) < 1e-4, (r, ref)
+            assert abs(float(r["collision"]) - ref["collision_rate"]) < 1e-4, (r, ref)
+            if ref["goal_rate"] > 0:
+                assert abs(float(r["mean_success_length"]) - ref["mean_success_length"]) < 1e-3
+        same = rows[1]
+        assert same["collided_only_first"] == "0" and same["collided_only_this"] == "0", same
+        assert float(same["mcnemar_p"]) == 1.0, same
+        other = rows[2]
+        b, c = int(other["collided_only_first"]), int(other["collided_only_this"])
+        assert b + c > 0, other
+        diff = float(rows[0]["collision"]) - float(other["collision"])
+        assert abs(diff - (b - c) / EPISODES) < 1e-4, (diff, b, c)
+        assert abs(float(other["mcnemar_p"]) - tool.mcnemar_p(b, c)) < 1e-4, other
+        for r in rows:
+            assert float(r["collision_low"]) <= float(r["collision"]) <= float(r["collision_high"])
+    # Wilson 95% for 3 of 10: 0.1078 to 0.6032 (Newcombe 1998, Table I); 0 of 10: 0 to 0.2775.
+    low, high = tool.wilson(3, 10)
+    assert abs(low - 0.1078) < 5e-5 and abs(high - 0.6032) < 5e-5, (low, high)
+    low, high = tool.wilson(0, 10)
+    assert low == 0.0 and abs(high - 0.2775) < 5e-5, (low, high)
+    # McNemar, b = 1 and c = 9: 2 (C(10, 0) + C(10, 1)) / 2^10.
+    assert tool.mcnemar_p(1, 9) == 2 * (1 + 10) / 1024
+    assert tool.mcnemar_p(9, 1) == tool.mcnemar_p(1, 9)
+    assert tool.mcnemar_p(5, 5) == 1.0 and tool.mcnemar_p(0, 0) == 1.0
+    assert abs(tool.mcnemar_p(0, 6) - 2 / 64) < 1e-12
+    assert math.isclose(tool.mcnemar_p(2, 8), 2 * (1 + 10 + 45) / 1024)
+    print("test_auv_evaluate: ok")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
