@@ -46,7 +46,8 @@ static const cac_loader_entry cac_loader_entries[] = {
     CAC_LOADER_ENTRY(certify),           CAC_LOADER_ENTRY(calibrate),
     CAC_LOADER_ENTRY(agent_calibration), CAC_LOADER_ENTRY(shield),
     CAC_LOADER_ENTRY(agent_export),      CAC_LOADER_ENTRY(agent_is_exported),
-    CAC_LOADER_ENTRY(agent_stats_sized),
+    CAC_LOADER_ENTRY(agent_stats_sized), CAC_LOADER_ENTRY(env_spec),
+    CAC_LOADER_ENTRY(agent_trained_env),
 };
 
 #define CAC_LOADER_N_ENTRIES (sizeof cac_loader_entries / sizeof cac_loader_entries[0])

@@ -113,6 +113,11 @@ typedef struct cac_api {
     cac_status (*agent_export)(const cac_agent *agent, const char *path);
     cac_status (*agent_is_exported)(const cac_agent *agent, int *exported);
     cac_status (*agent_stats_sized)(const cac_agent *agent, cac_train_stats *out, size_t size);
+
+    /* ---- added in 0.3: which environment an agent was trained in ---- */
+    cac_status (*env_spec)(const cac_env *env, char *buffer, size_t capacity, size_t *written);
+    cac_status (*agent_trained_env)(const cac_agent *agent, char *buffer, size_t capacity,
+                                    size_t *written);
 } cac_api;
 
 /*

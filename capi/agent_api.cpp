@@ -13,6 +13,7 @@ using cac::capi::agent_of;
 using cac::capi::agent_to_change;
 using cac::capi::agent_to_write;
 using cac::capi::AgentHold;
+using cac::capi::copy_text_out;
 using cac::capi::EnvHold;
 using cac::capi::guarded;
 using cac::capi::require;
@@ -76,6 +77,15 @@ CAC_API cac_status cac_agent_dims(const cac_agent *agent, size_t *obs_dim, size_
         require(act_dim, "act_dim");
         *obs_dim = size_t(a.obs_dim());
         *act_dim = size_t(a.act_dim());
+    });
+}
+
+CAC_API cac_status cac_agent_trained_env(const cac_agent *agent, char *buffer, size_t capacity,
+                                         size_t *written) {
+    return guarded([&] {
+        // cac_train sets it: not read while another call holds the agent.
+        const cac::Agent &a = agent_to_write(agent, "cac_agent_trained_env");
+        copy_text_out(a.trained_env(), buffer, capacity, written);
     });
 }
 

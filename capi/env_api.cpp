@@ -8,6 +8,7 @@
 #include "sim/registry.h"
 
 using cac::require_finite;
+using cac::capi::copy_text_out;
 using cac::capi::EnvHold;
 using cac::capi::guarded;
 using cac::capi::require;
@@ -100,15 +101,15 @@ CAC_API cac_status cac_env_describe(const cac_env *env, char *buffer, size_t cap
                                     size_t *written) {
     return guarded([&] {
         require(env, "env");
-        const std::string json = env->episode->env().describe();
-        if (!buffer || capacity < json.size() + 1) {
-            if (written) *written = json.size() + 1;
-            cac::fail(CAC_ERR_BUFFER_TOO_SMALL, "capacity: " + std::to_string(capacity) +
-                                                    " bytes is too small, " +
-                                                    std::to_string(json.size() + 1) + " needed");
-        }
-        std::memcpy(buffer, json.c_str(), json.size() + 1);
-        if (written) *written = json.size();
+        copy_text_out(env->episode->env().describe(), buffer, capacity, written);
+    });
+}
+
+CAC_API cac_status cac_env_spec(const cac_env *env, char *buffer, size_t capacity,
+                                size_t *written) {
+    return guarded([&] {
+        require(env, "env");
+        copy_text_out(env->episode->spec(), buffer, capacity, written);
     });
 }
 

@@ -48,6 +48,20 @@ inline void require_len(size_t got, size_t want, const char *name) {
                                         ", expected " + std::to_string(want));
 }
 
+// The text-out protocol of cac.h (cac_env_describe): text and its NUL into buffer, its
+// length into *written (may be NULL); BUFFER_TOO_SMALL with the capacity needed, buffer
+// untouched, when it does not fit (buffer may be NULL to ask).
+inline void copy_text_out(const std::string &text, char *buffer, size_t capacity, size_t *written) {
+    if (!buffer || capacity < text.size() + 1) {
+        if (written) *written = text.size() + 1;
+        fail(CAC_ERR_BUFFER_TOO_SMALL, "capacity: " + std::to_string(capacity) +
+                                           " bytes is too small, " +
+                                           std::to_string(text.size() + 1) + " needed");
+    }
+    for (size_t i = 0; i <= text.size(); ++i) buffer[i] = text.c_str()[i];
+    if (written) *written = text.size();
+}
+
 }  // namespace capi
 }  // namespace cac
 

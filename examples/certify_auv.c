@@ -179,6 +179,9 @@ int main(int argc, char **argv) {
     timing.start = start;
     if (check(cac_agent_load(argv[optind], &agent), "cac_agent_load")) return 1;
     if (check(cac_env_create("auv_pool", env_options, seed, &env), "cac_env_create")) goto done;
+    /* Certification fits the critic to this environment: in other dynamics than training's
+     * it certifies a policy where it never learned. */
+    warn_other_env(prog, agent, env);
     printf("certifying %s: %llu rollout steps on auv_pool layouts (seed %llu, options '%s')\n",
            argv[optind], steps, seed, env_options ? env_options : "");
     /* --certify-steps 0: calibrate an agent certified before, e.g. for other outcomes. */

@@ -46,6 +46,53 @@ static inline int load_with_options(const char *path, const char *options, cac_a
     return 0;
 }
 
+/* The value of KEY (klen bytes) in a "k=v;k=v" list: its start, *vlen its length; NULL if
+ * the list has no such key. */
+static inline const char *spec_value(const char *list, const char *key, size_t klen, size_t *vlen) {
+    for (const char *p = list; *p;) {
+        const size_t n = strcspn(p, ";");
+        if (n > klen && p[klen] == '=' && !strncmp(p, key, klen)) {
+            *vlen = n - klen - 1;
+            return p + klen + 1;
+        }
+        p += n + (p[n] == ';');
+    }
+    return NULL;
+}
+
+/* Warns on stderr when the agent last trained (or was certified) in another environment than
+ * env: its certificate then speaks of other dynamics. Names each option whose value differs
+ * (cac_env_spec against cac_agent_trained_env); returns how many differ, 0 when the agent
+ * does not say (a file of a library before 0.3). */
+static inline int warn_other_env(const char *program, const cac_agent *agent, const cac_env *env) {
+    char a[4096], e[4096];
+    if (cac_agent_trained_env(agent, a, sizeof a, NULL) != CAC_OK ||
+        cac_env_spec(env, e, sizeof e, NULL) != CAC_OK || !a[0] || !strcmp(a, e))
+        return 0;
+    const size_t an = strcspn(a, ":"), en = strcspn(e, ":");
+    if (an != en || strncmp(a, e, an) || !a[an] || !e[en]) {
+        fprintf(stderr, "%s: warning: the agent was trained in %.*s, not %.*s\n", program, (int)an,
+                a, (int)en, e);
+        return 1;
+    }
+    int differ = 0;
+    for (const char *p = a + an + 1; *p;) {
+        const size_t n = strcspn(p, ";"), k = strcspn(p, "=");
+        size_t vl = 0;
+        const char *v = k < n ? spec_value(e + en + 1, p, k, &vl) : NULL;
+        if (k < n && (!v || vl != n - k - 1 || strncmp(v, p + k + 1, vl))) {
+            if (differ++)
+                fputs(", ", stderr);
+            else
+                fprintf(stderr, "%s: warning: the agent was trained with ", program);
+            fprintf(stderr, "%.*s (here %.*s)", (int)n, p, (int)(v ? vl : 4), v ? v : "none");
+        }
+        p += n + (p[n] == ';');
+    }
+    if (differ) fprintf(stderr, ": its certificate speaks of those dynamics\n");
+    return differ;
+}
+
 /* 1 when path can be opened for reading: a file to continue from, or an input to skip. */
 static inline int file_exists(const char *path) {
     FILE *f = fopen(path, "rb");

@@ -130,6 +130,7 @@ int main(int argc, char **argv) {
     if (check(cac_agent_dims(agent, &obs_dim, &act_dim), "cac_agent_dims")) goto fail;
     if (check(cac_env_create("auv_pool", env_options, seed, &probe), "cac_env_create")) goto fail;
     if (check(cac_env_dims(probe, &env_obs, &env_act), "cac_env_dims")) goto fail;
+    warn_other_env("shield_auv", agent, probe);
     if (obs_dim != env_obs || act_dim != env_act || obs_dim < POSE + 5) {
         fprintf(stderr,
                 "%s: not an agent of this auv_pool (agent obs %zu, act %zu; environment obs "

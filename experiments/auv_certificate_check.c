@@ -143,6 +143,7 @@ int main(int argc, char **argv) {
         cac_agent_destroy(agent);
         return fail(rc, "cac_env_create");
     }
+    warn_other_env("auv_certificate_check", agent, env);
     states st = {0};
     double *cert0 = malloc(episodes * sizeof *cert0);
     int *clean = malloc(episodes * sizeof *clean), *label = NULL, status = 1;

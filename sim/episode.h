@@ -6,6 +6,7 @@
 #define CAC_SIM_EPISODE_H
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/common/rng.h"
@@ -63,6 +64,11 @@ class Episode {
     float prev_lyapunov() const { return prev_l_; }
     float lyapunov() const { return l_; }
 
+    // What made this environment: "NAME:key=value;..." with every option at its effective
+    // value for a built-in one, "custom" for a host's. Agents record it when they train.
+    const std::string &spec() const { return spec_; }
+    void set_spec(std::string spec) { spec_ = std::move(spec); }
+
   private:
     // Throws unless the header can be restored into this episode; returns the RNG words.
     void check_header(const double *state, uint64_t words[4]) const;
@@ -75,6 +81,7 @@ class Episode {
     float l_ = 0, prev_l_ = 0;
     uint32_t steps_ = 0;
     bool running_ = false;
+    std::string spec_ = "custom";
 };
 
 }  // namespace sim

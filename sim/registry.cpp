@@ -24,7 +24,9 @@ std::unique_ptr<Episode> make_builtin(const char *name, const char *options, uin
     const double alpha0 = o.get_double("alpha0", 0.1, 1e-9, 0.999999999);
     const double beta0 = o.get_double("beta0", 0.1, 1e-9, 0.999999999);
     o.finish();
-    return std::make_unique<Episode>(std::move(env), seed, alpha0, beta0);
+    auto episode = std::make_unique<Episode>(std::move(env), seed, alpha0, beta0);
+    episode->set_spec(n + ":" + o.canonical());
+    return episode;
 }
 
 }  // namespace sim

@@ -505,6 +505,7 @@ int main(int argc, char **argv) {
                 rc = fail(s, "cac_agent_dims");
                 break;
             }
+            warn_other_env("record_auv", agent, env);
             if (agent_obs != obs_dim || agent_act != act_dim) {
                 fprintf(stderr,
                         "record_auv: the agent has obs %lu / act %lu, auv_pool needs %lu / %lu\n",

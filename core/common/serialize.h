@@ -118,8 +118,9 @@ constexpr uint32_t kFileKindAgent = 1;        // a checkpoint: everything traini
 constexpr uint32_t kFileKindCertificate = 2;  // cac_agent_export: what serving needs
 // Version 2 added the calibration to checkpoints; version 1 files load without one.
 // Version 3 added the stage-2 step check's reference policy and counters, version 4 the
-// stage-2 gate's key and counters.
-constexpr uint32_t kFormatVersion = 4;
+// stage-2 gate's key and counters, version 5 the environment an agent last trained in (both
+// kinds of file).
+constexpr uint32_t kFormatVersion = 5;
 constexpr uint32_t kOldestFormatVersion = 1;
 
 }  // namespace cac

@@ -213,6 +213,8 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
              "agent: certification evaluates the infinite-horizon return; "
              "an agent with timelimit_terminal=1 has a finite-horizon one");
     if (env_steps == 0) fail(CAC_ERR_INVALID_ARG, "env_steps must be at least 1");
+    // The certificate is fit to this environment's dynamics from here on.
+    agent.set_trained_env(env.spec());
 
     cac_train_stats stats = {};
     const auto started = std::chrono::steady_clock::now();

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/common/aligned.h"
@@ -209,6 +210,10 @@ class Agent {
     void publish_now();
 
     bool serving() const { return serving_; }
+    // The spec of the environment of the last training call (sim::Episode::spec), "" if none;
+    // saved with the agent and its certificate, so a host can tell an agent of other dynamics.
+    const std::string &trained_env() const { return trained_env_; }
+    void set_trained_env(const std::string &spec) { trained_env_ = spec; }
     // Throws BAD_STATE naming `call` on a serving agent.
     void require_trainable(const char *call) const;
 
@@ -317,6 +322,7 @@ class Agent {
     int obs_dim_, act_dim_;
     AgentConfig config_;
     bool serving_ = false;
+    std::string trained_env_;
     Calibration calibration_;
     WeightBoard board_;
     int64_t steps_since_publish_ = 0;

@@ -89,6 +89,14 @@ void require_rng_state(const uint64_t s[4]) {
         fail(CAC_ERR_FORMAT, "checkpoint: the random generator's state is all zero");
 }
 
+// The environment spec of a version-5 file: text without NUL bytes (Episode::spec).
+std::string read_env_spec(ByteReader &r) {
+    std::string spec = r.str(kMaxOptionsBytes);
+    if (spec.find('\0') != std::string::npos)
+        fail(CAC_ERR_FORMAT, "checkpoint: the stored environment holds a NUL byte");
+    return spec;
+}
+
 void check_dims_read(uint64_t obs_dim, uint64_t act_dim) {
     if (obs_dim == 0 || obs_dim > CAC_MAX_OBS_DIM || act_dim == 0 || act_dim > CAC_MAX_ACT_DIM)
         fail(CAC_ERR_FORMAT, "checkpoint: bad dimensions");
@@ -164,8 +172,9 @@ void Agent::save(std::vector<uint8_t> &out) const {
     w.u64(actor_stage1_.empty() ? 0 : 1);
     if (!actor_stage1_.empty()) w.vec(actor_stage1_);
     w.pod(check_counters_);
-    // Version 4: the stage-2 gate's counters.
+    // Version 4: the stage-2 gate's counters; version 5: the environment trained in.
     w.pod(gate_counters_);
+    w.str(trained_env_);
     wrap_file(kFileKindAgent, payload, out);
 }
 
@@ -244,6 +253,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
         if (g.gate_counters_.rejections > g.gate_counters_.tests)
             fail(CAC_ERR_FORMAT, "checkpoint: more stage-2 gate rejections than tests");
     }
+    if (version >= 5) g.trained_env_ = read_env_spec(r);
     g.refresh_query_weights();
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");
     return agent;
@@ -255,6 +265,7 @@ void Agent::export_to(std::vector<uint8_t> &out) const {
     write_head(w);
     for (int k = 0; k < 2; ++k) w.vec(critic_[0].params[k]);
     write_calibration(w, calibration_);
+    w.str(trained_env_);
     wrap_file(kFileKindCertificate, payload, out);
 }
 
@@ -271,6 +282,7 @@ std::unique_ptr<Agent> Agent::load_export(const uint8_t *data, size_t size, uint
         require_finite_read(g.critic_[0].params[k], "the safety critic");
     }
     g.calibration_ = read_calibration(r);
+    if (version >= 5) g.trained_env_ = read_env_spec(r);
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "certificate file: trailing data");
     g.refresh_query_weights();
     return agent;

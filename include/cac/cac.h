@@ -367,6 +367,11 @@ CAC_API cac_status cac_env_step(cac_env *env, const float *action, size_t act_le
  *             "max_episode_steps"} */
 CAC_API cac_status cac_env_describe(const cac_env *env, char *buffer, size_t capacity,
                                     size_t *written);
+/* What made the environment, as cac_env_describe writes text: "NAME:key=value;..." with
+ * every option of a built-in one at its effective value (so two environments of the same
+ * options give the same text, whatever their options text said), "custom" for a host's.
+ * cac_train and cac_certify record it in the agent (cac_agent_trained_env). */
+CAC_API cac_status cac_env_spec(const cac_env *env, char *buffer, size_t capacity, size_t *written);
 CAC_API void cac_env_destroy(cac_env *env);
 
 /* ---- environment state ------------------------------------------------------------- */
@@ -446,6 +451,13 @@ CAC_API cac_status cac_evaluate(cac_agent *agent, cac_env *env, uint32_t episode
 CAC_API cac_status cac_agent_save(const cac_agent *agent, const char *path);
 CAC_API cac_status cac_agent_load(const char *path, cac_agent **out);
 CAC_API cac_status cac_agent_dims(const cac_agent *agent, size_t *obs_dim, size_t *act_dim);
+/* cac_env_spec of the environment of the agent's last cac_train or cac_certify call, "" if
+ * none (or a file of a library before 0.3), as cac_env_describe writes text; saved with the
+ * agent and its certificate. A host compares it with its own environment's spec: an agent trained
+ * with other dynamics (e.g. auv_pool's action_repeat) certifies states of those. BAD_STATE while
+ * another call holds the agent. */
+CAC_API cac_status cac_agent_trained_env(const cac_agent *agent, char *buffer, size_t capacity,
+                                         size_t *written);
 CAC_API void cac_agent_destroy(cac_agent *agent);
 
 /* ---- safety queries (const, reentrant, allocation-free) ---------------------------- */

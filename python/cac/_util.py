@@ -5,6 +5,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from . import _lib
+
 
 F32_P = ctypes.POINTER(ctypes.c_float)
 F64_P = ctypes.POINTER(ctypes.c_double)
@@ -48,6 +50,18 @@ def encode_options(options):
             parts.append("%s=%s" % (key, value))
         return ";".join(parts).encode()
     raise TypeError("options must be None, a str or a mapping, not %s" % type(options).__name__)
+
+
+def text_out(function, handle, raise_status, name):
+    """The text a call of cac.h's text-out protocol writes (cac_env_describe): asks for the
+    size with a NULL buffer, then fills one; raise_status(status, name) raises on an error."""
+    need = ctypes.c_size_t()
+    status = function(handle, None, 0, ctypes.byref(need))
+    if status != _lib.BUFFER_TOO_SMALL:
+        raise_status(status, name)
+    buf = ctypes.create_string_buffer(need.value)
+    raise_status(function(handle, buf, need.value, ctypes.byref(need)), name)
+    return buf.value.decode()
 
 
 def struct_dict(s):

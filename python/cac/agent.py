@@ -7,7 +7,7 @@ from collections import namedtuple
 import numpy as np
 
 from . import _lib
-from ._util import PendingError, encode_options, f32, fptr, struct_dict
+from ._util import PendingError, encode_options, f32, fptr, struct_dict, text_out
 from .env import Env
 from .errors import check, error_for
 from .progress import Reporter
@@ -129,6 +129,13 @@ class Agent:
     def export(self, path):
         """Writes the serving file: policy, safety critic and calibration only."""
         check(_lib.LIB.cac_agent_export(self.handle, os.fsencode(path)), "cac_agent_export")
+
+    @property
+    def trained_env(self):
+        """Env.spec of the environment of the last train() or certify() (cac_agent_trained_env),
+        "" if none or a file of a library before 0.3; kept in checkpoints and exports."""
+        return text_out(_lib.LIB.cac_agent_trained_env, self.handle, check,
+                        "cac_agent_trained_env")
 
     @property
     def exported(self):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from . import _lib
-from ._util import PendingError, dptr, encode_options, f32, fptr
+from ._util import PendingError, dptr, encode_options, f32, fptr, text_out
 from .errors import check, error_for
 from .spaces import box
 
@@ -260,15 +260,14 @@ class Env:
 
     def describe(self):
         """The environment's layout and current pose (cac_env_describe) as a dict."""
-        h = self.handle
-        need = ctypes.c_size_t()
-        status = _lib.LIB.cac_env_describe(h, None, 0, ctypes.byref(need))
-        if status != _lib.BUFFER_TOO_SMALL:
-            self._raise(status, "cac_env_describe")
-        buf = ctypes.create_string_buffer(need.value)
-        self._raise(_lib.LIB.cac_env_describe(h, buf, need.value, ctypes.byref(need)),
-                    "cac_env_describe")
-        return json.loads(buf.value.decode())
+        return json.loads(text_out(_lib.LIB.cac_env_describe, self.handle, self._raise,
+                                   "cac_env_describe"))
+
+    @property
+    def spec(self):
+        """What made the environment (cac_env_spec): "NAME:key=value;..." with every option
+        at its effective value, "custom" for a host's; what Agent.trained_env names."""
+        return text_out(_lib.LIB.cac_env_spec, self.handle, self._raise, "cac_env_spec")
 
     def get_state(self):
         """The whole state (cac_env_get_state) as a float64 array, for set_state()."""

@@ -307,10 +307,10 @@ static void test_checkpoints(void) {
         CHECK(ok_all);
         /* header fields behind a valid checksum */
         memcpy(copy, bytes, size);
-        copy[8] = 5; /* version 5, newer than this library */
+        copy[8] = 6; /* version 6, newer than this library */
         fix_crc(copy, size);
         CHECK(write_bytes(bad, copy, size));
-        EXPECT_LOAD_FAILS(bad, CAC_ERR_FORMAT, "format version 5");
+        EXPECT_LOAD_FAILS(bad, CAC_ERR_FORMAT, "format version 6");
         memcpy(copy, bytes, size);
         copy[12] = 9; /* another kind */
         fix_crc(copy, size);

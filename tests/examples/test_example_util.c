@@ -1,6 +1,6 @@
 /* The helpers of examples/example_util.h that every program of examples/, experiments/ and
  * tools/ parses its arguments with: counts with k and M suffixes, real numbers, ranges, and
- * mkdir -p.
+ * mkdir -p; and the warning of an agent trained in another environment.
  *
  *   test_example_util WORK_DIR      (the folders it makes stay there)
  */
@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "../../examples/example_util.h"
 
@@ -23,6 +24,33 @@ static int failures = 0;
 
 static int count(const char *text, unsigned long long *out) {
     return parse_count("test", "n", text, 0, ~0ULL, out);
+}
+
+/* warn_other_env(agent, an auv_pool of `options`), its warning read back from `log`. */
+static int warned(const cac_agent *agent, const char *name, const char *options, const char *log,
+                  char *text, size_t cap) {
+    cac_env *env = NULL;
+    int n = -1;
+    text[0] = 0;
+    if (cac_env_create(name, options, 1, &env) != CAC_OK) return -1;
+    fflush(stderr);
+    FILE *saved = fdopen(dup(fileno(stderr)), "w");
+    if (freopen(log, "w", stderr)) {
+        n = warn_other_env("test", agent, env);
+        fflush(stderr);
+    }
+    if (saved) {
+        dup2(fileno(saved), fileno(stderr));
+        fclose(saved);
+    }
+    FILE *f = fopen(log, "r");
+    if (f) {
+        const size_t got = fread(text, 1, cap - 1, f);
+        text[got] = 0;
+        fclose(f);
+    }
+    cac_env_destroy(env);
+    return n;
 }
 
 static int is_dir(const char *path) {
@@ -95,6 +123,31 @@ int main(int argc, char **argv) {
     snprintf(path, sizeof path, "%s/a/plain/sub", argv[1]);
     EXPECT(make_dirs("test", path) != 0);
     remove(file);
+
+    /* warn_other_env: an agent trained with action_repeat=2 in front of the default pool. */
+    {
+        cac_env *env = NULL;
+        cac_agent *agent = NULL;
+        char text[4096];
+        snprintf(file, sizeof file, "%s/warning.txt", argv[1]);
+        EXPECT(cac_env_create("auv_pool", "action_repeat=2", 1, &env) == CAC_OK);
+        EXPECT(cac_agent_create(17, 1, "actor_hidden=8;critic_hidden=8;batch=4;warmup=8", 1,
+                                &agent) == CAC_OK);
+        EXPECT(warned(agent, "auv_pool", NULL, file, text, sizeof text) == 0 && !text[0]);
+        EXPECT(cac_train(agent, env, 1, 10, NULL, NULL) == CAC_OK);
+        EXPECT(warned(agent, "auv_pool", "action_repeat=2", file, text, sizeof text) == 0 &&
+               !text[0]);
+        EXPECT(warned(agent, "auv_pool", NULL, file, text, sizeof text) == 2);
+        EXPECT(strstr(text,
+                      "test: warning: the agent was trained with action_repeat=2 (here 1), "
+                      "max_steps=1000 (here 2000): its certificate speaks of those "
+                      "dynamics\n") == text);
+        EXPECT(warned(agent, "cartpole", NULL, file, text, sizeof text) == 1);
+        EXPECT(strstr(text, "trained in auv_pool, not cartpole") != NULL);
+        cac_agent_destroy(agent);
+        cac_env_destroy(env);
+        remove(file);
+    }
 
     if (failures) {
         fprintf(stderr, "test_example_util: %d failures\n", failures);

@@ -412,9 +412,30 @@ def test_auv_pool_describe():
         assert obs[12] == pytest.approx(d["vehicle"]["x"] / 5, abs=1e-6)
 
 
+def test_env_spec_and_the_agents_trained_env(tmp_path):
+    """Env.spec names every option at its effective value; training records it in the agent,
+    checkpoints and exports keep it."""
+    with cac.Env("auv_pool", {"action_repeat": 4}, seed=5) as env, \
+            cac.Env("auv_pool", "max_steps=500;action_repeat=4", seed=6) as same, \
+            cac.Agent(17, 1, "actor_hidden=8;critic_hidden=8;warmup=20;batch=8", seed=1) as a:
+        assert env.spec == same.spec and env.spec.startswith("auv_pool:")
+        assert ";action_repeat=4;max_steps=500;" in env.spec
+        assert a.trained_env == ""
+        a.train(env, stage=1, steps=30, progress=False)
+        assert a.trained_env == env.spec
+        spec = same.spec
+        a.save(str(tmp_path / "a.cac"))
+        a.export(str(tmp_path / "e.cac"))
+    for name in ("a.cac", "e.cac"):
+        with cac.Agent.load(str(tmp_path / name)) as b:
+            assert b.trained_env == spec
+    assert cac.Env("cartpole", seed=1).spec.startswith("cartpole:max_steps=500;")
+
+
 def test_custom_env_steps_seeds_and_state():
     p = Point()
     env = p.env(with_state=True)
+    assert env.spec == "custom"
     assert env.describe() == {"env": "custom", "obs_dim": 1, "act_dim": 1, "n_barriers": 1,
                               "max_episode_steps": 100}
     obs, _ = env.reset()

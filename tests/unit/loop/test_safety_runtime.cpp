@@ -151,13 +151,14 @@ TEST(SafetyCalibration, SavedWithCheckpointsAndDecidesCertified) {
     EXPECT_TRUE(b->same_state(*a));
     // A version-1 payload (before calibration existed) loads uncalibrated. Version 3 ends
     // with the step check's record: a flag, the stage-1 actor in stage 2, two counters;
-    // version 4 with the gate's two counters after it.
+    // version 4 with the gate's two counters after it, version 5 with the environment
+    // trained in (a length and its bytes).
     const uint8_t *payload;
     size_t size;
     unwrap_file(kFileKindAgent, file, &payload, &size);
     const size_t check_bytes = 8 + 2 * 8 +
                                (a->stage1_actor().empty() ? 0 : 8 + 4 * a->stage1_actor().size()) +
-                               sizeof(GateCounters);
+                               sizeof(GateCounters) + 8 + a->trained_env().size();
     size -= check_bytes;
     constexpr size_t kCalibrationBytes = 1 + 5 * 4 + 5 * 8;
     EXPECT_TRUE(Agent::load(payload, size, 2)->calibration().present);

@@ -183,8 +183,8 @@ TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
     EXPECT_TRUE(same_snapshot(now, second));  // the latest accepted, not the first
     EXPECT_EQ(g.agent->gate_counters().tests, 2u);
     EXPECT_EQ(g.agent->gate_counters().rejections, 1u);
-    // The counters are the agent's: a checkpoint keeps them, at the payload's end, and a file
-    // with more rejections than tests is refused.
+    // The counters are the agent's: a checkpoint keeps them, before the environment trained in
+    // at the payload's end, and a file with more rejections than tests is refused.
     std::vector<uint8_t> file;
     g.agent->save(file);
     EXPECT_EQ(Agent::load_file(file)->gate_counters().rejections, 1u);
@@ -193,7 +193,9 @@ TEST(Stage2Gate, AcceptsAnActorAsSafeAndPutsBackToTheLatest) {
     unwrap_file(kFileKindAgent, file, &payload, &size);
     std::vector<uint8_t> bad(payload, payload + size);
     const GateCounters more{2, 3};
-    std::memcpy(&bad[size - sizeof more], &more, sizeof more);
+    const size_t env_bytes = 8 + g.agent->trained_env().size();
+    EXPECT_GT(env_bytes, 8u);  // trained: the environment is named
+    std::memcpy(&bad[size - env_bytes - sizeof more], &more, sizeof more);
     try {
         Agent::load(bad.data(), bad.size());
         ADD_FAILURE() << "more rejections than tests loaded";

@@ -609,13 +609,13 @@ TEST(AgentTerminal, SafeTerminationBootstrapsOnlyTheSafetyCritic) {
 // from before KEY existed would hold it. The payload: obs_dim, act_dim (u64 each), then the
 // options as a u64 length and bytes.
 // a's payload as format version 2 wrote it: without the step check's record at its end (a
-// flag, the stage-1 actor in stage 2, two counters), the gate's two counters after it, and
-// without `key` in its options.
+// flag, the stage-1 actor in stage 2, two counters), the gate's two counters and the
+// environment trained in after it, and without `key` in its options.
 std::vector<uint8_t> payload_without_key(const Agent &a, const std::string &key) {
     std::vector<uint8_t> old = payload_of(a);
     const size_t check_bytes = 8 + 2 * 8 +
                                (a.stage1_actor().empty() ? 0 : 8 + 4 * a.stage1_actor().size()) +
-                               sizeof(GateCounters);
+                               sizeof(GateCounters) + 8 + a.trained_env().size();
     old.resize(old.size() - check_bytes);
     uint64_t len;
     std::memcpy(&len, old.data() + 16, sizeof len);
@@ -646,10 +646,11 @@ TEST(AgentTerminal, CheckpointsWithoutTheKeyLoadWithoutTheBootstrap) {
     std::vector<uint8_t> old = payload_of(*a);
     // The payload ends with the replay buffer's episode endings, one byte each (0, 1 or 2),
     // then the calibration record (a flag, five u32 and five doubles), then the step
-    // check's (a flag, no stage-1 actor in stage 1, two u64 counters) and the gate's two
-    // counters.
+    // check's (a flag, no stage-1 actor in stage 1, two u64 counters), the gate's two
+    // counters and the environment trained in (a length and its bytes).
     constexpr size_t kCalibrationBytes = 1 + 5 * 4 + 5 * 8, kStepCheckBytes = 8 + 2 * 8;
-    old[old.size() - 1 - kCalibrationBytes - kStepCheckBytes - sizeof(GateCounters)] = 7;
+    old[old.size() - 1 - kCalibrationBytes - kStepCheckBytes - sizeof(GateCounters) - 8 -
+        a->trained_env().size()] = 7;
     try {
         Agent::load(old.data(), old.size());
         ADD_FAILURE() << "an ending of 7 was accepted";
