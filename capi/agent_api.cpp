@@ -83,8 +83,8 @@ CAC_API cac_status cac_agent_dims(const cac_agent *agent, size_t *obs_dim, size_
 CAC_API cac_status cac_agent_trained_env(const cac_agent *agent, char *buffer, size_t capacity,
                                          size_t *written) {
     return guarded([&] {
-        // cac_train sets it: not read while another call holds the agent.
-        const cac::Agent &a = agent_to_write(agent, "cac_agent_trained_env");
+        // cac_train and cac_certify set it before they run host code: a reading call.
+        const cac::Agent &a = agent_of(agent);
         copy_text_out(a.trained_env(), buffer, capacity, written);
     });
 }

@@ -60,36 +60,74 @@ static inline const char *spec_value(const char *list, const char *key, size_t k
     return NULL;
 }
 
-/* Warns on stderr when the agent last trained (or was certified) in another environment than
- * env: its certificate then speaks of other dynamics. Names each option whose value differs
- * (cac_env_spec against cac_agent_trained_env); returns how many differ, 0 when the agent
- * does not say (a file of a library before 0.3). */
-static inline int warn_other_env(const char *program, const cac_agent *agent, const cac_env *env) {
-    char a[4096], e[4096];
-    if (cac_agent_trained_env(agent, a, sizeof a, NULL) != CAC_OK ||
-        cac_env_spec(env, e, sizeof e, NULL) != CAC_OK || !a[0] || !strcmp(a, e))
-        return 0;
-    const size_t an = strcspn(a, ":"), en = strcspn(e, ":");
-    if (an != en || strncmp(a, e, an) || !a[an] || !e[en]) {
-        fprintf(stderr, "%s: warning: the agent was trained in %.*s, not %.*s\n", program, (int)an,
-                a, (int)en, e);
-        return 1;
-    }
-    int differ = 0;
-    for (const char *p = a + an + 1; *p;) {
+/* Prints the pairs of `from` that `other` lacks or gives another value (agent_side: `from` is
+ * the agent's, printed "k=v (here w)"; else only the keys the agent lacks, "no k (here w)"),
+ * continuing a list of `differ` items; returns the new count. */
+static inline int spec_differences(const char *program, const char *from, const char *other,
+                                   int agent_side, int differ) {
+    for (const char *p = from; *p;) {
         const size_t n = strcspn(p, ";"), k = strcspn(p, "=");
         size_t vl = 0;
-        const char *v = k < n ? spec_value(e + en + 1, p, k, &vl) : NULL;
-        if (k < n && (!v || vl != n - k - 1 || strncmp(v, p + k + 1, vl))) {
+        const char *v = k < n ? spec_value(other, p, k, &vl) : NULL;
+        const int same = v && vl == n - k - 1 && !strncmp(v, p + k + 1, vl);
+        if (k < n && !same && (agent_side || !v)) {
             if (differ++)
                 fputs(", ", stderr);
             else
-                fprintf(stderr, "%s: warning: the agent was trained with ", program);
-            fprintf(stderr, "%.*s (here %.*s)", (int)n, p, (int)(v ? vl : 4), v ? v : "none");
+                fprintf(stderr, "%s: warning: the agent was trained in ", program);
+            if (agent_side)
+                fprintf(stderr, "%.*s (here %.*s)", (int)n, p, (int)(v ? vl : 4), v ? v : "none");
+            else
+                fprintf(stderr, "no %.*s (here %.*s)", (int)k, p, (int)(n - k - 1), p + k + 1);
         }
         p += n + (p[n] == ';');
     }
-    if (differ) fprintf(stderr, ": its certificate speaks of those dynamics\n");
+    return differ;
+}
+
+/* cac_agent_trained_env or cac_env_spec (get) as a new string, NULL if the call fails. */
+static inline char *spec_text(cac_status (*get)(const void *, char *, size_t, size_t *),
+                              const void *handle) {
+    size_t need = 0;
+    char *text = NULL;
+    if (get(handle, NULL, 0, &need) != CAC_ERR_BUFFER_TOO_SMALL) return NULL;
+    if (!(text = (char *)malloc(need))) return NULL;
+    if (get(handle, text, need, NULL) != CAC_OK) {
+        free(text);
+        return NULL;
+    }
+    return text;
+}
+
+static inline cac_status agent_env_text(const void *h, char *b, size_t c, size_t *w) {
+    return cac_agent_trained_env((const cac_agent *)h, b, c, w);
+}
+
+static inline cac_status env_spec_text(const void *h, char *b, size_t c, size_t *w) {
+    return cac_env_spec((const cac_env *)h, b, c, w);
+}
+
+/* Warns on stderr when the agent last trained (or had its critic fit) in another environment
+ * than env: its certificate then speaks of that one. Names each option that differs
+ * (cac_agent_trained_env against cac_env_spec); returns how many, 0 when the agent does not
+ * say (a file of a library before 0.3). */
+static inline int warn_other_env(const char *program, const cac_agent *agent, const cac_env *env) {
+    char *a = spec_text(agent_env_text, agent), *e = spec_text(env_spec_text, env);
+    int differ = 0;
+    if (a && e && a[0] && strcmp(a, e)) {
+        const size_t an = strcspn(a, ":"), en = strcspn(e, ":");
+        if (an != en || strncmp(a, e, an) || !a[an] || !e[en]) {
+            fprintf(stderr, "%s: warning: the agent was trained in %.*s, not %.*s\n", program,
+                    (int)an, a, (int)en, e);
+            differ = 1;
+        } else {
+            differ = spec_differences(program, a + an + 1, e + en + 1, 1, 0);
+            differ = spec_differences(program, e + en + 1, a + an + 1, 0, differ);
+            if (differ) fprintf(stderr, ": its certificate speaks of that environment\n");
+        }
+    }
+    free(a);
+    free(e);
     return differ;
 }
 

@@ -413,7 +413,7 @@ int main(int argc, char **argv) {
     size_t obs_dim = 0, act_dim = 0, agent_obs = 0, agent_act = 0;
     const char *agent_path, *prefix;
     cac_agent *agent = NULL;
-    cac_env *env = NULL;
+    cac_env *env = NULL, *probe = NULL;
     text_buffer buf = {NULL, 0};
     char *options = NULL, *path = NULL;
     double start = now_seconds();
@@ -505,7 +505,14 @@ int main(int argc, char **argv) {
                 rc = fail(s, "cac_agent_dims");
                 break;
             }
-            warn_other_env("record_auv", agent, env);
+            /* --corners sets start_corner itself: compare with --env-options alone. */
+            if ((s = cac_env_create("auv_pool", env_options, seed, &probe)) != CAC_OK) {
+                rc = fail(s, "cac_env_create(auv_pool)");
+                break;
+            }
+            warn_other_env("record_auv", agent, probe);
+            cac_env_destroy(probe);
+            probe = NULL;
             if (agent_obs != obs_dim || agent_act != act_dim) {
                 fprintf(stderr,
                         "record_auv: the agent has obs %lu / act %lu, auv_pool needs %lu / %lu\n",

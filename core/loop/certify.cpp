@@ -213,8 +213,6 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
              "agent: certification evaluates the infinite-horizon return; "
              "an agent with timelimit_terminal=1 has a finite-horizon one");
     if (env_steps == 0) fail(CAC_ERR_INVALID_ARG, "env_steps must be at least 1");
-    // The certificate is fit to this environment's dynamics from here on.
-    agent.set_trained_env(env.spec());
 
     cac_train_stats stats = {};
     const auto started = std::chrono::steady_clock::now();
@@ -249,6 +247,8 @@ void certify(Agent &agent, sim::Episode &env, uint64_t env_steps, const CertifyO
         fail(CAC_ERR_INVALID_ARG, "env_steps: " + std::to_string(env_steps) + " steps gave " +
                                       std::to_string(N) +
                                       " samples, fewer than batch=" + std::to_string(B));
+    // From here the critic is fit to this environment: a stopped or refused call is not.
+    agent.set_trained_env(env.spec());
     const int64_t steps =
         opt.gradient_steps > 0 ? opt.gradient_steps : std::max<int64_t>(30000, int64_t(8 * N / B));
 

@@ -92,7 +92,7 @@ void train(Agent &agent, sim::Episode &env, int stage, uint64_t env_steps, cac_p
                     given.stage2_gate_auto ? defaults.stage2_gate : given.stage2_gate);
     agent.resolve_env_defaults(defaults);
     agent.set_stage(stage);
-    agent.set_trained_env(env.spec());
+    if (env_steps > 0) agent.set_trained_env(env.spec());
     const size_t O = env.obs_dim(), A = env.act_dim();
     std::vector<float> obs(O), next_obs(O), action(A);
     const AgentConfig &cfg = agent.config();

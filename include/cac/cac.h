@@ -292,16 +292,16 @@ typedef struct cac_train_stats { /* what a progress callback sees; grows at its 
  * there, on the held agent, the reading calls work: cac_query_safety, cac_query_safety_batch
  * and cac_shield (they answer for the weights last published, see publish_every),
  * cac_agent_act with deterministic=1, cac_agent_stats, cac_agent_stats_sized,
- * cac_agent_get_stage, cac_agent_dims, cac_agent_calibration, cac_agent_is_exported, and
- * cac_evaluate on an environment not held. Every call that changes the agent or writes it
- * out (cac_train, cac_certify, cac_calibrate, cac_agent_update, cac_agent_observe,
- * cac_agent_set_stage, cac_agent_set_options, cac_agent_act with deterministic=0, which
- * draws from the agent's random numbers, cac_agent_save, cac_agent_export) returns
- * CAC_ERR_BAD_STATE naming the call and changes nothing. On the held environment
- * cac_env_dims, cac_env_describe and cac_env_get_state work; cac_env_reset, cac_env_step,
- * cac_env_set_state, cac_env_set_state_callbacks and passing it to another of the four
- * calls are BAD_STATE. cac_agent_destroy or cac_env_destroy of a held handle frees it when
- * the call holding it returns. Handles that are not held take every call as usual. */
+ * cac_agent_get_stage, cac_agent_dims, cac_agent_calibration, cac_agent_is_exported,
+ * cac_agent_trained_env, and cac_evaluate on an environment not held. Every call that changes the
+ * agent or writes it out (cac_train, cac_certify, cac_calibrate, cac_agent_update,
+ * cac_agent_observe, cac_agent_set_stage, cac_agent_set_options, cac_agent_act with
+ * deterministic=0, which draws from the agent's random numbers, cac_agent_save, cac_agent_export)
+ * returns CAC_ERR_BAD_STATE naming the call and changes nothing. On the held environment
+ * cac_env_dims, cac_env_describe, cac_env_spec and cac_env_get_state work; cac_env_reset,
+ * cac_env_step, cac_env_set_state, cac_env_set_state_callbacks and passing it to another of the
+ * four calls are BAD_STATE. cac_agent_destroy or cac_env_destroy of a held handle frees it when the
+ * call holding it returns. Handles that are not held take every call as usual. */
 typedef int (*cac_progress_fn)(void *user, const cac_train_stats *stats);
 
 /* What a host environment (cac_env_callbacks) or a host transition (cac_transition) reports.
@@ -444,18 +444,18 @@ CAC_API cac_status cac_agent_stats_sized(const cac_agent *agent, cac_train_stats
 /* Episodes on env with deterministic actions. */
 CAC_API cac_status cac_evaluate(cac_agent *agent, cac_env *env, uint32_t episodes,
                                 cac_eval_result *out);
-/* Weights, optimizer states, stage, options and calibration. Written to a new temporary file
- * beside path (created exclusively), flushed and renamed over it, so a crash or a second
- * writer never leaves a partial file. cac_agent_load reads checkpoints and exported files;
- * it refuses anything but a regular file. */
+/* Weights, optimizer states, stage, options, calibration and the environment trained in.
+ * Written to a new temporary file beside path (created exclusively), flushed and renamed
+ * over it, so a crash or a second writer never leaves a partial file. cac_agent_load reads
+ * checkpoints and exported files; it refuses anything but a regular file. */
 CAC_API cac_status cac_agent_save(const cac_agent *agent, const char *path);
 CAC_API cac_status cac_agent_load(const char *path, cac_agent **out);
 CAC_API cac_status cac_agent_dims(const cac_agent *agent, size_t *obs_dim, size_t *act_dim);
-/* cac_env_spec of the environment of the agent's last cac_train or cac_certify call, "" if
- * none (or a file of a library before 0.3), as cac_env_describe writes text; saved with the
- * agent and its certificate. A host compares it with its own environment's spec: an agent trained
- * with other dynamics (e.g. auv_pool's action_repeat) certifies states of those. BAD_STATE while
- * another call holds the agent. */
+/* cac_env_spec of the environment the agent last trained in (cac_train) or had its safety
+ * critic fit in (cac_certify), "" if none or a file of a library before 0.3, as
+ * cac_env_describe writes text; saved with the agent and its certificate. A call of 0 steps,
+ * refused or stopped before the fit leaves it. A host compares it with its environment's
+ * spec: an agent of other dynamics (e.g. auv_pool's action_repeat) certifies states of those. */
 CAC_API cac_status cac_agent_trained_env(const cac_agent *agent, char *buffer, size_t capacity,
                                          size_t *written);
 CAC_API void cac_agent_destroy(cac_agent *agent);
@@ -552,8 +552,9 @@ CAC_API cac_status cac_shield(const cac_agent *agent, const float *obs, size_t o
                               const float *nominal, size_t act_len, float *action,
                               cac_shield_info *info);
 
-/* Writes the policy, the safety critic and the calibration only (no replay buffer, no
- * optimizer state, no navigation critic): what a host needs to act, query and shield.
+/* Writes the policy, the safety critic, the calibration and the environment trained in
+ * (cac_agent_trained_env) only (no replay buffer, no optimizer state, no navigation
+ * critic): what a host needs to act, query and shield.
  * cac_agent_load reads it; the loaded agent answers cac_agent_act, the queries and
  * cac_shield bit-identically to this one and refuses training calls (cac_train,
  * cac_agent_update, cac_agent_observe, cac_agent_set_stage, cac_certify, cac_agent_save)

@@ -61,7 +61,7 @@ def text_out(function, handle, raise_status, name):
         raise_status(status, name)
     buf = ctypes.create_string_buffer(need.value)
     raise_status(function(handle, buf, need.value, ctypes.byref(need)), name)
-    return buf.value.decode()
+    return buf.value.decode(errors="replace")
 
 
 def struct_dict(s):

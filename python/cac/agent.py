@@ -123,11 +123,12 @@ class Agent:
     # ---- files -------------------------------------------------------------------------
 
     def save(self, path):
-        """Writes a checkpoint (weights, optimizer states, stage, options, calibration)."""
+        """Writes a checkpoint (weights, optimizer states, stage, options, calibration,
+        trained_env)."""
         check(_lib.LIB.cac_agent_save(self.handle, os.fsencode(path)), "cac_agent_save")
 
     def export(self, path):
-        """Writes the serving file: policy, safety critic and calibration only."""
+        """Writes the serving file: policy, safety critic, calibration and trained_env only."""
         check(_lib.LIB.cac_agent_export(self.handle, os.fsencode(path)), "cac_agent_export")
 
     @property

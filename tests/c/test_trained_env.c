@@ -100,6 +100,37 @@ static void test_custom_spec(void) {
     cac_env_destroy(env);
 }
 
+/* From inside cac_train: both calls read the held handles. */
+typedef struct nested {
+    const cac_agent *agent;
+    const cac_env *env;
+    int calls, ok;
+} nested;
+
+static int read_inside(void *user, const cac_train_stats *stats) {
+    nested *n = (nested *)user;
+    char a[CAP], e[CAP];
+    (void)stats;
+    ++n->calls;
+    n->ok += cac_agent_trained_env(n->agent, a, CAP, NULL) == CAC_OK &&
+             cac_env_spec(n->env, e, CAP, NULL) == CAC_OK && !strcmp(a, e);
+    return 0;
+}
+
+static int stop_at_once(void *user, const cac_train_stats *stats) {
+    (void)user;
+    (void)stats;
+    return 1;
+}
+
+/* Loads `path` expecting a FORMAT error whose message has `needle`. */
+static void expect_format_error(const char *path, const char *needle) {
+    cac_agent *b = NULL;
+    EXPECT_ERR(CAC_ERR_FORMAT, needle, cac_agent_load(path, &b));
+    CHECK(b == NULL);
+    cac_agent_destroy(b);
+}
+
 /* The file image `file` (n bytes) of format version 5 as version 4 wrote it: without the
  * string at the payload's end. */
 static size_t as_version4(unsigned char *file, size_t n, size_t spec_len) {
@@ -136,11 +167,17 @@ static void test_recorded(void) {
     /* Never trained: nothing to say. */
     trained_env_of(a, got);
     CHECK(got[0] == 0);
-    /* A refused call changes nothing. */
+    /* A refused call, or one of 0 steps, changes nothing. */
     EXPECT_ERR(CAC_ERR_INVALID_ARG, "stage", cac_train(a, env, 3, 10, NULL, NULL));
+    EXPECT_OK(cac_train(a, env, 1, 0, NULL, NULL));
     trained_env_of(a, got);
     CHECK(got[0] == 0);
-    EXPECT_OK(cac_train(a, env, 1, 40, NULL, NULL));
+    {
+        nested n = {a, env, 0, 0};
+        EXPECT_OK(cac_agent_set_options(a, "progress_every=20"));
+        EXPECT_OK(cac_train(a, env, 1, 40, read_inside, &n));
+        CHECK(n.calls >= 2 && n.ok == n.calls);
+    }
     trained_env_of(a, got);
     CHECK(!strcmp(got, spec2));
     /* Buffer rules and arguments. */
@@ -164,7 +201,39 @@ static void test_recorded(void) {
         cac_agent_destroy(b);
         b = NULL;
     }
-    /* A file of format version 4 has none. */
+    /* A hostile file: a NUL in the stored environment, or a length past the file. */
+    bytes = read_bytes(cert, &size);
+    CHECK(bytes != NULL && size > 4 + strlen(spec2));
+    if (bytes) {
+        unsigned char keep = bytes[size - 5];
+        bytes[size - 5] = 0; /* the spec's last byte, before the CRC */
+        fix_crc(bytes, size);
+        CHECK(write_bytes(old, bytes, size));
+        expect_format_error(old, "NUL");
+        bytes[size - 5] = keep;
+        {
+            const uint64_t huge = 1ull << 40;
+            memcpy(bytes + size - 4 - strlen(spec2) - 8, &huge, sizeof huge);
+        }
+        fix_crc(bytes, size);
+        CHECK(write_bytes(old, bytes, size));
+        expect_format_error(old, "string length");
+        free(bytes);
+    }
+    /* Files of format version 4 have none: a checkpoint and a certificate. */
+    bytes = read_bytes(cert, &size);
+    if (bytes) {
+        size = as_version4(bytes, size, strlen(spec2));
+        CHECK(write_bytes(old, bytes, size));
+        EXPECT_OK(cac_agent_load(old, &b));
+        if (b) {
+            trained_env_of(b, got);
+            CHECK(got[0] == 0);
+            cac_agent_destroy(b);
+            b = NULL;
+        }
+        free(bytes);
+    }
     bytes = read_bytes(ckpt, &size);
     CHECK(bytes != NULL);
     if (bytes) {
@@ -178,7 +247,13 @@ static void test_recorded(void) {
             b = NULL;
         }
     }
-    /* Certification fits the critic in its environment: the agent now names that one. */
+    /* Certification fits the critic in its environment: the agent then names that one, but
+     * not after a call refused for too few samples or stopped before the fit. */
+    EXPECT_ERR(CAC_ERR_INVALID_ARG, "fewer than batch",
+               cac_certify(a, other, 1, "starts=1", NULL, NULL));
+    EXPECT_OK(cac_certify(a, other, 10000, NULL, stop_at_once, NULL));
+    trained_env_of(a, got);
+    CHECK(!strcmp(got, spec2));
     EXPECT_OK(cac_certify(a, other, 200, NULL, NULL, NULL));
     trained_env_of(a, got);
     CHECK(!strcmp(got, spec1));

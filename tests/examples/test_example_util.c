@@ -139,13 +139,45 @@ int main(int argc, char **argv) {
                !text[0]);
         EXPECT(warned(agent, "auv_pool", NULL, file, text, sizeof text) == 2);
         EXPECT(strstr(text,
-                      "test: warning: the agent was trained with action_repeat=2 (here 1), "
-                      "max_steps=1000 (here 2000): its certificate speaks of those "
-                      "dynamics\n") == text);
+                      "test: warning: the agent was trained in action_repeat=2 (here 1), "
+                      "max_steps=1000 (here 2000): its certificate speaks of that "
+                      "environment\n") == text);
         EXPECT(warned(agent, "cartpole", NULL, file, text, sizeof text) == 1);
         EXPECT(strstr(text, "trained in auv_pool, not cartpole") != NULL);
         cac_agent_destroy(agent);
         cac_env_destroy(env);
+        remove(file);
+    }
+    /* The lists' parts: keys are whole (b is not bb), a key only one side has is named. */
+    {
+        size_t n = 0;
+        char text[512];
+        const char *v = spec_value("bb=1;b=2;c=", "b", 1, &n);
+        EXPECT(v && n == 1 && *v == '2');
+        EXPECT(spec_value("bb=1;b=2;c=", "c", 1, &n) && n == 0);
+        EXPECT(!spec_value("bb=1", "b", 1, &n) && !spec_value("", "b", 1, &n));
+        snprintf(file, sizeof file, "%s/differences.txt", argv[1]);
+        fflush(stderr);
+        FILE *saved = fdopen(dup(fileno(stderr)), "w");
+        int k = -1;
+        if (freopen(file, "w", stderr)) {
+            k = spec_differences("t", "a=1;b=2", "a=1;b=3;c=4", 1, 0);
+            k = spec_differences("t", "a=1;b=3;c=4", "a=1;b=2", 0, k);
+            fflush(stderr);
+        }
+        if (saved) {
+            dup2(fileno(saved), fileno(stderr));
+            fclose(saved);
+        }
+        f = fopen(file, "r");
+        text[0] = 0;
+        if (f) {
+            text[fread(text, 1, sizeof text - 1, f)] = 0;
+            fclose(f);
+        }
+        EXPECT(k == 2 && !strcmp(text,
+                                 "t: warning: the agent was trained in b=2 (here 3), "
+                                 "no c (here 4)"));
         remove(file);
     }
 

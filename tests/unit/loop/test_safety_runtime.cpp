@@ -385,7 +385,7 @@ TEST(SafetyFiles, NonFiniteNumbersAndAZeroRngAreRefused) {
             if (exported)
                 Agent::load_export(payload.data(), payload.size());
             else
-                Agent::load(payload.data(), payload.size(), 2);
+                Agent::load(payload.data(), payload.size());
         } catch (const Error &e) {
             return e.code() == CAC_ERR_FORMAT;
         }
@@ -414,7 +414,7 @@ TEST(SafetyFiles, NonFiniteNumbersAndAZeroRngAreRefused) {
             if (exported)
                 Agent::load_export(zero_rng.data(), zero_rng.size());
             else
-                Agent::load(zero_rng.data(), zero_rng.size(), 2);
+                Agent::load(zero_rng.data(), zero_rng.size());
             ADD_FAILURE() << "an all-zero RNG state loaded";
         } catch (const Error &e) {
             EXPECT_EQ(e.code(), CAC_ERR_FORMAT);
