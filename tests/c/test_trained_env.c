@@ -146,10 +146,33 @@ static size_t as_version4(unsigned char *file, size_t n, size_t spec_len) {
     return n;
 }
 
+/* The agent loaded from `path` names `spec` (empty: none). */
+static void expect_file_names(const char *path, const char *spec) {
+    cac_agent *b = NULL;
+    char got[CAP];
+    EXPECT_OK(cac_agent_load(path, &b));
+    if (!b) return;
+    trained_env_of(b, got);
+    CHECK(!strcmp(got, spec));
+    cac_agent_destroy(b);
+}
+
+/* `path` rewritten as format version 4 into `tmp` loads naming no environment. */
+static void expect_version4_names_none(const char *path, const char *tmp, size_t spec_len) {
+    size_t size = 0;
+    unsigned char *bytes = read_bytes(path, &size);
+    CHECK(bytes != NULL);
+    if (!bytes) return;
+    size = as_version4(bytes, size, spec_len);
+    CHECK(write_bytes(tmp, bytes, size));
+    expect_file_names(tmp, "");
+    free(bytes);
+}
+
 static void test_recorded(void) {
     char spec2[CAP], spec1[CAP], got[CAP], ckpt[128], cert[128], old[128];
     cac_env *env = NULL, *other = NULL;
-    cac_agent *a = NULL, *b = NULL;
+    cac_agent *a = NULL;
     size_t obs = 0, act = 0, size = 0, n = 0;
     unsigned char *bytes = NULL;
     tmp_name(ckpt, sizeof ckpt, "trained.cac");
@@ -186,21 +209,9 @@ static void test_recorded(void) {
     EXPECT_ERR(CAC_ERR_NULL_ARG, "agent", cac_agent_trained_env(NULL, got, CAP, &n));
     /* Checkpoints and certificate files keep it. */
     EXPECT_OK(cac_agent_save(a, ckpt));
-    EXPECT_OK(cac_agent_load(ckpt, &b));
-    if (b) {
-        trained_env_of(b, got);
-        CHECK(!strcmp(got, spec2));
-        cac_agent_destroy(b);
-        b = NULL;
-    }
+    expect_file_names(ckpt, spec2);
     EXPECT_OK(cac_agent_export(a, cert));
-    EXPECT_OK(cac_agent_load(cert, &b));
-    if (b) {
-        trained_env_of(b, got);
-        CHECK(!strcmp(got, spec2));
-        cac_agent_destroy(b);
-        b = NULL;
-    }
+    expect_file_names(cert, spec2);
     /* A hostile file: a NUL in the stored environment, or a length past the file. */
     bytes = read_bytes(cert, &size);
     CHECK(bytes != NULL && size > 4 + strlen(spec2));
@@ -219,34 +230,11 @@ static void test_recorded(void) {
         CHECK(write_bytes(old, bytes, size));
         expect_format_error(old, "string length");
         free(bytes);
+        bytes = NULL;
     }
     /* Files of format version 4 have none: a checkpoint and a certificate. */
-    bytes = read_bytes(cert, &size);
-    if (bytes) {
-        size = as_version4(bytes, size, strlen(spec2));
-        CHECK(write_bytes(old, bytes, size));
-        EXPECT_OK(cac_agent_load(old, &b));
-        if (b) {
-            trained_env_of(b, got);
-            CHECK(got[0] == 0);
-            cac_agent_destroy(b);
-            b = NULL;
-        }
-        free(bytes);
-    }
-    bytes = read_bytes(ckpt, &size);
-    CHECK(bytes != NULL);
-    if (bytes) {
-        size = as_version4(bytes, size, strlen(spec2));
-        CHECK(write_bytes(old, bytes, size));
-        EXPECT_OK(cac_agent_load(old, &b));
-        if (b) {
-            trained_env_of(b, got);
-            CHECK(got[0] == 0);
-            cac_agent_destroy(b);
-            b = NULL;
-        }
-    }
+    expect_version4_names_none(ckpt, old, strlen(spec2));
+    expect_version4_names_none(cert, old, strlen(spec2));
     /* Certification fits the critic in its environment: the agent then names that one, but
      * not after a call refused for too few samples or stopped before the fit. */
     EXPECT_ERR(CAC_ERR_INVALID_ARG, "fewer than batch",
