@@ -76,8 +76,13 @@ def row(path, runs, first, a):
     return out
 
 
-def fmt(v):
-    return "" if v is None else ("%.4f" % v if isinstance(v, float) else v)
+def fmt(v, key=""):
+    """Rates to 4 decimals; the p-value to 4 significant digits (it can be 1e-30)."""
+    if v is None:
+        return ""
+    if not isinstance(v, float):
+        return v
+    return "%.4g" % v if key == "mcnemar_p" else "%.4f" % v
 
 
 def main(argv=None):
@@ -111,7 +116,7 @@ def main(argv=None):
             w = csv.writer(f, lineterminator="\n")
             w.writerow(COLUMNS)
             for r in rows:
-                w.writerow([fmt(r[k]) for k in COLUMNS])
+                w.writerow([fmt(r[k], k) for k in COLUMNS])
     return 0
 
 

@@ -60,7 +60,8 @@ def main():
         assert b + c > 0, other
         diff = float(rows[0]["collision"]) - float(other["collision"])
         assert abs(diff - (b - c) / EPISODES) < 1e-4, (diff, b, c)
-        assert abs(float(other["mcnemar_p"]) - tool.mcnemar_p(b, c)) < 1e-4, other
+        p = tool.mcnemar_p(b, c)
+        assert abs(float(other["mcnemar_p"]) - p) <= 1e-3 * p, (other, p)  # 4 digits, not 0
         for r in rows:
             assert float(r["collision_low"]) <= float(r["collision"]) <= float(r["collision_high"])
     # Wilson 95% for 3 of 10: 0.1078 to 0.6032 (Newcombe 1998, Table I); 0 of 10: 0 to 0.2775.
