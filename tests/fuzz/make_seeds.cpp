@@ -38,6 +38,8 @@ int main(int argc, char **argv) {
     float o[3] = {0.1f, 0.2f, 0.3f}, u[1] = {0.5f}, h[1] = {0.5f}, h2[1] = {0.4f};
     for (int i = 0; i < 4; ++i) a.observe(cac::Transition{o, u, o, h, h2, 1, 1.0f, 0.9f, i == 3});
     a.gradient_step();
+    // Format version 5 ends both files with the environment trained in: give it one.
+    a.set_trained_env("custom");
     std::vector<uint8_t> ckpt, cert;
     a.save(ckpt);
     a.export_to(cert);
