@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <new>
 #include <string>
 
@@ -58,7 +59,7 @@ inline void copy_text_out(const std::string &text, char *buffer, size_t capacity
                                            " bytes is too small, " +
                                            std::to_string(text.size() + 1) + " needed");
     }
-    for (size_t i = 0; i <= text.size(); ++i) buffer[i] = text.c_str()[i];
+    std::memcpy(buffer, text.c_str(), text.size() + 1);
     if (written) *written = text.size();
 }
 

@@ -20,8 +20,9 @@
  * critics 3x256 and actor 2x256. Every C steps (default 20000) the agent is saved to
  * DIR/V.ckpt.cac (atomically); a rerun resumes from it (with a fresh episode: the
  * environment's state is not in the checkpoint). The result goes to DIR/V.result (one CSV
- * line, its last field the --env-options text), the agent to DIR/V.final.cac. A stage-2
- * variant refuses --env-options other than those of DIR/stage1.result.
+ * line, its last field the --env-options text), the agent to DIR/V.final.cac. A run records
+ * its --env-options in DIR/V.env; a resume in other options, or a stage-2 variant in other
+ * options than DIR/stage1's, is refused before anything changes.
  * --report writes DIR/table2.md and DIR/table2.csv from the results present.
  * Gradient steps: the agent takes one after every K-th environment step (steps_per_update=K,
  * --steps-per-update, default 4, set when stage 1 or a trade-off agent is created; the stage-2
@@ -177,24 +178,27 @@ static void split_env_field(char *line, const char **env) {
     *env = last + 1;
 }
 
+/* The first line of the file at path, without its line break, into out ("" if the file is
+ * empty); 0 when it cannot be opened. */
+static int read_first_line(const char *path, char *out, size_t cap) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return 0;
+    if (!fgets(out, (int)cap, f)) out[0] = 0;
+    fclose(f);
+    out[strcspn(out, "\r\n")] = 0;
+    return 1;
+}
+
 /* The --env-options of a variant's runs, as written: DIR/V.env (written when a run starts),
  * else the last field of DIR/V.result. Returns 0 when neither says. */
 static int recorded_env(const run_config *c, const char *name, char *out, size_t cap) {
     char path[1024], line[1024];
     path_of(path, sizeof path, c->dir, name, ".env");
-    FILE *f = fopen(path, "rb");
-    if (f) {
-        const int got = fgets(out, (int)cap, f) != NULL;
-        fclose(f);
-        out[got ? strcspn(out, "\r\n") : 0] = 0;
-        return 1;
-    }
+    if (read_first_line(path, out, cap)) return 1;
     path_of(path, sizeof path, c->dir, name, ".result");
-    if (!(f = fopen(path, "rb"))) return 0;
-    const int got = fgets(line, sizeof line, f) != NULL;
-    fclose(f);
+    if (!read_first_line(path, line, sizeof line)) return 0;
     const char *env = NULL;
-    if (got) split_env_field(line, &env);
+    split_env_field(line, &env);
     if (env) snprintf(out, cap, "%s", env);
     return env != NULL;
 }

@@ -26,29 +26,39 @@ static int count(const char *text, unsigned long long *out) {
     return parse_count("test", "n", text, 0, ~0ULL, out);
 }
 
-/* warn_other_env(agent, an auv_pool of `options`), its warning read back from `log`. */
-static int warned(const cac_agent *agent, const char *name, const char *options, const char *log,
-                  char *text, size_t cap) {
-    cac_env *env = NULL;
-    int n = -1;
-    text[0] = 0;
-    if (cac_env_create(name, options, 1, &env) != CAC_OK) return -1;
+/* Sends stderr to `log` until release_stderr, keeping the old one in *saved; 0 if it could
+ * not. */
+static int capture_stderr(const char *log, FILE **saved) {
     fflush(stderr);
-    FILE *saved = fdopen(dup(fileno(stderr)), "w");
-    if (freopen(log, "w", stderr)) {
-        n = warn_other_env("test", agent, env);
-        fflush(stderr);
-    }
+    *saved = fdopen(dup(fileno(stderr)), "w");
+    return freopen(log, "w", stderr) != NULL;
+}
+
+/* Puts stderr back and reads what went to `log` into text. */
+static void release_stderr(FILE *saved, const char *log, char *text, size_t cap) {
+    fflush(stderr);
     if (saved) {
         dup2(fileno(saved), fileno(stderr));
         fclose(saved);
     }
+    text[0] = 0;
     FILE *f = fopen(log, "r");
     if (f) {
-        const size_t got = fread(text, 1, cap - 1, f);
-        text[got] = 0;
+        text[fread(text, 1, cap - 1, f)] = 0;
         fclose(f);
     }
+}
+
+/* warn_other_env(agent, an auv_pool of `options`), its warning read back from `log`. */
+static int warned(const cac_agent *agent, const char *name, const char *options, const char *log,
+                  char *text, size_t cap) {
+    cac_env *env = NULL;
+    FILE *saved;
+    int n = -1;
+    text[0] = 0;
+    if (cac_env_create(name, options, 1, &env) != CAC_OK) return -1;
+    if (capture_stderr(log, &saved)) n = warn_other_env("test", agent, env);
+    release_stderr(saved, log, text, cap);
     cac_env_destroy(env);
     return n;
 }
@@ -157,24 +167,13 @@ int main(int argc, char **argv) {
         EXPECT(spec_value("bb=1;b=2;c=", "c", 1, &n) && n == 0);
         EXPECT(!spec_value("bb=1", "b", 1, &n) && !spec_value("", "b", 1, &n));
         snprintf(file, sizeof file, "%s/differences.txt", argv[1]);
-        fflush(stderr);
-        FILE *saved = fdopen(dup(fileno(stderr)), "w");
+        FILE *saved;
         int k = -1;
-        if (freopen(file, "w", stderr)) {
+        if (capture_stderr(file, &saved)) {
             k = spec_differences("t", "a=1;b=2", "a=1;b=3;c=4", 1, 0);
             k = spec_differences("t", "a=1;b=3;c=4", "a=1;b=2", 0, k);
-            fflush(stderr);
         }
-        if (saved) {
-            dup2(fileno(saved), fileno(stderr));
-            fclose(saved);
-        }
-        f = fopen(file, "r");
-        text[0] = 0;
-        if (f) {
-            text[fread(text, 1, sizeof text - 1, f)] = 0;
-            fclose(f);
-        }
+        release_stderr(saved, file, text, sizeof text);
         EXPECT(k == 2 && !strcmp(text,
                                  "t: warning: the agent was trained in b=2 (here 3), "
                                  "no c (here 4)"));
