@@ -131,7 +131,41 @@ double Agent::alpha() const {
 
 void Agent::set_options(const char *overrides) {
     config_ = changed_agent_config(config_, overrides, obs_dim_, act_dim_);
+    sync_frozen_critic();
     refresh_query_weights();
+}
+
+void Agent::sync_frozen_critic() {
+    const bool want = config_.restrict_critic == RestrictCritic::Frozen && stage_ == 2 && !serving_;
+    if (!want) {
+        for (int k = 0; k < 2; ++k) {
+            Floats().swap(frozen_q1_[k]);
+            Floats().swap(frozen_q1_transposed_[k]);
+        }
+        return;
+    }
+    if (!frozen_q1_[0].empty()) return;
+    for (int k = 0; k < 2; ++k) frozen_q1_[k] = critic_[0].params[k];
+    transpose_frozen_critic();
+}
+
+void Agent::transpose_frozen_critic() {
+    const TwinCritic &c = critic_[0];
+    for (int k = 0; k < 2; ++k) {
+        frozen_q1_transposed_[k].assign(c.transposed[k].size(), 0.0f);
+        mlp_transpose_weights(c.layout, frozen_q1_[k].data(), frozen_q1_transposed_[k].data());
+    }
+}
+
+const float *Agent::restriction_params(int family, int twin) const {
+    if (family == 0 && !frozen_q1_[twin].empty()) return frozen_q1_[twin].data();
+    return critic_[family].params[twin].data();
+}
+
+const float *Agent::restriction_transposed(int family, int twin) {
+    if (family == 0 && !frozen_q1_transposed_[twin].empty())
+        return frozen_q1_transposed_[twin].data();
+    return critic_[family].fresh_transposed(twin);
 }
 
 void Agent::resolve_env_defaults(const EnvDefaults &env) {
@@ -251,6 +285,7 @@ void Agent::set_stage(int stage) {
     require_stage_allowed(stage);
     if (stage_ == 1 && stage == 2) actor_stage1_ = actor_params_;
     stage_ = stage;
+    sync_frozen_critic();
 }
 
 // ---- acting ----------------------------------------------------------------------------

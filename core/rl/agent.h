@@ -266,6 +266,8 @@ class Agent {
     // stage, RNG state and actor, which read_policy reads into a constructed agent.
     void write_head(ByteWriter &w) const;
     void read_policy(ByteReader &r);
+    // restrict_critic=frozen: the frozen safety twins save() wrote after everything else.
+    void read_frozen_critic(ByteReader &r);
     void sample_batch();
     // Tasks of the thread pool, one per (critic family, twin).
     void critic_targets(int family, int twin);
@@ -295,6 +297,14 @@ class Agent {
     // restrict_check=drift's rule for a step whose batch safety loss is `loss`.
     bool drift_passes(StepCheckRefs &refs, double loss, double tol);
     void check_forward(int family, int twin);  // a thread-pool task: family is always 0
+    // The weights (and their transpose) of twin `twin` of critic `family` that the actor's
+    // gradients and the step check read: stage 1's frozen safety critic while there is one
+    // (restrict_critic=frozen in stage 2), else the training critic.
+    const float *restriction_params(int family, int twin) const;
+    const float *restriction_transposed(int family, int twin);
+    // Takes or drops the frozen safety critic as restrict_critic and the stage ask.
+    void sync_frozen_critic();
+    void transpose_frozen_critic();  // frozen_q1_transposed_ from frozen_q1_
     float transition_reward(int family, size_t index) const;
     // Fills reward_ for buffer slots [first, last) from the stored values.
     void store_rewards(size_t first, size_t last);
@@ -351,6 +361,9 @@ class Agent {
     MlpWorkspace actor_ws_;      // training batch
     MlpWorkspace actor_ws_one_;  // act()
     TwinCritic critic_[2];       // 0 safety (or the trade-off critic), 1 navigation
+    // restrict_critic=frozen: the safety twins when stage 2 began (or when the key was set in
+    // stage 2) and their transposes; empty otherwise.
+    Floats frozen_q1_[2], frozen_q1_transposed_[2];
     float log_alpha_ = 0;
     Adam alpha_adam_;
     ReplayBuffer buffer_;

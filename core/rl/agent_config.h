@@ -16,6 +16,7 @@ enum class RestrictCheck { None, Step, Stage1, Drift };
 enum class RestrictSpace { Step, Gradient };
 enum class SafetyTargetAction { Mean, Sample };
 enum class SafetyGradient { Loss, Critic };
+enum class RestrictCritic { Live, Frozen };
 // query_precision=auto resolves to one of these at parsing.
 enum class QueryPrecision { Float, Half };
 enum class ShieldGate { Action, State };
@@ -142,6 +143,11 @@ struct AgentConfig {
     // writes it: Loss) or of the safety critic term alone, E[-min Q1] (Critic): J1 and J2
     // share the entropy term, which otherwise dominates g1 once Q1 is flat.
     SafetyGradient safety_gradient{};
+    // The safety critic the restriction and the step check read in stage 2: the one that
+    // keeps training (Live, the paper's) or a copy of it frozen when stage 2 begins (Frozen),
+    // which values an action by what the stage-1 policy can do after it rather than by the
+    // policy being constrained. The certificate is always the training one.
+    RestrictCritic restrict_critic{};
     // Next action in the safety critic's target: a sample of the policy (Sample, SAC's) or
     // its deterministic action (Mean), so that Q1 estimates the deterministic policy whose
     // certificate V1(s) = Q1(s, pi_det(s)) reports.

@@ -175,7 +175,25 @@ void Agent::save(std::vector<uint8_t> &out) const {
     // Version 4: the stage-2 gate's counters; version 5: the environment trained in.
     w.pod(gate_counters_);
     w.str(trained_env_);
+    // restrict_critic=frozen (a key older writers never wrote): the frozen safety twins.
+    if (config_.restrict_critic == RestrictCritic::Frozen) {
+        w.u64(frozen_q1_[0].empty() ? 0 : 1);
+        if (!frozen_q1_[0].empty())
+            for (int k = 0; k < 2; ++k) w.vec(frozen_q1_[k]);
+    }
     wrap_file(kFileKindAgent, payload, out);
+}
+
+void Agent::read_frozen_critic(ByteReader &r) {
+    const uint64_t has = r.u64();
+    if (has > 1 || (has == 1) != (stage_ == 2))
+        fail(CAC_ERR_FORMAT, "checkpoint: the frozen safety critic does not match the stage");
+    if (!has) return;
+    for (int k = 0; k < 2; ++k) {
+        r.vec_into(frozen_q1_[k], critic_[0].params[k].size(), "frozen safety critic");
+        require_finite_read(frozen_q1_[k], "the frozen safety critic");
+    }
+    transpose_frozen_critic();
 }
 
 std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t version) {
@@ -254,6 +272,7 @@ std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t ve
             fail(CAC_ERR_FORMAT, "checkpoint: more stage-2 gate rejections than tests");
     }
     if (version >= 5) g.trained_env_ = read_env_spec(r);
+    if (config.restrict_critic == RestrictCritic::Frozen) g.read_frozen_critic(r);
     g.refresh_query_weights();
     if (!r.at_end()) fail(CAC_ERR_FORMAT, "checkpoint: trailing data");
     return agent;

@@ -247,6 +247,13 @@ std::vector<AgentOption> build_table() {
              r.c.safety_gradient = choice(r, "loss|critic") == "critic" ? SafetyGradient::Critic
                                                                         : SafetyGradient::Loss;
          }},
+        {"restrict_critic", "live", "live|frozen", 0, 0, true, true, 1, nullptr,
+         "the safety critic of the stage-2 restriction and step check: the training one "
+         "(live) or stage 1's, frozen when stage 2 begins (docs/stage2-step.md)",
+         [](R r) {
+             r.c.restrict_critic = choice(r, "live|frozen") == "frozen" ? RestrictCritic::Frozen
+                                                                        : RestrictCritic::Live;
+         }},
         {"reward", "cac", "cac|tradeoff:X", 0, 1, false, false, 1, nullptr,
          "two critics (cac) or one on X r1 + (1 - X) r2 (the trade-off baseline)",
          [](R r) {

@@ -20,7 +20,7 @@ void Agent::check_forward(int, int twin) {
     TwinCritic &c = critic_[0];
     const int B = config_.batch;
     fill_critic_input(c.ws[twin].input(), b_obs_.data(), chk_act_.data(), obs_dim_, act_dim_, B);
-    mlp_forward(c.layout, c.params[twin].data(), c.ws[twin], B);
+    mlp_forward(c.layout, restriction_params(0, twin), c.ws[twin], B);
     std::memcpy(chk_q_[twin].data(), c.ws[twin].output(), sizeof(float) * B);
 }
 

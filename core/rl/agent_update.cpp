@@ -122,7 +122,7 @@ void Agent::actor_critic_grad(int family, int twin) {
     TwinCritic &c = critic_[family];
     const int B = config_.batch;
     fill_critic_input(c.ws[twin].input(), b_obs_.data(), pi_act_.data(), obs_dim_, act_dim_, B);
-    mlp_forward(c.layout, c.params[twin].data(), c.ws[twin], B);
+    mlp_forward(c.layout, restriction_params(family, twin), c.ws[twin], B);
     std::memcpy(c.q[twin].data(), c.ws[twin].output(), sizeof(float) * B);
 }
 
@@ -321,8 +321,8 @@ void Agent::critic_action_grad(int family, int twin) {
     if (n == 0) return;
     mlp_keep_columns(c.layout, c.ws[twin], idx, n);
     // Only dQ/da: the input gradient's action rows.
-    mlp_backward(c.layout, c.params[twin].data(), c.ws[twin], n, dq_kept, nullptr, false, true, O,
-                 c.fresh_transposed(twin));
+    mlp_backward(c.layout, restriction_params(family, twin), c.ws[twin], n, dq_kept, nullptr, false,
+                 true, O, restriction_transposed(family, twin));
     const float *gin = c.ws[twin].input_grad();
     for (int k = 0; k < n; ++k)
         for (int a = 0; a < A; ++a) dl_da[size_t(idx[k]) * A + a] = gin[size_t(k) * A + a];

@@ -1,0 +1,195 @@
+// restrict_critic=frozen: the restriction's g1 and the step check read stage 1's safety
+// critic, frozen when stage 2 begins, while the training critic (the certificate) moves on;
+// the frozen copy survives checkpoints and follows the key.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "agent_fixtures.h"
+#include "core/common/error.h"
+#include "core/rl/agent.h"
+
+namespace cac {
+namespace {
+
+const std::string kFrozen = std::string(kSmall) + ";restrict_critic=frozen";
+
+// A batch of observations and reparameterisation noise for actor_objective.
+struct Probe {
+    std::vector<float> obs, eps;
+};
+
+Probe make_probe() {
+    const int B = 6;  // kSmall's batch
+    Probe p{std::vector<float>(size_t(B) * kObs), std::vector<float>(size_t(B) * kAct)};
+    Rng rng(5);
+    for (auto &v : p.obs) v = float(rng.uniform(-1, 1));
+    for (auto &v : p.eps) v = float(rng.normal());
+    return p;
+}
+
+// An agent of `options` trained 20 steps in stage 1, then `stage2_steps` in stage 2; the
+// stage-1 safety twins go to `stage1_q1`.
+std::unique_ptr<Agent> trained(const std::string &options, int stage2_steps, Floats stage1_q1[2]) {
+    auto a = make_agent(options.c_str(), 31);
+    fill(*a, 120, 4);
+    for (int i = 0; i < 20; ++i) a->gradient_step();
+    for (int k = 0; k < 2; ++k) stage1_q1[k] = a->safety_critic().params[k];
+    a->set_stage(2);
+    for (int i = 0; i < stage2_steps; ++i) a->gradient_step();
+    return a;
+}
+
+// J1 and its actor gradient as the restriction computes them.
+double safety_objective(Agent &a, const Probe &p, Floats *grad) {
+    return a.actor_objective(p.obs.data(), p.eps.data(), 0, grad);
+}
+
+// The same agent reading the safety twins `q1` through the live path: a round trip with
+// restrict_critic=live and the twins overwritten.
+std::unique_ptr<Agent> live_with_critic(const Agent &a, const Floats q1[2]) {
+    auto b = round_trip(a);
+    b->set_options("restrict_critic=live");
+    TwinCritic &c = b->safety_critic_for_test();
+    for (int k = 0; k < 2; ++k) {
+        c.params[k] = q1[k];
+        c.transposed_fresh[k] = false;
+    }
+    return b;
+}
+
+TEST(RestrictCritic, StageTwoGradientReadsStageOnesCritic) {
+    Floats stage1_q1[2];
+    auto a = trained(kFrozen, 60, stage1_q1);
+    ASSERT_NE(a->safety_critic().params[0], stage1_q1[0]) << "Q1 did not train in stage 2";
+    const Probe p = make_probe();
+    Floats g_frozen, g_stage1, g_live;
+    const double j_frozen = safety_objective(*a, p, &g_frozen);
+    auto stage1 = live_with_critic(*a, stage1_q1);
+    EXPECT_EQ(j_frozen, safety_objective(*stage1, p, &g_stage1));
+    EXPECT_EQ(g_frozen, g_stage1);
+    // The training critic gives another J1 and g1, so the comparison above can fail.
+    auto live = live_with_critic(*a, a->safety_critic().params);
+    EXPECT_NE(j_frozen, safety_objective(*live, p, &g_live));
+    EXPECT_NE(g_frozen, g_live);
+}
+
+TEST(RestrictCritic, LiveIsTheDefaultAndReadsTheTrainingCritic) {
+    Floats stage1_q1[2];
+    auto a = trained(kSmall, 60, stage1_q1);
+    EXPECT_EQ(a->config().restrict_critic, RestrictCritic::Live);
+    const Probe p = make_probe();
+    Floats g_a, g_live;
+    const double j = safety_objective(*a, p, &g_a);
+    auto live = live_with_critic(*a, a->safety_critic().params);
+    EXPECT_EQ(j, safety_objective(*live, p, &g_live));
+    EXPECT_EQ(g_a, g_live);
+}
+
+// The step check with restrict_check=stage1 and no tolerance, recomputed from outside with
+// the frozen twins: no accepted step lowers the batch's frozen-critic safety below both the
+// step's start and the stage-1 policy, as the training critic measures it for the default.
+TEST(RestrictCritic, StepCheckReadsTheFrozenCritic) {
+    const std::string opts =
+        kFrozen + ";lr_actor_stage2=0.05;restrict_tolerance=0;restrict_check=stage1";
+    Floats stage1_q1[2];
+    auto a = trained(opts, 0, stage1_q1);
+    const Floats stage1 = a->actor_params();
+    int violations = 0, moved = 0;
+    for (int i = 0; i < 150; ++i) {
+        const Floats before = a->actor_params();
+        a->gradient_step();
+        const Floats after = a->actor_params();
+        const Floats &obs = a->last_batch_obs();
+        const double limit = std::max(batch_safety_loss_of(*a, before, obs, stage1_q1),
+                                      batch_safety_loss_of(*a, stage1, obs, stage1_q1));
+        // 1e-9: the same sums in double of float values, recomputed in another order.
+        if (batch_safety_loss_of(*a, after, obs, stage1_q1) > limit + 1e-9) ++violations;
+        moved += after != before;
+    }
+    EXPECT_EQ(violations, 0);
+    EXPECT_GT(a->check_counters().backtracks, 0u);
+    EXPECT_GT(moved, 10) << "the check should not refuse every step";
+}
+
+TEST(RestrictCritic, CheckpointsKeepTheFrozenCritic) {
+    Floats stage1_q1[2];
+    auto a = trained(kFrozen, 40, stage1_q1);
+    auto b = round_trip(*a);
+    EXPECT_TRUE(b->same_state(*a));
+    const Probe p = make_probe();
+    Floats ga, gb;
+    EXPECT_EQ(safety_objective(*a, p, &ga), safety_objective(*b, p, &gb));
+    EXPECT_EQ(ga, gb);
+    // Resuming continues bit-exactly.
+    for (int i = 0; i < 10; ++i) {
+        a->gradient_step();
+        b->gradient_step();
+    }
+    EXPECT_TRUE(b->same_state(*a));
+    // A stage-2 file whose frozen twins are cut off, or that says it has none, is refused.
+    const std::vector<uint8_t> payload = payload_of(*a);
+    const size_t twins = 2 * (sizeof(uint64_t) + sizeof(float) * stage1_q1[0].size());
+    const std::vector<uint8_t> cut(payload.begin(), payload.end() - long(twins));
+    std::vector<uint8_t> none = cut;
+    const uint64_t zero = 0;
+    std::memcpy(none.data() + none.size() - sizeof zero, &zero, sizeof zero);
+    const std::vector<uint8_t> *bad_files[] = {&cut, &none};
+    for (const std::vector<uint8_t> *bad : bad_files) {
+        try {
+            Agent::load(bad->data(), bad->size());
+            ADD_FAILURE() << "a stage-2 file without its frozen critic loaded";
+        } catch (const Error &e) {
+            EXPECT_EQ(e.code(), CAC_ERR_FORMAT) << e.what();
+            if (bad == &none) {
+                EXPECT_NE(std::string(e.what()).find("frozen safety critic"), std::string::npos)
+                    << e.what();
+            }
+        }
+    }
+}
+
+TEST(RestrictCritic, TheKeyTakesAndDropsTheCopy) {
+    // Set during stage 2, the key freezes the critic of that moment.
+    Floats stage1_q1[2];
+    auto a = trained(kSmall, 30, stage1_q1);
+    Floats at_switch[2] = {a->safety_critic().params[0], a->safety_critic().params[1]};
+    a->set_options("restrict_critic=frozen");
+    for (int i = 0; i < 30; ++i) a->gradient_step();
+    const Probe p = make_probe();
+    Floats g_a, g_switch;
+    const double j = safety_objective(*a, p, &g_a);
+    auto at = live_with_critic(*a, at_switch);
+    EXPECT_EQ(j, safety_objective(*at, p, &g_switch));
+    EXPECT_EQ(g_a, g_switch);
+    // Set back to live, it reads the training critic again and the file drops the copy.
+    const size_t frozen_bytes = payload_of(*a).size();
+    a->set_options("restrict_critic=live");
+    auto live = live_with_critic(*a, a->safety_critic().params);
+    Floats g_now, g_live;
+    EXPECT_EQ(safety_objective(*a, p, &g_now), safety_objective(*live, p, &g_live));
+    EXPECT_EQ(g_now, g_live);
+    EXPECT_LT(payload_of(*a).size(), frozen_bytes);
+}
+
+TEST(RestrictCritic, StageOneAgentsHoldNoCopyUntilStageTwo) {
+    auto a = make_agent(kFrozen.c_str(), 8);
+    fill(*a, 40, 2);
+    for (int i = 0; i < 5; ++i) a->gradient_step();
+    auto b = round_trip(*a);  // a stage-1 file of the key: no twins
+    EXPECT_TRUE(b->same_state(*a));
+    const Floats q1[2] = {b->safety_critic().params[0], b->safety_critic().params[1]};
+    b->set_stage(2);
+    for (int i = 0; i < 20; ++i) b->gradient_step();
+    const Probe p = make_probe();
+    Floats g_b, g_q1;
+    const double j = safety_objective(*b, p, &g_b);
+    auto ref = live_with_critic(*b, q1);
+    EXPECT_EQ(j, safety_objective(*ref, p, &g_q1));
+    EXPECT_EQ(g_b, g_q1);
+}
+
+}  // namespace
+}  // namespace cac
