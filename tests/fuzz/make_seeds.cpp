@@ -47,6 +47,19 @@ int main(int argc, char **argv) {
     write(dir + "/load/certificate_file", 0, cert);
     write(dir + "/load/checkpoint_payload", 1, payload_of(ckpt));
     write(dir + "/load/certificate_payload", 2, payload_of(cert));
+    // A stage-2 checkpoint of restrict_critic=frozen, which ends with the frozen twins.
+    cac::Agent f(3, 1,
+                 cac::parse_agent_config("actor_hidden=4;critic_hidden=4;batch=2;buffer=8;warmup=0;"
+                                         "restrict_critic=frozen",
+                                         3, 1),
+                 2);
+    for (int i = 0; i < 4; ++i) f.observe(cac::Transition{o, u, o, h, h2, 1, 1.0f, 0.9f, i == 3});
+    f.set_stage(2);
+    f.gradient_step();
+    std::vector<uint8_t> frozen;
+    f.save(frozen);
+    write(dir + "/load/checkpoint_frozen_file", 0, frozen);
+    write(dir + "/load/checkpoint_frozen_payload", 1, payload_of(frozen));
     const char *texts[] = {"actor_hidden=4,4;critic_hidden=8;gamma=0.9;restrict=cos:0.2",
                            "reward=tradeoff:0.5;epsilon=0.01;query_precision=half",
                            "horizon=10;starts=4;branch=0.5;push=3;lr=1e-3",
