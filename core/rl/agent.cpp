@@ -130,41 +130,47 @@ double Agent::alpha() const {
 }
 
 void Agent::set_options(const char *overrides) {
-    config_ = changed_agent_config(config_, overrides, obs_dim_, act_dim_);
-    sync_frozen_critic();
+    AgentConfig next = changed_agent_config(config_, overrides, obs_dim_, act_dim_);
+    FrozenCritic fresh = frozen_critic_for(next, stage_);  // what can throw, before any change
+    config_ = std::move(next);
+    adopt_frozen_critic(wants_frozen_critic(config_, stage_), fresh);
     refresh_query_weights();
 }
 
-void Agent::sync_frozen_critic() {
-    const bool want = config_.restrict_critic == RestrictCritic::Frozen && stage_ == 2 && !serving_;
-    if (!want) {
-        for (int k = 0; k < 2; ++k) {
-            Floats().swap(frozen_q1_[k]);
-            Floats().swap(frozen_q1_transposed_[k]);
-        }
-        return;
-    }
-    if (!frozen_q1_[0].empty()) return;
-    for (int k = 0; k < 2; ++k) frozen_q1_[k] = critic_[0].params[k];
-    transpose_frozen_critic();
+bool Agent::wants_frozen_critic(const AgentConfig &c, int stage) const {
+    return c.restrict_critic == RestrictCritic::Frozen && stage == 2 && !serving_;
 }
 
-void Agent::transpose_frozen_critic() {
+FrozenCritic Agent::frozen_critic_for(const AgentConfig &c, int stage) const {
+    FrozenCritic out;
+    if (!wants_frozen_critic(c, stage) || frozen_q1_.present()) return out;
+    for (int k = 0; k < 2; ++k) out.params[k] = critic_[0].params[k];
+    transpose_frozen(out);
+    return out;
+}
+
+void Agent::transpose_frozen(FrozenCritic &f) const {
     const TwinCritic &c = critic_[0];
     for (int k = 0; k < 2; ++k) {
-        frozen_q1_transposed_[k].assign(c.transposed[k].size(), 0.0f);
-        mlp_transpose_weights(c.layout, frozen_q1_[k].data(), frozen_q1_transposed_[k].data());
+        f.transposed[k].assign(c.transposed[k].size(), 0.0f);
+        mlp_transpose_weights(c.layout, f.params[k].data(), f.transposed[k].data());
     }
+}
+
+void Agent::adopt_frozen_critic(bool want, FrozenCritic &fresh) noexcept {
+    if (!want)
+        frozen_q1_ = FrozenCritic();
+    else if (fresh.present())
+        std::swap(frozen_q1_, fresh);
 }
 
 const float *Agent::restriction_params(int family, int twin) const {
-    if (family == 0 && !frozen_q1_[twin].empty()) return frozen_q1_[twin].data();
+    if (family == 0 && frozen_q1_.present()) return frozen_q1_.params[twin].data();
     return critic_[family].params[twin].data();
 }
 
 const float *Agent::restriction_transposed(int family, int twin) {
-    if (family == 0 && !frozen_q1_transposed_[twin].empty())
-        return frozen_q1_transposed_[twin].data();
+    if (family == 0 && frozen_q1_.present()) return frozen_q1_.transposed[twin].data();
     return critic_[family].fresh_transposed(twin);
 }
 
@@ -283,9 +289,13 @@ void Agent::require_stage_allowed(int stage) const {
 
 void Agent::set_stage(int stage) {
     require_stage_allowed(stage);
-    if (stage_ == 1 && stage == 2) actor_stage1_ = actor_params_;
-    stage_ = stage;
-    sync_frozen_critic();
+    if (stage_ != 1 || stage != 2) return;
+    // The copies first: a failed allocation leaves the agent in stage 1 as it was.
+    Floats stage1 = actor_params_;
+    FrozenCritic fresh = frozen_critic_for(config_, 2);
+    actor_stage1_.swap(stage1);
+    stage_ = 2;
+    adopt_frozen_critic(wants_frozen_critic(config_, 2), fresh);
 }
 
 // ---- acting ----------------------------------------------------------------------------

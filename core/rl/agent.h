@@ -49,6 +49,13 @@ struct TwinCritic {
     double loss = 0;                   // their mean
 };
 
+// A copy of the safety twins that does not train (restrict_critic=frozen), with the
+// transposes the backward passes read. All four arrays are set together or none is.
+struct FrozenCritic {
+    Floats params[2], transposed[2];
+    bool present() const { return !params[0].empty(); }
+};
+
 struct Transition {
     const float *obs, *action, *next_obs, *barrier, *next_barrier;
     size_t n_barriers;
@@ -302,9 +309,14 @@ class Agent {
     // (restrict_critic=frozen in stage 2), else the training critic.
     const float *restriction_params(int family, int twin) const;
     const float *restriction_transposed(int family, int twin);
-    // Takes or drops the frozen safety critic as restrict_critic and the stage ask.
-    void sync_frozen_critic();
-    void transpose_frozen_critic();  // frozen_q1_transposed_ from frozen_q1_
+    // Whether config c in stage `stage` reads a frozen safety critic (restrict_critic).
+    bool wants_frozen_critic(const AgentConfig &c, int stage) const;
+    // A new copy of the safety twins if c in `stage` wants one and there is none yet, else
+    // an empty one; the only part of changing the key or the stage that can throw.
+    FrozenCritic frozen_critic_for(const AgentConfig &c, int stage) const;
+    void transpose_frozen(FrozenCritic &f) const;  // f.transposed from f.params
+    // Keeps, replaces (by a present `fresh`) or drops (want false) the frozen copy.
+    void adopt_frozen_critic(bool want, FrozenCritic &fresh) noexcept;
     float transition_reward(int family, size_t index) const;
     // Fills reward_ for buffer slots [first, last) from the stored values.
     void store_rewards(size_t first, size_t last);
@@ -361,9 +373,9 @@ class Agent {
     MlpWorkspace actor_ws_;      // training batch
     MlpWorkspace actor_ws_one_;  // act()
     TwinCritic critic_[2];       // 0 safety (or the trade-off critic), 1 navigation
-    // restrict_critic=frozen: the safety twins when stage 2 began (or when the key was set in
-    // stage 2) and their transposes; empty otherwise.
-    Floats frozen_q1_[2], frozen_q1_transposed_[2];
+    // restrict_critic=frozen in stage 2: the safety twins when stage 2 began (or when the key
+    // was last set to frozen during stage 2); else not present.
+    FrozenCritic frozen_q1_;
     float log_alpha_ = 0;
     Adam alpha_adam_;
     ReplayBuffer buffer_;

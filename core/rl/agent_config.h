@@ -144,9 +144,10 @@ struct AgentConfig {
     // share the entropy term, which otherwise dominates g1 once Q1 is flat.
     SafetyGradient safety_gradient{};
     // The safety critic the restriction and the step check read in stage 2: the one that
-    // keeps training (Live, the paper's) or a copy of it frozen when stage 2 begins (Frozen),
-    // which values an action by what the stage-1 policy can do after it rather than by the
-    // policy being constrained. The certificate is always the training one.
+    // keeps training (Live, the paper's) or a copy of it frozen when stage 2 begins, or when
+    // the key is set during stage 2 (Frozen), which values an action by what the policy of
+    // that moment can do after it rather than by the policy being constrained. The
+    // certificate is always the training one.
     RestrictCritic restrict_critic{};
     // Next action in the safety critic's target: a sample of the policy (Sample, SAC's) or
     // its deterministic action (Mean), so that Q1 estimates the deterministic policy whose

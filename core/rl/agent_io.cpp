@@ -177,9 +177,9 @@ void Agent::save(std::vector<uint8_t> &out) const {
     w.str(trained_env_);
     // restrict_critic=frozen (a key older writers never wrote): the frozen safety twins.
     if (config_.restrict_critic == RestrictCritic::Frozen) {
-        w.u64(frozen_q1_[0].empty() ? 0 : 1);
-        if (!frozen_q1_[0].empty())
-            for (int k = 0; k < 2; ++k) w.vec(frozen_q1_[k]);
+        w.u64(frozen_q1_.present() ? 1 : 0);
+        if (frozen_q1_.present())
+            for (int k = 0; k < 2; ++k) w.vec(frozen_q1_.params[k]);
     }
     wrap_file(kFileKindAgent, payload, out);
 }
@@ -189,11 +189,13 @@ void Agent::read_frozen_critic(ByteReader &r) {
     if (has > 1 || (has == 1) != (stage_ == 2))
         fail(CAC_ERR_FORMAT, "checkpoint: the frozen safety critic does not match the stage");
     if (!has) return;
+    FrozenCritic f;
     for (int k = 0; k < 2; ++k) {
-        r.vec_into(frozen_q1_[k], critic_[0].params[k].size(), "frozen safety critic");
-        require_finite_read(frozen_q1_[k], "the frozen safety critic");
+        r.vec_into(f.params[k], critic_[0].params[k].size(), "frozen safety critic");
+        require_finite_read(f.params[k], "the frozen safety critic");
     }
-    transpose_frozen_critic();
+    transpose_frozen(f);
+    adopt_frozen_critic(true, f);
 }
 
 std::unique_ptr<Agent> Agent::load(const uint8_t *data, size_t size, uint32_t version) {

@@ -249,7 +249,8 @@ std::vector<AgentOption> build_table() {
          }},
         {"restrict_critic", "live", "live|frozen", 0, 0, true, true, 1, nullptr,
          "the safety critic of the stage-2 restriction and step check: the training one "
-         "(live) or stage 1's, frozen when stage 2 begins (docs/stage2-step.md)",
+         "(live) or a copy frozen when stage 2 begins or the key is set in it "
+         "(docs/stage2-step.md)",
          [](R r) {
              r.c.restrict_critic = choice(r, "live|frozen") == "frozen" ? RestrictCritic::Frozen
                                                                         : RestrictCritic::Live;

@@ -1,11 +1,12 @@
 // The stage-2 step check (restrict_check, core/rl/agent_config.h). The restricted direction e
 // keeps e.g1 >= c, which guards J1 only to first order: an Adam step of the usual size can
 // still lower the batch's safety a lot. The check measures the safety of the deterministic
-// policy on the step's batch, -mean min_k Q1_k(s, pi_det(s)), the certificate's own value,
-// after the step, and halves the step until it passes. Not J1 with its entropy term: a
-// policy could otherwise buy a lower Q1 with more entropy. With restrict_trust the step must
-// also keep the policy's actions on the batch near the stage-1 policy's, a bound that does
-// not rely on Q1 being right about states the new policy leads to.
+// policy on the step's batch, -mean min_k Q1_k(s, pi_det(s)), the certificate's own value
+// (the frozen copy's with restrict_critic=frozen), after the step, and halves the step until
+// it passes. Not J1 with its entropy term: a policy could otherwise buy a lower Q1 with more
+// entropy. With restrict_trust the step must also keep the policy's actions on the batch near
+// the stage-1 policy's, a bound that does not rely on Q1 being right about states the new
+// policy leads to.
 #include <algorithm>
 #include <cmath>
 #include <cstring>

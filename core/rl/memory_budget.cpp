@@ -57,10 +57,13 @@ uint64_t agent_bytes(int obs_dim, int act_dim, const AgentConfig &c, bool servin
     const uint64_t actor_bytes = f * (9 * actor.params + 2 * B * actor.activations);
     const uint64_t critic_bytes =
         uint64_t(2 * families) * f * (7 * critic.params + 2 * B * critic.activations);
+    // restrict_critic=frozen: each safety twin's frozen copy and its transpose.
+    const uint64_t frozen_bytes =
+        c.restrict_critic == RestrictCritic::Frozen ? 2 * f * 2 * critic.params : 0;
     const uint64_t rows = std::min<uint64_t>(uint64_t(c.buffer), ReplayBuffer::kFirstRows);
     const uint64_t replay =
         rows * (ReplayBuffer::bytes_per_transition(obs_dim, act_dim, 8) + 2 * sizeof(float));
-    return actor_bytes + critic_bytes + replay + f * board;
+    return actor_bytes + critic_bytes + frozen_bytes + replay + f * board;
 }
 
 uint64_t memory_allowed() {

@@ -103,8 +103,8 @@
  *   safety_gradient=loss       g1 of the restriction: grad J1 (loss) or grad E[-min Q1]
  *                              without the entropy term (experimental)
  *   restrict_critic=live       the safety critic of the stage-2 restriction and step check:
- *                              the training one (live) or stage 1's, frozen when stage 2
- *                              begins (experimental)
+ *                              the training one (live) or a copy frozen when stage 2 begins
+ *                              or the key is set in it (experimental)
  *   reward=cac                 two critics (cac) or one on X r1 + (1 - X) r2 (the trade-off
  *                              baseline)
  *   epsilon=0.05               certified means certificate >= 1 - epsilon until cac_calibrate

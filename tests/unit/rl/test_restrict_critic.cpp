@@ -48,15 +48,15 @@ double safety_objective(Agent &a, const Probe &p, Floats *grad) {
 }
 
 // The same agent reading the safety twins `q1` through the live path: a round trip with
-// restrict_critic=live and the twins overwritten.
+// the twins overwritten and restrict_critic=live.
 std::unique_ptr<Agent> live_with_critic(const Agent &a, const Floats q1[2]) {
     auto b = round_trip(a);
-    b->set_options("restrict_critic=live");
     TwinCritic &c = b->safety_critic_for_test();
     for (int k = 0; k < 2; ++k) {
         c.params[k] = q1[k];
         c.transposed_fresh[k] = false;
     }
+    b->set_options("restrict_critic=live");  // also publishes the twins to the queries
     return b;
 }
 
@@ -171,7 +171,9 @@ TEST(RestrictCritic, TheKeyTakesAndDropsTheCopy) {
     Floats g_now, g_live;
     EXPECT_EQ(safety_objective(*a, p, &g_now), safety_objective(*live, p, &g_live));
     EXPECT_EQ(g_now, g_live);
-    EXPECT_LT(payload_of(*a).size(), frozen_bytes);
+    // The options text says "live" for "frozen"; the copy's flag and twins are gone.
+    const size_t twins = 2 * (sizeof(uint64_t) + sizeof(float) * at_switch[0].size());
+    EXPECT_EQ(frozen_bytes - payload_of(*a).size(), 2 + sizeof(uint64_t) + twins);
 }
 
 TEST(RestrictCritic, StageOneAgentsHoldNoCopyUntilStageTwo) {
@@ -180,6 +182,18 @@ TEST(RestrictCritic, StageOneAgentsHoldNoCopyUntilStageTwo) {
     for (int i = 0; i < 5; ++i) a->gradient_step();
     auto b = round_trip(*a);  // a stage-1 file of the key: no twins
     EXPECT_TRUE(b->same_state(*a));
+    // One that says it has them is refused.
+    std::vector<uint8_t> claims = payload_of(*a);
+    const uint64_t one = 1;
+    std::memcpy(claims.data() + claims.size() - sizeof one, &one, sizeof one);
+    try {
+        Agent::load(claims.data(), claims.size());
+        ADD_FAILURE() << "a stage-1 file with a frozen critic loaded";
+    } catch (const Error &e) {
+        EXPECT_EQ(e.code(), CAC_ERR_FORMAT) << e.what();
+        EXPECT_NE(std::string(e.what()).find("does not match the stage"), std::string::npos)
+            << e.what();
+    }
     const Floats q1[2] = {b->safety_critic().params[0], b->safety_critic().params[1]};
     b->set_stage(2);
     for (int i = 0; i < 20; ++i) b->gradient_step();
@@ -189,6 +203,34 @@ TEST(RestrictCritic, StageOneAgentsHoldNoCopyUntilStageTwo) {
     auto ref = live_with_critic(*b, q1);
     EXPECT_EQ(j, safety_objective(*ref, p, &g_q1));
     EXPECT_EQ(g_b, g_q1);
+}
+
+// The certificate is the training critic: queries and the exported file read it, not the
+// copy.
+TEST(RestrictCritic, QueriesAndExportsReadTheTrainingCritic) {
+    Floats stage1_q1[2];
+    auto a = trained(kFrozen, 60, stage1_q1);
+    auto live = live_with_critic(*a, a->safety_critic().params);
+    auto old = live_with_critic(*a, stage1_q1);
+    const Probe p = make_probe();
+    const size_t n = p.obs.size() / kObs;
+    std::vector<float> act(n * kAct, 0.25f);
+    std::vector<Safety> qa(n), ql(n), qo(n), qe(n);
+    a->query_safety(n, p.obs.data(), act.data(), qa.data());
+    live->query_safety(n, p.obs.data(), act.data(), ql.data());
+    old->query_safety(n, p.obs.data(), act.data(), qo.data());
+    std::vector<uint8_t> cert;
+    a->export_to(cert);
+    auto served = Agent::load_file(cert);
+    ASSERT_TRUE(served->serving());
+    served->query_safety(n, p.obs.data(), act.data(), qe.data());
+    int differ = 0;
+    for (size_t i = 0; i < n; ++i) {
+        EXPECT_EQ(qa[i].value, ql[i].value) << i;
+        EXPECT_EQ(qa[i].value, qe[i].value) << i;
+        differ += qa[i].value != qo[i].value;
+    }
+    EXPECT_GT(differ, 0) << "the training critic did not move from stage 1's";
 }
 
 }  // namespace
