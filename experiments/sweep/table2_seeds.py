@@ -15,9 +15,12 @@ out are named on stderr. The rules come from DIR (or --reactive, --pursuit) only
 
 The environment is the --env-options text that ends each result line. A line of a runner
 from before it was recorded takes the text table2 printed into DIR/seed-S/V.log, else it is
-"unknown"; rows of different environments are different table rows.
+"unknown"; rows of different environments are different table rows. So are rows of a
+stage-2 variant run with different --stage2-options, the text table2 printed into
+DIR/seed-S/V.log (none without a log); the label names them.
 
---paired A,B compares two variants seed by seed: A's rate minus B's on every seed both have
+--paired A,B compares two variants seed by seed (a variant with rows of several stage-2
+options is written VARIANT[OPTIONS], e.g. "cac[safety_gradient=critic],unrestricted"): A's rate minus B's on every seed both have
 (the seeds only one has are named on stderr), with the mean and 95% interval of those
 differences, in points in a section of PREFIX.md and as fractions in PREFIX_paired.csv (a run
 without --paired removes that file). The two variants must each be one table row with one
@@ -177,15 +180,28 @@ def env_text(env):
     return UNKNOWN if env is None else env
 
 
-def env_from_log(folder, variant):
-    """The --env-options that table2 printed into DIR/V.log as it started (the last run's),
-    or None."""
+def from_log(folder, variant, pattern):
+    """The last match of `pattern` in what table2 printed into DIR/V.log as it started, or
+    None."""
     log = os.path.join(folder, variant + ".log")
     if not os.path.exists(log):
         return None
     with open(log, errors="replace") as f:
-        found = re.findall(r"env options '([^'\n]*)', stage-2 options", f.read())
+        found = re.findall(pattern, f.read())
     return found[-1] if found else None
+
+
+def env_from_log(folder, variant):
+    """The --env-options of the last run, or None."""
+    return from_log(folder, variant, r"env options '([^'\n]*)', stage-2 options")
+
+
+def stage2_from_log(folder, variant):
+    """The --stage2-options of the last run of a stage-2 variant ("" if the log does not say
+    or there is none; always "" for the others)."""
+    if variant not in STAGE2:
+        return ""
+    return from_log(folder, variant, r"stage-2 options '([^'\n]*)'") or ""
 
 
 def load(dir_):
@@ -205,6 +221,7 @@ def load(dir_):
             r["folder"] = os.path.basename(folder)
             if r["env_options"] is None:
                 r["env_options"] = env_from_log(folder, r["variant"])
+            r["stage2_options"] = stage2_from_log(folder, r["variant"])
             r["steps_per_update"] = steps_per_update(folder, r["variant"])
             r["stage1_steps"] = None
             if r["variant"] in STAGE2:
@@ -229,6 +246,7 @@ def load_per_seed(path):
             r = parse_result(",".join(fields), path)
             env = x.get("env_options")
             r["env_options"] = None if env is None or env == UNKNOWN else env
+            r["stage2_options"] = x.get("stage2_options") or ""
             r["folder"] = x["folder"]
             r["steps_per_update"] = int(x["steps_per_update"]) if x["steps_per_update"] else None
             r["stage1_steps"] = int(x["stage1_steps"]) if x["stage1_steps"] else None
@@ -280,21 +298,22 @@ def parse_rule(path):
 
 
 def group_key(r):
-    """What makes rows one table row: the variant, its budget, its evaluation and its
-    environment."""
+    """What makes rows one table row: the variant, its budget, its evaluation, its environment
+    and its stage-2 options."""
     return (r["variant"], r["steps"], r["stage1_steps"], r["steps_per_update"], r["eval_seed"],
-            r["episodes"], r["env_options"])
+            r["episodes"], r["env_options"], r["stage2_options"])
 
 
 def summarize(rows):
-    """One entry per variant, budget, evaluation and environment, in the paper's order."""
+    """One entry per variant, budget, evaluation, environment and stage-2 options, in the
+    paper's order."""
     groups = {}
     for r in rows:
         groups.setdefault(group_key(r), []).append(r)
     out = []
     rank = {v: i for i, v in enumerate(ORDER)}
     for key in sorted(groups, key=lambda k: (rank.get(k[0], 99), k[0], k[1], k[2] or 0,
-                                             env_text(k[6]))):
+                                             env_text(k[6]), k[7])):
         g = sorted(groups[key], key=lambda r: r["seed"])
         v = key[0]
         sel = [r for r in g if r["selected"]]
@@ -302,6 +321,7 @@ def summarize(rows):
         e = {"variant": v, "label": g[0]["label"], "steps": key[1], "stage1_steps": key[2],
              "steps_per_update": spu, "gradient_steps": key[1] // spu if spu else None,
              "eval_seed": key[4], "episodes": key[5], "env_options": key[6],
+             "stage2_options": key[7],
              "seeds": [r["seed"] for r in g],
              "rows": g,
              "success": interval([r["success"] for r in g]),
@@ -340,9 +360,11 @@ def budget(e):
 
 
 def row_label(e):
-    """The variant's label, with its environment options when it has any (or "unknown")."""
-    return e["label"] + (" (env: %s)" % env_text(e["env_options"]) if e["env_options"] != ""
-                         else "")
+    """The variant's label, with its environment options when it has any (or "unknown") and
+    its stage-2 options when it has any."""
+    return (e["label"] +
+            (" (env: %s)" % env_text(e["env_options"]) if e["env_options"] != "" else "") +
+            (" (stage 2: %s)" % e["stage2_options"] if e["stage2_options"] else ""))
 
 
 def layouts(e):
@@ -409,7 +431,7 @@ for _k in ("success", "collision"):
 SUMMARY_COLUMNS += ["mean_success_length", "length_seeds", "selected_seeds",
                     "selected_success_mean", "selected_success_half", "selected_collision_mean",
                     "selected_collision_half", "paper_success", "paper_collision", "paper_length",
-                    "paper_steps", "env_options"]
+                    "paper_steps", "env_options", "stage2_options"]
 
 
 def summary_csv(summary, rules):
@@ -430,7 +452,7 @@ def summary_csv(summary, rules):
                 f4(e["selected_collision"]["mean"]), f4(e["selected_collision"]["half"]),
                 f4(None if p[0] is None else p[0] / 100), f4(None if p[1] is None else p[1] / 100),
                 "" if p[2] is None else p[2], PAPER_STEPS if e["paper"] else "",
-                env_text(e["env_options"])]
+                env_text(e["env_options"]), e["stage2_options"]]
         w.writerow(row)
     for name, r in rules:
         row = {k: "" for k in SUMMARY_COLUMNS}
@@ -447,7 +469,8 @@ def per_seed_csv(rows):
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
     w.writerow(["folder"] + list(FIELDS) +
-               ["steps_per_update", "gradient_steps", "stage1_steps", "env_options"])
+               ["steps_per_update", "gradient_steps", "stage1_steps", "env_options",
+                "stage2_options"])
     rank = {v: i for i, v in enumerate(ORDER)}
     for r in sorted(rows, key=lambda r: (rank.get(r["variant"], 99), r["seed"])):
         vals = []
@@ -458,7 +481,8 @@ def per_seed_csv(rows):
                          else "%.1f" % v) if isinstance(v, float) else v)
         spu = r["steps_per_update"]
         w.writerow([r["folder"]] + vals + [spu or "", r["steps"] // spu if spu else "",
-                                           r["stage1_steps"] or "", env_text(r["env_options"])])
+                                           r["stage1_steps"] or "", env_text(r["env_options"]),
+                                           r["stage2_options"]])
     return out.getvalue()
 
 
@@ -466,12 +490,31 @@ def per_seed_csv(rows):
 
 
 def parse_pair(text):
-    """'A,B' as (A, B): two different variant names."""
-    names = [n.strip() for n in text.split(",")]
-    if len(names) != 2 or not all(names) or names[0] == names[1]:
+    """'A,B' as (A, B): two different variants, each VARIANT or VARIANT[STAGE-2 OPTIONS] (the
+    commas inside brackets are the options')."""
+    names, depth, part = [], 0, ""
+    for ch in text:
+        depth += (ch == "[") - (ch == "]")
+        if ch == "," and depth == 0:
+            names.append(part.strip())
+            part = ""
+        else:
+            part += ch
+    names.append(part.strip())
+    if len(names) != 2 or not all(names) or names[0] == names[1] or depth != 0:
         raise argparse.ArgumentTypeError("--paired needs two different variants as A,B, not %r"
                                          % text)
+    for n in names:
+        if not re.fullmatch(r"[^\[\]]+(\[[^\[\]]*\])?", n):
+            raise argparse.ArgumentTypeError("--paired %s: %r is not VARIANT or "
+                                             "VARIANT[OPTIONS]" % (text, n))
     return tuple(names)
+
+
+def split_variant(name):
+    """'cac[x=1]' as ('cac', 'x=1'); 'cac' as ('cac', None): any stage-2 options."""
+    m = re.fullmatch(r"([^\[]+)\[(.*)\]", name)
+    return (m.group(1), m.group(2)) if m else (name, None)
 
 
 def same_budget(ea, eb):
@@ -492,12 +535,15 @@ def paired(summary, a, b):
     budget (or one is the stage 1 the other continued) and the evaluation layouts."""
     entry = {}
     for v in (a, b):
-        es = [e for e in summary if e["variant"] == v]
+        name, options = split_variant(v)
+        es = [e for e in summary if e["variant"] == name and
+              (options is None or e["stage2_options"] == options)]
         if not es:
             raise ValueError("--paired %s,%s: no rows of %s" % (a, b, v))
         if len(es) > 1:
             raise ValueError("--paired %s,%s: %s is in more than one table row (its budgets, "
-                             "environments or evaluation layouts differ)" % (a, b, v))
+                             "environments, stage-2 options or evaluation layouts differ)"
+                             % (a, b, v))
         if len(es[0]["seeds"]) != len(set(es[0]["seeds"])):
             raise ValueError("--paired %s,%s: %s has more than one result of a seed"
                              % (a, b, v))
@@ -636,8 +682,8 @@ def main(argv=None):
     rows_of = collections.Counter(e["variant"] for e in summary)
     for v in sorted(v for v, n in rows_of.items() if n > 1):
         print("table2_seeds: %s is in rows of different budgets (steps, stage 1's steps or "
-              "steps per update) or environments; a stage-2 folder without its stage1.result "
-              "has no stage-1 budget" % v, file=sys.stderr)
+              "steps per update), environments or stage-2 options; a stage-2 folder without "
+              "its stage1.result has no stage-1 budget" % v, file=sys.stderr)
     prefix = a.out or os.path.join(dir_, "table2_seeds")
     md = markdown(os.path.basename(dir_), summary, rules, earlier) + paired_markdown(pairs)
     write_atomic(prefix + ".md", md)

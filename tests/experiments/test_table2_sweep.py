@@ -554,8 +554,8 @@ def check_environments(work):
                  ",2001,100,4000,0.7200,0.2400,0.4000,265.0,action_repeat=10")
     r = run_seeds("--dir", d, "--quiet", stderr=subprocess.PIPE)
     check(r.returncode == 0, "table2_seeds.py on two environments failed:\n" + r.stderr)
-    check("cac is in rows of different budgets (steps, stage 1's steps or steps per update) or "
-          "environments" in r.stderr, "the split is not named: " + r.stderr)
+    check("cac is in rows of different budgets (steps, stage 1's steps or steps per update), "
+          "environments or stage-2 options" in r.stderr, "the split is not named: " + r.stderr)
     with open(os.path.join(d, "table2_seeds.csv")) as f:
         rows = [x for x in csv.DictReader(f) if x["variant"] == "cac"]
     by_env = {x["env_options"]: x for x in rows}
@@ -610,6 +610,70 @@ def check_environments(work):
           "'action_repeat=10')" in r.stderr, "--paired across environments: %s" % r.stderr)
 
 
+def check_stage2_options(work):
+    """Rows of a stage-2 variant run with --stage2-options (the text its log names) make table
+    rows of their own, labelled with them; the per-seed CSV keeps them for --with; --paired
+    picks one as VARIANT[OPTIONS] and refuses the bare name that matches two rows."""
+    frozen = "restrict_critic=frozen;safety_gradient=critic"
+    base = "%s,%s,5000,%d,1001,100,%.4f,%.4f,0.5000,250.0,260.0,0.5000,10"
+    a, b = os.path.join(work, "s2_frozen"), os.path.join(work, "s2_default")
+    for d in (a, b):
+        shutil.rmtree(d, ignore_errors=True)
+    rates = {1: (0.90, 0.10, 0.80, 0.20), 2: (0.85, 0.15, 0.88, 0.12), 3: (0.95, 0.05, 0.91, 0.09)}
+    for s, (fs, fc, ds, dc) in rates.items():
+        write_stage1(a, s)
+        write_result(a, s, "cac", base % ("cac", "CAC", s, fs, fc))
+        with open(os.path.join(a, "seed-%d" % s, "cac.log"), "w") as f:
+            f.write("table2 0.3.0: variant cac, ... env options '', stage-2 options '%s'\n"
+                    "table2 0.3.0: variant cac, ... env options '', stage-2 options '%s'\n"
+                    % ("an earlier run's", frozen))
+        write_stage1(b, s)
+        write_result(b, s, "cac", base % ("cac", "CAC", s, ds, dc))
+    r = run_seeds("--dir", a, "--quiet", stderr=subprocess.PIPE)
+    check(r.returncode == 0, "table2_seeds.py on stage-2 options failed:\n" + r.stderr)
+    per_seed = os.path.join(a, "table2_seeds_per_seed.csv")
+    with open(per_seed) as f:
+        got = sorted((x["variant"], x["seed"], x["stage2_options"]) for x in csv.DictReader(f))
+    check(got == sorted([("cac", str(s), frozen) for s in rates] +
+                        [("stage1", str(s), "") for s in rates]),
+          "per-seed stage-2 options (the log's last run): %s" % got)
+    pair = "cac[%s],cac[]" % frozen
+    r = run_seeds("--dir", b, "--with", per_seed, "--paired", pair, "--quiet",
+                  stderr=subprocess.PIPE)
+    check(r.returncode == 0, "--paired %s failed:\n%s" % (pair, r.stderr))
+    with open(os.path.join(b, "table2_seeds.csv")) as f:
+        rows = {x["stage2_options"]: x for x in csv.DictReader(f) if x["variant"] == "cac"}
+    check(sorted(rows) == ["", frozen], "CAC's rows: %s" % sorted(rows))
+    close(float(rows[frozen]["success_mean"]), 0.9, 1e-9, "frozen CAC's mean success")
+    close(float(rows[""]["collision_mean"]), 41 / 300, 1e-4, "default CAC's mean collision")
+    with open(os.path.join(b, "table2_seeds.md")) as f:
+        md = f.read()
+    check("| CAC (stage 2: %s) |" % frozen in md and "| CAC |" in md,
+          "the labels do not tell the stage-2 options apart:\n" + md)
+    with open(os.path.join(b, "table2_seeds_paired.csv")) as f:
+        prs = list(csv.DictReader(f))
+    check(len(prs) == 1 and prs[0]["a"] == "cac[%s]" % frozen and prs[0]["b"] == "cac[]",
+          "the pair's rows: %s" % prs)
+    diffs = [float(x) for x in prs[0]["success_diffs"].split()]
+    want = [rates[s][0] - rates[s][2] for s in (1, 2, 3)]
+    check(len(diffs) == 3 and all(abs(g - w) < 6e-5 for g, w in zip(diffs, want)),
+          "paired success by seed: %s, not %s" % (diffs, want))
+    r = run_seeds("--dir", b, "--with", per_seed, "--paired", "cac,stage1", "--quiet",
+                  stderr=subprocess.PIPE)
+    check(r.returncode == 2 and "cac is in more than one table row" in r.stderr,
+          "the bare name of two rows: exit %d, %s" % (r.returncode, r.stderr))
+    sys.path.insert(0, os.path.dirname(SEEDS_PY))
+    import table2_seeds
+    check(table2_seeds.parse_pair("cac[obs_scale=1,2],unrestricted") ==
+          ("cac[obs_scale=1,2]", "unrestricted"), "a comma inside the brackets")
+    for bad in ("cac[x=1,unrestricted", "cac]x[,unrestricted", "cac[a][b],unrestricted"):
+        try:
+            table2_seeds.parse_pair(bad)
+            check(False, "--paired %r was accepted" % bad)
+        except Exception as e:  # argparse.ArgumentTypeError
+            check("--paired" in str(e), "--paired %r: %s" % (bad, e))
+
+
 def run_all(table2, work):
     t0 = time.time()
     if os.access(table2, os.X_OK):
@@ -620,6 +684,7 @@ def run_all(table2, work):
     check_aggregate_with_earlier(work)
     check_paired(work)
     check_environments(work)
+    check_stage2_options(work)
     print("test_table2_sweep: passed in %.0f s" % (time.time() - t0))
 
 
