@@ -196,12 +196,15 @@ def env_from_log(folder, variant):
     return from_log(folder, variant, r"env options '([^'\n]*)', stage-2 options")
 
 
+STAGE2_OPTIONS_LOGGED = r"stage-2 options '([^'\n]*)'"  # what table2 prints as it starts
+
+
 def stage2_from_log(folder, variant):
     """The --stage2-options of the last run of a stage-2 variant ("" if the log does not say
     or there is none; always "" for the others)."""
     if variant not in STAGE2:
         return ""
-    return from_log(folder, variant, r"stage-2 options '([^'\n]*)'") or ""
+    return from_log(folder, variant, STAGE2_OPTIONS_LOGGED) or ""
 
 
 def load(dir_):

@@ -212,10 +212,14 @@ def read_result(path):
         return f.readline().rstrip("\r\n").split(",")
 
 
-def check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_options):
+def check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_options,
+                   stage2_options=""):
     """A finished variant is not trained again (table2 says "already done"), so a result of
-    another budget, evaluation or environment (when its line records one) would stay in the
-    table unnoticed: refuse instead."""
+    another budget, evaluation, environment (when its line records one) or, for a stage-2
+    variant, other --stage2-options (when its log names them) would stay in the table
+    unnoticed: refuse instead."""
+    import table2_seeds
+
     problems = []
     for s in seeds:
         for v in variants:
@@ -228,6 +232,11 @@ def check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_opt
                     "episodes": str(episodes)}
             if len(f) in (14, 21):
                 have["env options"], want["env options"] = repr(f[-1]), repr(env_options)
+            logged = table2_seeds.from_log(os.path.dirname(path), v,
+                                           table2_seeds.STAGE2_OPTIONS_LOGGED)
+            if v in STAGE2 and logged is not None:
+                have["stage-2 options"], want["stage-2 options"] = (repr(logged),
+                                                                    repr(stage2_options))
             for k in have:
                 if have[k] != want[k]:
                     problems.append("%s: %s %s, this sweep asks %s" % (path, k, have[k], want[k]))
@@ -298,10 +307,12 @@ def main(argv=None):
     eval_seed = flag_value(extra, "--eval-seed", "1001")
     episodes = flag_value(extra, "--episodes", "100")
     env_options = flag_value(extra, "--env-options", "")
+    stage2_options = flag_value(extra, "--stage2-options", "")
 
     dir_ = os.path.abspath(a.dir)
     os.makedirs(dir_, exist_ok=True)
-    problems = check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_options)
+    problems = check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_options,
+                              stage2_options)
     if problems:
         print("table2_sweep: results of another run are in the way (table2 would keep them):",
               file=sys.stderr)

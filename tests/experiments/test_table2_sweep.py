@@ -662,7 +662,19 @@ def check_stage2_options(work):
                   stderr=subprocess.PIPE)
     check(r.returncode == 2 and "cac is in more than one table row" in r.stderr,
           "the bare name of two rows: exit %d, %s" % (r.returncode, r.stderr))
+    # The sweep refuses a finished stage-2 result whose log names other options.
     sys.path.insert(0, os.path.dirname(SEEDS_PY))
+    import table2_sweep
+    steps = lambda v: 7000 if v == "stage1" else 5000  # noqa: E731
+    problems = table2_sweep.check_existing(a, [1, 2, 3], ["stage1", "cac"], steps,
+                                           "1001", "100", "", "")
+    check(problems == ["%s: stage-2 options '%s', this sweep asks ''" % (
+        os.path.join(a, "seed-%d" % s, "cac.result"), frozen) for s in (1, 2, 3)],
+          "the sweep's check of stage-2 options: %s" % problems)
+    check(table2_sweep.check_existing(a, [1, 2, 3], ["stage1", "cac"], steps, "1001",
+                                      "100", "", frozen) == [], "the same options refused")
+    check(table2_sweep.check_existing(b, [1, 2, 3], ["cac"], lambda v: 5000, "1001", "100", "",
+                                      frozen) == [], "a result without a log refused")
     import table2_seeds
     check(table2_seeds.parse_pair("cac[obs_scale=1,2],unrestricted") ==
           ("cac[obs_scale=1,2]", "unrestricted"), "a comma inside the brackets")
