@@ -22,7 +22,9 @@
  * environment's state is not in the checkpoint). The result goes to DIR/V.result (one CSV
  * line, its last field the --env-options text), the agent to DIR/V.final.cac. A run records
  * its --env-options in DIR/V.env; a resume in other options, or a stage-2 variant in other
- * options than DIR/stage1's, is refused before anything changes.
+ * options than DIR/stage1's, is refused before anything changes. A stage-2 run records its
+ * --stage2-options in DIR/V.stage2, and a resume in other ones is refused too (the checkpoint
+ * keeps the options it began with).
  * --report writes DIR/table2.md and DIR/table2.csv from the results present.
  * Gradient steps: the agent takes one after every K-th environment step (steps_per_update=K,
  * --steps-per-update, default 4, set when stage 1 or a trade-off agent is created; the stage-2
@@ -64,6 +66,8 @@
 
 /* The result line keeps --env-options whole within its 1024 bytes. */
 enum { kMaxEnvOptions = 512 };
+/* DIR/V.stage2 keeps --stage2-options on one line. */
+enum { kMaxStage2Options = 2048 };
 
 static const char *kNetworks = "critic_hidden=256,256,256;actor_hidden=256,256";
 
@@ -213,12 +217,31 @@ static int check_env(const run_config *c, const char *name, const char *whose) {
     return 1;
 }
 
-/* Records this run's --env-options in DIR/V.env for the checks above. */
-static int write_env(const run_config *c, const variant *v) {
-    char path[1024], text[kMaxEnvOptions + 2];
-    path_of(path, sizeof path, c->dir, v->name, ".env");
-    snprintf(text, sizeof text, "%s\n", c->env_options);
-    return write_atomic("table2", path, text);
+/* A stage-2 run resumed from its checkpoint keeps the options it began with (start_agent sets
+ * --stage2-options only on a fresh stage 2): other ones than DIR/V.stage2 records are refused.
+ * A checkpoint without that file (an older runner's) cannot tell and goes on. */
+static int check_stage2_options(const run_config *c, const variant *v) {
+    char path[1024], was[kMaxStage2Options + 2];
+    path_of(path, sizeof path, c->dir, v->name, ".stage2");
+    if (!read_first_line(path, was, sizeof was) || !strcmp(was, c->stage2_options)) return 0;
+    fprintf(stderr, "table2: --stage2-options '%s' is not that of the run it resumes '%s' (%s)\n",
+            c->stage2_options, was, path);
+    return 1;
+}
+
+/* Records a run's text in DIR/V<ext> for the checks above and the aggregators. */
+static int write_record(const run_config *c, const variant *v, const char *ext, const char *text) {
+    char path[1024], line[kMaxStage2Options + 2]; /* the longer of the two texts */
+    path_of(path, sizeof path, c->dir, v->name, ext);
+    snprintf(line, sizeof line, "%s\n", text);
+    return write_atomic("table2", path, line);
+}
+
+/* This run's --env-options in DIR/V.env and, for a stage-2 variant, its --stage2-options in
+ * DIR/V.stage2. */
+static int write_records(const run_config *c, const variant *v) {
+    return write_record(c, v, ".env", c->env_options) ||
+           (v->stage == 2 && write_record(c, v, ".stage2", c->stage2_options));
 }
 
 /* The agent to continue: the checkpoint if there is one, else a new agent (stage 1 and
@@ -370,10 +393,12 @@ static int run_variant(const run_config *c, const variant *v) {
     FILE *part = NULL;
     selection sel = {0};
     cac_train_stats st;
-    /* Before anything changes: a resume or a stage 2 in another environment is refused. */
+    /* Before anything changes: a resume or a stage 2 in another environment, or a resume in
+     * other stage-2 options, is refused. */
     if ((v->stage == 2 && check_env(c, "stage1", "stage 1's")) ||
         (file_exists(ckpt) && check_env(c, v->name, "that of the run it resumes")) ||
-        write_env(c, v) || start_agent(c, v, &agent, &offset) ||
+        (file_exists(ckpt) && v->stage == 2 && check_stage2_options(c, v)) ||
+        write_records(c, v) || start_agent(c, v, &agent, &offset) ||
         check(cac_agent_stats(agent, &st), "cac_agent_stats"))
         goto done;
     const int resumed = st.env_steps > offset;
@@ -630,6 +655,12 @@ int main(int argc, char **argv) {
                 break;
             case '2':
                 c.stage2_options = optarg;
+                if (strpbrk(optarg, "\r\n") || strlen(optarg) > kMaxStage2Options) {
+                    fprintf(stderr,
+                            "%s: --stage2-options: at most %d characters, no line breaks (%s)\n",
+                            prog, kMaxStage2Options, optarg);
+                    return EXIT_USAGE;
+                }
                 break;
             case 'n':
                 ok = parse_count(prog, "steps", optarg, 0, kMaxSteps, &c.steps);

@@ -134,6 +134,22 @@ run --variant unrestricted --steps 150 --stage2-options "safety_gradient=critic"
 grep -q "stage-2 options 'safety_gradient=critic'" "$dir/unr.out" || fail "options not echoed"
 grep -q "safety_gradient=critic" "$dir/unrestricted.final.cac" ||
     fail "the stage-2 agent does not carry safety_gradient=critic"
+[[ $(cat "$dir/unrestricted.stage2") == "safety_gradient=critic" ]] ||
+    fail "DIR/V.stage2 does not record the options: $(cat "$dir/unrestricted.stage2")"
+# A resume in other stage-2 options is refused (the checkpoint keeps its own), files unchanged.
+mv "$dir/unrestricted.result" "$dir/unrestricted.result.kept"
+sums=$(cat "$dir/unrestricted.ckpt.cac" "$dir/unrestricted.stage2" | md5sum)
+if run --variant unrestricted --steps 300 >/dev/null 2>"$dir/err_s2.txt"; then
+    fail "a resume in other stage-2 options ran"
+fi
+grep -q "stage2-options '' is not that of the run it resumes 'safety_gradient=critic'" \
+    "$dir/err_s2.txt" || fail "the refusal does not name both: $(cat "$dir/err_s2.txt")"
+[[ $(cat "$dir/unrestricted.ckpt.cac" "$dir/unrestricted.stage2" | md5sum) == "$sums" &&
+    ! -e "$dir/unrestricted.result" ]] || fail "the refused resume changed its files"
+if run --variant unrestricted --stage2-options $'a=1\nb=2' >/dev/null 2>"$dir/err_nl.txt"; then
+    fail "a line break in --stage2-options accepted"
+fi
+grep -q "stage2-options" "$dir/err_nl.txt" || fail "the message does not name --stage2-options"
 rm -f "$dir/unrestricted".*
 if run --variant unrestricted --steps 150 --stage2-options "gamma=0.5" >/dev/null \
     2>"$dir/err3.txt"; then
