@@ -6,23 +6,26 @@ of each seed, beside the reactive rule, the pursuit controller and the paper.
     table2_seeds.py --dir DIR [--with PER_SEED_CSV ...] [--paired A,B ...]
                     [--reactive FILE] [--pursuit FILE] [--out PREFIX] [--quiet]
 
-Writes PREFIX.md, PREFIX.csv (one row per variant, budget and environment, then the rules)
+Writes PREFIX.md, PREFIX.csv (one row per variant, budget, environment and stage-2 options,
+then the rules)
 and PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX defaults to
 DIR/table2_seeds. The Markdown goes to stdout too. --with adds the rows of an earlier
 PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed, variant,
-budget and environment that DIR and the files before it have no row of; the rows it leaves
-out are named on stderr. The rules come from DIR (or --reactive, --pursuit) only.
+budget, environment and stage-2 options that DIR and the files before it have no row of; the
+rows it leaves out are named on stderr. The rules come from DIR (or --reactive, --pursuit) only.
 
 The environment is the --env-options text that ends each result line. A line of a runner
 from before it was recorded takes the text table2 printed into DIR/seed-S/V.log, else it is
 "unknown"; rows of different environments are different table rows. So are rows of a
-stage-2 variant run with different --stage2-options, the text table2 printed into
-DIR/seed-S/V.log (none without a log); the label names them.
+stage-2 variant run with different --stage2-options: DIR/seed-S/V.stage2, which table2
+writes as a run starts, else the options of the last header in DIR/seed-S/V.log of a run
+that trained, else none (as for the rows of a --with file without the column); the label
+names them.
 
 --paired A,B compares two variants seed by seed (a variant with rows of several stage-2
-options is written VARIANT[OPTIONS], e.g. "cac[safety_gradient=critic],unrestricted"): A's rate minus B's on every seed both have
-(the seeds only one has are named on stderr), with the mean and 95% interval of those
-differences, in points in a section of PREFIX.md and as fractions in PREFIX_paired.csv (a run
+options is written VARIANT[OPTIONS], e.g. "cac[safety_gradient=critic],cac[]"): A's rate
+minus B's on every seed both have (the seeds only one has are named on stderr), with the
+mean and 95% interval of those differences, in points in a section of PREFIX.md and as fractions in PREFIX_paired.csv (a run
 without --paired removes that file). The two variants must each be one table row with one
 result per seed, in the same environment, at the same budget (or a stage-2 variant and the
 stage 1 it continued) and on the same evaluation layouts. A difference cancels the seed's
@@ -196,15 +199,35 @@ def env_from_log(folder, variant):
     return from_log(folder, variant, r"env options '([^'\n]*)', stage-2 options")
 
 
-STAGE2_OPTIONS_LOGGED = r"stage-2 options '([^'\n]*)'"  # what table2 prints as it starts
+def recorded_stage2(folder, variant):
+    """The --stage2-options a stage-2 variant's run began with: DIR/V.stage2 (which table2
+    writes as a run starts), else the header table2 printed into DIR/V.log for the last run
+    that trained (not one that found the result already done); None if neither says."""
+    path = os.path.join(folder, variant + ".stage2")
+    if os.path.exists(path):
+        with open(path, errors="replace") as f:
+            return f.readline().rstrip("\r\n")
+    log = os.path.join(folder, variant + ".log")
+    if not os.path.exists(log):
+        return None
+    header = re.compile(r"table2 \S+: variant %s, .*, stage-2 options '(.*)'$" % re.escape(variant))
+    found, pending = None, None  # pending: a header whose next line is not read yet
+    with open(log, errors="replace") as f:
+        for line in f:
+            line = line.rstrip("\r\n")
+            if pending is not None:
+                if not line.startswith("[%s] already done" % variant):
+                    found = pending
+                pending = None
+            m = header.match(line)
+            if m:
+                pending = m.group(1)
+    return pending if pending is not None else found
 
 
-def stage2_from_log(folder, variant):
-    """The --stage2-options of the last run of a stage-2 variant ("" if the log does not say
-    or there is none; always "" for the others)."""
-    if variant not in STAGE2:
-        return ""
-    return from_log(folder, variant, STAGE2_OPTIONS_LOGGED) or ""
+def stage2_options_of(folder, variant):
+    """recorded_stage2(), with "" when nothing says (and always for the other variants)."""
+    return (recorded_stage2(folder, variant) or "") if variant in STAGE2 else ""
 
 
 def load(dir_):
@@ -224,7 +247,7 @@ def load(dir_):
             r["folder"] = os.path.basename(folder)
             if r["env_options"] is None:
                 r["env_options"] = env_from_log(folder, r["variant"])
-            r["stage2_options"] = stage2_from_log(folder, r["variant"])
+            r["stage2_options"] = stage2_options_of(folder, r["variant"])
             r["steps_per_update"] = steps_per_update(folder, r["variant"])
             r["stage1_steps"] = None
             if r["variant"] in STAGE2:
@@ -258,8 +281,9 @@ def load_per_seed(path):
 
 
 def merge(rows, earlier, source):
-    """rows, then each earlier row (of the file `source`) whose seed, variant, budget and
-    environment rows lack; the ones rows already have are named on stderr."""
+    """rows, then each earlier row (of the file `source`) whose seed, variant, budget,
+    environment and stage-2 options rows lack; the ones rows already have are named on
+    stderr."""
     def seed_key(r):
         return (r["seed"],) + group_key(r)
 
@@ -533,9 +557,11 @@ def same_budget(ea, eb):
 
 def paired(summary, a, b):
     """A - B seed by seed on the seeds both have, from summarize()'s entries: the differences
-    of success and collision (fractions) and their intervals. ValueError unless each variant
-    is one table row with one result per seed, and the two rows share the environment, the
-    budget (or one is the stage 1 the other continued) and the evaluation layouts."""
+    of success and collision (fractions) and their intervals. a and b are VARIANT or
+    VARIANT[STAGE-2 OPTIONS] (parse_pair). ValueError unless each names one table row, not
+    the same one, with one result per seed, and the two rows share the environment, the
+    budget (or one is the stage 1 the other continued) and the evaluation layouts; their
+    stage-2 options may differ."""
     entry = {}
     for v in (a, b):
         name, options = split_variant(v)
@@ -552,6 +578,8 @@ def paired(summary, a, b):
                              % (a, b, v))
         entry[v] = es[0]
     ea, eb = entry[a], entry[b]
+    if ea is eb:
+        raise ValueError("--paired %s,%s: both name the same table row" % (a, b))
     if ea["env_options"] != eb["env_options"]:
         raise ValueError("--paired %s,%s: different environments (%s: %r; %s: %r)"
                          % (a, b, a, env_text(ea["env_options"]), b, env_text(eb["env_options"])))
@@ -571,7 +599,7 @@ def paired(summary, a, b):
     if not seeds:
         raise ValueError("--paired %s,%s: no seed has both" % (a, b))
     out = {"a": a, "b": b, "label_a": row_label(ea), "label_b": row_label(eb), "seeds": seeds,
-           "entry": ea}
+           "entry": ea, "entry_a": ea, "entry_b": eb}
     for k in ("success", "collision"):
         d = [of[a][s][k] - of[b][s][k] for s in seeds]
         out[k + "_diffs"] = d
@@ -614,6 +642,7 @@ PAIRED_COLUMNS = ["a", "b", "label_a", "label_b", "steps", "stage1_steps", "step
 for _k in ("success", "collision"):
     PAIRED_COLUMNS += [_k + "_diffs", _k + "_mean", _k + "_sd", _k + "_half", _k + "_low",
                        _k + "_high"]
+PAIRED_COLUMNS += ["stage2_options_a", "stage2_options_b"]
 
 
 def paired_csv(pairs):
@@ -631,7 +660,7 @@ def paired_csv(pairs):
             iv = p[k]
             row += [" ".join(f4(d) for d in p[k + "_diffs"]), f4(iv["mean"]), f4(iv["sd"]),
                     f4(iv["half"]), f4(iv["low"]), f4(iv["high"])]
-        w.writerow(row)
+        w.writerow(row + [p["entry_a"]["stage2_options"], p["entry_b"]["stage2_options"]])
     return out.getvalue()
 
 

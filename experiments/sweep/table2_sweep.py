@@ -58,6 +58,8 @@ from table2_variants import NAMES as VARIANTS, PAPER as DEFAULT_VARIANTS, STAGE2
 
 # Set by the sweep per task; the extra flags may not name them.
 RESERVED = ("--dir", "--variant", "--seed", "--steps", "--report")
+# Read from the extra flags by the sweep (flag_value), so they must be written in full.
+READ = ("--eval-seed", "--episodes", "--env-options", "--stage2-options")
 # The first tasks of a seed's longest chain go first (Dask runs higher priorities first).
 PRIORITY = {v: 30 if v == "stage1" else 20 if v in STAGE2 else 10 for v in VARIANTS}
 REPO = os.path.dirname(os.path.dirname(HERE))
@@ -178,11 +180,14 @@ def parse_seeds(text):
 
 
 def flag_value(extra, name, default):
-    """The value of `name VALUE` in the extra table2 flags (the last one wins, as in table2)."""
+    """The value of `name VALUE` or `name=VALUE` in the extra table2 flags (the last one wins,
+    as in table2)."""
     value = default
-    for i, a in enumerate(extra[:-1]):
-        if a == name:
+    for i, a in enumerate(extra):
+        if a == name and i + 1 < len(extra):
             value = extra[i + 1]
+        elif a.startswith(name + "="):
+            value = a[len(name) + 1:]
     return value
 
 
@@ -232,8 +237,7 @@ def check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_opt
                     "episodes": str(episodes)}
             if len(f) in (14, 21):
                 have["env options"], want["env options"] = repr(f[-1]), repr(env_options)
-            logged = table2_seeds.from_log(os.path.dirname(path), v,
-                                           table2_seeds.STAGE2_OPTIONS_LOGGED)
+            logged = table2_seeds.recorded_stage2(os.path.dirname(path), v)
             if v in STAGE2 and logged is not None:
                 have["stage-2 options"], want["stage-2 options"] = (repr(logged),
                                                                     repr(stage2_options))
@@ -283,9 +287,16 @@ def main(argv=None):
     a = p.parse_args(argv)
 
     extra = list(a.extra)
-    for r in RESERVED:
-        if r in extra:
-            p.error("%s is set by the sweep (use the sweep's own flag)" % r)
+    for token in extra:
+        name = token.split("=", 1)[0]
+        if not name.startswith("--"):
+            continue
+        if name in RESERVED:
+            p.error("%s is set by the sweep (use the sweep's own flag)" % name)
+        # table2's getopt_long would take an abbreviation the sweep does not see.
+        for full in RESERVED + READ:
+            if name != full and full.startswith(name):
+                p.error("%s: write the flag in full (%s)" % (name, full))
     try:
         seeds = parse_seeds(a.seeds)
     except ValueError as e:

@@ -652,7 +652,8 @@ def check_stage2_options(work):
           "the labels do not tell the stage-2 options apart:\n" + md)
     with open(os.path.join(b, "table2_seeds_paired.csv")) as f:
         prs = list(csv.DictReader(f))
-    check(len(prs) == 1 and prs[0]["a"] == "cac[%s]" % frozen and prs[0]["b"] == "cac[]",
+    check(len(prs) == 1 and prs[0]["a"] == "cac[%s]" % frozen and prs[0]["b"] == "cac[]" and
+          (prs[0]["stage2_options_a"], prs[0]["stage2_options_b"]) == (frozen, ""),
           "the pair's rows: %s" % prs)
     diffs = [float(x) for x in prs[0]["success_diffs"].split()]
     want = [rates[s][0] - rates[s][2] for s in (1, 2, 3)]
@@ -662,8 +663,30 @@ def check_stage2_options(work):
                   stderr=subprocess.PIPE)
     check(r.returncode == 2 and "cac is in more than one table row" in r.stderr,
           "the bare name of two rows: exit %d, %s" % (r.returncode, r.stderr))
-    # The sweep refuses a finished stage-2 result whose log names other options.
+    r = run_seeds("--dir", b, "--paired", "cac,cac[]", "--quiet", stderr=subprocess.PIPE)
+    check(r.returncode == 2 and "both name the same table row" in r.stderr,
+          "a row paired with itself: exit %d, %s" % (r.returncode, r.stderr))
+    # What says a run's options: DIR/V.stage2 first; else the log's last header of a run that
+    # trained (a rerun that found the result done says nothing), read whole up to the line's
+    # last quote.
     sys.path.insert(0, os.path.dirname(SEEDS_PY))
+    import table2_seeds
+    folder = os.path.join(a, "seed-1")
+    head = "table2 0.3.0: variant cac, 5000 steps, env options '', stage-2 options '%s'\n"
+    with open(os.path.join(folder, "cac.log"), "w") as f:
+        f.write(head % "x='1'" + "[cac] 1000 steps\n" + head % "later" +
+                "[cac] already done (cac.result)\n")
+    check(table2_seeds.recorded_stage2(folder, "cac") == "x='1'",
+          "from the log: %r" % table2_seeds.recorded_stage2(folder, "cac"))
+    with open(os.path.join(folder, "cac.log"), "a") as f:
+        f.write(head.replace("variant cac", "variant unrestricted") % "other")
+    check(table2_seeds.recorded_stage2(folder, "cac") == "x='1'", "another variant's header")
+    with open(os.path.join(folder, "cac.stage2"), "w") as f:
+        f.write(frozen + "\n")
+    check(table2_seeds.recorded_stage2(folder, "cac") == frozen, "V.stage2 is not read first")
+    check(table2_seeds.recorded_stage2(os.path.join(b, "seed-1"), "cac") is None,
+          "no record is not None")
+    # The sweep refuses a finished stage-2 result whose log names other options.
     import table2_sweep
     steps = lambda v: 7000 if v == "stage1" else 5000  # noqa: E731
     problems = table2_sweep.check_existing(a, [1, 2, 3], ["stage1", "cac"], steps,
@@ -675,7 +698,6 @@ def check_stage2_options(work):
                                       "100", "", frozen) == [], "the same options refused")
     check(table2_sweep.check_existing(b, [1, 2, 3], ["cac"], lambda v: 5000, "1001", "100", "",
                                       frozen) == [], "a result without a log refused")
-    import table2_seeds
     check(table2_seeds.parse_pair("cac[obs_scale=1,2],unrestricted") ==
           ("cac[obs_scale=1,2]", "unrestricted"), "a comma inside the brackets")
     for bad in ("cac[x=1,unrestricted", "cac]x[,unrestricted", "cac[a][b],unrestricted"):
@@ -684,6 +706,17 @@ def check_stage2_options(work):
             check(False, "--paired %r was accepted" % bad)
         except Exception as e:  # argparse.ArgumentTypeError
             check("--paired" in str(e), "--paired %r: %s" % (bad, e))
+    # The sweep reads its flags in either of table2's spellings, and refuses abbreviations.
+    check(table2_sweep.flag_value(["--stage2-options=a=1;b=2"], "--stage2-options", "") ==
+          "a=1;b=2" and table2_sweep.flag_value(["--stage2-options", "x", "--episodes", "5"],
+                                                "--stage2-options", "") == "x", "flag_value")
+    for bad, said in ((["--stage2", "x"], "write the flag in full (--stage2-options)"),
+                      (["--seed=3"], "--seed is set by the sweep")):
+        r = subprocess.run([sys.executable, SWEEP, "--dir", os.path.join(work, "s2_refused"),
+                            "--"] + bad, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        check(r.returncode == 2 and said in r.stderr, "%s: exit %d, %s" % (bad, r.returncode,
+                                                                           r.stderr))
+        check(not os.path.exists(os.path.join(work, "s2_refused")), "%s made its folder" % bad)
 
 
 def run_all(table2, work):
