@@ -397,9 +397,8 @@ static int run_variant(const run_config *c, const variant *v) {
      * other stage-2 options, is refused. */
     if ((v->stage == 2 && check_env(c, "stage1", "stage 1's")) ||
         (file_exists(ckpt) && check_env(c, v->name, "that of the run it resumes")) ||
-        (file_exists(ckpt) && v->stage == 2 && check_stage2_options(c, v)) ||
-        write_records(c, v) || start_agent(c, v, &agent, &offset) ||
-        check(cac_agent_stats(agent, &st), "cac_agent_stats"))
+        (file_exists(ckpt) && v->stage == 2 && check_stage2_options(c, v)) || write_records(c, v) ||
+        start_agent(c, v, &agent, &offset) || check(cac_agent_stats(agent, &st), "cac_agent_stats"))
         goto done;
     const int resumed = st.env_steps > offset;
     /* A resumed run appends to its curve: other columns are refused before anything changes. */

@@ -91,6 +91,30 @@ inline double batch_safety_loss_of(const Agent &a, const Floats &actor, const Fl
     return loss / B;
 }
 
+// What `steps` stage-2 steps did, recomputed from outside with the safety twins `critic`
+// (the agent's own if NULL): steps whose batch safety loss ends above the larger of the
+// step's start and (with `stage1_reference`) the stage-1 actor's, and steps that moved.
+struct CheckCount {
+    int violations = 0, moved = 0;
+};
+
+inline CheckCount count_check_violations(Agent &a, const Floats &stage1, bool stage1_reference,
+                                         const Floats *critic, int steps) {
+    CheckCount n;
+    for (int i = 0; i < steps; ++i) {
+        const Floats before = a.actor_params();
+        a.gradient_step();
+        const Floats after = a.actor_params();
+        const Floats &obs = a.last_batch_obs();
+        double limit = batch_safety_loss_of(a, before, obs, critic);
+        if (stage1_reference) limit = std::max(limit, batch_safety_loss_of(a, stage1, obs, critic));
+        // 1e-9: the same sums in double of float values, recomputed in another order.
+        if (batch_safety_loss_of(a, after, obs, critic) > limit + 1e-9) ++n.violations;
+        n.moved += after != before;
+    }
+    return n;
+}
+
 }  // namespace cac
 
 #endif

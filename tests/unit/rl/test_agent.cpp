@@ -233,19 +233,8 @@ TEST(AgentStepCheck, AcceptedStepsKeepTheBatchSafety) {
         a->set_stage(2);
         const Floats stage1 = a->actor_params();
         EXPECT_EQ(a->stage1_actor(), stage1);
-        int violations = 0, moved = 0;
-        for (int i = 0; i < 150; ++i) {
-            const Floats before = a->actor_params();
-            a->gradient_step();
-            const Floats after = a->actor_params();
-            const Floats &obs = a->last_batch_obs();
-            double limit = batch_safety_loss_of(*a, before, obs);
-            if (std::string(mode) == "stage1")
-                limit = std::max(limit, batch_safety_loss_of(*a, stage1, obs));
-            // 1e-9: the same sums in double of float values, recomputed in another order.
-            if (batch_safety_loss_of(*a, after, obs) > limit + 1e-9) ++violations;
-            moved += after != before;
-        }
+        const auto [violations, moved] =
+            count_check_violations(*a, stage1, std::string(mode) == "stage1", nullptr, 150);
         if (std::string(mode) == "none") {
             EXPECT_GT(violations, 10) << "the test's steps are too small to tell";
             EXPECT_EQ(a->check_counters().backtracks + a->check_counters().rejected, 0u);

@@ -60,17 +60,26 @@ std::unique_ptr<Agent> live_with_critic(const Agent &a, const Floats q1[2]) {
     return b;
 }
 
+// Whether a's restriction reads the safety twins q1: J1 and g1 equal (bitwise) those of the
+// same agent with q1 as its training twins.
+void expect_restriction_reads(Agent &a, const Floats q1[2], const char *what) {
+    const Probe p = make_probe();
+    Floats g_a, g_q1;
+    const double j = safety_objective(a, p, &g_a);
+    auto ref = live_with_critic(a, q1);
+    EXPECT_EQ(j, safety_objective(*ref, p, &g_q1)) << what;
+    EXPECT_EQ(g_a, g_q1) << what;
+}
+
 TEST(RestrictCritic, StageTwoGradientReadsStageOnesCritic) {
     Floats stage1_q1[2];
     auto a = trained(kFrozen, 60, stage1_q1);
     ASSERT_NE(a->safety_critic().params[0], stage1_q1[0]) << "Q1 did not train in stage 2";
-    const Probe p = make_probe();
-    Floats g_frozen, g_stage1, g_live;
-    const double j_frozen = safety_objective(*a, p, &g_frozen);
-    auto stage1 = live_with_critic(*a, stage1_q1);
-    EXPECT_EQ(j_frozen, safety_objective(*stage1, p, &g_stage1));
-    EXPECT_EQ(g_frozen, g_stage1);
+    expect_restriction_reads(*a, stage1_q1, "stage 1's twins");
     // The training critic gives another J1 and g1, so the comparison above can fail.
+    const Probe p = make_probe();
+    Floats g_frozen, g_live;
+    const double j_frozen = safety_objective(*a, p, &g_frozen);
     auto live = live_with_critic(*a, a->safety_critic().params);
     EXPECT_NE(j_frozen, safety_objective(*live, p, &g_live));
     EXPECT_NE(g_frozen, g_live);
@@ -80,12 +89,7 @@ TEST(RestrictCritic, LiveIsTheDefaultAndReadsTheTrainingCritic) {
     Floats stage1_q1[2];
     auto a = trained(kSmall, 60, stage1_q1);
     EXPECT_EQ(a->config().restrict_critic, RestrictCritic::Live);
-    const Probe p = make_probe();
-    Floats g_a, g_live;
-    const double j = safety_objective(*a, p, &g_a);
-    auto live = live_with_critic(*a, a->safety_critic().params);
-    EXPECT_EQ(j, safety_objective(*live, p, &g_live));
-    EXPECT_EQ(g_a, g_live);
+    expect_restriction_reads(*a, a->safety_critic().params, "the training twins");
 }
 
 // The step check with restrict_check=stage1 and no tolerance, recomputed from outside with
@@ -96,19 +100,8 @@ TEST(RestrictCritic, StepCheckReadsTheFrozenCritic) {
         kFrozen + ";lr_actor_stage2=0.05;restrict_tolerance=0;restrict_check=stage1";
     Floats stage1_q1[2];
     auto a = trained(opts, 0, stage1_q1);
-    const Floats stage1 = a->actor_params();
-    int violations = 0, moved = 0;
-    for (int i = 0; i < 150; ++i) {
-        const Floats before = a->actor_params();
-        a->gradient_step();
-        const Floats after = a->actor_params();
-        const Floats &obs = a->last_batch_obs();
-        const double limit = std::max(batch_safety_loss_of(*a, before, obs, stage1_q1),
-                                      batch_safety_loss_of(*a, stage1, obs, stage1_q1));
-        // 1e-9: the same sums in double of float values, recomputed in another order.
-        if (batch_safety_loss_of(*a, after, obs, stage1_q1) > limit + 1e-9) ++violations;
-        moved += after != before;
-    }
+    const auto [violations, moved] =
+        count_check_violations(*a, a->actor_params(), true, stage1_q1, 150);
     EXPECT_EQ(violations, 0);
     EXPECT_GT(a->check_counters().backtracks, 0u);
     EXPECT_GT(moved, 10) << "the check should not refuse every step";
@@ -158,19 +151,11 @@ TEST(RestrictCritic, TheKeyTakesAndDropsTheCopy) {
     Floats at_switch[2] = {a->safety_critic().params[0], a->safety_critic().params[1]};
     a->set_options("restrict_critic=frozen");
     for (int i = 0; i < 30; ++i) a->gradient_step();
-    const Probe p = make_probe();
-    Floats g_a, g_switch;
-    const double j = safety_objective(*a, p, &g_a);
-    auto at = live_with_critic(*a, at_switch);
-    EXPECT_EQ(j, safety_objective(*at, p, &g_switch));
-    EXPECT_EQ(g_a, g_switch);
+    expect_restriction_reads(*a, at_switch, "the twins when the key was set");
     // Set back to live, it reads the training critic again and the file drops the copy.
     const size_t frozen_bytes = payload_of(*a).size();
     a->set_options("restrict_critic=live");
-    auto live = live_with_critic(*a, a->safety_critic().params);
-    Floats g_now, g_live;
-    EXPECT_EQ(safety_objective(*a, p, &g_now), safety_objective(*live, p, &g_live));
-    EXPECT_EQ(g_now, g_live);
+    expect_restriction_reads(*a, a->safety_critic().params, "live again");
     // The options text says "live" for "frozen"; the copy's flag and twins are gone.
     const size_t twins = 2 * (sizeof(uint64_t) + sizeof(float) * at_switch[0].size());
     EXPECT_EQ(frozen_bytes - payload_of(*a).size(), 2 + sizeof(uint64_t) + twins);
@@ -197,12 +182,7 @@ TEST(RestrictCritic, StageOneAgentsHoldNoCopyUntilStageTwo) {
     const Floats q1[2] = {b->safety_critic().params[0], b->safety_critic().params[1]};
     b->set_stage(2);
     for (int i = 0; i < 20; ++i) b->gradient_step();
-    const Probe p = make_probe();
-    Floats g_b, g_q1;
-    const double j = safety_objective(*b, p, &g_b);
-    auto ref = live_with_critic(*b, q1);
-    EXPECT_EQ(j, safety_objective(*ref, p, &g_q1));
-    EXPECT_EQ(g_b, g_q1);
+    expect_restriction_reads(*b, q1, "the twins when stage 2 began");
 }
 
 // The certificate is the training critic: queries and the exported file read it, not the
