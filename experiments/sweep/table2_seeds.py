@@ -15,7 +15,8 @@ budget, environment and stage-2 options that DIR and the files before it have no
 rows it leaves out are named on stderr. The rules come from DIR (or --reactive, --pursuit) only.
 
 The environment is the --env-options text that ends each result line. A line of a runner
-from before it was recorded takes the text table2 printed into DIR/seed-S/V.log, else it is
+from before it was recorded takes the text table2 printed into DIR/seed-S/V.log for the last
+run that trained, else it is
 "unknown"; rows of different environments are different table rows. So are rows of a
 stage-2 variant run with different --stage2-options: DIR/seed-S/V.stage2, which table2
 writes as a run starts, else the options of the last header in DIR/seed-S/V.log of a run
@@ -25,8 +26,8 @@ names them.
 --paired A,B compares two variants seed by seed (a variant with rows of several stage-2
 options is written VARIANT[OPTIONS], e.g. "cac[safety_gradient=critic],cac[]"): A's rate
 minus B's on every seed both have (the seeds only one has are named on stderr), with the
-mean and 95% interval of those differences, in points in a section of PREFIX.md and as fractions in PREFIX_paired.csv (a run
-without --paired removes that file). The two variants must each be one table row with one
+mean and 95% interval of those differences, in points in a section of PREFIX.md and as
+fractions in PREFIX_paired.csv (a run without --paired removes that file). The two variants must each be one table row with one
 result per seed, in the same environment, at the same budget (or a stage-2 variant and the
 stage 1 it continued) and on the same evaluation layouts. A difference cancels the seed's
 luck only when the two runs share it: the same training seed and, for two stage-2 variants,
@@ -183,34 +184,15 @@ def env_text(env):
     return UNKNOWN if env is None else env
 
 
-def from_log(folder, variant, pattern):
-    """The last match of `pattern` in what table2 printed into DIR/V.log as it started, or
-    None."""
+def trained_header(folder, variant):
+    """The header table2 printed into DIR/V.log for the last run that trained (not a rerun
+    that found the result already done), as a match with groups env and stage2; None if
+    there is none."""
     log = os.path.join(folder, variant + ".log")
     if not os.path.exists(log):
         return None
-    with open(log, errors="replace") as f:
-        found = re.findall(pattern, f.read())
-    return found[-1] if found else None
-
-
-def env_from_log(folder, variant):
-    """The --env-options of the last run, or None."""
-    return from_log(folder, variant, r"env options '([^'\n]*)', stage-2 options")
-
-
-def recorded_stage2(folder, variant):
-    """The --stage2-options a stage-2 variant's run began with: DIR/V.stage2 (which table2
-    writes as a run starts), else the header table2 printed into DIR/V.log for the last run
-    that trained (not one that found the result already done); None if neither says."""
-    path = os.path.join(folder, variant + ".stage2")
-    if os.path.exists(path):
-        with open(path, errors="replace") as f:
-            return f.readline().rstrip("\r\n")
-    log = os.path.join(folder, variant + ".log")
-    if not os.path.exists(log):
-        return None
-    header = re.compile(r"table2 \S+: variant %s, .*, stage-2 options '(.*)'$" % re.escape(variant))
+    header = re.compile(r"table2 \S+: variant %s, .*env options '(?P<env>.*)', "
+                        r"stage-2 options '(?P<stage2>.*)'$" % re.escape(variant))
     found, pending = None, None  # pending: a header whose next line is not read yet
     with open(log, errors="replace") as f:
         for line in f:
@@ -219,10 +201,26 @@ def recorded_stage2(folder, variant):
                 if not line.startswith("[%s] already done" % variant):
                     found = pending
                 pending = None
-            m = header.match(line)
-            if m:
-                pending = m.group(1)
+            pending = header.match(line) or None
     return pending if pending is not None else found
+
+
+def env_from_log(folder, variant):
+    """The --env-options of the last run that trained, or None."""
+    m = trained_header(folder, variant)
+    return m.group("env") if m else None
+
+
+def recorded_stage2(folder, variant):
+    """The --stage2-options a stage-2 variant's run began with: DIR/V.stage2 (which table2
+    writes as a run starts), else the log's header of the last run that trained; None if
+    neither says."""
+    path = os.path.join(folder, variant + ".stage2")
+    if os.path.exists(path):
+        with open(path, errors="replace") as f:
+            return f.readline().rstrip("\r\n")
+    m = trained_header(folder, variant)
+    return m.group("stage2") if m else None
 
 
 def stage2_options_of(folder, variant):

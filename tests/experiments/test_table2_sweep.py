@@ -681,6 +681,11 @@ def check_stage2_options(work):
     with open(os.path.join(folder, "cac.log"), "a") as f:
         f.write(head.replace("variant cac", "variant unrestricted") % "other")
     check(table2_seeds.recorded_stage2(folder, "cac") == "x='1'", "another variant's header")
+    check(table2_seeds.env_from_log(folder, "cac") == "", "the environment of the run that trained")
+    with open(os.path.join(folder, "cac.log"), "a") as f:
+        f.write(head.replace("env options ''", "env options 'action_repeat=3'") % "x" +
+                "[cac] already done (cac.result)\n")
+    check(table2_seeds.env_from_log(folder, "cac") == "", "an already-done rerun's environment")
     with open(os.path.join(folder, "cac.stage2"), "w") as f:
         f.write(frozen + "\n")
     check(table2_seeds.recorded_stage2(folder, "cac") == frozen, "V.stage2 is not read first")
