@@ -16,8 +16,8 @@ rows it leaves out are named on stderr. The rules come from DIR (or --reactive, 
 
 The environment is the --env-options text that ends each result line. A line of a runner
 from before it was recorded takes the text table2 printed into DIR/seed-S/V.log for the last
-run that trained, else it is
-"unknown"; rows of different environments are different table rows. So are rows of a
+run that trained, else it is "unknown"; rows of different environments are different table
+rows. So are rows of a
 stage-2 variant run with different --stage2-options: DIR/seed-S/V.stage2, which table2
 writes as a run starts, else the options of the last header in DIR/seed-S/V.log of a run
 that trained, else none (as for the rows of a --with file without the column); the label
