@@ -131,9 +131,10 @@ double Agent::alpha() const {
 
 void Agent::set_options(const char *overrides) {
     AgentConfig next = changed_agent_config(config_, overrides, obs_dim_, act_dim_);
-    FrozenCritic fresh = frozen_critic_for(next, stage_);  // what can throw, before any change
+    const bool want = wants_frozen_critic(next, stage_);
+    FrozenCritic fresh = frozen_critic_for(want);  // what can throw, before any change
     config_ = std::move(next);
-    adopt_frozen_critic(wants_frozen_critic(config_, stage_), fresh);
+    adopt_frozen_critic(want, fresh);
     refresh_query_weights();
 }
 
@@ -141,9 +142,9 @@ bool Agent::wants_frozen_critic(const AgentConfig &c, int stage) const {
     return c.restrict_critic == RestrictCritic::Frozen && stage == 2 && !serving_;
 }
 
-FrozenCritic Agent::frozen_critic_for(const AgentConfig &c, int stage) const {
+FrozenCritic Agent::frozen_critic_for(bool want) const {
     FrozenCritic out;
-    if (!wants_frozen_critic(c, stage) || frozen_q1_.present()) return out;
+    if (!want || frozen_q1_.present()) return out;
     for (int k = 0; k < 2; ++k) out.params[k] = critic_[0].params[k];
     transpose_frozen(out);
     return out;
@@ -292,10 +293,11 @@ void Agent::set_stage(int stage) {
     if (stage_ != 1 || stage != 2) return;
     // The copies first: a failed allocation leaves the agent in stage 1 as it was.
     Floats stage1 = actor_params_;
-    FrozenCritic fresh = frozen_critic_for(config_, 2);
+    const bool want = wants_frozen_critic(config_, 2);
+    FrozenCritic fresh = frozen_critic_for(want);
     actor_stage1_.swap(stage1);
     stage_ = 2;
-    adopt_frozen_critic(wants_frozen_critic(config_, 2), fresh);
+    adopt_frozen_critic(want, fresh);
 }
 
 // ---- acting ----------------------------------------------------------------------------

@@ -311,9 +311,9 @@ class Agent {
     const float *restriction_transposed(int family, int twin);
     // Whether config c in stage `stage` reads a frozen safety critic (restrict_critic).
     bool wants_frozen_critic(const AgentConfig &c, int stage) const;
-    // A new copy of the safety twins if c in `stage` wants one and there is none yet, else
-    // an empty one; the only part of changing the key or the stage that can throw.
-    FrozenCritic frozen_critic_for(const AgentConfig &c, int stage) const;
+    // A new copy of the safety twins if `want` (wants_frozen_critic) and there is none yet,
+    // else an empty one; the only part of changing the key or the stage that can throw.
+    FrozenCritic frozen_critic_for(bool want) const;
     void transpose_frozen(FrozenCritic &f) const;  // f.transposed from f.params
     // Keeps, replaces (by a present `fresh`) or drops (want false) the frozen copy.
     void adopt_frozen_critic(bool want, FrozenCritic &fresh) noexcept;
