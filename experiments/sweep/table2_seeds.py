@@ -7,29 +7,29 @@ of each seed, beside the reactive rule, the pursuit controller and the paper.
                     [--reactive FILE] [--pursuit FILE] [--out PREFIX] [--quiet]
 
 Writes PREFIX.md, PREFIX.csv (one row per variant, budget, environment and stage-2 options,
-then the rules)
-and PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX defaults to
-DIR/table2_seeds. The Markdown goes to stdout too. --with adds the rows of an earlier
-PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed, variant,
-budget, environment and stage-2 options that DIR and the files before it have no row of; the
-rows it leaves out are named on stderr. The rules come from DIR (or --reactive, --pursuit) only.
+then the rules) and PREFIX_per_seed.csv (table2.csv's columns for every seed); PREFIX
+defaults to DIR/table2_seeds. The Markdown goes to stdout too. --with adds the rows of an
+earlier PREFIX_per_seed.csv (a study's kept CSV, its runs' folders gone) for every seed,
+variant, budget, environment and stage-2 options that DIR and the files before it have no
+row of; the rows it leaves out are named on stderr. The rules come from DIR (or --reactive,
+--pursuit) only.
 
 The environment is the --env-options text that ends each result line. A line of a runner
 from before it was recorded takes the text table2 printed into DIR/seed-S/V.log for the last
 run that trained, else it is "unknown"; rows of different environments are different table
-rows. So are rows of a
-stage-2 variant run with different --stage2-options: DIR/seed-S/V.stage2, which table2
-writes as a run starts, else the options of the last header in DIR/seed-S/V.log of a run
-that trained, else none (as for the rows of a --with file without the column); the label
-names them.
+rows. So are rows of a stage-2 variant run with different --stage2-options:
+DIR/seed-S/V.stage2, which table2 writes as a run starts, else the options of the last
+header in DIR/seed-S/V.log of a run that trained, else none (as for the rows of a --with
+file without the column); the label names them.
 
 --paired A,B compares two variants seed by seed (a variant with rows of several stage-2
 options is written VARIANT[OPTIONS], e.g. "cac[safety_gradient=critic],cac[]"): A's rate
 minus B's on every seed both have (the seeds only one has are named on stderr), with the
 mean and 95% interval of those differences, in points in a section of PREFIX.md and as
-fractions in PREFIX_paired.csv (a run without --paired removes that file). The two variants must each be one table row with one
-result per seed, in the same environment, at the same budget (or a stage-2 variant and the
-stage 1 it continued) and on the same evaluation layouts. A difference cancels the seed's
+fractions in PREFIX_paired.csv (a run without --paired removes that file). The two variants
+must each be one table row with one result per seed, in the same environment, at the same
+budget (or a stage-2 variant and the stage 1 it continued) and on the same evaluation
+layouts. A difference cancels the seed's
 luck only when the two runs share it: the same training seed and, for two stage-2 variants,
 the same stage 1. A result line does not say which stage 1 a run continued, so rows merged
 from several sweeps (--with) are paired only as far as those sweeps shared their stage 1s.
@@ -597,7 +597,7 @@ def paired(summary, a, b):
     if not seeds:
         raise ValueError("--paired %s,%s: no seed has both" % (a, b))
     out = {"a": a, "b": b, "label_a": row_label(ea), "label_b": row_label(eb), "seeds": seeds,
-           "entry": ea, "entry_a": ea, "entry_b": eb}
+           "entry_a": ea, "entry_b": eb}
     for k in ("success", "collision"):
         d = [of[a][s][k] - of[b][s][k] for s in seeds]
         out[k + "_diffs"] = d
@@ -649,7 +649,7 @@ def paired_csv(pairs):
     w = csv.writer(out, lineterminator="\n")
     w.writerow(PAIRED_COLUMNS)
     for p in pairs:
-        e = p["entry"]
+        e = p["entry_a"]
         row = [p["a"], p["b"], p["label_a"], p["label_b"], e["steps"], e["stage1_steps"] or "",
                e["steps_per_update"] or "", e["eval_seed"], e["episodes"],
                env_text(e["env_options"]), len(p["seeds"]),

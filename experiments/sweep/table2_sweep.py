@@ -237,8 +237,8 @@ def check_existing(dir_, seeds, variants, steps_of, eval_seed, episodes, env_opt
                     "episodes": str(episodes)}
             if len(f) in (14, 21):
                 have["env options"], want["env options"] = repr(f[-1]), repr(env_options)
-            logged = table2_seeds.recorded_stage2(os.path.dirname(path), v)
-            if v in STAGE2 and logged is not None:
+            logged = table2_seeds.recorded_stage2(os.path.dirname(path), v) if v in STAGE2 else None
+            if logged is not None:
                 have["stage-2 options"], want["stage-2 options"] = (repr(logged),
                                                                     repr(stage2_options))
             for k in have:
