@@ -2,7 +2,7 @@
 """Agents on many auv_pool layouts, paired layout by layout.
 
     auv_evaluate.py AGENT [AGENT ...] [--episodes N] [--seed S] [--env-options TEXT]
-                    [--csv FILE]
+                    [--csv FILE] [--layouts FILE]
 
 Every AGENT drives the same N layouts (auv_pool of seed S, deterministic actions: the
 layouts cac_evaluate and table2 --eval-seed S --episodes N use). Per agent: success and
@@ -10,7 +10,9 @@ collision with 95% Wilson score intervals. Each agent after the first is also co
 the first on the layouts where exactly one of the two collided (b: only the first, c: only
 this one), with the exact two-sided McNemar p-value, 2 P(X <= min(b, c)) for X ~ Bin(b + c,
 1/2), at most 1. With 100 layouts a gap of a few points is within one agent's evaluation
-noise; the pairing cancels the layouts' luck, which the two agents share.
+noise; the pairing cancels the layouts' luck, which the two agents share. --layouts writes
+every agent's outcome on every layout (layout 0 is the first episode), for counts across
+agents that the pairs do not give, such as the layouts on which every agent collides.
 
 Run it through the package: CAC_LIBRARY=build/libcac.so PYTHONPATH=python.
 """
@@ -18,6 +20,7 @@ Run it through the package: CAC_LIBRARY=build/libcac.so PYTHONPATH=python.
 import argparse
 import csv
 import math
+import os
 import sys
 
 import cac
@@ -25,6 +28,7 @@ import cac
 COLUMNS = ["agent", "episodes", "seed", "env_options", "success", "success_low",
            "success_high", "collision", "collision_low", "collision_high", "time_limit",
            "mean_success_length", "collided_only_first", "collided_only_this", "mcnemar_p"]
+LAYOUT_COLUMNS = ["agent", "layout", "goal_reached", "collided", "steps"]
 
 
 def wilson(k, n, z=1.959963984540054):
@@ -85,6 +89,21 @@ def fmt(v, key=""):
     return "%.4g" % v if key == "mcnemar_p" else "%.4f" % v
 
 
+def write_csv(path, header, rows):
+    """The rows under header, through a temporary file renamed over path: a run stopped
+    part way leaves the file it had, not half a table."""
+    tmp = "%s.tmp.%d" % (path, os.getpid())
+    try:
+        with open(tmp, "w", newline="") as f:
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(header)
+            w.writerows(rows)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("agents", nargs="+", metavar="AGENT", help="agent or certificate files")
@@ -92,15 +111,23 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=1001, help="auv_pool seed (default 1001)")
     p.add_argument("--env-options", default="", help="auv_pool options (default none)")
     p.add_argument("--csv", help="also write the rows here")
+    p.add_argument("--layouts", metavar="FILE",
+                   help="also write each agent's outcome on each layout here")
     a = p.parse_args(argv)
     if a.episodes < 1:
         p.error("--episodes must be at least 1")
-    rows, first = [], None
+    rows, first, layouts = [], None, []
     for path in a.agents:
         with cac.Agent.load(path) as agent:
             runs = outcomes(agent, a.env_options, a.seed, a.episodes)
         first = first or runs
         rows.append(row(path, runs, first, a))
+        layouts += [[path, i, int(g), int(c), n] for i, (g, c, n) in enumerate(runs)]
+    # The files first, so that a closed pipe on stdout does not lose them.
+    if a.csv:
+        write_csv(a.csv, COLUMNS, [[fmt(r[k], k) for k in COLUMNS] for r in rows])
+    if a.layouts:
+        write_csv(a.layouts, LAYOUT_COLUMNS, layouts)
     for i, r in enumerate(rows):
         line = "%s: success %.1f%% [%.1f, %.1f]  collision %.1f%% [%.1f, %.1f]" % (
             r["agent"], 100 * r["success"], 100 * r["success_low"], 100 * r["success_high"],
@@ -111,12 +138,6 @@ def main(argv=None):
         print(line)
     print("%d layouts of auv_pool seed %d%s; 95%% Wilson intervals" % (
         a.episodes, a.seed, ", env options '%s'" % a.env_options if a.env_options else ""))
-    if a.csv:
-        with open(a.csv, "w", newline="") as f:
-            w = csv.writer(f, lineterminator="\n")
-            w.writerow(COLUMNS)
-            for r in rows:
-                w.writerow([fmt(r[k], k) for k in COLUMNS])
     return 0
 
 

@@ -8,6 +8,8 @@
    untrained agent the discordant counts give the difference of the collision rates.
 3. The Wilson interval and the exact McNemar p-value against published values and a count
    by hand.
+4. --layouts: one row per agent and layout, whose counts are the summary's rates and
+   discordant pairs.
 
     CAC_LIBRARY=build/libcac.so PYTHONPATH=python test_auv_evaluate.py
 """
@@ -35,15 +37,39 @@ def read_rows(path):
         return list(csv.DictReader(f))
 
 
+def check_layouts(layouts, rows):
+    """The per-layout file against the summary rows of the same run."""
+    assert len(layouts) == EPISODES * len(rows), len(layouts)
+    by_agent = [layouts[i * EPISODES:(i + 1) * EPISODES] for i in range(len(rows))]
+    for runs, r in zip(by_agent, rows):
+        assert [x["agent"] for x in runs] == [r["agent"]] * EPISODES
+        assert [int(x["layout"]) for x in runs] == list(range(EPISODES))
+        goals = [x for x in runs if x["goal_reached"] == "1"]
+        collided = [x["collided"] == "1" for x in runs]
+        assert abs(len(goals) / EPISODES - float(r["success"])) < 1e-4, r
+        assert abs(sum(collided) / EPISODES - float(r["collision"])) < 1e-4, r
+        if goals:
+            mean = sum(int(x["steps"]) for x in goals) / len(goals)
+            assert abs(mean - float(r["mean_success_length"])) < 1e-3, (mean, r)
+    first = [x["collided"] == "1" for x in by_agent[0]]
+    for runs, r in zip(by_agent, rows):
+        this = [x["collided"] == "1" for x in runs]
+        assert sum(f and not t for f, t in zip(first, this)) == int(r["collided_only_first"])
+        assert sum(t and not f for f, t in zip(first, this)) == int(r["collided_only_this"])
+
+
 def main():
     with tempfile.TemporaryDirectory() as work:
         fresh = os.path.join(work, "fresh.cac")
         with cac.Agent(17, 1, "actor_hidden=16,16;critic_hidden=16,16", seed=9) as a:
             a.save(fresh)
         out = os.path.join(work, "rows.csv")
+        per_layout = os.path.join(work, "layouts.csv")
         assert tool.main([MODEL, MODEL, fresh, "--episodes", str(EPISODES), "--seed", str(SEED),
-                          "--csv", out]) == 0
+                          "--csv", out, "--layouts", per_layout]) == 0
+        assert sorted(os.listdir(work)) == ["fresh.cac", "layouts.csv", "rows.csv"]  # no tmp
         rows = read_rows(out)
+        check_layouts(read_rows(per_layout), rows)
         assert [r["agent"] for r in rows] == [MODEL, MODEL, fresh], rows
         for r, path in zip(rows, (MODEL, MODEL, fresh)):
             with cac.Agent.load(path) as agent, cac.Env("auv_pool", seed=SEED) as env:
