@@ -104,6 +104,20 @@ def write_csv(path, header, rows):
             os.remove(tmp)
 
 
+def output_problem(path):
+    """Why path cannot take a CSV (None if it can), checked before the evaluation so that a
+    bad path costs nothing: its folder must exist and be writable, and an existing path
+    must be a regular file (it is replaced, not written through)."""
+    folder = os.path.dirname(path) or "."
+    if not os.path.isdir(folder):
+        return "folder '%s' does not exist" % folder
+    if not os.access(folder, os.W_OK):
+        return "folder '%s' is not writable" % folder
+    if os.path.lexists(path) and not os.path.isfile(path):
+        return "'%s' exists and is not a regular file" % path
+    return None
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("agents", nargs="+", metavar="AGENT", help="agent or certificate files")
@@ -116,6 +130,12 @@ def main(argv=None):
     a = p.parse_args(argv)
     if a.episodes < 1:
         p.error("--episodes must be at least 1")
+    for flag, path in (("--csv", a.csv), ("--layouts", a.layouts)):
+        problem = path is not None and output_problem(path)
+        if problem:
+            p.error("%s: %s" % (flag, problem))
+    if a.csv and a.layouts and os.path.abspath(a.csv) == os.path.abspath(a.layouts):
+        p.error("--csv and --layouts name the same file")
     rows, first, layouts = [], None, []
     for path in a.agents:
         with cac.Agent.load(path) as agent:

@@ -9,7 +9,8 @@
 3. The Wilson interval and the exact McNemar p-value against published values and a count
    by hand.
 4. --layouts: one row per agent and layout, whose counts are the summary's rates and
-   discordant pairs.
+   discordant pairs, in the order of the episodes (a shorter run's rows are its first);
+   an output path that cannot be written is refused before anything runs.
 
     CAC_LIBRARY=build/libcac.so PYTHONPATH=python test_auv_evaluate.py
 """
@@ -58,6 +59,21 @@ def check_layouts(layouts, rows):
         assert sum(t and not f for f, t in zip(first, this)) == int(r["collided_only_this"])
 
 
+def check_refusals(work, kept):
+    """Paths that cannot take a CSV end the tool before it evaluates, leaving kept as it was."""
+    before = open(kept).read()
+    for args in (["--layouts", os.path.join(work, "missing", "x.csv")],
+                 ["--csv", work],
+                 ["--csv", kept, "--layouts", kept]):
+        try:
+            tool.main([MODEL, "--episodes", "1"] + args)
+        except SystemExit as e:
+            assert e.code == 2, (args, e.code)
+        else:
+            raise AssertionError("accepted %s" % args)
+    assert open(kept).read() == before
+
+
 def main():
     with tempfile.TemporaryDirectory() as work:
         fresh = os.path.join(work, "fresh.cac")
@@ -69,7 +85,12 @@ def main():
                           "--csv", out, "--layouts", per_layout]) == 0
         assert sorted(os.listdir(work)) == ["fresh.cac", "layouts.csv", "rows.csv"]  # no tmp
         rows = read_rows(out)
-        check_layouts(read_rows(per_layout), rows)
+        layouts = read_rows(per_layout)
+        check_layouts(layouts, rows)
+        short = os.path.join(work, "short.csv")
+        assert tool.main([MODEL, "--episodes", "3", "--seed", str(SEED), "--layouts", short]) == 0
+        assert read_rows(short) == layouts[:3], (read_rows(short), layouts[:3])
+        check_refusals(work, out)
         assert [r["agent"] for r in rows] == [MODEL, MODEL, fresh], rows
         for r, path in zip(rows, (MODEL, MODEL, fresh)):
             with cac.Agent.load(path) as agent, cac.Env("auv_pool", seed=SEED) as env:
