@@ -29,10 +29,10 @@ mean and 95% interval of those differences, in points in a section of PREFIX.md 
 fractions in PREFIX_paired.csv (a run without --paired removes that file). The two variants
 must each be one table row with one result per seed, in the same environment, at the same
 budget (or a stage-2 variant and the stage 1 it continued) and on the same evaluation
-layouts. A difference cancels the seed's
-luck only when the two runs share it: the same training seed and, for two stage-2 variants,
-the same stage 1. A result line does not say which stage 1 a run continued, so rows merged
-from several sweeps (--with) are paired only as far as those sweeps shared their stage 1s.
+layouts. A difference cancels the seed's luck only when the two runs share it: the same
+training seed and, for two stage-2 variants, the same stage 1. A result line does not say
+which stage 1 a run continued, so rows merged from several sweeps (--with) are paired only
+as far as those sweeps shared their stage 1s.
 
 The interval is Student's t over the training seeds: mean +- t(0.975, n - 1) s / sqrt(n),
 with s the sample standard deviation (n - 1 in the denominator) of the n seeds' rates. Every
