@@ -44,6 +44,13 @@ if(CAC_BUILD_TESTS)
   set_tests_properties(test_shield_auv_model PROPERTIES TIMEOUT 60 PASS_REGULAR_EXPRESSION
                        "unshielded: success [0-9.]+%  collision 57\\.0%\n  shielded:   success [0-9.]+%  collision (1?[0-9]|2[0-8])\\.[0-9]%")
 
+  # Its pair counts, --nominal in front of the certificate's own policy, and a refusal.
+  add_test(NAME test_shield_auv_nominal
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/examples/test_shield_auv.sh
+                   $<TARGET_FILE:shield_auv> ${PROJECT_SOURCE_DIR}/models
+                   ${CMAKE_CURRENT_BINARY_DIR}/test_shield_auv)
+  set_tests_properties(test_shield_auv_nominal PROPERTIES TIMEOUT 120)
+
   # The helpers every program parses its arguments with.
   add_executable(test_example_util ${PROJECT_SOURCE_DIR}/tests/examples/test_example_util.c)
   set_target_properties(test_example_util PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)

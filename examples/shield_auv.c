@@ -1,7 +1,9 @@
-/* cac_shield in front of a pursuit controller on auv_pool: the nominal command steers
- * straight at the goal and ignores the obstacles. Each layout runs once unshielded and once
- * shielded (the same layouts, from one seed), and the program prints success and collision
- * rates of both and how often the shield changed the command.
+/* cac_shield in front of a nominal controller on auv_pool: by default a pursuit controller
+ * that steers straight at the goal and ignores the obstacles; with --nominal, the
+ * deterministic policy of another agent file (a navigation policy shielded by a safety
+ * policy's certificate). Each layout runs once unshielded and once shielded (the same
+ * layouts, from one seed), and the program prints success and collision rates of both, how
+ * often the shield changed the command, and the layouts whose collision only one run had.
  */
 #define _GNU_SOURCE
 #include <getopt.h>
@@ -32,10 +34,21 @@ static float pursuit(const float *obs) {
 typedef struct tally {
     unsigned success, collision;
     unsigned long long steps, interventions;
+    unsigned char *collided; /* per layout, for the pairs of the two runs */
 } tally;
 
-static int run(const cac_agent *agent, int shielded, unsigned layouts, unsigned long long seed,
-               const char *env_options, size_t obs_dim, tally *t) {
+/* The nominal command: the policy of `controller`'s deterministic action, or pursuit when it
+ * is NULL. */
+static int nominal_command(cac_agent *controller, const float *obs, size_t obs_dim, float *out) {
+    if (!controller) {
+        *out = pursuit(obs);
+        return 0;
+    }
+    return check(cac_agent_act(controller, obs, obs_dim, 1, out, 1), "cac_agent_act");
+}
+
+static int run(const cac_agent *agent, cac_agent *controller, int shielded, unsigned layouts,
+               unsigned long long seed, const char *env_options, size_t obs_dim, tally *t) {
     cac_env *env = NULL;
     unsigned e;
     t->success = t->collision = 0;
@@ -47,7 +60,9 @@ static int run(const cac_agent *agent, int shielded, unsigned layouts, unsigned 
         int collided = 0;
         if (check(cac_env_reset(env, obs, obs_dim), "cac_env_reset")) goto fail;
         do {
-            float nominal = pursuit(obs), action = nominal;
+            float nominal, action;
+            if (nominal_command(controller, obs, obs_dim, &nominal)) goto fail;
+            action = nominal;
             if (shielded) {
                 cac_shield_info si;
                 if (check(cac_shield(agent, obs, obs_dim, &nominal, 1, &action, &si), "cac_shield"))
@@ -59,6 +74,7 @@ static int run(const cac_agent *agent, int shielded, unsigned layouts, unsigned 
             collided |= info.collided;
             ++t->steps;
         } while (!info.terminated && !info.truncated);
+        t->collided[e] = (unsigned char)collided;
         t->collision += (unsigned)collided;
         t->success += (unsigned)(info.goal_reached && !collided);
     }
@@ -67,6 +83,23 @@ static int run(const cac_agent *agent, int shielded, unsigned layouts, unsigned 
 fail:
     cac_env_destroy(env);
     return 1;
+}
+
+/* Loads the --nominal agent and checks that it acts on this auv_pool. */
+static int load_nominal(const char *path, const cac_env *probe, size_t env_obs, size_t env_act,
+                        cac_agent **controller) {
+    size_t obs_dim, act_dim;
+    if (check(cac_agent_load(path, controller), "cac_agent_load")) return 1;
+    if (check(cac_agent_dims(*controller, &obs_dim, &act_dim), "cac_agent_dims")) return 1;
+    warn_other_env("shield_auv", *controller, probe);
+    if (obs_dim != env_obs || act_dim != env_act) {
+        fprintf(stderr,
+                "--nominal %s: not an agent of this auv_pool (agent obs %zu, act %zu; "
+                "environment obs %zu, act %zu)\n",
+                path, obs_dim, act_dim, env_obs, env_act);
+        return 1;
+    }
+    return 0;
 }
 
 static void usage(FILE *to) {
@@ -78,6 +111,8 @@ static void usage(FILE *to) {
             "                trained with, e.g. previous_scan=15\n"
             "  --options TEXT  live agent options set on the loaded certificate first\n"
             "                (e.g. shield_margin=0.006; default none)\n"
+            "  --nominal FILE  an agent file of the same auv_pool whose deterministic policy\n"
+            "                gives the nominal command (default: the pursuit controller)\n"
             "  --help        this text\n"
             "CERTIFICATE_FILE: an agent of that auv_pool with 9 beams, e.g.\n"
             "models/auv_pool_previous_scan.cac with --env-options previous_scan=15.\n");
@@ -88,16 +123,18 @@ int main(int argc, char **argv) {
                                              {"seed", required_argument, 0, 's'},
                                              {"env-options", required_argument, 0, 'E'},
                                              {"options", required_argument, 0, 'o'},
+                                             {"nominal", required_argument, 0, 'N'},
                                              {"help", no_argument, 0, 'h'},
                                              {0, 0, 0, 0}};
     unsigned layouts = 200;
     unsigned long long seed = 5001;
-    const char *env_options = NULL, *options = NULL;
+    const char *env_options = NULL, *options = NULL, *nominal_path = NULL;
     cac_env *probe = NULL;
     size_t env_obs = 0, env_act = 0;
-    cac_agent *agent = NULL;
+    cac_agent *agent = NULL, *controller = NULL;
     size_t obs_dim, act_dim;
-    tally bare, guarded;
+    tally bare = {0}, guarded = {0};
+    unsigned only_bare = 0, only_guarded = 0, e;
     int opt, ok = 1;
     while ((opt = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         switch (opt) {
@@ -112,6 +149,9 @@ int main(int argc, char **argv) {
                 break;
             case 'o':
                 options = optarg;
+                break;
+            case 'N':
+                nominal_path = optarg;
                 break;
             case 'h':
                 usage(stdout);
@@ -138,10 +178,22 @@ int main(int argc, char **argv) {
                 argv[optind], obs_dim, act_dim, env_obs, env_act);
         goto fail;
     }
-    if (run(agent, 0, layouts, seed, env_options, obs_dim, &bare) ||
-        run(agent, 1, layouts, seed, env_options, obs_dim, &guarded))
+    if (nominal_path && load_nominal(nominal_path, probe, env_obs, env_act, &controller)) goto fail;
+    bare.collided = calloc(layouts, 1);
+    guarded.collided = calloc(layouts, 1);
+    if (!bare.collided || !guarded.collided) {
+        fprintf(stderr, "shield_auv: out of memory for %u layouts\n", layouts);
         goto fail;
-    printf("pursuit on %u auv_pool layouts (seed %llu):\n", layouts, seed);
+    }
+    if (run(agent, controller, 0, layouts, seed, env_options, obs_dim, &bare) ||
+        run(agent, controller, 1, layouts, seed, env_options, obs_dim, &guarded))
+        goto fail;
+    for (e = 0; e < layouts; ++e) {
+        only_bare += bare.collided[e] && !guarded.collided[e];
+        only_guarded += guarded.collided[e] && !bare.collided[e];
+    }
+    printf("%s on %u auv_pool layouts (seed %llu):\n", nominal_path ? nominal_path : "pursuit",
+           layouts, seed);
     printf("  unshielded: success %.1f%%  collision %.1f%%\n", 100.0 * bare.success / layouts,
            100.0 * bare.collision / layouts);
     printf(
@@ -149,11 +201,19 @@ int main(int argc, char **argv) {
         "commands)\n",
         100.0 * guarded.success / layouts, 100.0 * guarded.collision / layouts,
         100.0 * (double)guarded.interventions / (double)guarded.steps);
+    printf("  layouts where only the unshielded run collided: %u; only the shielded: %u\n",
+           only_bare, only_guarded);
+    free(bare.collided);
+    free(guarded.collided);
+    cac_agent_destroy(controller);
     cac_env_destroy(probe);
     cac_agent_destroy(agent);
     return 0;
 fail:
+    free(bare.collided);
+    free(guarded.collided);
     cac_env_destroy(probe);
+    cac_agent_destroy(controller);
     cac_agent_destroy(agent);
     return 1;
 }
