@@ -89,9 +89,12 @@ fail:
 static int load_nominal(const char *path, const cac_env *probe, size_t env_obs, size_t env_act,
                         cac_agent **controller) {
     size_t obs_dim, act_dim;
-    if (check(cac_agent_load(path, controller), "cac_agent_load")) return 1;
+    if (check(cac_agent_load(path, controller), "cac_agent_load")) {
+        fprintf(stderr, "shield_auv: --nominal %s could not be loaded\n", path);
+        return 1;
+    }
     if (check(cac_agent_dims(*controller, &obs_dim, &act_dim), "cac_agent_dims")) return 1;
-    warn_other_env("shield_auv", *controller, probe);
+    warn_other_env("shield_auv: --nominal", *controller, probe);
     if (obs_dim != env_obs || act_dim != env_act) {
         fprintf(stderr,
                 "--nominal %s: not an agent of this auv_pool (agent obs %zu, act %zu; "

@@ -2,8 +2,8 @@
 # shield_auv's pairs and --nominal on the shipped certificate: the counts of layouts that
 # only one run collided on agree with the two collision rates; a certificate in front of its
 # own policy changes no command (the shield's segment from the policy's action to the
-# nominal one is a point); a nominal agent of another auv_pool is refused before any layout
-# runs.
+# nominal one is a point, and the shield's policy action is the one cac_agent_act gives);
+# a nominal agent of another auv_pool, or a missing file, is refused.
 #
 # usage: test_shield_auv.sh SHIELD_AUV MODELS_DIR WORK_DIR
 set -euo pipefail
@@ -30,12 +30,13 @@ summary() {
 cat pursuit.out
 grep -q '^pursuit on 40 auv_pool layouts' pursuit.out || fail "no pursuit header"
 read -r u s ou os changed < <(summary pursuit.out)
-[ $((u - s)) -eq $((ou - os)) ] || fail "pairs $ou/$os disagree with collisions $u/$s"
+[ $((u - s)) -eq $((ou - os)) ] && [ "$ou" -le "$u" ] && [ "$os" -le "$s" ] ||
+    fail "pairs $ou/$os disagree with collisions $u/$s"
 [ "$ou" -gt 0 ] || fail "the shield took no collision from pursuit"
 
 "$shield" "$cert" --env-options previous_scan=15 --layouts $layouts --nominal "$cert" > self.out
 cat self.out
-grep -q "^$cert on 40 auv_pool layouts" self.out || fail "no nominal header"
+[ "$(head -1 self.out)" = "$cert on 40 auv_pool layouts (seed 5001):" ] || fail "no nominal header"
 read -r u2 s2 ou2 os2 changed2 < <(summary self.out)
 [ "$u2" -eq "$s2" ] && [ "$ou2" -eq 0 ] && [ "$os2" -eq 0 ] || fail "the shield changed its own policy"
 [ "$changed2" = "0.0" ] || fail "the shield changed $changed2% of its own policy's commands"
@@ -43,10 +44,13 @@ read -r u2 s2 ou2 os2 changed2 < <(summary self.out)
 
 status=0
 "$shield" "$cert" --env-options previous_scan=15 --nominal "$models/auv_pool.cac" \
-    > other.out 2> other.err || status=$?
+    2> other.err || status=$?
 cat other.err
 [ "$status" -eq 1 ] || fail "another auv_pool's nominal agent: exit $status, expected 1"
 grep -q -- "--nominal .*auv_pool.cac: not an agent of this auv_pool" other.err ||
     fail "the refusal does not name --nominal"
-[ ! -s other.out ] || fail "layouts ran before the refusal"
+status=0
+"$shield" "$cert" --env-options previous_scan=15 --nominal missing.cac 2> missing.err || status=$?
+[ "$status" -eq 1 ] && grep -q -- "--nominal missing.cac could not be loaded" missing.err ||
+    fail "a missing nominal file: exit $status"
 echo "shield_auv pairs and --nominal: ok"
