@@ -37,8 +37,7 @@ typedef struct tally {
     unsigned char *collided; /* per layout, for the pairs of the two runs */
 } tally;
 
-/* The nominal command: the policy of `controller`'s deterministic action, or pursuit when it
- * is NULL. */
+/* The nominal command: `controller`'s deterministic action, or pursuit's when it is NULL. */
 static int nominal_command(cac_agent *controller, const float *obs, size_t obs_dim, float *out) {
     if (!controller) {
         *out = pursuit(obs);
@@ -85,24 +84,34 @@ fail:
     return 1;
 }
 
+/* Checks that an agent file (the certificate, or the --nominal agent: `flag` prefixes its
+ * path in the messages) acts on this auv_pool, with at least min_obs observation entries,
+ * and warns when it was trained in another one. */
+static int fits_env(const char *flag, const char *path, const cac_agent *agent,
+                    const cac_env *probe, size_t env_obs, size_t env_act, size_t min_obs) {
+    char program[64];
+    size_t obs_dim, act_dim;
+    if (check(cac_agent_dims(agent, &obs_dim, &act_dim), "cac_agent_dims")) return 1;
+    snprintf(program, sizeof program, "shield_auv%s%s", flag[0] ? ": " : "", flag);
+    warn_other_env(program, agent, probe);
+    if (obs_dim != env_obs || act_dim != env_act || obs_dim < min_obs) {
+        fprintf(stderr,
+                "%s%s%s: not an agent of this auv_pool (agent obs %zu, act %zu; environment obs "
+                "%zu, act %zu)\n",
+                flag, flag[0] ? " " : "", path, obs_dim, act_dim, env_obs, env_act);
+        return 1;
+    }
+    return 0;
+}
+
 /* Loads the --nominal agent and checks that it acts on this auv_pool. */
 static int load_nominal(const char *path, const cac_env *probe, size_t env_obs, size_t env_act,
                         cac_agent **controller) {
-    size_t obs_dim, act_dim;
     if (check(cac_agent_load(path, controller), "cac_agent_load")) {
         fprintf(stderr, "shield_auv: --nominal %s could not be loaded\n", path);
         return 1;
     }
-    if (check(cac_agent_dims(*controller, &obs_dim, &act_dim), "cac_agent_dims")) return 1;
-    warn_other_env("shield_auv: --nominal", *controller, probe);
-    if (obs_dim != env_obs || act_dim != env_act) {
-        fprintf(stderr,
-                "--nominal %s: not an agent of this auv_pool (agent obs %zu, act %zu; "
-                "environment obs %zu, act %zu)\n",
-                path, obs_dim, act_dim, env_obs, env_act);
-        return 1;
-    }
-    return 0;
+    return fits_env("--nominal", path, *controller, probe, env_obs, env_act, 0);
 }
 
 static void usage(FILE *to) {
@@ -135,7 +144,6 @@ int main(int argc, char **argv) {
     cac_env *probe = NULL;
     size_t env_obs = 0, env_act = 0;
     cac_agent *agent = NULL, *controller = NULL;
-    size_t obs_dim, act_dim;
     tally bare = {0}, guarded = {0};
     unsigned only_bare = 0, only_guarded = 0, e;
     int opt, ok = 1;
@@ -170,17 +178,9 @@ int main(int argc, char **argv) {
         return EXIT_USAGE;
     }
     if (load_with_options(argv[optind], options, &agent)) return 1;
-    if (check(cac_agent_dims(agent, &obs_dim, &act_dim), "cac_agent_dims")) goto fail;
     if (check(cac_env_create("auv_pool", env_options, seed, &probe), "cac_env_create")) goto fail;
     if (check(cac_env_dims(probe, &env_obs, &env_act), "cac_env_dims")) goto fail;
-    warn_other_env("shield_auv", agent, probe);
-    if (obs_dim != env_obs || act_dim != env_act || obs_dim < POSE + 5) {
-        fprintf(stderr,
-                "%s: not an agent of this auv_pool (agent obs %zu, act %zu; environment obs "
-                "%zu, act %zu)\n",
-                argv[optind], obs_dim, act_dim, env_obs, env_act);
-        goto fail;
-    }
+    if (fits_env("", argv[optind], agent, probe, env_obs, env_act, POSE + 5)) goto fail;
     if (nominal_path && load_nominal(nominal_path, probe, env_obs, env_act, &controller)) goto fail;
     bare.collided = calloc(layouts, 1);
     guarded.collided = calloc(layouts, 1);
@@ -188,8 +188,8 @@ int main(int argc, char **argv) {
         fprintf(stderr, "shield_auv: out of memory for %u layouts\n", layouts);
         goto fail;
     }
-    if (run(agent, controller, 0, layouts, seed, env_options, obs_dim, &bare) ||
-        run(agent, controller, 1, layouts, seed, env_options, obs_dim, &guarded))
+    if (run(agent, controller, 0, layouts, seed, env_options, env_obs, &bare) ||
+        run(agent, controller, 1, layouts, seed, env_options, env_obs, &guarded))
         goto fail;
     for (e = 0; e < layouts; ++e) {
         only_bare += bare.collided[e] && !guarded.collided[e];
